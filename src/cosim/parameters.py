@@ -1,0 +1,240 @@
+"""Physical parameters of the balloon system, as frozen dataclasses.
+
+Every field is in SI units, stated once in its comment. Values the paper gives
+are marked (paper); the others are chosen and their source is in docs/model.md.
+Constructing a dataclass with an invalid value raises ParameterError naming
+every bad field, its value and the allowed range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+from .errors import ParameterError
+
+TetherModel = Literal["rigid", "elastic"]
+TETHER_MODELS: tuple[str, ...] = ("rigid", "elastic")
+
+
+def _problems_positive(obj: object, names: tuple[str, ...], allow_zero: bool = False) -> list[str]:
+    """Return one message per field of ``obj`` that is not a finite positive number."""
+    problems = []
+    for name in names:
+        value = getattr(obj, name)
+        kind = "a finite number >= 0" if allow_zero else "a finite number > 0"
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            problems.append(f"{type(obj).__name__}.{name} = {value!r}: must be {kind}")
+            continue
+        bad = not math.isfinite(number) or number < 0 or (number == 0 and not allow_zero)
+        if bad:
+            problems.append(f"{type(obj).__name__}.{name} = {value!r}: must be {kind}")
+    return problems
+
+
+def _raise_if(problems: list[str]) -> None:
+    if problems:
+        raise ParameterError(problems)
+
+
+@dataclass(frozen=True)
+class Environment:
+    """Atmosphere and gravity at the operating site."""
+
+    name: str
+    rho_air: float  # density of the atmosphere [kg/m^3]
+    rho_gas: float  # density of the lifting gas inside the envelope [kg/m^3]
+    g: float  # gravitational acceleration [m/s^2]
+    temperature: float  # ambient (and gas) temperature [K]
+    pressure: float  # ambient pressure [Pa]
+
+    def __post_init__(self) -> None:
+        problems = _problems_positive(self, ("rho_air", "rho_gas", "g", "temperature", "pressure"))
+        if not problems and self.rho_gas >= self.rho_air:
+            problems.append(
+                f"Environment.rho_gas = {self.rho_gas!r}: must be < rho_air = {self.rho_air!r} "
+                "(the gas must be lighter than the atmosphere)"
+            )
+        _raise_if(problems)
+
+
+def helium_density(pressure: float, temperature: float) -> float:
+    """Ideal-gas density of helium [kg/m^3] at ``pressure`` [Pa] and ``temperature`` [K].
+
+    rho = p M / (R T), M = 4.002602e-3 kg/mol, R = 8.314462618 J/(mol K).
+    """
+    return pressure * 4.002602e-3 / (8.314462618 * temperature)
+
+
+#: Laboratory on Earth (the paper's CAST arena): air at 20 degC, 1 atm.
+EARTH_LAB = Environment(
+    name="earth_lab",
+    rho_air=1.2,
+    rho_gas=helium_density(101325.0, 293.15),
+    g=9.81,
+    temperature=293.15,
+    pressure=101325.0,
+)
+
+#: Mars surface, mean conditions (Mars Climate Database order of magnitude).
+MARS = Environment(
+    name="mars",
+    rho_air=0.020,
+    rho_gas=helium_density(636.0, 210.0),
+    g=3.711,
+    temperature=210.0,
+    pressure=636.0,
+)
+
+ENVIRONMENTS: dict[str, Environment] = {env.name: env for env in (EARTH_LAB, MARS)}
+
+
+def environment(name: str) -> Environment:
+    """Return the environment preset called ``name`` ('earth_lab' or 'mars')."""
+    try:
+        return ENVIRONMENTS[name]
+    except KeyError:
+        raise ParameterError(
+            [f"environment = {name!r}: unknown preset, allowed: {', '.join(sorted(ENVIRONMENTS))}"]
+        ) from None
+
+
+@dataclass(frozen=True)
+class BalloonParams:
+    """The envelope: a sphere whose centre of volume is its centre of mass."""
+
+    mass: float = 3.6  # structural (empty) mass m_B [kg] (paper)
+    diameter: float = 2.2  # envelope diameter [m] (paper)
+    drag_coefficient: float = 0.47  # sphere drag coefficient, Re 1e3..2e5 [-]
+    added_mass_coefficient: float = 0.5  # added mass / displaced air mass [-] (potential-flow sphere)
+    rotational_damping: float = 0.1  # aerodynamic torque per body rate [N m s/rad] (chosen)
+
+    def __post_init__(self) -> None:
+        problems = _problems_positive(self, ("mass", "diameter"))
+        problems += _problems_positive(
+            self, ("drag_coefficient", "added_mass_coefficient", "rotational_damping"), allow_zero=True
+        )
+        _raise_if(problems)
+
+    @property
+    def radius(self) -> float:
+        """Envelope radius R = d/2 [m]."""
+        return 0.5 * self.diameter
+
+    @property
+    def volume(self) -> float:
+        """Envelope volume V_B = pi d^3 / 6 [m^3]."""
+        return math.pi * self.diameter**3 / 6.0
+
+    @property
+    def frontal_area(self) -> float:
+        """Drag reference area pi R^2 [m^2]."""
+        return math.pi * self.radius**2
+
+
+@dataclass(frozen=True)
+class PayloadParams:
+    """The hanging payload and its tether (the 'payload tether')."""
+
+    mass: float = 1.0  # payload mass m_P [kg] (paper)
+    tether_length: float = 1.0  # unstretched payload tether length l_P [m] (chosen)
+    diameter: float = 0.15  # drag reference diameter of the payload [m] (chosen)
+    drag_coefficient: float = 1.05  # bluff body (cube face-on) [-]
+    tether_stiffness: float = 2.0e4  # axial stiffness EA / l_P of the payload tether [N/m]
+    tether_damping: float = 20.0  # axial damping of the payload tether [N s/m]
+    ground_stiffness: float = 2.0e4  # penalty stiffness of the ground contact [N/m]
+    ground_damping: float = 200.0  # damping of the ground contact [N s/m]
+    ground_friction: float = 0.5  # Coulomb friction coefficient payload/ground [-]
+    friction_slip_speed: float = 0.02  # regularisation speed of Coulomb friction [m/s]
+
+    def __post_init__(self) -> None:
+        problems = _problems_positive(
+            self,
+            ("mass", "tether_length", "diameter", "tether_stiffness", "ground_stiffness", "friction_slip_speed"),
+        )
+        problems += _problems_positive(
+            self, ("drag_coefficient", "tether_damping", "ground_damping", "ground_friction"), allow_zero=True
+        )
+        _raise_if(problems)
+
+    @property
+    def frontal_area(self) -> float:
+        """Drag reference area pi d^2 / 4 [m^2]."""
+        return math.pi * self.diameter**2 / 4.0
+
+
+@dataclass(frozen=True)
+class TetherParams:
+    """The n robot tethers from the balloon surface to the UGV centres."""
+
+    count: int = 3  # number of UGVs and tethers n [-] (paper)
+    length: float = 4.0  # unstretched tether length l_R [m] (chosen)
+    model: TetherModel = "elastic"  # 'rigid' (paper, bilateral constraint) or 'elastic' (unilateral)
+    stiffness: float = 5.0e3  # axial stiffness EA / l_R of each tether [N/m] (elastic model)
+    damping: float = 20.0  # axial damping of each tether [N s/m] (elastic model)
+    attach_elevation: float = math.radians(30.0)  # attachment latitude above the equator [rad] (paper)
+    azimuth_offset: float = 0.0  # body-frame azimuth of tether 1 [rad]; tether i at +2 pi (i-1)/n
+    baumgarte_rate: float = 20.0  # drift-stabilisation rate of the rigid constraint [1/s]
+
+    def __post_init__(self) -> None:
+        problems = []
+        if not isinstance(self.count, int) or isinstance(self.count, bool) or self.count < 1:
+            problems.append(f"TetherParams.count = {self.count!r}: must be an integer >= 1")
+        problems += _problems_positive(self, ("length", "stiffness", "baumgarte_rate"))
+        problems += _problems_positive(self, ("damping",), allow_zero=True)
+        if self.model not in TETHER_MODELS:
+            problems.append(f"TetherParams.model = {self.model!r}: allowed: {', '.join(TETHER_MODELS)}")
+        elevation = float(self.attach_elevation)
+        if not (math.isfinite(elevation) and -math.pi / 2 < elevation < math.pi / 2):
+            problems.append(f"TetherParams.attach_elevation = {self.attach_elevation!r}: must be in (-pi/2, pi/2) rad")
+        if not math.isfinite(float(self.azimuth_offset)):
+            problems.append(f"TetherParams.azimuth_offset = {self.azimuth_offset!r}: must be finite")
+        _raise_if(problems)
+
+
+@dataclass(frozen=True)
+class UgvParams:
+    """One mecanum-wheel UGV (configuration kinematic model)."""
+
+    a_max: float = 0.1  # limit of |ax| and |ay| each [m/s^2] (paper)
+    alpha_max: float = 0.5  # limit of |d omega/dt| [rad/s^2] (chosen)
+    wheel_radius: float = 0.05  # mecanum wheel radius r [m] (chosen)
+    lx: float = 0.15  # half wheelbase, centre to axle [m] (chosen)
+    ly: float = 0.15  # half track, centre to wheel plane [m] (chosen)
+
+    def __post_init__(self) -> None:
+        _raise_if(_problems_positive(self, ("a_max", "alpha_max", "wheel_radius", "lx", "ly")))
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Everything the balloon-payload-tether plant needs."""
+
+    environment: Environment = EARTH_LAB
+    balloon: BalloonParams = field(default_factory=BalloonParams)
+    payload: PayloadParams = field(default_factory=PayloadParams)
+    tethers: TetherParams = field(default_factory=TetherParams)
+
+    def __post_init__(self) -> None:
+        lift = net_buoyancy(self.balloon, self.environment)
+        if lift <= 0.0:
+            raise ParameterError(
+                [
+                    f"BalloonParams.mass = {self.balloon.mass!r} kg: the balloon cannot lift its own structure "
+                    f"in '{self.environment.name}' (net buoyancy {lift:.3g} N must be > 0); "
+                    f"at diameter {self.balloon.diameter!r} m the mass must be < "
+                    f"{(self.environment.rho_air - self.environment.rho_gas) * self.balloon.volume:.4g} kg"
+                ]
+            )
+
+
+def net_buoyancy(balloon: BalloonParams, env: Environment) -> float:
+    """Net upward force on the empty balloon, paper eq. (1) [N].
+
+    F_Bz = (rho_a - rho_g) V_B g - m_B g.
+    """
+    return (env.rho_air - env.rho_gas) * balloon.volume * env.g - balloon.mass * env.g
+

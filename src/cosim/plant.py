@@ -1,0 +1,267 @@
+"""Balloon + payload + robot tethers: the plant model, built once in CasADi.
+
+Generalised coordinates (all SI, inertial frame, z up, ground at z = 0):
+
+    q = [r_B (3), Theta_B (3), r_P (3)]     balloon centre [m], z-y-x Euler angles [rad],
+                                             payload position [m]
+    x = [q, dq]                              18 states
+
+The payload is a point mass on an elastic string (it can rest on the ground
+and its tether can go slack); its swing angles (phi_P, theta_P) of the paper
+are outputs, defined by e_P = [-sin th, sin ph cos th, -cos ph cos th] for the
+unit vector from the payload anchor to the payload. UGV i is described by
+[x, y, vx, vy, ax, ay] (z = 0); the plant input ``ugv`` stacks them robot by
+robot. ``wind`` is the air velocity [m/s].
+
+Robot tethers: 'elastic' (unilateral spring-damper) or 'rigid' (the paper's
+constraint K_i = |dr_i|^2 - l_R^2 = 0, enforced on acceleration level with
+Baumgarte stabilisation; the tension is its Lagrange multiplier and may be
+negative, i.e. the taut assumption is violated).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from . import forces
+from .mechanics import constrained_accelerations, generalized_force, lagrange_equations
+from .parameters import PlantParams
+from .rotations import euler_rate_matrix, rotation_body_to_inertial
+
+UGV_FIELDS: tuple[str, ...] = ("x", "y", "vx", "vy", "ax", "ay")
+POSITION_NAMES: tuple[str, ...] = (
+    "balloon.x", "balloon.y", "balloon.z", "balloon.phi", "balloon.theta", "balloon.psi",
+    "payload.x", "payload.y", "payload.z",
+)
+RATE_NAMES: tuple[str, ...] = (
+    "balloon.vx", "balloon.vy", "balloon.vz", "balloon.dphi", "balloon.dtheta", "balloon.dpsi",
+    "payload.vx", "payload.vy", "payload.vz",
+)
+STATE_NAMES: tuple[str, ...] = POSITION_NAMES + RATE_NAMES
+N_Q = len(POSITION_NAMES)
+WIND_NAMES: tuple[str, ...] = ("wind.vx", "wind.vy", "wind.vz")
+
+
+def ugv_input_names(count: int) -> list[str]:
+    """['ugv1.x', 'ugv1.y', ..., 'ugvN.ay']: the order of the plant's ``ugv`` input."""
+    return [f"ugv{i + 1}.{name}" for i in range(count) for name in UGV_FIELDS]
+
+
+def tether_anchors_body(params: PlantParams) -> np.ndarray:
+    """Tether attachment points r_Bi^b on the envelope, body frame, shape (n, 3) [m].
+
+    r_Bi^b = R [cos e cos a_i, cos e sin a_i, sin e], a_i = a_0 + 2 pi (i - 1)/n,
+    e the elevation above the equator (positive: upper hemisphere).
+    """
+    t = params.tethers
+    radius = params.balloon.radius
+    azimuths = t.azimuth_offset + 2.0 * np.pi * np.arange(t.count) / t.count
+    e = t.attach_elevation
+    return radius * np.column_stack(
+        [np.cos(e) * np.cos(azimuths), np.cos(e) * np.sin(azimuths), np.full(t.count, np.sin(e))]
+    )
+
+
+def payload_anchor_body(params: PlantParams) -> np.ndarray:
+    """Payload tether attachment r_BP^b = [0, 0, -R]: the bottom of the envelope [m]."""
+    return np.array([0.0, 0.0, -params.balloon.radius])
+
+
+@dataclass(frozen=True)
+class _Symbols:
+    q: ca.SX
+    dq: ca.SX
+    ugv: ca.SX
+    wind: ca.SX
+
+    @property
+    def x(self) -> ca.SX:
+        return ca.vertcat(self.q, self.dq)
+
+    def ugv_rate(self) -> ca.SX:
+        """d/dt of the ugv input under constant acceleration: [vx, vy, ax, ay, 0, 0] per robot."""
+        rows = []
+        for i in range(self.ugv.shape[0] // 6):
+            u = self.ugv[6 * i : 6 * i + 6]
+            rows += [u[2], u[3], u[4], u[5], 0, 0]
+        return ca.vertcat(*rows)
+
+    def ugv_position(self, i: int) -> ca.SX:
+        return ca.vertcat(self.ugv[6 * i], self.ugv[6 * i + 1], 0)
+
+    def time_derivative(self, expr: ca.SX) -> ca.SX:
+        """Total time derivative of expr(q, ugv) along dq and the UGV motion (no ddq terms)."""
+        return ca.jtimes(expr, self.q, self.dq) + ca.jtimes(expr, self.ugv, self.ugv_rate())
+
+
+class PlantModel:
+    """Compiled plant: ``rhs(x, ugv, wind) -> xdot`` and ``outputs(x, ugv, wind) -> y``.
+
+    Attributes:
+        rhs, outputs: casadi.Function (SX), numeric or symbolic use.
+        output_names: names of the entries of ``outputs``.
+        static_residual: Function (q, ugv, wind, lam) -> (generalised force balance, constraint K_i)
+            used by the equilibrium solver; ``lam`` is used only by the rigid model.
+    """
+
+    def __init__(self, params: PlantParams):
+        self.params = params
+        self.n = params.tethers.count
+        self.rigid = params.tethers.model == "rigid"
+        s = _Symbols(
+            q=ca.SX.sym("q", N_Q),
+            dq=ca.SX.sym("dq", N_Q),
+            ugv=ca.SX.sym("ugv", 6 * self.n),
+            wind=ca.SX.sym("wind", 3),
+        )
+        self._s = s
+        self._build(s)
+
+    # -- geometry -------------------------------------------------------------------------
+    def _geometry(self, s: _Symbols) -> dict[str, ca.SX]:
+        rotation = rotation_body_to_inertial(s.q[3:6])
+        r_b = s.q[0:3]
+        anchors = [r_b + rotation @ ca.DM(a) for a in tether_anchors_body(self.params)]
+        return {
+            "rotation": rotation,
+            "r_B": r_b,
+            "r_P": s.q[6:9],
+            "payload_anchor": r_b + rotation @ ca.DM(payload_anchor_body(self.params)),
+            "anchors": anchors,
+            "omega_b": euler_rate_matrix(s.q[3:6]) @ s.dq[3:6],
+        }
+
+    def _kinetic_energy(self, s: _Symbols, geo: dict) -> ca.SX:
+        """T = 1/2 m_t |v_B|^2 + 1/2 w_b.(I_B w_b) + 1/2 m_P |v_P|^2 [J]."""
+        p = self.params
+        b, env = p.balloon, p.environment
+        m_translation = b.mass + env.rho_gas * b.volume + b.added_mass_coefficient * env.rho_air * b.volume
+        inertia = 2.0 / 3.0 * b.mass * b.radius**2  # thin spherical shell; the gas does not spin
+        v_b, v_p, w = s.dq[0:3], s.dq[6:9], geo["omega_b"]
+        return 0.5 * (m_translation * ca.dot(v_b, v_b) + inertia * ca.dot(w, w) + p.payload.mass * ca.dot(v_p, v_p))
+
+    # -- forces ---------------------------------------------------------------------------
+    def _balloon_and_payload_forces(self, s: _Symbols, geo: dict) -> tuple[ca.SX, dict[str, ca.SX]]:
+        """Generalised force of everything except the robot tethers, and named force outputs."""
+        p = self.params
+        b, pl, env = p.balloon, p.payload, p.environment
+        q, dq = s.q, s.dq
+        v_b, v_p = dq[0:3], dq[6:9]
+        lift = (env.rho_air - env.rho_gas) * b.volume * env.g - b.mass * env.g  # paper eq. (1)
+        f_balloon = ca.vertcat(0, 0, lift) + forces.quadratic_drag(
+            v_b - s.wind, env.rho_air, b.drag_coefficient, b.frontal_area
+        )
+        generalized = generalized_force(geo["r_B"], f_balloon, q)
+        torque_b = -b.rotational_damping * geo["omega_b"]
+        generalized += ca.vertcat(ca.DM.zeros(3), euler_rate_matrix(q[3:6]).T @ torque_b, ca.DM.zeros(3))
+
+        anchor = geo["payload_anchor"]
+        d = geo["r_P"] - anchor
+        length = ca.norm_2(d)
+        direction = d / length
+        tension = forces.unilateral_tension(
+            length - pl.tether_length,
+            ca.dot(direction, s.time_derivative(d)),
+            pl.tether_stiffness,
+            pl.tether_damping,
+        )
+        generalized += generalized_force(anchor, tension * direction, q)
+        contact, normal = forces.ground_contact(
+            geo["r_P"], v_p, pl.ground_stiffness, pl.ground_damping, pl.ground_friction, pl.friction_slip_speed
+        )
+        f_payload = (
+            ca.vertcat(0, 0, -pl.mass * env.g)
+            - tension * direction
+            + forces.quadratic_drag(v_p - s.wind, env.rho_air, pl.drag_coefficient, pl.frontal_area)
+            + contact
+        )
+        generalized += generalized_force(geo["r_P"], f_payload, q)
+        return generalized, {"payload.tension": tension, "ground.normal_force": normal, "payload_direction": direction}
+
+    def _tether_vectors(self, s: _Symbols, geo: dict) -> list[ca.SX]:
+        """dr_i = r_i - (r_B + R_ib r_Bi^b): from anchor to UGV i [m] (paper eq. 5)."""
+        return [s.ugv_position(i) - a for i, a in enumerate(geo["anchors"])]
+
+    def _elastic_tethers(self, s: _Symbols, geo: dict) -> tuple[ca.SX, list[ca.SX]]:
+        t = self.params.tethers
+        generalized = ca.SX.zeros(N_Q)
+        tensions = []
+        for anchor, d in zip(geo["anchors"], self._tether_vectors(s, geo)):
+            length = ca.norm_2(d)
+            direction = d / length
+            rate = ca.dot(direction, s.time_derivative(d))
+            tension = forces.unilateral_tension(length - t.length, rate, t.stiffness, t.damping)
+            generalized += generalized_force(anchor, tension * direction, s.q)
+            tensions.append(tension)
+        return generalized, tensions
+
+    def _rigid_constraints(self, s: _Symbols, geo: dict) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """K_i = |dr_i|^2 - l_R^2, its Jacobian G = dK/dq and the acceleration-level bias c.
+
+        G ddq = c with c = -(d/dt K_dot)|_{ddq=0} - 2 a K_dot - a^2 K (Baumgarte, rate a).
+        """
+        t = self.params.tethers
+        k = ca.vertcat(*[ca.dot(d, d) - t.length**2 for d in self._tether_vectors(s, geo)])
+        jac = ca.jacobian(k, s.q)
+        k_dot = s.time_derivative(k)
+        a = t.baumgarte_rate
+        bias = -s.time_derivative(k_dot) - 2 * a * k_dot - a * a * k
+        return k, jac, bias
+
+    # -- assembly -------------------------------------------------------------------------
+    def _build(self, s: _Symbols) -> None:
+        geo = self._geometry(s)
+        mass_matrix, rhs_free = lagrange_equations(self._kinetic_energy(s, geo), s.q, s.dq, ca.SX.zeros(N_Q))
+        base_force, named = self._balloon_and_payload_forces(s, geo)
+        vectors = self._tether_vectors(s, geo)
+        stretch = [ca.norm_2(d) - self.params.tethers.length for d in vectors]
+        lam = ca.SX.sym("lam", self.n)
+        k, jac, bias = self._rigid_constraints(s, geo)
+        if self.rigid:
+            ddq, lam_dyn = constrained_accelerations(mass_matrix, rhs_free + base_force, jac, bias)
+            tensions = [-2 * lam_dyn[i] * ca.norm_2(vectors[i]) for i in range(self.n)]
+            static_force = base_force + jac.T @ lam
+        else:
+            tether_force, tensions = self._elastic_tethers(s, geo)
+            ddq = ca.solve(mass_matrix, rhs_free + base_force + tether_force)
+            static_force = base_force + tether_force
+
+        xdot = ca.vertcat(s.dq, ddq)
+        self.rhs = ca.Function("plant_rhs", [s.x, s.ugv, s.wind], [xdot], ["x", "ugv", "wind"], ["xdot"])
+
+        direction = named["payload_direction"]
+        phi_p = ca.atan2(direction[1], -direction[2])
+        theta_p = ca.asin(-direction[0])
+        angle_rates = s.time_derivative(ca.vertcat(phi_p, theta_p))
+        outputs = {
+            **{name: s.x[i] for i, name in enumerate(STATE_NAMES)},
+            "payload.phi": phi_p,
+            "payload.theta": theta_p,
+            "payload.dphi": angle_rates[0],
+            "payload.dtheta": angle_rates[1],
+            "payload.tension": named["payload.tension"],
+            "ground.normal_force": named["ground.normal_force"],
+        }
+        for i in range(self.n):
+            outputs[f"tether{i + 1}.tension"] = tensions[i]
+            outputs[f"tether{i + 1}.stretch"] = stretch[i]
+        self.output_names: list[str] = list(outputs)
+        self.outputs = ca.Function(
+            "plant_outputs", [s.x, s.ugv, s.wind], [ca.vertcat(*outputs.values())], ["x", "ugv", "wind"], ["y"]
+        )
+        static_residual = ca.substitute(static_force + rhs_free, s.dq, ca.DM.zeros(N_Q))
+        self.static_residual = ca.Function(
+            "plant_static", [s.q, s.ugv, s.wind, lam], [static_residual, k], ["q", "ugv", "wind", "lam"], ["force", "K"]
+        )
+        self.payload_anchor = ca.Function("payload_anchor", [s.q], [geo["payload_anchor"]])
+        self.tether_anchors = ca.Function("tether_anchors", [s.q], [ca.horzcat(*geo["anchors"])])
+
+    # -- numeric conveniences -------------------------------------------------------------
+    def output_dict(self, x: np.ndarray, ugv: np.ndarray, wind: np.ndarray | None = None) -> dict[str, float]:
+        """Outputs as a {name: value} dict at one state."""
+        wind = np.zeros(3) if wind is None else wind
+        values = np.asarray(self.outputs(x, ugv, wind)).ravel()
+        return dict(zip(self.output_names, values.tolist()))

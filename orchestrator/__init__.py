@@ -1,4 +1,5 @@
-"""The co-simulation master algorithm (talks to models only through FMI).
+"""The co-simulation master algorithm: FMUs through FMI (fmpy), never the model code.
 
-Filled by the orchestrator issue; it must never import ``cosim``'s model code.
+Nothing here imports ``cosim``: any FMI 2.0 co-simulation FMU, ours or
+another tool's, can take a component's place.
 """

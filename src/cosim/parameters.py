@@ -1,6 +1,7 @@
 """Physical parameters of the balloon system, as frozen dataclasses.
 
-Every field is in SI units, stated once in its comment. Values the paper gives
+Every field is in SI units, stated once in its metadata (``quantity``), from
+which the FMU variable units are taken too. Values the paper gives
 are marked (paper); the others are chosen and their source is in docs/model.md.
 Constructing a dataclass with an invalid value raises ParameterError naming
 every bad field, its value and the allowed range.
@@ -16,6 +17,16 @@ from .errors import ParameterError
 
 TetherModel = Literal["rigid", "elastic"]
 TETHER_MODELS: tuple[str, ...] = ("rigid", "elastic")
+
+
+def quantity(default: object, unit: str, doc: str) -> object:
+    """A dataclass field with its SI unit and meaning in the metadata (the one statement of its unit)."""
+    return field(default=default, metadata={"unit": unit, "doc": doc})
+
+
+def required(unit: str, doc: str) -> object:
+    """A dataclass field without default, with its SI unit and meaning in the metadata."""
+    return field(metadata={"unit": unit, "doc": doc})
 
 
 def _problems_positive(obj: object, names: tuple[str, ...], allow_zero: bool = False) -> list[str]:
@@ -45,11 +56,11 @@ class Environment:
     """Atmosphere and gravity at the operating site."""
 
     name: str
-    rho_air: float  # density of the atmosphere [kg/m^3]
-    rho_gas: float  # density of the lifting gas inside the envelope [kg/m^3]
-    g: float  # gravitational acceleration [m/s^2]
-    temperature: float  # ambient (and gas) temperature [K]
-    pressure: float  # ambient pressure [Pa]
+    rho_air: float = required("kg/m3", "density of the atmosphere")
+    rho_gas: float = required("kg/m3", "density of the lifting gas inside the envelope")
+    g: float = required("m/s2", "gravitational acceleration")
+    temperature: float = required("K", "ambient (and gas) temperature")
+    pressure: float = required("Pa", "ambient pressure")
 
     def __post_init__(self) -> None:
         problems = _problems_positive(self, ("rho_air", "rho_gas", "g", "temperature", "pressure"))
@@ -106,11 +117,11 @@ def environment(name: str) -> Environment:
 class BalloonParams:
     """The envelope: a sphere whose centre of volume is its centre of mass."""
 
-    mass: float = 3.6  # structural (empty) mass m_B [kg] (paper)
-    diameter: float = 2.2  # envelope diameter [m] (paper)
-    drag_coefficient: float = 0.47  # sphere drag coefficient, Re 1e3..2e5 [-]
-    added_mass_coefficient: float = 0.5  # added mass / displaced air mass [-] (potential-flow sphere)
-    rotational_damping: float = 0.1  # aerodynamic torque per body rate [N m s/rad] (chosen)
+    mass: float = quantity(3.6, "kg", "structural (empty) mass m_B (paper)")
+    diameter: float = quantity(2.2, "m", "envelope diameter (paper)")
+    drag_coefficient: float = quantity(0.47, "1", "sphere drag coefficient, Re 1e3..2e5")
+    added_mass_coefficient: float = quantity(0.5, "1", "added mass / displaced air mass (potential-flow sphere)")
+    rotational_damping: float = quantity(0.1, "N.m.s/rad", "aerodynamic torque per body rate (chosen)")
 
     def __post_init__(self) -> None:
         problems = _problems_positive(self, ("mass", "diameter"))
@@ -139,16 +150,16 @@ class BalloonParams:
 class PayloadParams:
     """The hanging payload and its tether (the 'payload tether')."""
 
-    mass: float = 1.0  # payload mass m_P [kg] (paper)
-    tether_length: float = 1.0  # unstretched payload tether length l_P [m] (chosen)
-    diameter: float = 0.15  # drag reference diameter of the payload [m] (chosen)
-    drag_coefficient: float = 1.05  # bluff body (cube face-on) [-]
-    tether_stiffness: float = 2.0e4  # axial stiffness EA / l_P of the payload tether [N/m]
-    tether_damping: float = 20.0  # axial damping of the payload tether [N s/m]
-    ground_stiffness: float = 2.0e4  # penalty stiffness of the ground contact [N/m]
-    ground_damping: float = 200.0  # damping of the ground contact [N s/m]
-    ground_friction: float = 0.5  # Coulomb friction coefficient payload/ground [-]
-    friction_slip_speed: float = 0.02  # regularisation speed of Coulomb friction [m/s]
+    mass: float = quantity(1.0, "kg", "payload mass m_P (paper)")
+    tether_length: float = quantity(1.0, "m", "unstretched payload tether length l_P (chosen)")
+    diameter: float = quantity(0.15, "m", "drag reference diameter of the payload (chosen)")
+    drag_coefficient: float = quantity(1.05, "1", "bluff body (cube face-on)")
+    tether_stiffness: float = quantity(2.0e4, "N/m", "axial stiffness EA / l_P of the payload tether")
+    tether_damping: float = quantity(20.0, "N.s/m", "axial damping of the payload tether")
+    ground_stiffness: float = quantity(2.0e4, "N/m", "penalty stiffness of the ground contact")
+    ground_damping: float = quantity(200.0, "N.s/m", "damping of the ground contact")
+    ground_friction: float = quantity(0.5, "1", "Coulomb friction coefficient payload/ground")
+    friction_slip_speed: float = quantity(0.02, "m/s", "regularisation speed of Coulomb friction")
 
     def __post_init__(self) -> None:
         problems = _problems_positive(
@@ -170,14 +181,14 @@ class PayloadParams:
 class TetherParams:
     """The n robot tethers from the balloon surface to the UGV centres."""
 
-    count: int = 3  # number of UGVs and tethers n [-] (paper)
-    length: float = 4.0  # unstretched tether length l_R [m] (chosen)
-    model: TetherModel = "elastic"  # 'rigid' (paper, bilateral constraint) or 'elastic' (unilateral)
-    stiffness: float = 5.0e3  # axial stiffness EA / l_R of each tether [N/m] (elastic model)
-    damping: float = 20.0  # axial damping of each tether [N s/m] (elastic model)
-    attach_elevation: float = math.radians(30.0)  # attachment latitude above the equator [rad] (paper)
-    azimuth_offset: float = 0.0  # body-frame azimuth of tether 1 [rad]; tether i at +2 pi (i-1)/n
-    baumgarte_rate: float = 20.0  # drift-stabilisation rate of the rigid constraint [1/s]
+    count: int = quantity(3, "1", "number of UGVs and tethers n (paper)")
+    length: float = quantity(4.0, "m", "unstretched tether length l_R (chosen)")
+    model: TetherModel = quantity("elastic", "", "'rigid' (paper, bilateral constraint) or 'elastic' (unilateral)")
+    stiffness: float = quantity(5.0e3, "N/m", "axial stiffness EA / l_R of each tether (elastic model)")
+    damping: float = quantity(20.0, "N.s/m", "axial damping of each tether (elastic model)")
+    attach_elevation: float = quantity(math.radians(30.0), "rad", "attachment latitude above the equator (paper)")
+    azimuth_offset: float = quantity(0.0, "rad", "body-frame azimuth of tether 1; tether i at +2 pi (i-1)/n")
+    baumgarte_rate: float = quantity(20.0, "1/s", "drift-stabilisation rate of the rigid constraint")
 
     def __post_init__(self) -> None:
         problems = []
@@ -199,11 +210,11 @@ class TetherParams:
 class UgvParams:
     """One mecanum-wheel UGV (configuration kinematic model)."""
 
-    a_max: float = 0.1  # limit of |ax| and |ay| each [m/s^2] (paper)
-    alpha_max: float = 0.5  # limit of |d omega/dt| [rad/s^2] (chosen)
-    wheel_radius: float = 0.05  # mecanum wheel radius r [m] (chosen)
-    lx: float = 0.15  # half wheelbase, centre to axle [m] (chosen)
-    ly: float = 0.15  # half track, centre to wheel plane [m] (chosen)
+    a_max: float = quantity(0.1, "m/s2", "limit of |ax| and |ay| each (paper)")
+    alpha_max: float = quantity(0.5, "rad/s2", "limit of |d omega/dt| (chosen)")
+    wheel_radius: float = quantity(0.05, "m", "mecanum wheel radius r (chosen)")
+    lx: float = quantity(0.15, "m", "half wheelbase, centre to axle (chosen)")
+    ly: float = quantity(0.15, "m", "half track, centre to wheel plane (chosen)")
 
     def __post_init__(self) -> None:
         _raise_if(_problems_positive(self, ("a_max", "alpha_max", "wheel_radius", "lx", "ly")))

@@ -44,6 +44,55 @@ STATE_NAMES: tuple[str, ...] = POSITION_NAMES + RATE_NAMES
 N_Q = len(POSITION_NAMES)
 WIND_NAMES: tuple[str, ...] = ("wind.vx", "wind.vy", "wind.vz")
 
+#: Unit and meaning of every plant signal; tether signals are listed once for tether "i".
+_SIGNAL_INFO: dict[str, tuple[str, str]] = {
+    "balloon.x": ("m", "balloon centre, inertial x"),
+    "balloon.y": ("m", "balloon centre, inertial y"),
+    "balloon.z": ("m", "balloon centre height above ground"),
+    "balloon.phi": ("rad", "balloon roll (z-y-x Euler angles)"),
+    "balloon.theta": ("rad", "balloon pitch (z-y-x Euler angles)"),
+    "balloon.psi": ("rad", "balloon yaw (z-y-x Euler angles)"),
+    "payload.x": ("m", "payload position, inertial x"),
+    "payload.y": ("m", "payload position, inertial y"),
+    "payload.z": ("m", "payload height above ground"),
+    "balloon.vx": ("m/s", "balloon velocity, inertial x"),
+    "balloon.vy": ("m/s", "balloon velocity, inertial y"),
+    "balloon.vz": ("m/s", "balloon velocity, inertial z"),
+    "balloon.dphi": ("rad/s", "balloon roll rate (Euler angle rate)"),
+    "balloon.dtheta": ("rad/s", "balloon pitch rate (Euler angle rate)"),
+    "balloon.dpsi": ("rad/s", "balloon yaw rate (Euler angle rate)"),
+    "payload.vx": ("m/s", "payload velocity, inertial x"),
+    "payload.vy": ("m/s", "payload velocity, inertial y"),
+    "payload.vz": ("m/s", "payload velocity, inertial z"),
+    "payload.phi": ("rad", "payload swing angle phi_P about x"),
+    "payload.theta": ("rad", "payload swing angle theta_P about y"),
+    "payload.dphi": ("rad/s", "payload swing rate dphi_P/dt"),
+    "payload.dtheta": ("rad/s", "payload swing rate dtheta_P/dt"),
+    "payload.tension": ("N", "payload tether tension (0 when slack)"),
+    "ground.normal_force": ("N", "ground reaction on the payload"),
+    "tether.tension": ("N", "robot tether tension (rigid model: negative means pushing)"),
+    "tether.stretch": ("m", "tether length minus unstretched length (< 0: slack)"),
+    "ugv.x": ("m", "UGV centre, inertial x"),
+    "ugv.y": ("m", "UGV centre, inertial y"),
+    "ugv.vx": ("m/s", "UGV velocity, inertial x"),
+    "ugv.vy": ("m/s", "UGV velocity, inertial y"),
+    "ugv.ax": ("m/s2", "UGV acceleration, inertial x (held over the step)"),
+    "ugv.ay": ("m/s2", "UGV acceleration, inertial y (held over the step)"),
+    "wind.vx": ("m/s", "wind velocity, inertial x"),
+    "wind.vy": ("m/s", "wind velocity, inertial y"),
+    "wind.vz": ("m/s", "wind velocity, inertial z"),
+}
+
+
+def signal_info(name: str) -> tuple[str, str]:
+    """(unit, description) of a plant input or output, e.g. 'tether2.tension' -> ('N', ...)."""
+    prefix, _, field_name = name.partition(".")
+    generic = prefix.rstrip("0123456789")
+    key = name if name in _SIGNAL_INFO else f"{generic}.{field_name}"
+    unit, text = _SIGNAL_INFO[key]
+    number = prefix[len(generic):]
+    return unit, (f"{generic} {number}: {text}" if number else text)
+
 
 def ugv_input_names(count: int) -> list[str]:
     """['ugv1.x', 'ugv1.y', ..., 'ugvN.ay']: the order of the plant's ``ugv`` input."""

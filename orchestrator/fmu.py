@@ -1,0 +1,248 @@
+"""The FMI layer of the master: FMUs loaded with fmpy, every call checked in one place.
+
+``Fmu`` is an unpacked .fmu file (model description + extracted folder);
+``FmuInstance`` is one co-simulation slave of it. Every FMI call goes through
+``FmuInstance._call``, which turns a failing status into ``FmuCallError`` (or
+``FmuStepDiscarded`` for a discarded doStep) carrying the instance name, the
+function, the status and the instance's own log messages.
+
+This module knows nothing of the balloon model: it works for any FMI 2.0
+co-simulation FMU.
+"""
+
+from __future__ import annotations
+
+import shutil
+from ctypes import byref
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    free,
+)
+from fmpy.logging import addLoggerProxy
+
+from .errors import FmuCallError, FmuStepDiscarded, ScenarioError
+
+STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+
+@dataclass(frozen=True)
+class LogMessage:
+    """One message an FMU sent to the FMI logger."""
+
+    instance: str
+    status: str
+    category: str
+    text: str
+
+
+class Fmu:
+    """An FMU file, unpacked once; instantiate it as many times as needed."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        if not self.path.exists():
+            raise ScenarioError(f"FMU file {self.path} does not exist")
+        try:
+            self.model_description = read_model_description(str(self.path))
+        except Exception as error:  # fmpy raises plain exceptions for unreadable files
+            raise ScenarioError(f"FMU file {self.path} cannot be read: {error}") from None
+        if self.model_description.coSimulation is None:
+            raise ScenarioError(f"FMU file {self.path} has no co-simulation interface")
+        self.unzip_dir = Path(extract(str(self.path)))
+        self.variables = {v.name: v for v in self.model_description.modelVariables}
+
+    def instantiate(self, name: str, on_message: Callable[[LogMessage], None] | None = None) -> "FmuInstance":
+        return FmuInstance(self, name, on_message)
+
+    def cleanup(self) -> None:
+        """Delete the extracted folder (call after every instance is freed)."""
+        shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+
+class FmuInstance:
+    """One instantiated co-simulation slave.
+
+    Call order: set_values (parameters, start values) -> setup_experiment ->
+    enter_initialization_mode -> set_values -> exit_initialization_mode ->
+    [get_*/set_*/do_step]* -> terminate -> free.
+    """
+
+    def __init__(self, fmu: Fmu, name: str, on_message: Callable[[LogMessage], None] | None = None):
+        self.fmu = fmu
+        self.name = name
+        self.messages: list[LogMessage] = []
+        self._on_message = on_message
+        self.variables = fmu.variables
+        md = fmu.model_description
+        self._slave = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=str(fmu.unzip_dir),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self._callbacks = self._make_callbacks()
+        try:
+            self._slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception:
+            raise FmuCallError(name, "fmi2Instantiate", "error", self.messages) from None
+        self._freed = False
+
+    # -- logging ---------------------------------------------------------------------------
+    def _make_callbacks(self) -> fmi2CallbackFunctions:
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(callbacks))
+        return callbacks
+
+    def _log(self, _env, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+        label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
+        entry = LogMessage(
+            instance=(instance or b"").decode("utf-8", "replace"),
+            status=label,
+            category=(category or b"").decode("utf-8", "replace"),
+            text=(message or b"").decode("utf-8", "replace"),
+        )
+        self.messages.append(entry)
+        if self._on_message is not None:
+            self._on_message(entry)
+
+    # -- the one place every call is checked -----------------------------------------------
+    def _call(self, function: str, method: Callable, *args: Any) -> Any:
+        try:
+            return method(*args)
+        except FMICallException as error:
+            status = str(error).rsplit("(", 1)[-1].rstrip(").")
+            kind = FmuStepDiscarded if function == "fmi2DoStep" and status == "discard" else FmuCallError
+            raise kind(self.name, function, status, self.messages) from None
+
+    # -- variables -------------------------------------------------------------------------
+    def value_reference(self, name: str) -> int:
+        try:
+            return self.variables[name].valueReference
+        except KeyError:
+            raise ScenarioError(f"{self.name}: FMU has no variable {name!r}") from None
+
+    def set_values(self, values: Mapping[str, Any]) -> None:
+        """Set variables by name; each value is converted to the variable's FMI type."""
+        by_type: dict[str, tuple[list[int], list[Any]]] = {}
+        for name, value in values.items():
+            variable = self.variables.get(name)
+            if variable is None:
+                raise ScenarioError(f"{self.name}: FMU has no variable {name!r}")
+            refs, vals = by_type.setdefault(variable.type, ([], []))
+            refs.append(variable.valueReference)
+            vals.append(_convert(variable.type, value, f"{self.name}.{name}"))
+        for kind, (refs, vals) in by_type.items():
+            if kind == "String":
+                self._call("fmi2SetString", self._slave.setString, refs, [v.encode("utf-8") for v in vals])
+            else:
+                setter = {"Real": self._slave.setReal, "Integer": self._slave.setInteger, "Boolean": self._slave.setBoolean}
+                self._call(f"fmi2Set{kind}", setter[kind], refs, vals)
+
+    def get_values(self, names: Iterable[str]) -> dict[str, Any]:
+        names = list(names)
+        result: dict[str, Any] = {}
+        by_type: dict[str, list[str]] = {}
+        for name in names:
+            variable = self.variables.get(name)
+            if variable is None:
+                raise ScenarioError(f"{self.name}: FMU has no variable {name!r}")
+            by_type.setdefault(variable.type, []).append(name)
+        getters = {
+            "Real": self._slave.getReal,
+            "Integer": self._slave.getInteger,
+            "Boolean": self._slave.getBoolean,
+            "String": self._slave.getString,
+        }
+        for kind, group in by_type.items():
+            refs = [self.variables[n].valueReference for n in group]
+            values = self._call(f"fmi2Get{kind}", getters[kind], refs)
+            if kind == "String":
+                values = [v.decode("utf-8") for v in values]
+            result.update(zip(group, values))
+        return {n: result[n] for n in names}
+
+    def get_real(self, refs: list[int]) -> list[float]:
+        return self._call("fmi2GetReal", self._slave.getReal, refs)
+
+    def set_real(self, refs: list[int], values: list[float]) -> None:
+        self._call("fmi2SetReal", self._slave.setReal, refs, values)
+
+    def get_integer(self, refs: list[int]) -> list[int]:
+        return self._call("fmi2GetInteger", self._slave.getInteger, refs)
+
+    def set_integer(self, refs: list[int], values: list[int]) -> None:
+        self._call("fmi2SetInteger", self._slave.setInteger, refs, values)
+
+    # -- life cycle ------------------------------------------------------------------------
+    def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        self._call("fmi2SetupExperiment", self._slave.setupExperiment, None, start_time, stop_time)
+
+    def enter_initialization_mode(self) -> None:
+        self._call("fmi2EnterInitializationMode", self._slave.enterInitializationMode)
+
+    def exit_initialization_mode(self) -> None:
+        """Leave initialisation; an error-level log message during it counts as a failure
+        (some FMUs, e.g. pythonfmu ones, can only log the error and return fmi2OK)."""
+        logged_before = len(self.messages)
+        self._call("fmi2ExitInitializationMode", self._slave.exitInitializationMode)
+        if any(m.status in ("error", "fatal") for m in self.messages[logged_before:]):
+            raise FmuCallError(self.name, "fmi2ExitInitializationMode", "ok with an error logged", self.messages)
+
+    def do_step(self, time: float, step: float) -> None:
+        self._call("fmi2DoStep", self._slave.doStep, time, step)
+
+    def get_state(self) -> Any:
+        return self._call("fmi2GetFMUstate", self._slave.getFMUstate)
+
+    def set_state(self, state: Any) -> None:
+        self._call("fmi2SetFMUstate", self._slave.setFMUstate, state)
+
+    def free_state(self, state: Any) -> None:
+        self._call("fmi2FreeFMUstate", self._slave.freeFMUstate, state)
+
+    def serialize_state(self, state: Any) -> bytes:
+        return bytes(self._call("fmi2SerializeFMUstate", self._slave.serializeFMUstate, state))
+
+    def deserialize_state(self, data: bytes) -> Any:
+        return self._call("fmi2DeSerializeFMUstate", self._slave.deSerializeFMUstate, bytearray(data))
+
+    def terminate(self) -> None:
+        self._call("fmi2Terminate", self._slave.terminate)
+
+    def free(self) -> None:
+        if not self._freed:
+            self._freed = True
+            self._slave.freeInstance()
+
+
+def _convert(kind: str, value: Any, label: str) -> Any:
+    try:
+        if kind == "Real":
+            return float(value)
+        if kind == "Integer":
+            if isinstance(value, float) and not value.is_integer():
+                raise ValueError
+            return int(value)
+        if kind == "Boolean":
+            if isinstance(value, str):
+                if value.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError
+                return value.lower() in ("true", "1")
+            return bool(value)
+        return str(value)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{label} = {value!r}: not a valid {kind} value") from None

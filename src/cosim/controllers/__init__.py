@@ -1,0 +1,1 @@
+"""Controllers that compute the UGV accelerations (the baseline law; the MPCs)."""

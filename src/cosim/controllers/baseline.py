@@ -1,0 +1,52 @@
+"""Baseline payload controller: a proportional-derivative law, not an MPC.
+
+It moves the UGV formation so that the payload follows its reference:
+
+    horizontal (all UGVs alike):  a_f = k_p (r_ref - r_P)_xy - k_d v_P,xy
+    vertical (formation size):    a_r,i = -(k_z (z_ref - z_P) - k_dz v_P,z) e_r,i
+    formation damping:            -k_v (v_i - mean_j v_j)
+
+a_i = a_f + a_r,i - k_v (v_i - v_mean), clipped to |a| <= a_max per axis;
+e_r,i is the unit vector from the formation centroid to UGV i (moving the
+UGVs inwards raises the payload). Yaw acceleration is zero.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..parameters import _problems_positive, _raise_if, quantity
+
+
+@dataclass(frozen=True)
+class BaselineGains:
+    kp: float = quantity(0.05, "1/s2", "horizontal position gain")
+    kd: float = quantity(0.3, "1/s", "horizontal payload velocity gain")
+    kz: float = quantity(0.1, "1/s2", "height gain (radial formation acceleration per m)")
+    kdz: float = quantity(0.3, "1/s", "vertical payload velocity gain")
+    kv: float = quantity(0.5, "1/s", "damping of the UGVs' velocities relative to the formation")
+    a_max: float = quantity(0.1, "m/s2", "acceleration limit per axis")
+
+    def __post_init__(self) -> None:
+        _raise_if(_problems_positive(self, ("kp", "kd", "kz", "kdz", "kv", "a_max"), allow_zero=True))
+
+
+def baseline_command(
+    gains: BaselineGains,
+    reference: np.ndarray,
+    payload_position: np.ndarray,
+    payload_velocity: np.ndarray,
+    ugv_positions: np.ndarray,
+    ugv_velocities: np.ndarray,
+) -> np.ndarray:
+    """UGV accelerations (n x 3) [m/s2, m/s2, rad/s2] from the law in the module docstring."""
+    error = np.asarray(reference, dtype=float) - payload_position
+    a_formation = gains.kp * error[:2] - gains.kd * payload_velocity[:2]
+    offsets = ugv_positions - ugv_positions.mean(axis=0)
+    radial = offsets / np.maximum(np.linalg.norm(offsets, axis=1, keepdims=True), 1e-9)
+    a_radial = -(gains.kz * error[2] - gains.kdz * payload_velocity[2]) * radial
+    a_relative = -gains.kv * (ugv_velocities - ugv_velocities.mean(axis=0))
+    a = np.clip(a_formation + a_radial + a_relative, -gains.a_max, gains.a_max)
+    return np.column_stack([a, np.zeros(len(a))])

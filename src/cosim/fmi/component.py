@@ -1,0 +1,147 @@
+"""Base class of the FMI-independent FMU cores.
+
+Call order (as an FMI master drives it):
+
+    set(parameter/input)* -> initialize() -> [get(output)* set(input)* step(t, dt)]* ...
+    state() / restore(state) at any point after initialize()
+
+Outputs are recomputed lazily: after a step or an input change they are
+marked stale and ``compute_outputs`` runs on the next ``get``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any
+
+from ..errors import CosimError, ParameterError
+from .variables import Variable
+
+
+class StepError(CosimError):
+    """A step could not be computed (bad input, divergence); the state is left at the step start."""
+
+
+class Component:
+    """Named values of one FMU plus the hooks a concrete component implements."""
+
+    def __init__(self, variables: list[Variable]):
+        self.variables: tuple[Variable, ...] = tuple(variables)
+        self.by_name: dict[str, Variable] = {v.name: v for v in self.variables}
+        if len(self.by_name) != len(self.variables):
+            raise ValueError("duplicate variable names")
+        self.values: dict[str, Any] = {v.name: v.start for v in self.variables if v.start is not None}
+        self.time = 0.0
+        self.initialized = False
+        self.failure: str | None = None  # why the component cannot run (set by the slave glue)
+        self._outputs_stale = True
+
+    # -- values ----------------------------------------------------------------------------
+    def set(self, name: str, value: Any) -> None:
+        variable = self.by_name[name]
+        if variable.causality == "output":
+            return  # FMI forbids setting outputs; pythonfmu registers no setter for them anyway
+        self.values[name] = value
+        if variable.causality == "input":
+            self._outputs_stale = True
+            self.on_input_set(name)
+
+    def get(self, name: str) -> Any:
+        if self.by_name[name].causality == "output" and self._outputs_stale and self.initialized:
+            self.values.update(self.compute_outputs())
+            self._outputs_stale = False
+        return self.values.get(name, 0.0)
+
+    def get_safely(self, name: str) -> Any:
+        """``get`` that never raises: if the outputs cannot be computed, the last values are returned."""
+        try:
+            return self.get(name)
+        except Exception as error:  # noqa: BLE001 - a getter must not crash the FMI host
+            self.failure = self.failure or f"outputs could not be computed: {type(error).__name__}: {error}"
+            self._outputs_stale = False
+            return self.values.get(name, float("nan"))
+
+    def inputs(self, names: list[str]) -> list[float]:
+        """Current values of ``names``, each checked to be finite (StepError naming the first bad one)."""
+        result = []
+        for name in names:
+            value = float(self.values[name])
+            if not math.isfinite(value):
+                raise StepError(f"input {name} = {value!r} at t = {self.time:.6g} s: must be a finite number")
+            result.append(value)
+        return result
+
+    def parameter(self, name: str) -> Any:
+        return self.values[name]
+
+    # -- life cycle ------------------------------------------------------------------------
+    def initialize(self) -> None:
+        """Validate parameters and set up the model (raises ParameterError listing every problem)."""
+        self.setup()
+        self.initialized = True
+        self._outputs_stale = True
+
+    def step(self, t: float, dt: float) -> None:
+        """Advance from t to t + dt; on StepError nothing changes."""
+        if not (math.isfinite(dt) and dt > 0):
+            raise StepError(f"communication step size = {dt!r} s at t = {t:.6g} s: must be a finite number > 0")
+        self.time = t
+        self.advance(t, dt)
+        self.time = t + dt
+        self._outputs_stale = True
+
+    def state(self) -> dict[str, Any]:
+        """The whole state (values, time, internal state) as JSON-compatible data."""
+        return {
+            "values": copy.deepcopy(self.values),
+            "time": self.time,
+            "initialized": self.initialized,
+            "internal": self.internal_state(),
+        }
+
+    def restore(self, state: dict[str, Any]) -> None:
+        self.values = copy.deepcopy(state["values"])
+        self.time = state["time"]
+        if state["initialized"] and not self.initialized:
+            self.initialize()
+        self.restore_internal(state["internal"])
+        self._outputs_stale = True
+
+    # -- hooks -----------------------------------------------------------------------------
+    def setup(self) -> None:
+        raise NotImplementedError
+
+    def advance(self, t: float, dt: float) -> None:
+        raise NotImplementedError
+
+    def compute_outputs(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def internal_state(self) -> Any:
+        raise NotImplementedError
+
+    def restore_internal(self, internal: Any) -> None:
+        raise NotImplementedError
+
+    def on_input_set(self, name: str) -> None:
+        """Called after an input was set (default: nothing)."""
+
+
+def build_parameters(builders: list[tuple[str, str, Any]]) -> list[Any]:
+    """Construct several parameter dataclasses, reporting every problem of all of them at once.
+
+    ``builders`` holds (class-name prefix in messages, FMU variable prefix, zero-argument constructor).
+    Messages name the FMU variable, e.g. 'BalloonParams.mass' becomes 'balloon.mass'.
+    """
+    problems, built = [], []
+    for class_prefix, fmu_prefix, make in builders:
+        try:
+            built.append(make())
+        except ParameterError as error:
+            renamed = f"{fmu_prefix}." if fmu_prefix else ""
+            problems += [p.replace(f"{class_prefix}.", renamed) for p in error.problems]
+            built.append(None)
+    if problems:
+        raise ParameterError(problems)
+    return built

@@ -1,0 +1,195 @@
+"""BalloonPlant: balloon + payload + three robot tethers, as an FMU core.
+
+Inputs   ugv{i}.x, .y [m], .vx, .vy [m/s], .ax, .ay [m/s2] (i = 1..3), wind.vx/vy/vz [m/s]
+Outputs  every plant signal (cosim.plant.PlantModel.output_names): balloon and payload
+         pose and rates, payload swing angles and rates, tensions, stretches
+Params   env.*, balloon.*, payload.*, tether.* (cosim.parameters), solver.max_substep [s]
+
+Within a step the UGVs are extrapolated at the acceleration they report at
+its start. The plant starts at the static equilibrium for the UGV positions
+it has when initialised; if the first step sees other positions (a master
+that sets inputs only after initialisation), it restarts from the
+equilibrium of those.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from ..equilibrium import EquilibriumSolver
+from ..errors import EquilibriumError, ParameterError
+from ..integrators import DEFAULT_MAX_SUBSTEP, Stepper, extrapolate_ugv
+from ..parameters import EARTH_LAB, BalloonParams, PayloadParams, PlantParams, TetherParams
+from ..plant import STATE_NAMES, UGV_FIELDS, WIND_NAMES, PlantModel, signal_info, ugv_input_names
+from ..simulate import ring_positions
+from .component import Component, StepError, build_parameters
+from .variables import Variable, parameter_variables
+
+N_UGV = 3
+#: Default UGV ring radius [m] of the input start values: the payload hangs ~0.43 m above ground.
+DEFAULT_RING_RADIUS = 3.5
+#: A state beyond these bounds is taken as a diverged integration [m], [m/s].
+POSITION_BOUND, SPEED_BOUND = 1e3, 1e2
+ENV_FIELDS = ("rho_air", "rho_gas", "g")
+
+
+def _output_names() -> list[str]:
+    names = list(STATE_NAMES) + ["payload.phi", "payload.theta", "payload.dphi", "payload.dtheta"]
+    names += ["payload.tension", "ground.normal_force"]
+    for i in range(1, N_UGV + 1):
+        names += [f"tether{i}.tension", f"tether{i}.stretch"]
+    return names
+
+
+def plant_variables() -> list[Variable]:
+    """Every variable of BalloonPlant.fmu (the names are a contract)."""
+    variables = parameter_variables("env", EARTH_LAB, ENV_FIELDS)
+    variables += parameter_variables("balloon", BalloonParams())
+    variables += parameter_variables("payload", PayloadParams())
+    variables += [v for v in parameter_variables("tether", TetherParams()) if v.name != "tether.count"]
+    variables.append(
+        Variable("solver.max_substep", "parameter", "longest internal RK4 sub-step", "s", DEFAULT_MAX_SUBSTEP)
+    )
+    ring = ring_positions(DEFAULT_RING_RADIUS, N_UGV)
+    ugv_inputs = ugv_input_names(N_UGV)
+    for name in ugv_inputs:
+        i, field_name = int(name[3]) - 1, name.split(".")[1]
+        start = {"x": ring[i, 0], "y": ring[i, 1]}.get(field_name, 0.0)
+        variables.append(Variable(name, "input", signal_info(name)[1], signal_info(name)[0], float(start)))
+    for name in WIND_NAMES:
+        variables.append(Variable(name, "input", signal_info(name)[1], signal_info(name)[0], 0.0))
+    for name in _output_names():
+        unit, text = signal_info(name)
+        depends = tuple(ugv_inputs) if name.startswith("tether") else ()
+        variables.append(Variable(name, "output", text, unit, depends_on=depends))
+    return variables
+
+
+class PlantComponent(Component):
+    """The plant behind BalloonPlant.fmu."""
+
+    def __init__(self) -> None:
+        super().__init__(plant_variables())
+        self._ugv_names = ugv_input_names(N_UGV)
+        self.model: PlantModel | None = None
+        self._x: np.ndarray | None = None
+        self._equilibrium_xy: np.ndarray | None = None
+        self._output_ugv: np.ndarray | None = None  # UGV inputs extrapolated to the step end
+        self._steps_taken = 0
+
+    def plant_params(self) -> tuple[PlantParams, float]:
+        """PlantParams and the longest sub-step [s] from the parameter values.
+
+        Raises ParameterError naming every bad FMU variable at once.
+        """
+        v = self.values
+
+        def group(prefix: str) -> dict[str, Any]:
+            return {
+                var.name.split(".", 1)[1]: v[var.name]
+                for var in self.variables
+                if var.causality == "parameter" and var.name.startswith(prefix + ".")
+            }
+
+        env, balloon, payload, tethers, max_substep = build_parameters(
+            [
+                ("Environment", "env", lambda: replace(EARTH_LAB, name="fmu", **group("env"))),
+                ("BalloonParams", "balloon", lambda: BalloonParams(**group("balloon"))),
+                ("PayloadParams", "payload", lambda: PayloadParams(**group("payload"))),
+                ("TetherParams", "tether", lambda: TetherParams(**group("tether"))),
+                ("solver", "solver", lambda: _positive("solver.max_substep", v)),
+            ]
+        )
+        (params,) = build_parameters([("BalloonParams", "balloon", lambda: PlantParams(env, balloon, payload, tethers))])
+        return params, max_substep
+
+    def setup(self) -> None:
+        params, max_substep = self.plant_params()
+        self.model = PlantModel(params)
+        self._stepper = Stepper(self.model.rhs, max_substep)
+        self._solver = EquilibriumSolver(self.model)
+        self._x = None
+        try:
+            self._start_at_equilibrium()
+        except (StepError, EquilibriumError):
+            self._x = None  # inputs not usable yet: the first step starts from equilibrium
+
+    def _ugv_vector(self) -> np.ndarray:
+        return np.array(self.inputs(self._ugv_names))
+
+    def _wind(self) -> np.ndarray:
+        return np.array(self.inputs(list(WIND_NAMES)))
+
+    def _start_at_equilibrium(self) -> None:
+        xy = self._ugv_vector().reshape(-1, len(UGV_FIELDS))[:, 0:2]
+        self._x = self._solver.solve(xy, self._wind()).x
+        self._equilibrium_xy = xy
+
+    def on_input_set(self, name: str) -> None:
+        self._output_ugv = None
+
+    def advance(self, t: float, dt: float) -> None:
+        ugv, wind = self._ugv_vector(), self._wind()
+        if self._x is None or (self._steps_taken == 0 and not np.allclose(
+            ugv.reshape(-1, 6)[:, 0:2], self._equilibrium_xy, atol=1e-12
+        )):
+            try:
+                self._start_at_equilibrium()
+            except EquilibriumError as error:
+                raise StepError(f"no static equilibrium for the UGV inputs at t = {t:.6g} s: {error}") from None
+        x_next = self._stepper.advance(self._x, ugv, wind, dt)
+        self._check_diverged(x_next, t, dt)
+        self._x = x_next
+        self._output_ugv = np.asarray(extrapolate_ugv(ugv, dt)).ravel()
+        self._steps_taken += 1
+
+    def _check_diverged(self, x: np.ndarray, t: float, dt: float) -> None:
+        bounds = np.r_[np.full(9, POSITION_BOUND), np.full(9, SPEED_BOUND)]
+        bad = ~np.isfinite(x) | (np.abs(x) > bounds)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise StepError(
+                f"integration diverged from t = {t:.6g} s to {t + dt:.6g} s: {STATE_NAMES[k]} = {x[k]!r} "
+                f"(finite and |value| <= {bounds[k]:g} required); reduce solver.max_substep or check the inputs"
+            )
+
+    def compute_outputs(self) -> dict[str, float]:
+        if self._x is None:
+            return {}
+        ugv = self._output_ugv if self._output_ugv is not None else np.nan_to_num(self._raw_ugv())
+        values = np.asarray(self.model.outputs(self._x, ugv, np.nan_to_num(self._raw_wind()))).ravel()
+        return dict(zip(self.model.output_names, values.tolist()))
+
+    def _raw_ugv(self) -> np.ndarray:
+        return np.array([float(self.values[n]) for n in self._ugv_names])
+
+    def _raw_wind(self) -> np.ndarray:
+        return np.array([float(self.values[n]) for n in WIND_NAMES])
+
+    def internal_state(self) -> Any:
+        return {
+            "x": None if self._x is None else self._x.tolist(),
+            "equilibrium_xy": None if self._equilibrium_xy is None else self._equilibrium_xy.tolist(),
+            "output_ugv": None if self._output_ugv is None else self._output_ugv.tolist(),
+            "steps_taken": self._steps_taken,
+        }
+
+    def restore_internal(self, internal: Any) -> None:
+        def array(key: str) -> np.ndarray | None:
+            return None if internal[key] is None else np.array(internal[key])
+
+        self._x = array("x")
+        self._equilibrium_xy = array("equilibrium_xy")
+        self._output_ugv = array("output_ugv")
+        self._steps_taken = internal["steps_taken"]
+
+
+def _positive(name: str, values: dict) -> float:
+    value = values[name]
+    if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+        raise ParameterError([f"{name} = {value!r}: must be a finite number > 0"])
+    return float(value)
+

@@ -1,0 +1,129 @@
+"""Glue between a Component and a pythonfmu Fmi2Slave.
+
+pythonfmu writes no units and no InitialUnknowns (its issue #131) and turns
+every Python exception into fmi2Fatal. This module:
+
+- registers the component's variables with getters/setters (``bind``);
+- completes the modelDescription.xml that pythonfmu generates: UnitDefinitions
+  with SI base units, a unit on every Real, ModelStructure/Outputs with the
+  declared dependencies, and InitialUnknowns (``complete_model_description``);
+- never lets a Python exception reach pythonfmu: pythonfmu 0.7.0 turns any
+  exception into fmi2Fatal, after which fmi2FreeInstance crashes the host
+  process (segmentation fault, seen here under fmpy). Instead, a user-caused
+  problem is logged through the FMI logger with status error: invalid
+  parameters at fmi2ExitInitializationMode (which then still returns fmi2OK,
+  the only other status pythonfmu can return), after which every fmi2DoStep
+  returns fmi2Discard; a bad input or a diverging step makes that fmi2DoStep
+  return fmi2Discard and leaves the state at the step start. A master should
+  treat an error-level log message during initialisation as a failed
+  initialisation (the orchestrator does).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
+from pythonfmu.variables import Boolean, Integer, Real, String
+
+from ..errors import CosimError
+from .component import Component, StepError
+from .variables import UNIT_BASES, Variable
+
+_TYPES = {"Real": Real, "Integer": Integer, "String": String, "Boolean": Boolean}
+
+
+def bind(slave: Any, component: Component) -> Component:
+    """Register every variable of ``component`` on the pythonfmu ``slave``; returns the component."""
+    for variable in component.variables:
+        kind = _TYPES[variable.type]
+        scalar = kind(
+            variable.name,
+            causality=getattr(Fmi2Causality, variable.causality),
+            variability=getattr(Fmi2Variability, variable.variability),
+            description=variable.description,
+            getter=_getter(component, variable.name),
+            setter=None if variable.causality == "output" else _setter(component, variable.name),
+        )
+        slave.register_variable(scalar, nested=False)
+    return component
+
+
+def _getter(component: Component, name: str):
+    return lambda: component.get_safely(name)
+
+
+def _setter(component: Component, name: str):
+    return lambda value: component.set(name, value)
+
+
+def initialize(slave: Any, component: Component) -> None:
+    """fmi2ExitInitializationMode: validate and set up; a problem is logged and remembered."""
+    try:
+        component.initialize()
+    except CosimError as error:
+        _fail(slave, component, f"invalid parameters: {error}")
+    except Exception as error:  # a bug must not crash the host either
+        _fail(slave, component, f"internal error during initialisation: {type(error).__name__}: {error}")
+
+
+def step(slave: Any, component: Component, t: float, dt: float) -> bool:
+    """fmi2DoStep: True on success; False (fmi2Discard) with an error log otherwise."""
+    if component.failure is not None:
+        slave.log(f"{slave.instance_name}: cannot step: {component.failure}", Fmi2Status.error)
+        return False
+    try:
+        component.step(t, dt)
+    except StepError as error:
+        slave.log(f"{slave.instance_name}: {error}", Fmi2Status.error)
+        return False
+    except Exception as error:
+        _fail(slave, component, f"internal error at t = {t:.6g} s: {type(error).__name__}: {error}")
+        return False
+    return True
+
+
+def _fail(slave: Any, component: Component, reason: str) -> None:
+    component.failure = reason
+    slave.log(f"{slave.instance_name}: {reason}", Fmi2Status.error)
+
+
+def complete_model_description(root: Element, component: Component) -> Element:
+    """Add units, UnitDefinitions, output dependencies and InitialUnknowns to pythonfmu's XML."""
+    variables = {v.name: v for v in component.variables}
+    model_variables = root.find("ModelVariables")
+    index = {sv.get("name"): k + 1 for k, sv in enumerate(model_variables)}
+    used_units = set()
+    for scalar in model_variables:
+        variable = variables[scalar.get("name")]
+        if variable.type == "Real" and variable.unit is not None:
+            scalar.find("Real").set("unit", variable.unit)
+            used_units.add(variable.unit)
+    _insert_unit_definitions(root, sorted(used_units))
+    _rewrite_model_structure(root, component.variables, index)
+    return root
+
+
+def _insert_unit_definitions(root: Element, units: list[str]) -> None:
+    definitions = Element("UnitDefinitions")
+    for name in units:
+        unit = SubElement(definitions, "Unit", {"name": name})
+        SubElement(unit, "BaseUnit", {k: str(v) for k, v in UNIT_BASES[name].items()})
+    position = list(root).index(root.find("CoSimulation")) + 1
+    root.insert(position, definitions)
+
+
+def _rewrite_model_structure(root: Element, variables: tuple[Variable, ...], index: dict[str, int]) -> None:
+    structure = root.find("ModelStructure")
+    for child in list(structure):
+        structure.remove(child)
+    outputs = [v for v in variables if v.causality == "output"]
+    if not outputs:
+        return
+    outputs_node = SubElement(structure, "Outputs")
+    initial_node = SubElement(structure, "InitialUnknowns")
+    for v in outputs:
+        dependencies = " ".join(str(index[name]) for name in v.depends_on)
+        SubElement(outputs_node, "Unknown", {"index": str(index[v.name]), "dependencies": dependencies})
+        SubElement(initial_node, "Unknown", {"index": str(index[v.name])})

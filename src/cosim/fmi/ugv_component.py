@@ -1,0 +1,112 @@
+"""Ugv: one mecanum UGV's configuration kinematic model, as an FMU core.
+
+Inputs   ax, ay [m/s2], alpha [rad/s2]: commanded inertial accelerations
+Outputs  x, y [m], theta [rad], vx, vy [m/s], omega [rad/s]; wheel_fl/fr/rl/rr [rad/s]
+         (wheel speed references from T_kin); applied_ax/ay/alpha: the commands
+         after saturation (direct feedthrough of the inputs)
+Params   x0, y0 [m], theta0 [rad] (start pose, at rest), a_max, alpha_max, wheel_radius, lx, ly
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..parameters import UgvParams
+from ..ugv import UGV_INPUT_NAMES, UGV_STATE_NAMES, WHEEL_NAMES, UgvModel
+from .component import Component, build_parameters
+from .variables import Variable, parameter_variables
+
+_STATE_INFO = {
+    "x": ("m", "position, inertial x"),
+    "y": ("m", "position, inertial y"),
+    "theta": ("rad", "heading about z"),
+    "vx": ("m/s", "velocity, inertial x"),
+    "vy": ("m/s", "velocity, inertial y"),
+    "omega": ("rad/s", "yaw rate"),
+}
+_INPUT_INFO = {
+    "ax": ("m/s2", "commanded acceleration, inertial x"),
+    "ay": ("m/s2", "commanded acceleration, inertial y"),
+    "alpha": ("rad/s2", "commanded yaw acceleration"),
+}
+
+
+def ugv_variables() -> list[Variable]:
+    """Every variable of Ugv.fmu (the names are a contract)."""
+    variables = [
+        Variable("x0", "parameter", "start position, inertial x", "m", 0.0),
+        Variable("y0", "parameter", "start position, inertial y", "m", 0.0),
+        Variable("theta0", "parameter", "start heading", "rad", 0.0),
+    ]
+    variables += parameter_variables("", UgvParams())
+    for name in UGV_INPUT_NAMES:
+        variables.append(Variable(name, "input", *reversed_info(_INPUT_INFO[name]), 0.0))
+    for name in UGV_STATE_NAMES:
+        variables.append(Variable(name, "output", *reversed_info(_STATE_INFO[name])))
+    for name in WHEEL_NAMES:
+        variables.append(Variable(name, "output", f"wheel speed reference {name[-2:].upper()}", "rad/s"))
+    for name in UGV_INPUT_NAMES:
+        unit, text = _INPUT_INFO[name]
+        variables.append(Variable(f"applied_{name}", "output", f"{text}, after saturation", unit, depends_on=(name,)))
+    return variables
+
+
+def reversed_info(info: tuple[str, str]) -> tuple[str, str]:
+    """(unit, text) -> (text, unit), the order of Variable's fields."""
+    return info[1], info[0]
+
+
+class UgvComponent(Component):
+    """The UGV behind Ugv.fmu."""
+
+    def __init__(self) -> None:
+        super().__init__(ugv_variables())
+        self.model: UgvModel | None = None
+        self._x = np.zeros(6)
+
+    def setup(self) -> None:
+        names = ("a_max", "alpha_max", "wheel_radius", "lx", "ly")
+        params, start = build_parameters(
+            [
+                ("UgvParams", "", lambda: UgvParams(**{n: self.values[n] for n in names})),
+                ("pose", "", lambda: _finite_pose(self.values)),
+            ]
+        )
+        self.model = UgvModel(params)
+        self._x = np.array([*start, 0.0, 0.0, 0.0])
+
+    def _command(self) -> np.ndarray:
+        return np.array(self.inputs(list(UGV_INPUT_NAMES)))
+
+    def advance(self, t: float, dt: float) -> None:
+        self._x = np.asarray(self.model.step(self._x, self._command(), dt)).ravel()
+
+    def compute_outputs(self) -> dict[str, float]:
+        outputs = dict(zip(UGV_STATE_NAMES, self._x.tolist()))
+        outputs.update(zip(WHEEL_NAMES, np.asarray(self.model.wheel_speeds(self._x)).ravel().tolist()))
+        raw = np.nan_to_num([float(self.values[n]) for n in UGV_INPUT_NAMES])
+        applied = np.asarray(self.model.saturate(raw)).ravel()
+        outputs.update({f"applied_{n}": float(a) for n, a in zip(UGV_INPUT_NAMES, applied)})
+        return outputs
+
+    def internal_state(self) -> Any:
+        return self._x.tolist()
+
+    def restore_internal(self, internal: Any) -> None:
+        self._x = np.array(internal)
+
+
+def _finite_pose(values: dict) -> tuple[float, float, float]:
+    pose = []
+    problems = []
+    for name in ("x0", "y0", "theta0"):
+        value = values[name]
+        if not (isinstance(value, (int, float)) and np.isfinite(value)):
+            problems.append(f"{name} = {value!r}: must be a finite number")
+        pose.append(value)
+    if problems:
+        raise ParameterError(problems)
+    return tuple(pose)

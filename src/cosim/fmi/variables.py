@@ -1,0 +1,77 @@
+"""Declarations of FMU variables and the units they use."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Literal
+
+Causality = Literal["parameter", "input", "output"]
+VariableType = Literal["Real", "Integer", "String", "Boolean"]
+
+#: SI base-unit exponents of every unit the FMUs use (FMI 2.0 UnitDefinitions/BaseUnit).
+UNIT_BASES: dict[str, dict[str, int]] = {
+    "1": {},
+    "s": {"s": 1},
+    "1/s": {"s": -1},
+    "1/s2": {"s": -2},
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "kg": {"kg": 1},
+    "kg/m3": {"kg": 1, "m": -3},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "K": {"K": 1},
+    "Pa": {"kg": 1, "m": -1, "s": -2},
+}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMU variable.
+
+    ``depends_on`` (outputs only) lists the inputs the output depends on
+    directly within a communication point (FMI ModelStructure dependencies).
+    """
+
+    name: str
+    causality: Causality
+    description: str
+    unit: str | None = None
+    start: float | int | str | bool | None = None
+    type: VariableType = "Real"
+    depends_on: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.unit is not None and self.unit not in UNIT_BASES:
+            raise ValueError(f"variable {self.name}: unit {self.unit!r} is not in UNIT_BASES")
+
+    @property
+    def variability(self) -> str:
+        if self.causality == "parameter":
+            return "fixed"
+        return "continuous" if self.type == "Real" else "discrete"
+
+
+def parameter_variables(prefix: str, defaults: object, names: tuple[str, ...] | None = None) -> list[Variable]:
+    """FMU parameters '<prefix>.<field>' ('<field>' if prefix is '') for the fields of a parameter dataclass.
+
+    Start values come from ``defaults``; units and descriptions from the field
+    metadata (parameters.quantity). ``names`` restricts the fields (default: all
+    fields that carry a unit).
+    """
+    result = []
+    for f in fields(defaults):
+        if "unit" not in f.metadata or (names is not None and f.name not in names):
+            continue
+        start = getattr(defaults, f.name)
+        kind: VariableType = "String" if isinstance(start, str) else ("Integer" if isinstance(start, int) else "Real")
+        unit = (f.metadata["unit"] or None) if kind == "Real" else None
+        name = f"{prefix}.{f.name}" if prefix else f.name
+        result.append(Variable(name, "parameter", f.metadata["doc"], unit, start, kind))
+    return result

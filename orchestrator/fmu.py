@@ -147,7 +147,7 @@ class FmuInstance:
             vals.append(_convert(variable.type, value, f"{self.name}.{name}"))
         for kind, (refs, vals) in by_type.items():
             if kind == "String":
-                self._call("fmi2SetString", self._slave.setString, refs, [v.encode("utf-8") for v in vals])
+                self._call("fmi2SetString", self._slave.setString, refs, vals)
             else:
                 setter = {"Real": self._slave.setReal, "Integer": self._slave.setInteger, "Boolean": self._slave.setBoolean}
                 self._call(f"fmi2Set{kind}", setter[kind], refs, vals)
@@ -171,7 +171,7 @@ class FmuInstance:
             refs = [self.variables[n].valueReference for n in group]
             values = self._call(f"fmi2Get{kind}", getters[kind], refs)
             if kind == "String":
-                values = [v.decode("utf-8") for v in values]
+                values = [v.decode("utf-8") if isinstance(v, bytes) else v for v in values]
             result.update(zip(group, values))
         return {n: result[n] for n in names}
 
@@ -218,7 +218,7 @@ class FmuInstance:
         return bytes(self._call("fmi2SerializeFMUstate", self._slave.serializeFMUstate, state))
 
     def deserialize_state(self, data: bytes) -> Any:
-        return self._call("fmi2DeSerializeFMUstate", self._slave.deSerializeFMUstate, bytearray(data))
+        return self._call("fmi2DeSerializeFMUstate", self._slave.deSerializeFMUstate, bytes(data))
 
     def terminate(self) -> None:
         self._call("fmi2Terminate", self._slave.terminate)

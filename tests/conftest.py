@@ -46,3 +46,24 @@ def elastic_solver(elastic_model) -> EquilibriumSolver:
 @pytest.fixture(scope="session")
 def rigid_solver(rigid_model) -> EquilibriumSolver:
     return EquilibriumSolver(rigid_model)
+
+
+@pytest.fixture(scope="session")
+def built_fmus(tmp_path_factory) -> dict:
+    """The three FMUs, built once per test session into a temporary folder: {name: path}."""
+    from .support import load_fmu_builder
+
+    builder = load_fmu_builder()
+    out = tmp_path_factory.mktemp("fmus")
+    paths = builder.build(builder.FMU_NAMES, out)
+    return {p.stem: p for p in paths}
+
+
+@pytest.fixture(scope="session", autouse=True)
+def quiet_libcosim():
+    """libcosim logs at debug level by default; keep warnings and errors only."""
+    try:
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    except ImportError:
+        return
+    log_output_level(CosimLogLevel.WARNING)

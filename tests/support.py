@@ -18,3 +18,52 @@ def conservative(params: PlantParams) -> PlantParams:
         payload=replace(params.payload, drag_coefficient=0.0, tether_damping=0.0),
         tethers=replace(params.tethers, damping=0.0),
     )
+
+
+def load_fmu_builder():
+    """The build script fmus/build.py as a module (the fmus folder is not a package)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "fmus" / "build.py"
+    spec = importlib.util.spec_from_file_location("fmus_build", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def run_libcosim(fmu_path, instance: str, start_values: dict, outputs: list[str], t_end: float, dt: float,
+                 inputs=None):
+    """Run one FMU alone in libcosim; returns an array (steps + 1, len(outputs)) of the outputs after each step.
+
+    ``inputs(t) -> {name: value}`` overrides inputs before each step (a manipulator), like fmpy's input table.
+    """
+    import numpy as np
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    step_ns = int(round(dt * 1e9))
+    execution = CosimExecution.from_step_size(step_ns)
+    index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmu_path), instance_name=instance))
+    refs = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+    for name, value in start_values.items():
+        if isinstance(value, str):
+            execution.string_initial_value(index, refs[name], value)
+        else:
+            execution.real_initial_value(index, refs[name], float(value))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    manipulator = CosimManipulator.create_override()
+    execution.add_manipulator(manipulator)
+    rows = []
+    n_steps = int(round(t_end / dt))
+    for k in range(n_steps):
+        if inputs is not None:
+            values = inputs(k * dt)
+            manipulator.slave_real_values(index, [refs[n] for n in values], list(values.values()))
+        if not execution.step():
+            raise RuntimeError(f"libcosim step {k} failed: {execution.status()}")
+        rows.append(observer.last_real_values(index, [refs[n] for n in outputs]))
+    return np.array(rows)

@@ -152,7 +152,7 @@ class PlantComponent(Component):
         if bad.any():
             k = int(np.argmax(bad))
             raise StepError(
-                f"integration diverged from t = {t:.6g} s to {t + dt:.6g} s: {STATE_NAMES[k]} = {x[k]!r} "
+                f"integration diverged from t = {t:.6g} s to {t + dt:.6g} s: {STATE_NAMES[k]} = {float(x[k])!r} "
                 f"(finite and |value| <= {bounds[k]:g} required); reduce solver.max_substep or check the inputs"
             )
 

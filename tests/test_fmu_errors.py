@@ -1,0 +1,107 @@
+"""Bad input never crashes the host: the FMU logs the variable, the value and the reason,
+and the FMI status tells the master (under fmpy and under libcosim)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from orchestrator.errors import FmuCallError, FmuStepDiscarded
+from orchestrator.fmu import Fmu
+
+BAD_PARAMETERS = [
+    ("BalloonPlant", "balloon.mass", -1.0, "balloon.mass = -1.0: must be a finite number > 0"),
+    ("BalloonPlant", "payload.mass", math.nan, "payload.mass = nan: must be a finite number > 0"),
+    ("BalloonPlant", "tether.length", 0.0, "tether.length = 0.0: must be a finite number > 0"),
+    ("BalloonPlant", "tether.model", "bungee", "tether.model = 'bungee': allowed: rigid, elastic"),
+    ("Ugv", "a_max", -0.1, "a_max = -0.1: must be a finite number > 0"),
+    ("Mpc", "reference.waypoints", "0 0 0; 5 1 1 1", "row 1 = '0 0 0': must be four finite numbers"),
+]
+
+
+def initialise(fmu: Fmu, values: dict):
+    instance = fmu.instantiate("component")
+    instance.set_values(values)
+    instance.setup_experiment(0.0)
+    instance.enter_initialization_mode()
+    instance.exit_initialization_mode()
+    return instance
+
+
+@pytest.mark.parametrize("name, variable, value, message", BAD_PARAMETERS)
+def test_invalid_parameter_fails_initialisation_under_fmpy(built_fmus, name, variable, value, message):
+    fmu = Fmu(built_fmus[name])
+    with pytest.raises(FmuCallError, match="fmi2ExitInitializationMode") as info:
+        initialise(fmu, {variable: value})
+    assert message in str(info.value)
+    errors = [m for m in info.value.messages if m.status == "error"]
+    assert errors and message in errors[0].text
+    fmu.cleanup()
+
+
+@pytest.mark.parametrize("name, variable, value, message", BAD_PARAMETERS[:1] + BAD_PARAMETERS[4:5])
+def test_invalid_parameter_stops_libcosim_with_the_message(built_fmus, capfd, name, variable, value, message):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    execution = CosimExecution.from_step_size(int(0.05e9))
+    index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(built_fmus[name]), instance_name="component"))
+    refs = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+    execution.real_initial_value(index, refs[variable], value)
+    assert execution.simulate_until(int(1e9)) is False
+    assert "ERROR" in str(execution.status())
+    captured = capfd.readouterr()
+    assert message in captured.out + captured.err
+
+
+def test_nan_input_discards_the_step_and_keeps_the_state(built_fmus):
+    fmu = Fmu(built_fmus["BalloonPlant"])
+    plant = initialise(fmu, {})
+    before = plant.get_values(["balloon.z"])
+    plant.set_values({"ugv2.x": math.nan})
+    with pytest.raises(FmuStepDiscarded, match=r"input ugv2.x = nan at t = 0 s: must be a finite number"):
+        plant.do_step(0.0, 0.05)
+    plant.set_values({"ugv2.x": -1.75})
+    assert plant.get_values(["balloon.z"]) == before  # nothing moved
+    plant.do_step(0.0, 0.05)  # and it continues once the input is valid again
+    plant.terminate()
+    plant.free()
+    fmu.cleanup()
+
+
+def test_nan_input_stops_libcosim_with_the_message(built_fmus, capfd):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    execution = CosimExecution.from_step_size(int(0.05e9))
+    index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(built_fmus["Ugv"]), instance_name="ugv"))
+    refs = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+    execution.real_initial_value(index, refs["ay"], math.nan)
+    assert execution.simulate_until(int(1e9)) is False
+    captured = capfd.readouterr()
+    assert "input ay = nan" in captured.out + captured.err
+
+
+def test_diverging_integration_is_discarded_with_the_diverging_state_named(built_fmus):
+    fmu = Fmu(built_fmus["BalloonPlant"])
+    plant = initialise(fmu, {"solver.max_substep": 0.05})  # RK4 at 50 ms is unstable for the stiff payload string
+    plant.set_values({"ugv1.vx": 0.1})
+    with pytest.raises(FmuStepDiscarded, match="integration diverged .* reduce solver.max_substep"):
+        for k in range(400):
+            plant.do_step(k * 0.05, 0.05)
+    values = plant.get_values(["balloon.z", "payload.z"])
+    assert all(np.isfinite(list(values.values())))  # the last good state is kept
+    plant.free()
+    fmu.cleanup()
+
+
+def test_freeing_after_a_failed_initialisation_does_not_crash(built_fmus):
+    fmu = Fmu(built_fmus["BalloonPlant"])
+    with pytest.raises(FmuCallError):
+        initialise(fmu, {"balloon.mass": -1.0})
+    healthy = initialise(fmu, {})  # another instance in the same process still works
+    healthy.do_step(0.0, 0.05)
+    healthy.free()
+    fmu.cleanup()

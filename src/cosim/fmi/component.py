@@ -43,14 +43,18 @@ class Component:
         if variable.causality == "output":
             return  # FMI forbids setting outputs; pythonfmu registers no setter for them anyway
         self.values[name] = value
+        self._outputs_stale = self._outputs_stale or not self.initialized
         if variable.causality == "input":
             self._outputs_stale = True
             self.on_input_set(name)
 
     def get(self, name: str) -> Any:
-        if self.by_name[name].causality == "output" and self._outputs_stale and self.initialized:
-            self.values.update(self.compute_outputs())
-            self._outputs_stale = False
+        if self.by_name[name].causality == "output" and self._outputs_stale:
+            if self.initialized:
+                self.values.update(self.compute_outputs())
+                self._outputs_stale = False
+            else:  # initialisation mode: what can be known from parameters and inputs alone
+                self.values.update(self.initial_outputs())
         return self.values.get(name, 0.0)
 
     def get_safely(self, name: str) -> Any:
@@ -126,6 +130,10 @@ class Component:
 
     def on_input_set(self, name: str) -> None:
         """Called after an input was set (default: nothing)."""
+
+    def initial_outputs(self) -> dict[str, Any]:
+        """Outputs available in initialisation mode, before ``initialize`` (default: none)."""
+        return {}
 
 
 def build_parameters(builders: list[tuple[str, str, Any]]) -> list[Any]:

@@ -92,6 +92,16 @@ class UgvComponent(Component):
         outputs.update({f"applied_{n}": float(a) for n, a in zip(UGV_INPUT_NAMES, applied)})
         return outputs
 
+    def initial_outputs(self) -> dict[str, float]:
+        """In initialisation mode: at rest at the start pose (x0, y0, theta0)."""
+        try:
+            x0, y0, theta0 = _finite_pose(self.values)
+        except ParameterError:
+            return {}
+        outputs = {"x": float(x0), "y": float(y0), "theta": float(theta0), "vx": 0.0, "vy": 0.0, "omega": 0.0}
+        outputs.update({name: 0.0 for name in WHEEL_NAMES})
+        return outputs
+
     def internal_state(self) -> Any:
         return self._x.tolist()
 

@@ -1,0 +1,192 @@
+"""The ``cosim`` command: build, run, plot, validate, info.
+
+Exit codes: 0 success; 1 a run failed (an FMU error: its message, the time and
+the component are printed, the results so far are kept); 2 a user error (bad
+file, unknown variable, bad value: one line, no traceback); 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import OrchestratorError, ScenarioError
+
+REPO = Path(__file__).resolve().parent.parent
+DEFAULT_BUILD = REPO / "build"
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cosim", description="FMI co-simulation of the UGV-tethered balloon")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    build = sub.add_parser("build", help="build the FMUs and pack every scenarios/*.toml into an .ssp archive")
+    build.add_argument("--out", type=Path, default=DEFAULT_BUILD, help="build folder (default: build/)")
+
+    run = sub.add_parser("run", help="run a scenario (.toml, .ssp, folder or .ssd)")
+    run.add_argument("scenario", type=Path)
+    run.add_argument("--out", type=Path, required=True, help="results folder (results.csv, metadata.json)")
+    run.add_argument("--stop-time", type=float, help="end time [s] (default: the scenario's)")
+    run.add_argument("--events", type=Path, help="timed events, libcosim scenario format (YAML or JSON)")
+    run.add_argument("--record", nargs="+", metavar="COMPONENT.VARIABLE",
+                     help="variables to record (default: every output); 'comp.*' for all of one component")
+    run.add_argument("--record-every", type=int, default=1, help="base steps per recorded row (default 1)")
+    run.add_argument("--plot", action="store_true", help="draw the figures into the results folder afterwards")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    plot = sub.add_parser("plot", help="draw the paper's figures from a results folder")
+    plot.add_argument("results", type=Path)
+    plot.add_argument("--out", type=Path, help="folder for the PNG files (default: the results folder)")
+
+    validate = sub.add_parser("validate", help="check a scenario (and event file) without running it")
+    validate.add_argument("scenario", type=Path)
+    validate.add_argument("--events", type=Path)
+
+    info = sub.add_parser("info", help="list components, variables and connections of a scenario")
+    info.add_argument("scenario", type=Path)
+    info.add_argument("--variables", action="store_true", help="list every variable of every component")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except ScenarioError as error:
+        print(f"cosim {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except OrchestratorError as error:
+        print(f"cosim {args.command}: failed: {error}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as interrupt:
+        print(f"cosim {args.command}: {interrupt or 'interrupted'}", file=sys.stderr)
+        return 130
+
+
+def cmd_build(args) -> int:
+    from .build import build_all
+
+    for path in build_all(args.out):
+        print(path)
+    return 0
+
+
+def cmd_run(args) -> int:
+    from .run import RunOptions, run
+    from .recording import parse_recorded
+
+    progress, bar = None, None
+    if not args.quiet and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=1.0, unit="s", bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s sim {postfix}")
+
+        def progress(t: float, t_end: float, rtf: float) -> None:
+            bar.total = t_end
+            bar.n = t
+            bar.set_postfix_str(f"RTF {rtf:.2f}", refresh=False)
+            bar.refresh()
+
+    options = RunOptions(
+        out=args.out, stop_time=args.stop_time, events=args.events,
+        record=parse_recorded(args.record) if args.record else None,
+        record_every=args.record_every, progress=progress,
+    )
+    try:
+        result = run(args.scenario, options)
+    finally:
+        if bar is not None:
+            bar.close()
+    rtf = result.metadata.get("real_time_factor")
+    if result.status != "completed":
+        print(f"cosim run: failed: {result.error}; results up to t = {result.stopped_at:g} s are in {args.out}",
+              file=sys.stderr)
+        return 1
+    print(f"completed {result.stopped_at:g} s in {result.wall_time:.2f} s wall (real-time factor {rtf:.2f}); "
+          f"results in {args.out}")
+    if args.plot:
+        from .plotting import plot_results
+
+        for path in plot_results(args.out):
+            print(path)
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from .plotting import plot_results
+
+    for path in plot_results(args.results, args.out):
+        print(path)
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from .checks import check_scenario
+    from .events import load_events
+    from .master import _load_fmus
+    from .run import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    fmus = _load_fmus(scenario)
+    try:
+        report = check_scenario(scenario, {c.name: fmus[c.name].model_description for c in scenario.components})
+        if args.events:
+            events = load_events(args.events)
+            _check_event_targets(events, fmus)
+    finally:
+        for fmu in {id(f): f for f in fmus.values()}.values():
+            fmu.cleanup()
+    for warning in report.warnings:
+        print(f"warning: {warning}")
+    print(f"{args.scenario}: valid ({len(scenario.components)} components, {len(scenario.connections)} connections)")
+    return 0
+
+
+def _check_event_targets(events, fmus) -> None:
+    problems = []
+    for e in events.events:
+        fmu = fmus.get(e.target.component)
+        variable = None if fmu is None else fmu.variables.get(e.target.variable)
+        if fmu is None:
+            problems.append(f"event at {e.time_ns / 1e9:g} s: unknown model {e.target.component!r}")
+        elif variable is None or variable.causality != "input":
+            problems.append(f"event at {e.time_ns / 1e9:g} s: {e.target} is not an input")
+    if problems:
+        raise ScenarioError("\n".join(problems))
+
+
+def cmd_info(args) -> int:
+    from .master import _load_fmus
+    from .run import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    fmus = _load_fmus(scenario)
+    try:
+        print(f"scenario {scenario.name}: base step {scenario.base_step_ns / 1e9:g} s, algorithm {scenario.algorithm}, "
+              f"stop time {'-' if scenario.stop_ns is None else f'{scenario.stop_ns / 1e9:g} s'}")
+        print("components:")
+        for c in scenario.components:
+            md = fmus[c.name].model_description
+            counts = {k: sum(v.causality == k for v in md.modelVariables) for k in ("parameter", "input", "output")}
+            print(f"  {c.name}: {c.fmu.name} ({md.modelName}), step {scenario.step_of(c.name) / 1e9:g} s, "
+                  f"{counts['parameter']} parameters, {counts['input']} inputs, {counts['output']} outputs, "
+                  f"{len(c.parameters)} set")
+            if args.variables:
+                for v in md.modelVariables:
+                    unit = f" [{v.unit}]" if v.unit else ""
+                    print(f"      {v.causality:9s} {v.type:7s} {v.name}{unit}  {v.description or ''}")
+        print(f"connections ({len(scenario.connections)}):")
+        for connection in scenario.connections:
+            print(f"  {connection}")
+    finally:
+        for fmu in {id(f): f for f in fmus.values()}.values():
+            fmu.cleanup()
+    return 0
+
+
+COMMANDS = {"build": cmd_build, "run": cmd_run, "plot": cmd_plot, "validate": cmd_validate, "info": cmd_info}
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

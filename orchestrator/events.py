@@ -1,0 +1,126 @@
+"""Timed events from a file in libcosim's scenario format (YAML or JSON), so one file drives both.
+
+    defaults:            # optional: model, variable, action used where an event omits them
+      model: plant
+      action: override
+    events:
+      - time: 10.0       # [s]
+        variable: wind.vx
+        value: 2.0
+      - time: 15.0
+        variable: wind.vx
+        action: reset
+    end: 40.0            # optional end time [s]
+
+Actions: ``override`` (the value replaces the input), ``bias`` (the value is
+added to it), ``reset`` (back to the unmodified value). Only inputs can be
+modified (FMI forbids changing fixed parameters during a run).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .errors import ScenarioError
+from .master import Modifier
+from .scenario import Endpoint
+from .timebase import seconds_to_ns
+
+ACTIONS = ("override", "bias", "reset")
+
+
+@dataclass(frozen=True)
+class Event:
+    time_ns: int
+    target: Endpoint
+    action: str
+    value: Any = None
+
+
+@dataclass(frozen=True)
+class EventFile:
+    events: tuple[Event, ...]
+    end_ns: int | None
+
+
+def load_events(path: Path) -> EventFile:
+    """Parse an event file; every problem is reported at once."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise ScenarioError(f"event file {path}: cannot be read: {error.strerror}") from None
+    try:
+        if path.suffix == ".json":
+            data = json.loads(text)
+        else:
+            import yaml
+
+            data = yaml.safe_load(text)
+    except Exception as error:  # yaml and json raise their own error types
+        raise ScenarioError(f"event file {path}: malformed {path.suffix.lstrip('.').upper() or 'YAML'}: {error}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("events", []), list):
+        raise ScenarioError(f"event file {path}: must be a mapping with a list 'events'")
+    defaults = data.get("defaults") or {}
+    events, problems = [], []
+    for k, raw in enumerate(data.get("events", []), start=1):
+        try:
+            events.append(_event(raw, defaults, f"event file {path}: event {k}"))
+        except ScenarioError as error:
+            problems.append(str(error))
+    if problems:
+        raise ScenarioError("\n".join(problems))
+    end = data.get("end")
+    return EventFile(tuple(sorted(events, key=lambda e: e.time_ns)), None if end is None else seconds_to_ns(end, f"{path}: end"))
+
+
+def _event(raw: Any, defaults: dict, where: str) -> Event:
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{where}: must be a mapping")
+    fields = {key: raw.get(key, defaults.get(key)) for key in ("model", "variable", "action")}
+    missing = [key for key, value in fields.items() if value is None]
+    if "time" not in raw:
+        missing.insert(0, "time")
+    if missing:
+        raise ScenarioError(f"{where}: {', '.join(missing)} not given (neither in the event nor in defaults)")
+    if fields["action"] not in ACTIONS:
+        raise ScenarioError(f"{where}: action {fields['action']!r}: allowed: {', '.join(ACTIONS)}")
+    if fields["action"] != "reset" and "value" not in raw:
+        raise ScenarioError(f"{where}: action {fields['action']} needs a value")
+    return Event(seconds_to_ns(raw["time"], f"{where}: time"), Endpoint(str(fields["model"]), str(fields["variable"])),
+                 fields["action"], raw.get("value"))
+
+
+class EventPlayer:
+    """Manipulator applying the events of an EventFile at their times."""
+
+    def __init__(self, events: EventFile):
+        self.events = events
+        self._next = 0
+        self.applied: list[Event] = []
+
+    def check(self, sim) -> None:
+        """Refuse events on unknown components or variables, or on non-inputs."""
+        problems = []
+        for e in self.events.events:
+            instance = sim.instances.get(e.target.component)
+            variable = None if instance is None else instance.variables.get(e.target.variable)
+            if instance is None:
+                problems.append(f"event at {e.time_ns / 1e9:g} s: unknown model {e.target.component!r}")
+            elif variable is None:
+                problems.append(f"event at {e.time_ns / 1e9:g} s: {e.target.component} has no variable {e.target.variable!r}")
+            elif variable.causality != "input":
+                problems.append(f"event at {e.time_ns / 1e9:g} s: {e.target} is a {variable.causality}; only inputs can be modified")
+        if problems:
+            raise ScenarioError("\n".join(problems))
+
+    def step_commencing(self, sim) -> None:
+        while self._next < len(self.events.events) and self.events.events[self._next].time_ns <= sim.time_ns:
+            event = self.events.events[self._next]
+            modifier = None if event.action == "reset" else Modifier(event.action, float(event.value))
+            sim.set_modifier(event.target, modifier)
+            self.applied.append(event)
+            self._next += 1

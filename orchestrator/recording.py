@@ -1,0 +1,139 @@
+"""Observers that write results as the run goes, and the run's metadata file.
+
+results.csv: first column ``time`` [s], then one column per recorded variable
+named ``component.variable``. Rows are flushed to disk at least every
+``flush_interval`` wall seconds and when the recorder is closed, so a run that
+fails or is interrupted keeps every completed step. Units go to metadata.json.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from .errors import ScenarioError
+from .scenario import Endpoint
+from .timebase import ns_to_seconds
+
+
+def default_recorded(sim) -> list[Endpoint]:
+    """Every output of every component (Real, Integer and Boolean)."""
+    result = []
+    for component in sim.scenario.components:
+        for v in sim.instances[component.name].variables.values():
+            if v.causality == "output" and v.type in ("Real", "Integer", "Boolean"):
+                result.append(Endpoint(component.name, v.name))
+    return result
+
+
+def parse_recorded(spec: list[str]) -> list[Endpoint]:
+    """['plant.payload.x', 'mpc.*'] -> endpoints; 'component.*' means every output of it (resolved later)."""
+    result = []
+    for text in spec:
+        component, dot, variable = text.partition(".")
+        if not dot or not component or not variable:
+            raise ScenarioError(f"recorded variable {text!r} must be 'component.variable' or 'component.*'")
+        result.append(Endpoint(component, variable))
+    return result
+
+
+class CsvRecorder:
+    """Observer writing results.csv; ``record_every`` base steps per row (1: every step)."""
+
+    def __init__(self, path: Path, variables: list[Endpoint] | None = None, record_every: int = 1,
+                 flush_interval: float = 0.5):
+        self.path = Path(path)
+        self._requested = variables
+        self.record_every = max(1, int(record_every))
+        self.flush_interval = flush_interval
+        self.columns: list[Endpoint] = []
+        self.units: dict[str, str | None] = {}
+        self.rows_written = 0
+        self.last_time: float | None = None
+        self._file = None
+        self._writer = None
+        self._plan: list[tuple[str, list[int], list[int]]] = []
+        self._last_flush = time.monotonic()
+        self._steps = 0
+
+    def _resolve(self, sim) -> list[Endpoint]:
+        if self._requested is None:
+            return default_recorded(sim)
+        result, problems = [], []
+        everything = default_recorded(sim)
+        for endpoint in self._requested:
+            if endpoint.component not in sim.instances:
+                problems.append(f"recorded variable {endpoint}: unknown component {endpoint.component!r}")
+            elif endpoint.variable == "*":
+                result += [e for e in everything if e.component == endpoint.component]
+            elif endpoint.variable not in sim.instances[endpoint.component].variables:
+                problems.append(f"recorded variable {endpoint}: {endpoint.component} has no variable {endpoint.variable!r}")
+            else:
+                result.append(endpoint)
+        if problems:
+            raise ScenarioError("\n".join(problems))
+        return result
+
+    def simulation_initialized(self, sim) -> None:
+        self.columns = self._resolve(sim)
+        by_component: dict[str, list[tuple[int, Endpoint]]] = {}
+        for k, endpoint in enumerate(self.columns):
+            by_component.setdefault(endpoint.component, []).append((k, endpoint))
+            variable = sim.instances[endpoint.component].variables[endpoint.variable]
+            self.units[str(endpoint)] = variable.unit
+        self._plan = []
+        for component, entries in by_component.items():
+            instance = sim.instances[component]
+            reals = [(k, instance.variables[e.variable].valueReference) for k, e in entries
+                     if instance.variables[e.variable].type == "Real"]
+            others = [(k, e.variable) for k, e in entries if instance.variables[e.variable].type != "Real"]
+            self._plan.append((component, reals, others))
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(self.path, "w", newline="")
+        self._writer = csv.writer(self._file)
+        self._writer.writerow(["time"] + [str(c) for c in self.columns])
+        self._write_row(sim)
+
+    def step_complete(self, sim) -> None:
+        self._steps += 1
+        if self._steps % self.record_every == 0:
+            self._write_row(sim)
+
+    def _write_row(self, sim) -> None:
+        row: list[Any] = [None] * len(self.columns)
+        for component, reals, others in self._plan:
+            instance = sim.instances[component]
+            if reals:
+                values = instance.get_real([ref for _, ref in reals])
+                for (k, _), value in zip(reals, values):
+                    row[k] = repr(float(value))
+            if others:
+                values = instance.get_values([name for _, name in others])
+                for k, name in others:
+                    row[k] = str(int(values[name])) if isinstance(values[name], bool) else str(values[name])
+        self.last_time = ns_to_seconds(sim.time_ns)
+        self._writer.writerow([repr(self.last_time)] + row)
+        self.rows_written += 1
+        now = time.monotonic()
+        if now - self._last_flush >= self.flush_interval:
+            self._file.flush()
+            self._last_flush = now
+
+    def close(self) -> None:
+        """Flush everything written so far to disk."""
+        if self._file is not None and not self._file.closed:
+            self._file.flush()
+            os.fsync(self._file.fileno())
+            self._file.close()
+
+
+def write_json_atomically(path: Path, data: dict) -> None:
+    """Write ``data`` to ``path`` through a temporary file, so a reader never sees half a file."""
+    path = Path(path)
+    partial = path.with_suffix(path.suffix + ".partial")
+    partial.write_text(json.dumps(data, indent=2, default=str) + "\n")
+    os.replace(partial, path)

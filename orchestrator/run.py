@@ -1,0 +1,155 @@
+"""One run of a scenario into a results folder: the engine behind ``cosim run``.
+
+Writes DIR/results.csv as the run goes and DIR/metadata.json at the end in
+every case (completed, failed, interrupted), stating where the run stopped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import platform
+import sys
+import time
+from dataclasses import dataclass, field
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+from typing import Callable
+
+from .errors import FmuCallError, ScenarioError
+from .events import EventPlayer, load_events
+from .master import Simulation
+from .recording import CsvRecorder, write_json_atomically
+from .scenario import Endpoint, Scenario
+from .ssp import locate_ssd, read_ssd
+from .timebase import ns_to_seconds, seconds_to_ns
+from .toml_scenario import load_toml_scenario
+
+
+@dataclass
+class RunOptions:
+    out: Path
+    stop_time: float | None = None  # [s]; default: the scenario's stop time
+    events: Path | None = None
+    record: list[Endpoint] | None = None  # None: every output
+    record_every: int = 1  # base steps per recorded row
+    progress: Callable[[float, float, float], None] | None = None  # (t, t_end, real-time factor)
+
+
+@dataclass
+class RunResult:
+    status: str  # 'completed', 'failed' or 'interrupted'
+    stopped_at: float  # simulated time reached [s]
+    wall_time: float  # [s]
+    metadata: dict = field(default_factory=dict)
+    error: str | None = None
+
+
+def load_scenario(path: Path) -> Scenario:
+    """A scenario from a .toml source, a .ssp archive, a folder with SystemStructure.ssd, or a .ssd."""
+    path = Path(path)
+    if path.suffix == ".toml":
+        return load_toml_scenario(path)
+    ssd, _temporary = locate_ssd(path)
+    return read_ssd(ssd)
+
+
+def file_checksum(path: Path) -> str:
+    digest = hashlib.sha256()
+    target = path / "SystemStructure.ssd" if path.is_dir() else path
+    digest.update(target.read_bytes())
+    return digest.hexdigest()
+
+
+def _versions() -> dict[str, str]:
+    result = {"python": platform.python_version()}
+    for package in ("fmpy", "numpy", "balloon-cosim"):
+        try:
+            result[package] = importlib_metadata.version(package)
+        except importlib_metadata.PackageNotFoundError:
+            result[package] = "not installed"
+    return result
+
+
+def run(scenario_path: Path, options: RunOptions) -> RunResult:
+    """Run the scenario; ScenarioError (bad input) propagates before anything runs."""
+    scenario_path = Path(scenario_path)
+    scenario = load_scenario(scenario_path)
+    events = load_events(options.events) if options.events else None
+    end_ns = _end_time(scenario, options, events)
+    sim = Simulation(scenario)
+    recorder = CsvRecorder(options.out / "results.csv", options.record, options.record_every)
+    meta = _base_metadata(scenario, scenario_path, options, end_ns, sim)
+    started = time.perf_counter()
+    status, error = "failed", None
+    try:
+        sim.add_observer(recorder)
+        if events is not None:
+            player = EventPlayer(events)
+            sim.add_manipulator(player)
+        sim.initialize()
+        if events is not None:
+            player.check(sim)
+        while sim.time_ns < end_ns:
+            sim.step()
+            if options.progress is not None:
+                wall = time.perf_counter() - started
+                simulated = ns_to_seconds(sim.time_ns - scenario.start_ns)
+                options.progress(ns_to_seconds(sim.time_ns), ns_to_seconds(end_ns), simulated / wall if wall > 0 else 0.0)
+        status = "completed"
+    except FmuCallError as failure:
+        error = f"{failure} (at t = {ns_to_seconds(sim.time_ns):g} s)"
+    except KeyboardInterrupt:
+        status, error = "interrupted", f"interrupted by the user at t = {ns_to_seconds(sim.time_ns):g} s"
+    except ScenarioError as failure:
+        error = str(failure)
+    finally:
+        recorder.close()
+        sim.close()
+        wall = time.perf_counter() - started
+        simulated = ns_to_seconds(sim.time_ns - scenario.start_ns)
+        meta.update(
+            status=status,
+            error=error,
+            stopped_at=ns_to_seconds(sim.time_ns),
+            rows_written=recorder.rows_written,
+            wall_time=wall,
+            real_time_factor=simulated / wall if wall > 0 else None,
+            units=recorder.units,
+        )
+        options.out.mkdir(parents=True, exist_ok=True)
+        write_json_atomically(options.out / "metadata.json", meta)
+    result = RunResult(status, ns_to_seconds(sim.time_ns), wall, meta, error)
+    if status == "interrupted":
+        raise KeyboardInterrupt(error)
+    return result
+
+
+def _end_time(scenario: Scenario, options: RunOptions, events) -> int:
+    if options.stop_time is not None:
+        return seconds_to_ns(options.stop_time, "--stop-time")
+    if scenario.stop_ns is not None:
+        return scenario.stop_ns
+    if events is not None and events.end_ns is not None:
+        return events.end_ns
+    raise ScenarioError(f"scenario {scenario.name!r} has no stop time: give --stop-time")
+
+
+def _base_metadata(scenario: Scenario, path: Path, options: RunOptions, end_ns: int, sim: Simulation) -> dict:
+    return {
+        "scenario": str(path.resolve()),
+        "scenario_sha256": file_checksum(path),
+        "scenario_name": scenario.name,
+        "events": None if options.events is None else str(Path(options.events).resolve()),
+        "command": sys.argv,
+        "versions": _versions(),
+        "algorithm": scenario.algorithm,
+        "gauss_seidel_order": list(sim.order) if scenario.algorithm == "gauss-seidel" else None,
+        "start_time": ns_to_seconds(scenario.start_ns),
+        "stop_time": ns_to_seconds(end_ns),
+        "base_step": ns_to_seconds(scenario.base_step_ns),
+        "component_steps": {name: ns_to_seconds(step) for name, step in sim.steps.items()},
+        "fmus": {c.name: {"file": str(c.fmu), "guid": sim._fmus[c.name].model_description.guid,
+                          "generation_tool": sim._fmus[c.name].model_description.generationTool}
+                 for c in scenario.components},
+        "warnings": list(sim.report.warnings),
+    }

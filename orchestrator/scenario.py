@@ -1,0 +1,72 @@
+"""A co-simulation scenario as plain data (what is connected to what, and how it is stepped).
+
+Nothing here touches an FMU; ``orchestrator.checks`` validates a scenario
+against the FMUs' model descriptions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+Algorithm = Literal["jacobi", "gauss-seidel"]
+ALGORITHMS: tuple[str, ...] = ("jacobi", "gauss-seidel")
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """One end of a connection: a variable of a component."""
+
+    component: str
+    variable: str
+
+    def __str__(self) -> str:
+        return f"{self.component}.{self.variable}"
+
+
+@dataclass(frozen=True)
+class Connection:
+    """Data flows from ``source`` (an output) to ``target`` (an input)."""
+
+    source: Endpoint
+    target: Endpoint
+
+    def __str__(self) -> str:
+        return f"{self.source} -> {self.target}"
+
+
+@dataclass(frozen=True)
+class Component:
+    """One FMU instance: its file, its communication step and its parameter values."""
+
+    name: str
+    fmu: Path
+    step_ns: int | None = None  # communication step [ns]; None: the base step
+    parameters: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole co-simulation: components, connections, time settings and the algorithm."""
+
+    name: str
+    components: tuple[Component, ...]
+    connections: tuple[Connection, ...]
+    base_step_ns: int
+    stop_ns: int | None = None
+    start_ns: int = 0
+    algorithm: Algorithm = "jacobi"
+    order: tuple[str, ...] = ()  # Gauss-Seidel order; empty: derived from the connections
+    source: Path | None = None  # the file it was read from
+
+    def component(self, name: str) -> Component:
+        for c in self.components:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def step_of(self, name: str) -> int:
+        """Communication step of a component [ns]."""
+        step = self.component(name).step_ns
+        return self.base_step_ns if step is None else step

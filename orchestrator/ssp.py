@@ -1,0 +1,266 @@
+"""SSP 1.0 scenario files that libcosim and fmpy.ssp also run.
+
+Written the way both read them: ``SystemStructure.ssd`` at the archive root,
+FMUs under ``resources/``, the prefixes ssd:/ssc:/ssv:/osp:, every connected
+connector declared with its type, inline ``ssd:ParameterBindings``, the OSP
+annotations for the base step (``osp:FixedStepAlgorithm@baseStepSize``) and
+per-component steps (``osp:StepSizeHint@value``), no transformations. The
+master algorithm (Jacobi / Gauss-Seidel and its order) is kept in an
+annotation of type ``org.balloon-cosim`` that other tools ignore.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any, Callable
+from xml.etree import ElementTree as ET
+
+from .errors import ScenarioError
+from .scenario import ALGORITHMS, Component, Connection, Endpoint, Scenario
+from .timebase import ns_to_seconds, seconds_to_ns
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "bc": "urn:balloon-cosim:ssp",
+}
+OSP_ANNOTATION = "com.opensimulationplatform"
+OWN_ANNOTATION = "org.balloon-cosim"
+SSD_NAME = "SystemStructure.ssd"
+for _prefix, _uri in NS.items():
+    ET.register_namespace(_prefix, _uri)
+
+
+def _tag(prefix: str, name: str) -> str:
+    return f"{{{NS[prefix]}}}{name}"
+
+
+# -- reading -------------------------------------------------------------------------------
+def locate_ssd(path: Path) -> tuple[Path, Path | None]:
+    """(SystemStructure.ssd path, temporary folder to delete or None) for a .ssp, a folder or a .ssd."""
+    path = Path(path)
+    if not path.exists():
+        raise ScenarioError(f"scenario {path} does not exist")
+    if path.is_dir():
+        ssd = path / SSD_NAME
+        if not ssd.exists():
+            raise ScenarioError(f"scenario folder {path} has no {SSD_NAME}")
+        return ssd, None
+    if path.suffix == ".ssp":
+        try:
+            archive = zipfile.ZipFile(path)
+        except zipfile.BadZipFile:
+            raise ScenarioError(f"scenario {path} is not a zip archive (.ssp)") from None
+        with archive:
+            if SSD_NAME not in archive.namelist():
+                raise ScenarioError(f"scenario {path} has no {SSD_NAME} at its root")
+            folder = Path(tempfile.mkdtemp(prefix="cosim-ssp-"))
+            archive.extractall(folder)
+        return folder / SSD_NAME, folder
+    return path, None
+
+
+def read_ssd(ssd: Path) -> Scenario:
+    """Parse a SystemStructure.ssd into a Scenario (FMU paths made absolute)."""
+    try:
+        root = ET.parse(ssd).getroot()
+    except ET.ParseError as error:
+        raise ScenarioError(f"{ssd}: malformed XML: {error}") from None
+    if root.tag != _tag("ssd", "SystemStructureDescription"):
+        raise ScenarioError(f"{ssd}: root element must be ssd:SystemStructureDescription")
+    system = root.find("ssd:System", NS)
+    if system is None:
+        raise ScenarioError(f"{ssd}: no ssd:System element")
+    components = tuple(_read_component(c, ssd) for c in system.findall("ssd:Elements/ssd:Component", NS))
+    connections = tuple(_read_connection(c, ssd) for c in system.findall("ssd:Connections/ssd:Connection", NS))
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    base_step, start, stop, algorithm, order = _read_experiment(experiment, ssd)
+    return Scenario(
+        name=root.get("name") or system.get("name") or ssd.parent.name,
+        components=components,
+        connections=connections,
+        base_step_ns=base_step,
+        start_ns=start,
+        stop_ns=stop,
+        algorithm=algorithm,
+        order=order,
+        source=ssd,
+    )
+
+
+def _required(element: ET.Element, attribute: str, ssd: Path) -> str:
+    value = element.get(attribute)
+    if value is None:
+        name = element.tag.split("}")[-1]
+        raise ScenarioError(f"{ssd}: <{name}> (line unknown) lacks the attribute {attribute!r}")
+    return value
+
+
+def _read_component(element: ET.Element, ssd: Path) -> Component:
+    name = _required(element, "name", ssd)
+    source = _required(element, "source", ssd)
+    step = None
+    for annotation in element.findall("ssd:Annotations/ssc:Annotation", NS):
+        if annotation.get("type") == OSP_ANNOTATION:
+            hint = annotation.find("osp:StepSizeHint", NS)
+            if hint is not None:
+                step = seconds_to_ns(_required(hint, "value", ssd), f"{name}: osp:StepSizeHint")
+    parameters: dict[str, Any] = {}
+    for parameter in element.findall("ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters/ssv:Parameter", NS):
+        parameters[_required(parameter, "name", ssd)] = _parameter_value(parameter, name, ssd)
+    return Component(name=name, fmu=(ssd.parent / source).resolve(), step_ns=step, parameters=parameters)
+
+
+def _parameter_value(parameter: ET.Element, component: str, ssd: Path) -> Any:
+    for kind, convert in (("Real", float), ("Integer", int), ("Boolean", _boolean), ("String", str)):
+        node = parameter.find(f"ssv:{kind}", NS)
+        if node is not None:
+            text = _required(node, "value", ssd)
+            try:
+                return convert(text)
+            except ValueError:
+                raise ScenarioError(f"{ssd}: {component}.{parameter.get('name')} = {text!r}: not a valid {kind}") from None
+    raise ScenarioError(f"{ssd}: parameter {component}.{parameter.get('name')} has no ssv:Real/Integer/Boolean/String value")
+
+
+def _boolean(text: str) -> bool:
+    if text not in ("true", "false", "1", "0"):
+        raise ValueError(text)
+    return text in ("true", "1")
+
+
+def _read_connection(element: ET.Element, ssd: Path) -> Connection:
+    if element.find("ssc:LinearTransformation", NS) is not None or element.find("ssd:LinearTransformation", NS) is not None:
+        raise ScenarioError(f"{ssd}: connection transformations are not supported (libcosim and fmpy treat them differently)")
+    return Connection(
+        Endpoint(_required(element, "startElement", ssd), _required(element, "startConnector", ssd)),
+        Endpoint(_required(element, "endElement", ssd), _required(element, "endConnector", ssd)),
+    )
+
+
+def _read_experiment(experiment: ET.Element | None, ssd: Path) -> tuple[int, int, int | None, str, tuple[str, ...]]:
+    if experiment is None:
+        raise ScenarioError(f"{ssd}: no ssd:DefaultExperiment (it carries the base step)")
+    start = seconds_to_ns(experiment.get("startTime", "0"), "startTime")
+    stop_text = experiment.get("stopTime")
+    stop = seconds_to_ns(stop_text, "stopTime") if stop_text is not None else None
+    base_step, algorithm, order = None, "jacobi", ()
+    for annotation in experiment.findall("ssd:Annotations/ssc:Annotation", NS):
+        if annotation.get("type") == OSP_ANNOTATION:
+            fixed = annotation.find("osp:Algorithm/osp:FixedStepAlgorithm", NS)
+            if fixed is not None:
+                base_step = seconds_to_ns(_required(fixed, "baseStepSize", ssd), "baseStepSize")
+        elif annotation.get("type") == OWN_ANNOTATION:
+            node = annotation.find("bc:MasterAlgorithm", NS)
+            if node is not None:
+                algorithm = node.get("kind", "jacobi")
+                order = tuple(node.get("order", "").split())
+    if base_step is None:
+        raise ScenarioError(f"{ssd}: no osp:FixedStepAlgorithm baseStepSize in ssd:DefaultExperiment")
+    if algorithm not in ALGORITHMS:
+        raise ScenarioError(f"{ssd}: master algorithm {algorithm!r}: allowed: {', '.join(ALGORITHMS)}")
+    return base_step, start, stop, algorithm, order
+
+
+# -- writing -------------------------------------------------------------------------------
+VariableType = Callable[[Endpoint], str]
+"""Returns the FMI type ('Real', 'Integer', 'Boolean', 'String') of a component's variable."""
+
+
+def write_ssd(scenario: Scenario, path: Path, sources: dict[str, str], variable_type: VariableType) -> None:
+    """Write ``scenario`` as SystemStructure.ssd; ``sources`` maps component -> FMU path in the SSP."""
+    root = ET.Element(_tag("ssd", "SystemStructureDescription"), {"name": scenario.name, "version": "1.0"})
+    system = ET.SubElement(root, _tag("ssd", "System"), {"name": scenario.name})
+    elements = ET.SubElement(system, _tag("ssd", "Elements"))
+    for component in scenario.components:
+        _write_component(elements, component, sources[component.name], scenario, variable_type)
+    connections = ET.SubElement(system, _tag("ssd", "Connections"))
+    for c in scenario.connections:
+        ET.SubElement(
+            connections,
+            _tag("ssd", "Connection"),
+            {"startElement": c.source.component, "startConnector": c.source.variable,
+             "endElement": c.target.component, "endConnector": c.target.variable},
+        )
+    _write_experiment(root, scenario)
+    ET.indent(root, space="  ")
+    ET.ElementTree(root).write(path, encoding="UTF-8", xml_declaration=True)
+
+
+def _write_component(parent: ET.Element, component: Component, source: str, scenario: Scenario, variable_type: VariableType) -> None:
+    element = ET.SubElement(parent, _tag("ssd", "Component"), {"name": component.name, "source": source})
+    connectors = ET.SubElement(element, _tag("ssd", "Connectors"))
+    for kind, endpoints in (
+        ("input", [c.target for c in scenario.connections if c.target.component == component.name]),
+        ("output", [c.source for c in scenario.connections if c.source.component == component.name]),
+    ):
+        for endpoint in dict.fromkeys(endpoints):  # unique, in order
+            connector = ET.SubElement(connectors, _tag("ssd", "Connector"), {"name": endpoint.variable, "kind": kind})
+            ET.SubElement(connector, _tag("ssc", variable_type(endpoint)))
+    if component.parameters:
+        bindings = ET.SubElement(element, _tag("ssd", "ParameterBindings"))
+        binding = ET.SubElement(bindings, _tag("ssd", "ParameterBinding"))
+        values = ET.SubElement(binding, _tag("ssd", "ParameterValues"))
+        parameter_set = ET.SubElement(values, _tag("ssv", "ParameterSet"), {"version": "1.0", "name": "initial"})
+        parameters = ET.SubElement(parameter_set, _tag("ssv", "Parameters"))
+        for name, value in component.parameters.items():
+            parameter = ET.SubElement(parameters, _tag("ssv", "Parameter"), {"name": name})
+            kind = variable_type(Endpoint(component.name, name))
+            ET.SubElement(parameter, _tag("ssv", kind), {"value": _format_value(value)})
+    if component.step_ns is not None:
+        annotations = ET.SubElement(element, _tag("ssd", "Annotations"))
+        annotation = ET.SubElement(annotations, _tag("ssc", "Annotation"), {"type": OSP_ANNOTATION})
+        ET.SubElement(annotation, _tag("osp", "StepSizeHint"), {"value": _format_seconds(component.step_ns)})
+
+
+def _write_experiment(root: ET.Element, scenario: Scenario) -> None:
+    attributes = {"startTime": _format_seconds(scenario.start_ns)}
+    if scenario.stop_ns is not None:
+        attributes["stopTime"] = _format_seconds(scenario.stop_ns)
+    experiment = ET.SubElement(root, _tag("ssd", "DefaultExperiment"), attributes)
+    annotations = ET.SubElement(experiment, _tag("ssd", "Annotations"))
+    osp = ET.SubElement(annotations, _tag("ssc", "Annotation"), {"type": OSP_ANNOTATION})
+    algorithm = ET.SubElement(osp, _tag("osp", "Algorithm"))
+    ET.SubElement(algorithm, _tag("osp", "FixedStepAlgorithm"), {"baseStepSize": _format_seconds(scenario.base_step_ns)})
+    own = ET.SubElement(annotations, _tag("ssc", "Annotation"), {"type": OWN_ANNOTATION})
+    ET.SubElement(own, _tag("bc", "MasterAlgorithm"), {"kind": scenario.algorithm, "order": " ".join(scenario.order)})
+
+
+def _format_seconds(ns: int) -> str:
+    return repr(ns_to_seconds(ns))
+
+
+def _format_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def pack_ssp(scenario: Scenario, out: Path, variable_type: VariableType) -> Path:
+    """Write ``out`` (.ssp): SystemStructure.ssd at the root, each distinct FMU once under resources/."""
+    sources: dict[str, str] = {}
+    files: dict[Path, str] = {}
+    for component in scenario.components:
+        if component.fmu not in files:
+            files[component.fmu] = f"resources/{component.fmu.name}"
+        sources[component.name] = files[component.fmu]
+    with tempfile.TemporaryDirectory(prefix="cosim-pack-") as scratch:
+        ssd = Path(scratch) / SSD_NAME
+        write_ssd(scenario, ssd, sources, variable_type)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        partial = out.with_suffix(".ssp.partial")
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+            archive.write(ssd, SSD_NAME)
+            for fmu, name in files.items():
+                if not fmu.exists():
+                    raise ScenarioError(f"{scenario.name}: FMU {fmu} of the scenario does not exist (run `cosim build`)")
+                archive.write(fmu, name)
+        shutil.move(partial, out)
+    return out

@@ -1,0 +1,95 @@
+"""Scenario sources in TOML: the short, commented form a person writes.
+
+    name = "paper_closed_loop"
+    base_step = 0.05            # [s]
+    stop_time = 40.0            # [s]
+    algorithm = "jacobi"        # or "gauss-seidel" (then optionally: order = ["mpc", "ugv1", ...])
+    fmu_dir = "../build/fmus"   # where FMU file names are looked up, relative to this file
+    connections = ["ugv1.x -> plant.ugv1.x", ...]   # source output -> target input
+
+    [components.plant]
+    fmu = "BalloonPlant.fmu"
+    step = 0.05                 # optional communication step [s] (default: base_step)
+    parameters = { "tether.model" = "elastic" }
+
+``cosim build`` turns it into an .ssp archive (``orchestrator.ssp``) that
+libcosim and fmpy.ssp run; ``cosim run`` also takes it directly.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from .errors import ScenarioError
+from .scenario import ALGORITHMS, Component, Connection, Endpoint, Scenario
+from .timebase import seconds_to_ns
+
+TOP_KEYS = {"name", "base_step", "stop_time", "start_time", "algorithm", "order", "fmu_dir", "connections", "components"}
+COMPONENT_KEYS = {"fmu", "step", "parameters"}
+
+
+def parse_endpoint(text: str, where: str) -> Endpoint:
+    """'component.variable.name' -> Endpoint('component', 'variable.name')."""
+    component, dot, variable = text.strip().partition(".")
+    if not dot or not component or not variable:
+        raise ScenarioError(f"{where}: {text!r} must be 'component.variable'")
+    return Endpoint(component, variable)
+
+
+def parse_connection(text: str, where: str) -> Connection:
+    source, arrow, target = text.partition("->")
+    if not arrow:
+        raise ScenarioError(f"{where}: connection {text!r} must read 'source.output -> target.input'")
+    return Connection(parse_endpoint(source, where), parse_endpoint(target, where))
+
+
+def load_toml_scenario(path: Path) -> Scenario:
+    """Read a TOML scenario; every problem found is reported in one ScenarioError."""
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{path}: malformed TOML: {error}") from None
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot be read: {error.strerror}") from None
+    problems = [f"{path}: unknown key {k!r} (allowed: {', '.join(sorted(TOP_KEYS))})" for k in data if k not in TOP_KEYS]
+    for key in ("base_step", "components"):
+        if key not in data:
+            problems.append(f"{path}: missing required key {key!r}")
+    if problems:
+        raise ScenarioError("\n".join(problems))
+    fmu_dir = (path.parent / data.get("fmu_dir", ".")).resolve()
+    components = tuple(_component(name, spec, fmu_dir, path) for name, spec in data["components"].items())
+    connections = tuple(parse_connection(c, str(path)) for c in data.get("connections", []))
+    algorithm = data.get("algorithm", "jacobi")
+    if algorithm not in ALGORITHMS:
+        raise ScenarioError(f"{path}: algorithm = {algorithm!r}: allowed: {', '.join(ALGORITHMS)}")
+    stop = data.get("stop_time")
+    return Scenario(
+        name=str(data.get("name", path.stem)),
+        components=components,
+        connections=connections,
+        base_step_ns=seconds_to_ns(data["base_step"], f"{path}: base_step"),
+        stop_ns=None if stop is None else seconds_to_ns(stop, f"{path}: stop_time"),
+        start_ns=seconds_to_ns(data.get("start_time", 0), f"{path}: start_time"),
+        algorithm=algorithm,
+        order=tuple(data.get("order", ())),
+        source=Path(path),
+    )
+
+
+def _component(name: str, spec: Any, fmu_dir: Path, path: Path) -> Component:
+    where = f"{path}: components.{name}"
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"{where}: must be a table with at least 'fmu'")
+    unknown = [k for k in spec if k not in COMPONENT_KEYS]
+    if unknown or "fmu" not in spec:
+        raise ScenarioError(f"{where}: keys {sorted(spec)}; required 'fmu', allowed {sorted(COMPONENT_KEYS)}")
+    step = spec.get("step")
+    return Component(
+        name=name,
+        fmu=(fmu_dir / spec["fmu"]).resolve(),
+        step_ns=None if step is None else seconds_to_ns(step, f"{where}.step"),
+        parameters=dict(spec.get("parameters", {})),
+    )

@@ -226,7 +226,28 @@ class FmuInstance:
     def free(self) -> None:
         if not self._freed:
             self._freed = True
-            self._slave.freeInstance()
+            self._slave.fmi2FreeInstance(self._slave.component)
+            release_pythonfmu_state(self._slave.dll)
+            self._slave.freeLibrary()
+
+
+def release_pythonfmu_state(dll) -> None:
+    """Work around a use-after-free in pythonfmu 0.7 binaries at library finalisation.
+
+    Their library destructor calls ``finalizePythonInterpreter``, which resets a
+    global shared_ptr that the C++ static destructors have already destroyed
+    (seen with valgrind: glibc then aborts with "corrupted double-linked list"
+    in about a quarter of process exits). Calling the exported function
+    ourselves once the instance is freed resets the pointer while it is still
+    valid; the later call from the destructor is then a no-op. Instances that
+    are still alive keep their own reference, and a new instantiation makes a
+    new state, so the call is safe at any time. FMUs without the function are
+    left alone.
+    """
+    release = getattr(dll, "finalizePythonInterpreter", None)
+    if release is not None:
+        release.restype = None
+        release()
 
 
 def _convert(kind: str, value: Any, label: str) -> Any:

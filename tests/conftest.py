@@ -67,3 +67,29 @@ def quiet_libcosim():
     except ImportError:
         return
     log_output_level(CosimLogLevel.WARNING)
+
+
+_exit_status: int | None = None
+
+
+def pytest_sessionfinish(session, exitstatus):
+    global _exit_status
+    _exit_status = int(exitstatus)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    """End the test process without the C exit handlers.
+
+    pythonfmu 0.7 binaries loaded by fmpy.simulate_fmu or by libcosim (not through
+    orchestrator.fmu, which works around it) can abort the process while it exits
+    (a use-after-free in their library destructor; see
+    orchestrator.fmu.release_pythonfmu_state). The exit status is kept.
+    """
+    import os
+    import sys
+
+    if _exit_status is not None:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_exit_status)

@@ -21,6 +21,9 @@ from fmpy import simulate_fmu
 result = simulate_fmu(sys.argv[1], stop_time=1.0, step_size=0.05, output=["payload.z", "tether1.tension"])
 import cosim
 print(json.dumps({"cosim": cosim.__file__, "z": float(result["payload.z"][-1]), "t": float(result["tether1.tension"][-1])}))
+sys.stdout.flush()
+import os
+os._exit(0)  # skip pythonfmu 0.7's exit-time use-after-free (see orchestrator.fmu.release_pythonfmu_state)
 """
 
 

@@ -93,3 +93,15 @@ def pytest_unconfigure(config):
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(_exit_status)
+
+
+@pytest.fixture(scope="session")
+def mock_fmus(tmp_path_factory) -> dict:
+    """Small pythonfmu FMUs for testing the master (tests/mock_fmus/*.py): {name: path}."""
+    from pathlib import Path
+
+    from pythonfmu.builder import FmuBuilder
+
+    out = tmp_path_factory.mktemp("mock_fmus")
+    sources = Path(__file__).parent / "mock_fmus"
+    return {script.stem: Path(FmuBuilder.build_FMU(script, dest=out)) for script in sorted(sources.glob("*.py"))}

@@ -35,6 +35,7 @@ class Component:
         self.time = 0.0
         self.initialized = False
         self.failure: str | None = None  # why the component cannot run (set by the slave glue)
+        self.warnings: list[str] = []  # drained and logged with status warning by the slave glue
         self._outputs_stale = True
 
     # -- values ----------------------------------------------------------------------------

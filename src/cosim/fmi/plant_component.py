@@ -133,18 +133,35 @@ class PlantComponent(Component):
 
     def advance(self, t: float, dt: float) -> None:
         ugv, wind = self._ugv_vector(), self._wind()
-        if self._x is None or (self._steps_taken == 0 and not np.allclose(
-            ugv.reshape(-1, 6)[:, 0:2], self._equilibrium_xy, atol=1e-12
-        )):
-            try:
-                self._start_at_equilibrium()
-            except EquilibriumError as error:
-                raise StepError(f"no static equilibrium for the UGV inputs at t = {t:.6g} s: {error}") from None
+        if self._steps_taken == 0 and not self._start_from(ugv, t):
+            return
         x_next = self._stepper.advance(self._x, ugv, wind, dt)
         self._check_diverged(x_next, t, dt)
         self._x = x_next
         self._output_ugv = np.asarray(extrapolate_ugv(ugv, dt)).ravel()
         self._steps_taken += 1
+
+    def _start_from(self, ugv: np.ndarray, t: float) -> bool:
+        """Before the first step: restart from the equilibrium of the UGV positions now received.
+
+        A master that sets no inputs during initialisation may send placeholders
+        (fmpy.ssp sends zeros at its first step). If the UGVs all stand on one
+        point (a degenerate formation, e.g. all zeros) or their positions admit
+        no equilibrium, the plant holds its state (a warning is logged) and
+        starts once they do.
+        """
+        xy = ugv.reshape(-1, 6)[:, 0:2]
+        if self._x is not None and np.allclose(xy, self._equilibrium_xy, atol=1e-12):
+            return True
+        if np.ptp(xy, axis=0).max() == 0.0:
+            self.warnings.append(f"t = {t:.6g} s: holding the start state: all UGV inputs stand on one point {xy[0].tolist()}")
+            return False
+        try:
+            self._start_at_equilibrium()
+            return True
+        except EquilibriumError as error:
+            self.warnings.append(f"t = {t:.6g} s: holding the start state: the UGV inputs admit no equilibrium ({error})")
+            return False
 
     def _check_diverged(self, x: np.ndarray, t: float, dt: float) -> None:
         bounds = np.r_[np.full(9, POSITION_BOUND), np.full(9, SPEED_BOUND)]

@@ -81,6 +81,10 @@ def step(slave: Any, component: Component, t: float, dt: float) -> bool:
     except Exception as error:
         _fail(slave, component, f"internal error at t = {t:.6g} s: {type(error).__name__}: {error}")
         return False
+    finally:
+        for warning in component.warnings:
+            slave.log(f"{slave.instance_name}: {warning}", Fmi2Status.warning)
+        component.warnings.clear()
     return True
 
 

@@ -1,0 +1,150 @@
+"""`cosim run` and the other commands: results written as the run goes, failures, interruptions,
+and user errors reported in one line with exit code 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator.cli import main
+from orchestrator.plotting import read_results
+from orchestrator.run import RunOptions, run
+
+
+def write_toml(path: Path, mock_fmus, body: str) -> Path:
+    path.write_text(body.replace("MOCKS", str(mock_fmus["Ramp"].parent)))
+    return path
+
+
+
+SIMPLE = """
+name = "simple"
+base_step = 0.05
+stop_time = 1.0
+fmu_dir = "MOCKS"
+connections = ["ramp.y -> c.u"]
+
+[components.ramp]
+fmu = "Ramp.fmu"
+parameters = { slope = 2.0 }
+
+[components.c]
+fmu = "Counter.fmu"
+"""
+
+FAILING = """
+name = "failing"
+base_step = 0.05
+stop_time = 2.0
+fmu_dir = "MOCKS"
+
+[components.ramp]
+fmu = "Ramp.fmu"
+
+[components.bad]
+fmu = "Failing.fmu"
+parameters = { fail_at = 0.5 }
+"""
+
+
+def test_run_writes_results_and_metadata(tmp_path, mock_fmus):
+    source = write_toml(tmp_path / "simple.toml", mock_fmus, SIMPLE)
+    result = run(source, RunOptions(out=tmp_path / "out"))
+    assert result.status == "completed" and result.stopped_at == 1.0
+    data = read_results(tmp_path / "out")
+    assert list(data)[0] == "time" and "ramp.y" in data and "c.last_u" in data
+    assert len(data["time"]) == 21 and data["time"][-1] == 1.0
+    assert np.allclose(data["ramp.y"], 2.0 * data["time"])
+    meta = json.loads((tmp_path / "out" / "metadata.json").read_text())
+    assert meta["status"] == "completed" and meta["base_step"] == 0.05
+    assert meta["component_steps"] == {"ramp": 0.05, "c": 0.05}
+    assert len(meta["scenario_sha256"]) == 64 and meta["real_time_factor"] > 0
+    assert meta["units"]["ramp.y"] is None and meta["versions"]["fmpy"]
+
+
+def test_failed_run_keeps_the_completed_steps_and_names_component_and_time(tmp_path, mock_fmus, capsys):
+    source = write_toml(tmp_path / "failing.toml", mock_fmus, FAILING)
+    code = main(["run", str(source), "--out", str(tmp_path / "out"), "--quiet"])
+    assert code == 1
+    err = capsys.readouterr().err
+    assert "bad: fmi2DoStep returned discard: mock failure: cannot step past 0.5 s (at t = 0.5 s)" in err
+    data = read_results(tmp_path / "out")
+    assert data["time"][-1] == 0.5 and len(data["time"]) == 11
+    meta = json.loads((tmp_path / "out" / "metadata.json").read_text())
+    assert meta["status"] == "failed" and meta["stopped_at"] == 0.5 and "bad" in meta["error"]
+
+
+def test_interrupted_run_keeps_its_rows_and_says_where_it_stopped(tmp_path, mock_fmus):
+    source = write_toml(tmp_path / "simple.toml", mock_fmus, SIMPLE)
+
+    def interrupt(t, t_end, rtf):
+        if t >= 0.3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run(source, RunOptions(out=tmp_path / "out", progress=interrupt))
+    meta = json.loads((tmp_path / "out" / "metadata.json").read_text())
+    assert meta["status"] == "interrupted" and meta["stopped_at"] == pytest.approx(0.3)
+    data = read_results(tmp_path / "out")
+    assert data["time"][-1] == pytest.approx(0.3)
+
+
+def test_record_option_selects_columns(tmp_path, mock_fmus):
+    source = write_toml(tmp_path / "simple.toml", mock_fmus, SIMPLE)
+    code = main(["run", str(source), "--out", str(tmp_path / "out"), "--record", "ramp.y", "c.*", "--quiet",
+                 "--record-every", "2"])
+    assert code == 0
+    data = read_results(tmp_path / "out")
+    assert list(data) == ["time", "ramp.y", "c.steps", "c.last_u", "c.t_end", "c.step_size"]
+    assert len(data["time"]) == 11
+
+
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda d, m: d / "missing.toml", "missing.toml: cannot be read"),
+        (lambda d, m: _write(d / "bad.ssd", "<ssd:SystemStructureDescription"), "malformed XML"),
+        (lambda d, m: _write(d / "bad.toml", "name = [unclosed"), "malformed TOML"),
+        (lambda d, m: write_toml(d / "v.toml", m, SIMPLE.replace("ramp.y -> c.u", "ramp.speed -> c.u")),
+         "component 'ramp' has no variable 'speed'"),
+        (lambda d, m: write_toml(d / "p.toml", m, SIMPLE.replace("slope = 2.0", 'slope = "steep"')),
+         "parameter ramp.slope = 'steep': not a valid Real value"),
+        (lambda d, m: write_toml(d / "s.toml", m, SIMPLE.replace("base_step = 0.05", "base_step = -1")),
+         "base step"),
+        (lambda d, m: write_toml(d / "f.toml", m, SIMPLE.replace("Counter.fmu", "Nope.fmu")), "FMU file(s) not found"),
+    ],
+)
+def test_user_errors_give_one_clear_line_and_exit_code_2(tmp_path, mock_fmus, make, message):
+    path = make(tmp_path, mock_fmus)
+    completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(path), "--out", str(tmp_path / "o")],
+                               capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 2, completed.stderr
+    assert message in completed.stderr
+    assert "Traceback" not in completed.stderr
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+def test_bad_event_file_is_refused(tmp_path, mock_fmus):
+    source = write_toml(tmp_path / "simple.toml", mock_fmus, SIMPLE)
+    events = _write(tmp_path / "e.yaml", "events:\n  - time: 0.2\n    model: c\n    variable: u\n    action: shake\n    value: 1\n")
+    assert main(["validate", str(source), "--events", str(events)]) == 2
+    events = _write(tmp_path / "e2.yaml", "events:\n  - time: 0.2\n    model: c\n    variable: steps\n    value: 1\n    action: override\n")
+    assert main(["validate", str(source), "--events", str(events)]) == 2
+
+
+def test_validate_and_info_commands(tmp_path, mock_fmus, capsys):
+    source = write_toml(tmp_path / "simple.toml", mock_fmus, SIMPLE)
+    assert main(["validate", str(source)]) == 0
+    assert "valid (2 components, 1 connections)" in capsys.readouterr().out
+    assert main(["info", str(source), "--variables"]) == 0
+    out = capsys.readouterr().out
+    assert "ramp: Ramp.fmu" in out and "ramp.y -> c.u" in out and "parameter" in out

@@ -1,0 +1,143 @@
+"""SSP 1.0 archives: written as other tools read them, and run alike in our master and in libcosim."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from orchestrator.build import pack_scenario
+from orchestrator.master import Simulation
+from orchestrator.run import load_scenario
+from orchestrator.ssp import locate_ssd, read_ssd
+from orchestrator.toml_scenario import load_toml_scenario
+
+from .test_master import scenario as mock_scenario
+
+PAPER = __import__("pathlib").Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
+
+
+@pytest.fixture(scope="module")
+def paper_ssp(built_fmus, tmp_path_factory):
+    out = tmp_path_factory.mktemp("ssp") / "paper_closed_loop.ssp"
+    return pack_scenario(PAPER, built_fmus["BalloonPlant"].parent, out)
+
+
+def test_packed_archive_reads_back_as_the_same_scenario(paper_ssp):
+    source = load_toml_scenario(PAPER)
+    ssd, _ = locate_ssd(paper_ssp)
+    packed = read_ssd(ssd)
+    assert [c.name for c in packed.components] == [c.name for c in source.components]
+    assert [c.fmu.name for c in packed.components] == [c.fmu.name for c in source.components]
+    assert [c.parameters for c in packed.components] == [c.parameters for c in source.components]
+    assert [packed.step_of(c.name) for c in packed.components] == [source.step_of(c.name) for c in source.components]
+    assert packed.connections == source.connections
+    assert (packed.base_step_ns, packed.stop_ns, packed.algorithm) == (source.base_step_ns, source.stop_ns, "jacobi")
+
+
+def test_archive_follows_the_ssp_schema(paper_ssp):
+    from fmpy.ssp.ssd import read_ssd as fmpy_read_ssd
+
+    ssd = fmpy_read_ssd(str(paper_ssp), validate=True)
+    assert sorted(e.name for e in ssd.system.elements) == ["mpc", "plant", "ugv1", "ugv2", "ugv3"]
+
+
+def test_orchestrator_and_libcosim_agree_on_the_paper_scenario(paper_ssp):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+
+    names = ["payload.x", "payload.y", "payload.z", "payload.dphi", "tether1.tension", "balloon.theta"]
+    execution = CosimExecution.from_ssp_file(str(paper_ssp), step_size=int(0.05e9))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    index = {i.name.decode(): i.index for i in execution.slave_infos()}
+    refs = {v.name.decode(): v.reference for v in execution.slave_variables(index["plant"])}
+    sim = Simulation(load_scenario(paper_ssp))
+    sim.initialize()
+    theirs, ours = [], []
+    for _ in range(200):  # 10 s: past two reference changes and ten controller samples
+        assert execution.step()
+        theirs.append(observer.last_real_values(index["plant"], [refs[n] for n in names]))
+        sim.step()
+        ours.append(list(sim.instances["plant"].get_values(names).values()))
+    sim.close()
+    theirs, ours = np.array(theirs), np.array(ours)
+    assert np.ptp(ours[:, 2]) > 0.01  # the payload was lifted
+    scale = np.abs(theirs).max(axis=0) + 1e-12
+    assert (np.abs(theirs - ours).max(axis=0) / scale).max() < 1e-9
+
+
+def test_fmpy_ssp_runs_the_archive_unchanged(paper_ssp):
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import read_ssd as fmpy_read_ssd
+
+    # fmpy ignores parameter bindings: pass the archive's own values as its parameter_set.
+    class ParameterSet:
+        parameters = []
+
+    class Parameter:
+        def __init__(self, name, value, kind):
+            self.name, self.value, self.type = name, value, kind
+
+    for element in fmpy_read_ssd(str(paper_ssp)).system.elements:
+        for binding in element.parameterBindings:
+            for values in binding.parameterValues:
+                ParameterSet.parameters += [Parameter(f"{element.name}.{p.name}", p.value, p.type) for p in values.parameters]
+    result = simulate_ssp(str(paper_ssp), stop_time=3.0, step_size=0.05, parameter_set=ParameterSet)
+    assert np.all(np.isfinite(result["plant.payload.z"]))
+    assert result["ugv2.y"][-1] == pytest.approx(3.4208, abs=0.05)
+
+
+EVENTS = """
+defaults:
+  model: c
+  variable: u
+events:
+  - time: 0.3
+    action: override
+    value: 7.0
+  - time: 0.6
+    action: bias
+    value: 100.0
+  - time: 0.8
+    action: reset
+end: 1.0
+"""
+
+
+def test_event_file_drives_our_master_and_libcosim_alike(mock_fmus, tmp_path):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    from orchestrator.events import EventPlayer, load_events
+
+    events_file = tmp_path / "events.yaml"
+    events_file.write_text(EVENTS)
+    sc = mock_scenario(mock_fmus, {"ramp": ("Ramp", None, {}), "c": ("Counter", None, {})}, [("ramp.y", "c.u")])
+    sim = Simulation(sc)
+    sim.add_manipulator(EventPlayer(load_events(events_file)))
+    sim.initialize()
+    ours = []
+    for _ in range(20):
+        sim.step()
+        ours.append(sim.get("c", "last_u"))
+    sim.close()
+
+    execution = CosimExecution.from_step_size(int(0.05e9))
+    ramp = execution.add_local_slave(CosimLocalSlave(fmu_path=str(mock_fmus["Ramp"]), instance_name="ramp"))
+    counter = execution.add_local_slave(CosimLocalSlave(fmu_path=str(mock_fmus["Counter"]), instance_name="c"))
+    ramp_refs = {v.name.decode(): v.reference for v in execution.slave_variables(ramp)}
+    counter_refs = {v.name.decode(): v.reference for v in execution.slave_variables(counter)}
+    execution.connect_real_variables(ramp, ramp_refs["y"], counter, counter_refs["u"])
+    manager = CosimManipulator.create_scenario_manager()
+    execution.add_manipulator(manager)
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    execution.load_scenario(manager, str(events_file))
+    theirs = []
+    for _ in range(20):
+        execution.step()
+        theirs.append(observer.last_real_values(counter, [counter_refs["last_u"]])[0])
+    assert ours == pytest.approx(theirs, abs=1e-12)
+    assert 7.0 in ours and any(u > 100 for u in ours)  # the events took effect

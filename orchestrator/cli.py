@@ -32,6 +32,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--record", nargs="+", metavar="COMPONENT.VARIABLE",
                      help="variables to record (default: every output); 'comp.*' for all of one component")
     run.add_argument("--record-every", type=int, default=1, help="base steps per recorded row (default 1)")
+    run.add_argument("--set", dest="assignments", action="append", default=[], metavar="COMPONENT.PARAMETER=VALUE",
+                     help="override a parameter for this run (repeatable), e.g. --set mpc.controller.kind=ltv")
     run.add_argument("--plot", action="store_true", help="draw the figures into the results folder afterwards")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -73,8 +75,8 @@ def cmd_build(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .run import RunOptions, run
     from .recording import parse_recorded
+    from .run import RunOptions, parse_assignment, run
 
     progress, bar = None, None
     if not args.quiet and sys.stderr.isatty():
@@ -92,6 +94,7 @@ def cmd_run(args) -> int:
         out=args.out, stop_time=args.stop_time, events=args.events,
         record=parse_recorded(args.record) if args.record else None,
         record_every=args.record_every, progress=progress,
+        overrides=dict(parse_assignment(a) for a in args.assignments),
     )
     try:
         result = run(args.scenario, options)

@@ -10,7 +10,7 @@ import hashlib
 import platform
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import Callable
@@ -32,6 +32,7 @@ class RunOptions:
     events: Path | None = None
     record: list[Endpoint] | None = None  # None: every output
     record_every: int = 1  # base steps per recorded row
+    overrides: dict[str, object] = field(default_factory=dict)  # 'component.parameter' -> value
     progress: Callable[[float, float, float], None] | None = None  # (t, t_end, real-time factor)
 
 
@@ -51,6 +52,37 @@ def load_scenario(path: Path) -> Scenario:
         return load_toml_scenario(path)
     ssd, _temporary = locate_ssd(path)
     return read_ssd(ssd)
+
+
+def with_parameters(scenario: Scenario, overrides: dict[str, object]) -> Scenario:
+    """The scenario with parameter values replaced or added ('component.parameter' -> value)."""
+    if not overrides:
+        return scenario
+    names = {c.name for c in scenario.components}
+    extra: dict[str, dict[str, object]] = {}
+    for key, value in overrides.items():
+        component, dot, parameter = key.partition(".")
+        if not dot or component not in names:
+            raise ScenarioError(f"--set {key}: must be 'component.parameter' with a component of {sorted(names)}")
+        extra.setdefault(component, {})[parameter] = value
+    components = tuple(replace(c, parameters={**c.parameters, **extra.get(c.name, {})}) for c in scenario.components)
+    return replace(scenario, components=components)
+
+
+def parse_assignment(text: str) -> tuple[str, object]:
+    """'mpc.controller.kind=ltv' -> ('mpc.controller.kind', 'ltv'); numbers and true/false are converted."""
+    key, equals, raw = text.partition("=")
+    if not equals or not key:
+        raise ScenarioError(f"--set {text!r}: must read component.parameter=value")
+    lowered = raw.strip().lower()
+    if lowered in ("true", "false"):
+        return key.strip(), lowered == "true"
+    for convert in (int, float):
+        try:
+            return key.strip(), convert(raw)
+        except ValueError:
+            pass
+    return key.strip(), raw
 
 
 def file_checksum(path: Path) -> str:
@@ -73,7 +105,7 @@ def _versions() -> dict[str, str]:
 def run(scenario_path: Path, options: RunOptions) -> RunResult:
     """Run the scenario; ScenarioError (bad input) propagates before anything runs."""
     scenario_path = Path(scenario_path)
-    scenario = load_scenario(scenario_path)
+    scenario = with_parameters(load_scenario(scenario_path), options.overrides)
     events = load_events(options.events) if options.events else None
     end_ns = _end_time(scenario, options, events)
     sim = Simulation(scenario)
@@ -140,6 +172,7 @@ def _base_metadata(scenario: Scenario, path: Path, options: RunOptions, end_ns: 
         "scenario_sha256": file_checksum(path),
         "scenario_name": scenario.name,
         "events": None if options.events is None else str(Path(options.events).resolve()),
+        "parameter_overrides": options.overrides,
         "command": sys.argv,
         "versions": _versions(),
         "algorithm": scenario.algorithm,

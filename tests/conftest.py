@@ -50,13 +50,20 @@ def rigid_solver(rigid_model) -> EquilibriumSolver:
 
 @pytest.fixture(scope="session")
 def built_fmus(tmp_path_factory) -> dict:
-    """The three FMUs, built once per test session into a temporary folder: {name: path}."""
-    from .support import load_fmu_builder
+    """The three FMUs, built once per test session into a temporary folder: {name: path}.
 
-    builder = load_fmu_builder()
+    Built in a subprocess, like `cosim build`: once an FMU has run in this process,
+    ``import pythonfmu`` may resolve to that FMU's embedded copy, which has no binaries.
+    """
+    import subprocess
+    import sys
+    from pathlib import Path
+
     out = tmp_path_factory.mktemp("fmus")
-    paths = builder.build(builder.FMU_NAMES, out)
-    return {p.stem: p for p in paths}
+    script = Path(__file__).resolve().parent.parent / "fmus" / "build.py"
+    completed = subprocess.run([sys.executable, str(script), "--out", str(out)], capture_output=True, text=True)
+    assert completed.returncode == 0, completed.stderr
+    return {Path(p).stem: Path(p) for p in completed.stdout.split()}
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -98,10 +105,9 @@ def pytest_unconfigure(config):
 @pytest.fixture(scope="session")
 def mock_fmus(tmp_path_factory) -> dict:
     """Small pythonfmu FMUs for testing the master (tests/mock_fmus/*.py): {name: path}."""
+    from .support import build_scripts
+
     from pathlib import Path
 
-    from pythonfmu.builder import FmuBuilder
-
     out = tmp_path_factory.mktemp("mock_fmus")
-    sources = Path(__file__).parent / "mock_fmus"
-    return {script.stem: Path(FmuBuilder.build_FMU(script, dest=out)) for script in sorted(sources.glob("*.py"))}
+    return build_scripts(sorted((Path(__file__).parent / "mock_fmus").glob("*.py")), out)

@@ -20,16 +20,20 @@ def conservative(params: PlantParams) -> PlantParams:
     )
 
 
-def load_fmu_builder():
-    """The build script fmus/build.py as a module (the fmus folder is not a package)."""
-    import importlib.util
+def build_scripts(scripts, out):
+    """Build pythonfmu slave scripts into ``out`` in a subprocess (see conftest.built_fmus); {name: path}."""
+    import subprocess
+    import sys
     from pathlib import Path
 
-    path = Path(__file__).resolve().parent.parent / "fmus" / "build.py"
-    spec = importlib.util.spec_from_file_location("fmus_build", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    code = (
+        "import sys\nfrom pythonfmu.builder import FmuBuilder\n"
+        "for script in sys.argv[2:]:\n    print(FmuBuilder.build_FMU(script, dest=sys.argv[1]))\n"
+    )
+    completed = subprocess.run([sys.executable, "-c", code, str(out), *map(str, scripts)], capture_output=True, text=True)
+    if completed.returncode != 0:
+        raise RuntimeError(completed.stderr)
+    return {Path(p).stem: Path(p) for p in completed.stdout.split()}
 
 
 def run_libcosim(fmu_path, instance: str, start_values: dict, outputs: list[str], t_end: float, dt: float,

@@ -148,3 +148,21 @@ def test_validate_and_info_commands(tmp_path, mock_fmus, capsys):
     assert main(["info", str(source), "--variables"]) == 0
     out = capsys.readouterr().out
     assert "ramp: Ramp.fmu" in out and "ramp.y -> c.u" in out and "parameter" in out
+
+
+def test_set_overrides_a_parameter_for_one_run(tmp_path, mock_fmus):
+    source = write_toml(tmp_path / "simple.toml", mock_fmus, SIMPLE)
+    assert main(["run", str(source), "--out", str(tmp_path / "out"), "--quiet", "--set", "ramp.slope=5"]) == 0
+    data = read_results(tmp_path / "out")
+    assert data["ramp.y"][-1] == pytest.approx(5.0)
+    assert main(["run", str(source), "--out", str(tmp_path / "o2"), "--quiet", "--set", "nobody.slope=5"]) == 2
+
+
+def test_plot_draws_the_figures_of_a_run(tmp_path, built_fmus):
+    from orchestrator.build import pack_scenario
+
+    paper = Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
+    archive = pack_scenario(paper, built_fmus["BalloonPlant"].parent, tmp_path / "paper.ssp")
+    assert main(["run", str(archive), "--out", str(tmp_path / "run"), "--stop-time", "2", "--quiet", "--plot"]) == 0
+    for name in ("payload_position", "swing_rates", "ugv_accelerations", "tensions"):
+        assert (tmp_path / "run" / f"{name}.png").stat().st_size > 10_000

@@ -26,10 +26,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from . import forces
+from . import bodies, forces
+from .bodies import payload_anchor_body, tether_anchors_body  # noqa: F401 - part of this module's interface
 from .mechanics import constrained_accelerations, generalized_force, lagrange_equations
 from .parameters import PlantParams
-from .rotations import euler_rate_matrix, rotation_body_to_inertial
+from .rotations import euler_rate_matrix
 
 UGV_FIELDS: tuple[str, ...] = ("x", "y", "vx", "vy", "ax", "ay")
 POSITION_NAMES: tuple[str, ...] = (
@@ -99,26 +100,6 @@ def ugv_input_names(count: int) -> list[str]:
     return [f"ugv{i + 1}.{name}" for i in range(count) for name in UGV_FIELDS]
 
 
-def tether_anchors_body(params: PlantParams) -> np.ndarray:
-    """Tether attachment points r_Bi^b on the envelope, body frame, shape (n, 3) [m].
-
-    r_Bi^b = R [cos e cos a_i, cos e sin a_i, sin e], a_i = a_0 + 2 pi (i - 1)/n,
-    e the elevation above the equator (positive: upper hemisphere).
-    """
-    t = params.tethers
-    radius = params.balloon.radius
-    azimuths = t.azimuth_offset + 2.0 * np.pi * np.arange(t.count) / t.count
-    e = t.attach_elevation
-    return radius * np.column_stack(
-        [np.cos(e) * np.cos(azimuths), np.cos(e) * np.sin(azimuths), np.full(t.count, np.sin(e))]
-    )
-
-
-def payload_anchor_body(params: PlantParams) -> np.ndarray:
-    """Payload tether attachment r_BP^b = [0, 0, -R]: the bottom of the envelope [m]."""
-    return np.array([0.0, 0.0, -params.balloon.radius])
-
-
 @dataclass(frozen=True)
 class _Symbols:
     q: ca.SX
@@ -169,43 +150,24 @@ class PlantModel:
         self._s = s
         self._build(s)
 
-    # -- geometry -------------------------------------------------------------------------
-    def _geometry(self, s: _Symbols) -> dict[str, ca.SX]:
-        rotation = rotation_body_to_inertial(s.q[3:6])
-        r_b = s.q[0:3]
-        anchors = [r_b + rotation @ ca.DM(a) for a in tether_anchors_body(self.params)]
-        return {
-            "rotation": rotation,
-            "r_B": r_b,
-            "r_P": s.q[6:9],
-            "payload_anchor": r_b + rotation @ ca.DM(payload_anchor_body(self.params)),
-            "anchors": anchors,
-            "omega_b": euler_rate_matrix(s.q[3:6]) @ s.dq[3:6],
-        }
+    # -- geometry and loads -----------------------------------------------------------------
+    def _geometry(self, s: _Symbols) -> dict[str, object]:
+        geo = bodies.balloon_points(self.params, s.q[0:3], s.q[3:6])
+        geo["r_P"] = s.q[6:9]
+        geo["omega_b"] = bodies.body_rates(s.q[3:6], s.dq[3:6])
+        return geo
 
     def _kinetic_energy(self, s: _Symbols, geo: dict) -> ca.SX:
-        """T = 1/2 m_t |v_B|^2 + 1/2 w_b.(I_B w_b) + 1/2 m_P |v_P|^2 [J]."""
-        p = self.params
-        b, env = p.balloon, p.environment
-        m_translation = b.mass + env.rho_gas * b.volume + b.added_mass_coefficient * env.rho_air * b.volume
-        inertia = 2.0 / 3.0 * b.mass * b.radius**2  # thin spherical shell; the gas does not spin
-        v_b, v_p, w = s.dq[0:3], s.dq[6:9], geo["omega_b"]
-        return 0.5 * (m_translation * ca.dot(v_b, v_b) + inertia * ca.dot(w, w) + p.payload.mass * ca.dot(v_p, v_p))
+        return bodies.kinetic_energy(self.params, s.dq[0:3], geo["omega_b"], s.dq[6:9])
 
-    # -- forces ---------------------------------------------------------------------------
     def _balloon_and_payload_forces(self, s: _Symbols, geo: dict) -> tuple[ca.SX, dict[str, ca.SX]]:
         """Generalised force of everything except the robot tethers, and named force outputs."""
         p = self.params
-        b, pl, env = p.balloon, p.payload, p.environment
+        pl = p.payload
         q, dq = s.q, s.dq
-        v_b, v_p = dq[0:3], dq[6:9]
-        lift = (env.rho_air - env.rho_gas) * b.volume * env.g - b.mass * env.g  # paper eq. (1)
-        f_balloon = ca.vertcat(0, 0, lift) + forces.quadratic_drag(
-            v_b - s.wind, env.rho_air, b.drag_coefficient, b.frontal_area
-        )
-        generalized = generalized_force(geo["r_B"], f_balloon, q)
-        torque_b = -b.rotational_damping * geo["omega_b"]
-        generalized += ca.vertcat(ca.DM.zeros(3), euler_rate_matrix(q[3:6]).T @ torque_b, ca.DM.zeros(3))
+        generalized = generalized_force(geo["r_B"], bodies.balloon_load(p, dq[0:3], s.wind), q)
+        torque = bodies.balloon_torque(p, geo["omega_b"])
+        generalized += ca.vertcat(ca.DM.zeros(3), euler_rate_matrix(q[3:6]).T @ torque, ca.DM.zeros(3))
 
         anchor = geo["payload_anchor"]
         d = geo["r_P"] - anchor
@@ -219,14 +181,9 @@ class PlantModel:
         )
         generalized += generalized_force(anchor, tension * direction, q)
         contact, normal = forces.ground_contact(
-            geo["r_P"], v_p, pl.ground_stiffness, pl.ground_damping, pl.ground_friction, pl.friction_slip_speed
+            geo["r_P"], dq[6:9], pl.ground_stiffness, pl.ground_damping, pl.ground_friction, pl.friction_slip_speed
         )
-        f_payload = (
-            ca.vertcat(0, 0, -pl.mass * env.g)
-            - tension * direction
-            + forces.quadratic_drag(v_p - s.wind, env.rho_air, pl.drag_coefficient, pl.frontal_area)
-            + contact
-        )
+        f_payload = bodies.payload_load(p, dq[6:9], s.wind) - tension * direction + contact
         generalized += generalized_force(geo["r_P"], f_payload, q)
         return generalized, {"payload.tension": tension, "ground.normal_force": normal, "payload_direction": direction}
 

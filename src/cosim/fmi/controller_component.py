@@ -1,16 +1,20 @@
 """Controller behind Mpc.fmu: computes the three UGVs' accelerations.
 
-Inputs   payload.x/y/z [m], payload.vx/vy/vz [m/s], payload.phi/theta [rad],
-         payload.dphi/dtheta [rad/s]; ugv{i}.x/y [m], ugv{i}.vx/vy [m/s] (i = 1..3)
+Inputs   balloon.x/y/z [m], balloon.phi/theta/psi [rad] and their rates, payload.x/y/z [m],
+         payload.vx/vy/vz [m/s], payload.phi/theta [rad], payload.dphi/dtheta [rad/s];
+         ugv{i}.x/y [m], ugv{i}.theta [rad], ugv{i}.vx/vy [m/s], ugv{i}.omega [rad/s]
          (names match the BalloonPlant and Ugv outputs)
 Outputs  ugv{i}.ax/ay [m/s2], ugv{i}.alpha [rad/s2]; ref.x/y/z [m]; solve_time [s]; status
-Params   controller.kind ('baseline': the PD law of cosim.controllers.baseline, not an MPC),
-         reference.waypoints (rows 't x y z', held between rows), baseline.* gains
+Params   controller.kind: 'ltv' or 'nmpc' (cosim.mpc.controller) or 'baseline' (a PD law,
+         cosim.controllers.baseline, not an MPC); reference.waypoints (rows 't x y z', held
+         between rows); the prediction model's env.*, balloon.*, payload.*, tether.* (they
+         must describe the plant); mpc.* settings; baseline.* gains
 
-Each doStep(t, dt) computes the command from the inputs at t and holds it
-over [t, t + dt]; the outputs show it from the end of that call. A master that
-steps the controller before the UGVs (Gauss-Seidel) applies it without delay.
-Status: 0 ok, 1 fallback to the previous plan, 2 stopping the UGVs.
+The controller samples once per doStep (its communication step is its sample
+time). The MPC's command computed in doStep(t, T) is meant for [t + T, t + 2T],
+where a Jacobi master applies it (it publishes a component's outputs when its
+step ends); during [t, t + T] the previous command applies, and the MPC knows
+it. Status: 0 ok, 1 fallback to the previous plan, 2 stopping the UGVs.
 """
 
 from __future__ import annotations
@@ -21,31 +25,54 @@ from typing import Any
 
 import numpy as np
 
+from dataclasses import replace
+
 from ..controllers.baseline import BaselineGains, baseline_command
 from ..errors import ParameterError
+from ..mpc.controller import MpcController, MpcSettings
+from ..parameters import EARTH_LAB, BalloonParams, PayloadParams, PlantParams, TetherParams, UgvParams
 from ..reference import PAPER_WAYPOINTS, WaypointTable
 from .component import Component, build_parameters
 from .variables import Variable, parameter_variables
 
 N_UGV = 3
-CONTROLLER_KINDS = ("baseline",)
+CONTROLLER_KINDS = ("ltv", "nmpc", "baseline")
+BALLOON_INPUTS = {
+    "balloon.x": "m", "balloon.y": "m", "balloon.z": "m",
+    "balloon.phi": "rad", "balloon.theta": "rad", "balloon.psi": "rad",
+    "balloon.vx": "m/s", "balloon.vy": "m/s", "balloon.vz": "m/s",
+    "balloon.dphi": "rad/s", "balloon.dtheta": "rad/s", "balloon.dpsi": "rad/s",
+}
 PAYLOAD_INPUTS = {
     "payload.x": "m", "payload.y": "m", "payload.z": "m",
     "payload.vx": "m/s", "payload.vy": "m/s", "payload.vz": "m/s",
     "payload.phi": "rad", "payload.theta": "rad",
     "payload.dphi": "rad/s", "payload.dtheta": "rad/s",
 }
-UGV_INPUTS = {"x": "m", "y": "m", "vx": "m/s", "vy": "m/s"}
+UGV_INPUTS = {"x": "m", "y": "m", "theta": "rad", "vx": "m/s", "vy": "m/s", "omega": "rad/s"}
+MODEL_FIELDS = {
+    "payload": ("mass", "tether_length", "diameter", "drag_coefficient"),
+    "tether": ("length", "attach_elevation", "azimuth_offset"),
+}
 STATUS_OK, STATUS_FALLBACK, STATUS_STOPPING = 0, 1, 2
 
 
 def controller_variables() -> list[Variable]:
     """Every variable of Mpc.fmu (the names are a contract)."""
     variables = [
-        Variable("controller.kind", "parameter", "control law: " + ", ".join(CONTROLLER_KINDS), None, "baseline", "String"),
+        Variable("controller.kind", "parameter", "control law: " + ", ".join(CONTROLLER_KINDS), None, "ltv", "String"),
         Variable("reference.waypoints", "parameter", "payload reference rows 't x y z' [s, m], held between rows", None, PAPER_WAYPOINTS, "String"),
     ]
     variables += parameter_variables("baseline", BaselineGains())
+    variables += parameter_variables("mpc", MpcSettings(), tuple(f.name for f in fields(MpcSettings) if f.name != "solver"))
+    variables += parameter_variables("env", EARTH_LAB, ("rho_air", "rho_gas", "g"))
+    variables += parameter_variables("balloon", BalloonParams())
+    for group, names in MODEL_FIELDS.items():
+        defaults = PayloadParams() if group == "payload" else TetherParams()
+        variables += parameter_variables(group, defaults, names)
+    variables += parameter_variables("", UgvParams(), ("a_max",))
+    for name, unit in BALLOON_INPUTS.items():
+        variables.append(Variable(name, "input", f"measured {name}", unit, 0.0))
     for name, unit in PAYLOAD_INPUTS.items():
         variables.append(Variable(name, "input", f"measured {name}", unit, 0.0))
     for i in range(1, N_UGV + 1):
@@ -79,23 +106,55 @@ class ControllerComponent(Component):
 
     def setup(self) -> None:
         kind = self.values["controller.kind"]
+        v = self.values
         gain_names = [f.name for f in fields(BaselineGains)]
-        self.gains, self.waypoints, _ = build_parameters(
+        setting_names = [f.name for f in fields(MpcSettings) if f.name != "solver"]
+        self.gains, self.waypoints, self.kind, plant, settings = build_parameters(
             [
-                ("BaselineGains", "baseline", lambda: BaselineGains(**{n: self.values[f"baseline.{n}"] for n in gain_names})),
-                ("reference", "reference", lambda: WaypointTable.parse(str(self.values["reference.waypoints"]))),
+                ("BaselineGains", "baseline", lambda: BaselineGains(**{n: v[f"baseline.{n}"] for n in gain_names})),
+                ("reference", "reference", lambda: WaypointTable.parse(str(v["reference.waypoints"]))),
                 ("controller", "controller", lambda: _check_kind(kind)),
+                ("model", "model", self._model_params),
+                ("MpcSettings", "mpc", lambda: MpcSettings(**{n: v[f"mpc.{n}"] for n in setting_names},
+                                                            solver=kind if kind in ("ltv", "nmpc") else "ltv")),
             ]
         )
+        self.mpc = None
+        if self.kind in ("ltv", "nmpc"):
+            self.mpc = MpcController(plant, UgvParams(a_max=v["a_max"]), settings)
         self._reference = self.waypoints.at(self.time)
+
+    def _model_params(self) -> PlantParams:
+        v = self.values
+        env, balloon, payload, tethers = build_parameters(
+            [
+                ("Environment", "env", lambda: replace(EARTH_LAB, name="mpc-model", **{n: v[f"env.{n}"] for n in ("rho_air", "rho_gas", "g")})),
+                ("BalloonParams", "balloon", lambda: BalloonParams(**{f.name: v[f"balloon.{f.name}"] for f in fields(BalloonParams)})),
+                ("PayloadParams", "payload", lambda: PayloadParams(**{n: v[f"payload.{n}"] for n in MODEL_FIELDS["payload"]})),
+                ("TetherParams", "tether", lambda: TetherParams(model="rigid", **{n: v[f"tether.{n}"] for n in MODEL_FIELDS["tether"]})),
+            ]
+        )
+        (params,) = build_parameters([("BalloonParams", "balloon", lambda: PlantParams(env, balloon, payload, tethers))])
+        return params
 
     def advance(self, t: float, dt: float) -> None:
         started = time.perf_counter()
         payload = np.array(self.inputs(list(PAYLOAD_INPUTS)))
-        ugv = np.array(self.inputs([f"ugv{i}.{f}" for i in range(1, N_UGV + 1) for f in UGV_INPUTS])).reshape(N_UGV, 4)
+        names = [f"ugv{i}.{f}" for i in range(1, N_UGV + 1) for f in UGV_INPUTS]
+        ugv = np.array(self.inputs(names)).reshape(N_UGV, len(UGV_INPUTS))
         self._reference = self.waypoints.at(t)
-        self._command = baseline_command(self.gains, self._reference, payload[0:3], payload[3:6], ugv[:, 0:2], ugv[:, 2:4])
-        self._status = STATUS_OK
+        if self.mpc is None:
+            self._command = baseline_command(self.gains, self._reference, payload[0:3], payload[3:6], ugv[:, 0:2], ugv[:, 3:5])
+            self._status = STATUS_OK
+        else:
+            balloon = np.array(self.inputs(list(BALLOON_INPUTS)))
+            state = np.concatenate([balloon[0:6], payload[6:8], balloon[6:12], payload[8:10], ugv.ravel()])
+            horizon = self.mpc.settings.horizon
+            preview = self.waypoints.at(t + dt * np.arange(1, horizon + 1))
+            result = self.mpc.solve(state, preview)
+            self._command, self._status = result.accelerations, result.status
+            if result.status != STATUS_OK:
+                self.warnings.append(f"t = {t:.6g} s: MPC status {result.status}: {result.message}")
         self._solve_time = time.perf_counter() - started
 
     def compute_outputs(self) -> dict[str, Any]:
@@ -108,7 +167,16 @@ class ControllerComponent(Component):
         return {k: (v if isinstance(v, int) else float(v)) for k, v in outputs.items()}
 
     def internal_state(self) -> Any:
+        mpc = None
+        if self.mpc is not None:
+            mpc = {
+                "plan_u": None if self.mpc._plan_u is None else self.mpc._plan_u.tolist(),
+                "plan_x": None if self.mpc._plan_x is None else self.mpc._plan_x.tolist(),
+                "committed": self.mpc.committed.tolist(),
+                "previous_tensions": None if self.mpc.previous_tensions is None else self.mpc.previous_tensions.tolist(),
+            }
         return {
+            "mpc": mpc,
             "command": self._command.tolist(),
             "reference": list(map(float, self._reference)),
             "solve_time": self._solve_time,
@@ -116,6 +184,12 @@ class ControllerComponent(Component):
         }
 
     def restore_internal(self, internal: Any) -> None:
+        if self.mpc is not None and internal["mpc"] is not None:
+            m = internal["mpc"]
+            self.mpc._plan_u = None if m["plan_u"] is None else np.array(m["plan_u"])
+            self.mpc._plan_x = None if m["plan_x"] is None else np.array(m["plan_x"])
+            self.mpc.committed = np.array(m["committed"])
+            self.mpc.previous_tensions = None if m["previous_tensions"] is None else np.array(m["previous_tensions"])
         self._command = np.array(internal["command"])
         self._reference = np.array(internal["reference"])
         self._solve_time = internal["solve_time"]

@@ -154,6 +154,9 @@ class MpcController:
         u_nom, x_nom = self._nominal(x0, t_prev, wind)
         problem = _QpBuilder(self, x0, refs, lengths_sq, t_prev, wind)
         iterations, message, ok = 0, "", False
+        if not np.all(np.isfinite(x0)):
+            bad = [k for k in range(len(x0)) if not np.isfinite(x0[k])]
+            return self._finish(self._fallback(x0, f"state entries {bad} are not finite", 0), started)
         try:
             for iterations in range(1, (s.max_iterations if s.solver == "nmpc" else 1) + 1):
                 u_new, x_new, qp_status = problem.solve(u_nom, x_nom, nonlinear=(s.solver == "nmpc"))
@@ -172,7 +175,7 @@ class MpcController:
                 message = f"not converged after {iterations} iterations: defect {defect:.1e}"
             else:
                 ok = s.solver == "nmpc" and iterations == s.max_iterations and u_nom is not None
-        except (ValueError, np.linalg.LinAlgError) as error:
+        except (ValueError, np.linalg.LinAlgError, osqp.OSQPException) as error:
             message = f"{type(error).__name__}: {error}"
         if ok and np.all(np.isfinite(u_nom)) and np.all(np.isfinite(x_nom)):
             self._plan_u, self._plan_x = u_nom, x_nom
@@ -180,6 +183,9 @@ class MpcController:
             result = self._result(STATUS_OK, message, iterations)
         else:
             result = self._fallback(x0, message, iterations)
+        return self._finish(result, started)
+
+    def _finish(self, result: MpcResult, started: float) -> MpcResult:
         self.committed = result.accelerations[:, 0:2].ravel().copy()
         result.solve_time = time.perf_counter() - started
         return result
@@ -216,7 +222,7 @@ class MpcController:
             self._plan_x = np.vstack([self._plan_x[1:], self._plan_x[-1:]])
             result = self._result(STATUS_FALLBACK, f"solve failed ({message}): shifted previous plan", iterations)
             return result
-        velocities = np.array([x0[self.model.ugv_slice(i)][3:5] for i in range(self.n)])
+        velocities = np.nan_to_num(np.array([x0[self.model.ugv_slice(i)][3:5] for i in range(self.n)]))
         brake = np.clip(-velocities / self.settings.sample_time, -self.ugv.a_max, self.ugv.a_max)
         return MpcResult(np.column_stack([brake, np.zeros(self.n)]), STATUS_STOPPING, 0.0,
                          f"solve failed ({message}): braking to rest", iterations)
@@ -300,7 +306,7 @@ class _QpBuilder:
         solver.setup(P=sp.triu(p_matrix, format="csc"), q=q, A=a_matrix, l=np.array(lower), u=np.array(upper),
                      verbose=False, eps_abs=1e-5, eps_rel=1e-5, max_iter=20000, polishing=True)
         solver.warm_start(x=self._pack(u_nom, x_nom))
-        result = solver.solve()
+        result = solver.solve(raise_error=False)
         status = str(result.info.status)
         if result.x is None or not np.all(np.isfinite(result.x)) or not status.lower().startswith("solved"):
             return None, None, status

@@ -1,0 +1,135 @@
+"""The MPC: its prediction model against the plant, its linearisation, and the closed loop."""
+
+from __future__ import annotations
+
+import json
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from cosim.equilibrium import EquilibriumSolver
+from cosim.mpc.controller import MpcController, MpcSettings, _discretise
+from cosim.mpc.prediction import PredictionModel
+from cosim.parameters import PlantParams, TetherParams, UgvParams
+from cosim.plant import PlantModel
+from cosim.simulate import ring_positions
+
+from .test_jacobians import finite_difference_jacobian
+
+RING = ring_positions(3.5)
+
+
+@pytest.fixture(scope="module")
+def model() -> PredictionModel:
+    return PredictionModel(PlantParams(), UgvParams())
+
+
+@pytest.fixture(scope="module")
+def rest_state():
+    """The rigid plant's rest state mapped into the MPC's 34 states, and its tensions."""
+    eq = EquilibriumSolver(PlantModel(PlantParams(tethers=TetherParams(model="rigid")))).solve(RING)
+    x = np.zeros(34)
+    x[0:6] = eq.x[0:6]
+    x[6], x[7] = eq.outputs["payload.phi"], eq.outputs["payload.theta"]
+    for i in range(3):
+        x[16 + 6 * i], x[17 + 6 * i] = RING[i]
+    u = np.zeros(12)
+    u[0:3] = [eq.outputs[f"tether{i}.tension"] for i in (1, 2, 3)]
+    return x, u, eq
+
+
+def test_prediction_model_rests_where_the_plant_rests(model, rest_state):
+    x, u, eq = rest_state
+    assert np.abs(np.asarray(model.ode(x, u, np.zeros(3)))).max() < 1e-9
+    # Same payload position as the plant's pendulum (the plant's string stretches by m g / k).
+    stretch = 9.81 / PlantParams().payload.tether_stiffness
+    assert np.asarray(model.output(x)).ravel()[2] == pytest.approx(eq.x[8] + stretch, abs=1e-9)
+    assert np.asarray(model.tether_lengths_sq(x)).ravel() == pytest.approx([4.0**2] * 3, rel=1e-9)
+
+
+def test_constraint_and_dynamics_jacobians_match_finite_differences(model, rest_state):
+    x, u, _ = rest_state
+    x = x + np.random.default_rng(3).normal(scale=1e-3, size=34)
+    xs, us = ca.SX.sym("x", 34), ca.SX.sym("u", 12)
+    for expression, f in (
+        (model.tether_lengths_sq(xs), lambda z: np.asarray(model.tether_lengths_sq(z[:34])).ravel()),
+        (model.ode(xs, us, np.zeros(3)), lambda z: np.asarray(model.ode(z[:34], z[34:], np.zeros(3))).ravel()),
+        (model.output(xs), lambda z: np.asarray(model.output(z[:34])).ravel()),
+    ):
+        symbolic = np.asarray(ca.Function("jacobian_check", [xs, us], [ca.jacobian(expression, ca.vertcat(xs, us))])(x, u))
+        numeric = finite_difference_jacobian(f, np.concatenate([x, u]))
+        assert np.abs(symbolic - numeric).max() < 1e-6 * max(np.abs(symbolic).max(), 1.0)
+
+
+def test_linearised_model_follows_the_nonlinear_one_for_small_inputs(model, rest_state):
+    x0, u0, _ = rest_state
+    xs, us = ca.SX.sym("x", 34), ca.SX.sym("u", 12)
+    f = model.ode(xs, us, np.zeros(3))
+    jac = ca.Function("linearisation", [xs, us], [ca.jacobian(f, xs), ca.jacobian(f, us)])
+    a_c, b_c = (np.asarray(m) for m in jac(x0, u0))
+    a_d, b_d, _ = _discretise(a_c, b_c, np.zeros(34), 1.0)
+    du = np.zeros(12)
+    du[3] = du[6] = du[9] = 0.01  # all UGVs accelerate along +x at 0.01 m/s^2
+    du[0:3] = [0.05, -0.02, -0.02]
+    x_lin, x_non = x0.copy(), x0.copy()
+    payload_lin, payload_non = [], []
+    for _ in range(6):
+        x_lin = x0 + a_d @ (x_lin - x0) + b_d @ du
+        x_non = np.asarray(model.step(x_non, u0 + du, np.zeros(3))).ravel()
+        payload_lin.append(np.asarray(model.output(x_lin)).ravel()[0:3])
+        payload_non.append(np.asarray(model.output(x_non)).ravel()[0:3])
+    moved = np.abs(np.array(payload_non) - np.asarray(model.output(x0)).ravel()[0:3]).max()
+    assert moved > 5e-3
+    assert np.abs(np.array(payload_lin) - np.array(payload_non)).max() < 0.05 * moved
+
+
+@pytest.mark.parametrize("solver", ["ltv", "nmpc"])
+def test_one_solve_respects_bounds_and_previews_the_reference(rest_state, solver):
+    x, _, _ = rest_state
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(solver=solver))
+    references = np.tile([0.2, -0.2, 0.6], (15, 1))
+    result = controller.solve(x, references)
+    assert result.status == 0, result.message
+    assert np.abs(result.accelerations[:, 0:2]).max() <= 0.1 + 1e-9
+    assert np.all(result.accelerations[:, 2] == 0.0)
+    assert np.allclose(result.predicted_outputs[-1, 0:3], [0.2, -0.2, 0.6], atol=0.02)
+    assert controller._plan_u[:, 0:3].min() >= 1.0 - 1e-6  # tensions stay above min_tension
+
+
+def test_failed_solve_falls_back_without_nan(rest_state):
+    x, _, _ = rest_state
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(solver="ltv"))
+    bad = x.copy()
+    bad[16] = np.nan  # a measurement gone bad
+    result = controller.solve(bad, np.zeros((15, 3)))
+    assert result.status == 2 and np.all(np.isfinite(result.accelerations))
+    assert controller.solve(x, np.zeros((15, 3))).status == 0
+    result = controller.solve(bad, np.zeros((15, 3)))
+    assert result.status == 1 and np.all(np.isfinite(result.accelerations))
+
+
+def test_paper_scenario_closed_loop_with_ltv(built_fmus, tmp_path):
+    """The paper's closed-loop transport (Results, Simulation) co-simulated with the LTV-MPC."""
+    from pathlib import Path
+
+    from orchestrator.build import pack_scenario
+    from orchestrator.plotting import read_results
+    from orchestrator.run import RunOptions, run
+
+    source = Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
+    archive = pack_scenario(source, built_fmus["BalloonPlant"].parent, tmp_path / "paper.ssp")
+    result = run(archive, RunOptions(out=tmp_path / "run"))
+    assert result.status == "completed"
+    d = read_results(tmp_path / "run")
+    t = d["time"]
+    settled = t >= 30.0
+    error = np.sqrt(sum((d[f"plant.payload.{a}"] - d[f"mpc.ref.{a}"]) ** 2 for a in "xyz"))
+    assert error[settled].max() < 0.03  # payload within 3 cm of r_P = [1, -1, 0.1] from 30 s on
+    assert max(np.abs(d["plant.payload.dphi"][settled]).max(), np.abs(d["plant.payload.dtheta"][settled]).max()) < 0.02
+    accelerations = np.column_stack([d[f"ugv{i}.applied_a{a}"] for i in (1, 2, 3) for a in "xy"])
+    assert np.abs(accelerations).max() <= 0.1 + 1e-12
+    assert min(d[f"plant.tether{i}.tension"].min() for i in (1, 2, 3)) > 0.0  # never slack
+    assert set(d["mpc.status"]) == {0.0}
+    meta = json.loads((tmp_path / "run" / "metadata.json").read_text())
+    assert meta["component_steps"]["mpc"] == 1.0

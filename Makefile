@@ -14,7 +14,8 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/python -m cosim.demo --out out/case3
+	$(BIN)/cosim build
+	$(BIN)/cosim run build/scenarios/paper_closed_loop.ssp --out out/paper_ltv --plot
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -17,7 +17,7 @@ REPO = HERE.parent
 LIBRARY = REPO / "src" / "cosim"
 FMU_NAMES = ("BalloonPlant", "Ugv", "Mpc")
 #: Python packages every FMU imports (installed by `pythonfmu deploy` from resources/requirements.txt).
-REQUIREMENTS = ("numpy>=1.26", "scipy>=1.11", "casadi>=3.6")
+REQUIREMENTS = ("numpy>=1.26", "scipy>=1.11", "casadi>=3.6", "osqp>=1.0")
 DEFAULT_OUT = REPO / "build" / "fmus"
 
 

@@ -34,8 +34,29 @@ CASES = {
         moving_formation,
     ),
     "Ugv": ({"x0": 1.0, "y0": -2.0, "theta0": 0.3}, ["x", "y", "theta", "vx", "wheel_fl", "wheel_rr"], step_ramp),
-    "Mpc": ({}, ["ugv1.ax", "ugv2.ay", "ref.x", "ref.z"], lambda t: {"payload.x": 0.1 * t, "ugv1.x": 3.5, "ugv2.y": 3.0}),
+    "Mpc": ({"controller.kind": "baseline"}, ["ugv1.ax", "ugv2.ay", "ref.x", "ref.z"],
+            lambda t: {"payload.x": 0.1 * t, "ugv1.x": 3.5, "ugv2.y": 3.0}),
 }
+
+
+def measured_rest_state(t: float) -> dict[str, float]:
+    """Mpc.fmu inputs of the plant at rest on the 3.5 m ring (from the plant model's equilibrium)."""
+    from cosim.equilibrium import EquilibriumSolver
+    from cosim.parameters import PlantParams
+    from cosim.plant import PlantModel
+
+    if not hasattr(measured_rest_state, "values"):
+        eq = EquilibriumSolver(PlantModel(PlantParams())).solve(RING)
+        names = ["balloon.x", "balloon.y", "balloon.z", "balloon.phi", "balloon.theta", "balloon.psi",
+                 "payload.x", "payload.y", "payload.z", "payload.phi", "payload.theta"]
+        values = {n: eq.outputs[n] for n in names}
+        for i in range(3):
+            values[f"ugv{i + 1}.x"], values[f"ugv{i + 1}.y"] = RING[i]
+        measured_rest_state.values = values
+    return measured_rest_state.values
+
+
+MPC_CASE = ({"controller.kind": "ltv"}, ["ugv1.ax", "ugv2.ay", "ugv3.ax", "ref.z"], measured_rest_state)
 
 
 def fmpy_run(path, start_values, outputs, inputs):

@@ -12,8 +12,8 @@ controller's output when its step ends), so the first acceleration of the
 horizon is the one already committed and the optimisation decides the next:
 the computation delay is part of the model.
 
-Both solvers build the same sparse QP (``_QpBuilder``) from a linearisation of
-the model about a nominal trajectory and solve it with OSQP:
+Both solvers build the same QP (``_QpBuilder``, condensed to the inputs) from a
+linearisation of the model about a nominal trajectory and solve it with OSQP:
 
 - ``ltv``: one QP per sample; the continuous model is linearised along the
   shifted previous prediction and discretised exactly (zero-order hold, matrix
@@ -130,7 +130,7 @@ class MpcController:
         linear = ca.Function("lin", [x, u, wind], [f, ca.jacobian(f, x), ca.jacobian(f, u),
                                                   y, ca.jacobian(y, x), k, ca.jacobian(k, x)])
         step = ca.Function("step", [x, u, wind], [m.step(x, u_model, wind)])
-        return {"linear": linear.map(N), "step": step.map(N), "step1": step}
+        return {"linear": linear.map(N + 1), "step": step.map(N), "step1": step}
 
     def rollout(self, x0: np.ndarray, inputs: np.ndarray, wind: np.ndarray) -> np.ndarray:
         """x_1..x_N of the nonlinear prediction from x0 under inputs (N, n_u)."""
@@ -229,141 +229,102 @@ class MpcController:
 
 
 class _QpBuilder:
-    """The sparse QP of one sample, in z = [u_0, x_1, u_1, x_2, ..., u_{N-1}, x_N].
+    """The QP of one sample, condensed to the inputs U = [u_0, ..., u_{N-1}].
 
-    Dynamics rows: x_{k+1} - A_k x_k - B_k u_k = d_k, with (A_k, B_k) the exact
-    zero-order-hold discretisation of the model linearised at (x_k^nom, u_k^nom),
-    and d_k either its affine term (ltv) or F(x^nom, u^nom) - A x^nom - B u^nom (nmpc).
-    Tether rows: K_x x_k = L^2 - K(x^nom) + K_x x^nom. Bounds as identity rows.
+    The model linearised at (x_k^nom, u_k^nom) and discretised exactly (zero-order
+    hold) gives x_{k+1} = A_k x_k + B_k u_k + d_k, with d_k its affine term (ltv) or
+    F(x^nom, u^nom) - A x^nom - B u^nom (nmpc, F the nonlinear RK4 shooting). The
+    states are eliminated, X = Gamma U + c, leaving a dense QP in 3n N inputs with
+    the tether equalities K_x x_k = L^2 - K(x^nom) + K_x x^nom, the UGV speed bounds
+    and the input bounds as rows; it is solved by OSQP.
     """
 
     def __init__(self, controller: MpcController, x0, refs, lengths_sq, t_prev, wind):
         self.c, self.x0, self.refs, self.lengths_sq, self.t_prev, self.wind = controller, x0, refs, lengths_sq, t_prev, wind
-        s = controller.settings
-        self.N, self.nu, self.nx = s.horizon, controller.n_u, controller.model.n_x
-        self.stage = self.nu + self.nx
-        self._solver = None
+        self.N, self.nu, self.nx = controller.settings.horizon, controller.n_u, controller.model.n_x
 
-    def _index_u(self, k: int) -> int:
-        return k * self.stage
-
-    def _index_x(self, k: int) -> int:
-        """Index of x_k (k >= 1) in z."""
-        return (k - 1) * self.stage + self.nu
+    def _prediction(self, u_nom, x_nom, nonlinear):
+        """Gamma (N nx x N nu), c (N nx): the stacked x_1..x_N as an affine function of U."""
+        c, s = self.c, self.c.settings
+        N, nu, nx = self.N, self.nu, self.nx
+        starts = np.vstack([self.x0, x_nom[:-1]])
+        points = np.vstack([self.x0, x_nom])  # x_0, x_1^nom, ..., x_N^nom: one evaluation for everything
+        inputs = np.vstack([u_nom, u_nom[-1:]])
+        f, fx, fu, y, yx, k, kx = (np.asarray(a) for a in c._functions["linear"](points.T, inputs.T, self.wind))
+        self.outputs = (y[:, 1:], yx[:, nx:], k[:, 1:], kx[:, nx:])
+        shooting = np.asarray(c._functions["step"](starts.T, u_nom.T, self.wind)).T if nonlinear else None
+        gamma = np.zeros((N * nx, N * nu))
+        offset = np.zeros(N * nx)
+        previous_rows, previous_offset = None, self.x0
+        for k in range(N):
+            a_c, b_c = fx[:, k * nx:(k + 1) * nx], fu[:, k * nu:(k + 1) * nu]
+            a_d, b_d, affine = _discretise(a_c, b_c, f[:, k] - a_c @ starts[k] - b_c @ u_nom[k], s.sample_time)
+            if nonlinear:
+                affine = shooting[k] - a_d @ starts[k] - b_d @ u_nom[k]
+            rows = np.zeros((nx, N * nu))
+            if previous_rows is not None:
+                rows[:, :k * nu] = a_d @ previous_rows[:, :k * nu]
+            rows[:, k * nu:(k + 1) * nu] = b_d
+            offset_k = a_d @ previous_offset + affine
+            gamma[k * nx:(k + 1) * nx] = rows
+            offset[k * nx:(k + 1) * nx] = offset_k
+            previous_rows, previous_offset = rows, offset_k
+        return gamma, offset
 
     def solve(self, u_nom: np.ndarray, x_nom: np.ndarray, nonlinear: bool):
         c, s = self.c, self.c.settings
-        N, nu, nx = self.N, self.nu, self.nx
-        starts = np.vstack([self.x0, x_nom[:-1]])  # linearisation points x_0^nom..x_{N-1}^nom
-        f, fx, fu, _, _, _, _ = (np.asarray(a) for a in c._functions["linear"](starts.T, u_nom.T, self.wind))
-        _, _, _, y, yx, k, kx = (np.asarray(a) for a in c._functions["linear"](x_nom.T, u_nom.T, self.wind))
-        shooting = np.asarray(c._functions["step"](starts.T, u_nom.T, self.wind)).T if nonlinear else None
-        n_z = N * self.stage
-        rows, cols, vals, lower, upper = [], [], [], [], []
-        row = 0
-
-        def add_block(r0: int, c0: int, block: np.ndarray) -> None:
-            rr, cc = np.nonzero(block)
-            rows.append(r0 + rr)
-            cols.append(c0 + cc)
-            vals.append(block[rr, cc])
-
-        def add_identity(r0: int, c0: int, size: int) -> None:
-            rows.append(r0 + np.arange(size))
-            cols.append(c0 + np.arange(size))
-            vals.append(np.ones(size))
-
+        N, nu, nx, n = self.N, self.nu, self.nx, c.n
+        gamma, offset = self._prediction(u_nom, x_nom, nonlinear)
+        y, yx, k, kx = self.outputs
+        w_y = np.r_[[s.weight_position / s.position_scale] * 3, [s.weight_swing_rate / s.swing_rate_scale] * 2]
+        w_u = np.r_[[s.weight_tension_change / s.tension_scale] * n, [s.weight_accel_change / s.accel_scale] * 2 * n]
+        # Least-squares residuals r = M U - m: outputs, then input changes.
+        out_rows, out_rhs, eq_rows, eq_rhs, speed_rows, speed_offset = [], [], [], [], [], []
+        speed_index = [c.model.ugv_slice(i).start + j for i in range(n) for j in (3, 4)]
         for kk in range(N):
-            a_c = fx[:, kk * nx:(kk + 1) * nx]
-            b_c = fu[:, kk * nu:(kk + 1) * nu]
-            a_d, b_d, affine = _discretise(a_c, b_c, f[:, kk] - a_c @ starts[kk] - b_c @ u_nom[kk], s.sample_time)
-            if nonlinear:
-                affine = shooting[kk] - a_d @ starts[kk] - b_d @ u_nom[kk]
-            add_identity(row, self._index_x(kk + 1), nx)
-            add_block(row, self._index_u(kk), -b_d)
-            if kk == 0:
-                rhs = affine + a_d @ self.x0
-            else:
-                add_block(row, self._index_x(kk), -a_d)
-                rhs = affine
-            lower.extend(rhs)
-            upper.extend(rhs)
-            row += nx
+            g_k, c_k = gamma[kk * nx:(kk + 1) * nx], offset[kk * nx:(kk + 1) * nx]
+            cx = yx[:, kk * nx:(kk + 1) * nx]
+            e = self.refs[kk] - y[:, kk] + cx @ x_nom[kk]
+            out_rows.append(w_y[:, None] * (cx @ g_k))
+            out_rhs.append(w_y * (e - cx @ c_k))
             k_x = kx[:, kk * nx:(kk + 1) * nx]
-            add_block(row, self._index_x(kk + 1), k_x)
-            rhs = self.lengths_sq - k[:, kk] + k_x @ x_nom[kk]
-            lower.extend(rhs)
-            upper.extend(rhs)
-            row += c.n
-        lb, ub = self._variable_bounds()
-        add_identity(row, 0, n_z)
-        lower.extend(lb)
-        upper.extend(ub)
-        row += n_z
-        a_matrix = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(row, n_z))
-        p_matrix, q = self._cost(y, yx, x_nom)
+            eq_rows.append(k_x @ g_k)
+            eq_rhs.append(self.lengths_sq - k[:, kk] + k_x @ x_nom[kk] - k_x @ c_k)
+            speed_rows.append(g_k[speed_index])
+            speed_offset.append(c_k[speed_index])
+        difference = np.eye(N * nu) - np.eye(N * nu, k=-nu)
+        previous = np.zeros(N * nu)
+        previous[:nu] = np.r_[self.t_prev, c.committed]
+        weights = np.tile(w_u, N)
+        m_matrix = np.vstack(out_rows + [weights[:, None] * difference])
+        m_vector = np.concatenate(out_rhs + [weights * previous])
+        p_matrix = 2 * m_matrix.T @ m_matrix
+        q = -2 * m_matrix.T @ m_vector
+        lb, ub = self._input_bounds()
+        speed = np.vstack(speed_rows)
+        speed_c = np.concatenate(speed_offset)
+        a_matrix = np.vstack([np.vstack(eq_rows), speed, np.eye(N * nu)])
+        lower = np.concatenate([np.concatenate(eq_rhs), -s.max_speed - speed_c, lb])
+        upper = np.concatenate([np.concatenate(eq_rhs), s.max_speed - speed_c, ub])
         solver = osqp.OSQP()
-        solver.setup(P=sp.triu(p_matrix, format="csc"), q=q, A=a_matrix, l=np.array(lower), u=np.array(upper),
+        solver.setup(P=sp.triu(sp.csc_matrix(p_matrix), format="csc"), q=q, A=sp.csc_matrix(a_matrix), l=lower, u=upper,
                      verbose=False, eps_abs=1e-5, eps_rel=1e-5, max_iter=20000, polishing=True)
-        solver.warm_start(x=self._pack(u_nom, x_nom))
+        solver.warm_start(x=u_nom.ravel())
         result = solver.solve(raise_error=False)
         status = str(result.info.status)
         if result.x is None or not np.all(np.isfinite(result.x)) or not status.lower().startswith("solved"):
             return None, None, status
-        z = result.x.reshape(N, self.stage)
-        return z[:, :nu], z[:, nu:], status
+        u = result.x.reshape(N, nu)
+        x = (gamma @ result.x + offset).reshape(N, nx)
+        return u, x, status
 
-    def _pack(self, u: np.ndarray, x: np.ndarray) -> np.ndarray:
-        return np.hstack([u, x]).ravel()
-
-    def _variable_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+    def _input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         c, s = self.c, self.c.settings
         n, a_max = c.n, c.ugv.a_max
-        u_lb = np.r_[np.full(n, s.min_tension), np.full(2 * n, -a_max)]
-        u_ub = np.r_[np.full(n, np.inf), np.full(2 * n, a_max)]
-        x_lb, x_ub = np.full(self.nx, -np.inf), np.full(self.nx, np.inf)
-        for i in range(n):
-            sl = c.model.ugv_slice(i)
-            x_lb[sl.start + 3:sl.start + 5] = -s.max_speed
-            x_ub[sl.start + 3:sl.start + 5] = s.max_speed
-        lower = np.tile(np.r_[u_lb, x_lb], self.N)
-        upper = np.tile(np.r_[u_ub, x_ub], self.N)
+        lower = np.tile(np.r_[np.full(n, s.min_tension), np.full(2 * n, -a_max)], self.N)
+        upper = np.tile(np.r_[np.full(n, np.inf), np.full(2 * n, a_max)], self.N)
         lower[n:3 * n] = upper[n:3 * n] = c.committed  # the first acceleration is already committed
         return lower, upper
-
-    def _cost(self, y: np.ndarray, yx: np.ndarray, x_nom: np.ndarray):
-        """P, q of sum |W_y (C x - e)|^2 + |W_du (u_k - u_{k-1})|^2 (times 2, OSQP's 1/2 convention)."""
-        c, s = self.c, self.c.settings
-        N, nu, nx, n = self.N, self.nu, self.nx, c.n
-        n_z = N * self.stage
-        w_y = np.r_[[s.weight_position / s.position_scale] * 3, [s.weight_swing_rate / s.swing_rate_scale] * 2] ** 2
-        w_u = np.r_[[s.weight_tension_change / s.tension_scale] * n, [s.weight_accel_change / s.accel_scale] * 2 * n] ** 2
-        rows, cols, vals = [], [], []
-        q = np.zeros(n_z)
-
-        def add(r0: int, c0: int, block: np.ndarray) -> None:
-            rr, cc = np.nonzero(block)
-            rows.append(r0 + rr)
-            cols.append(c0 + cc)
-            vals.append(block[rr, cc])
-
-        weight = 2 * np.diag(w_u)
-        for kk in range(N):
-            cx = yx[:, kk * nx:(kk + 1) * nx]
-            e = self.refs[kk] - y[:, kk] + cx @ x_nom[kk]
-            ix, iu = self._index_x(kk + 1), self._index_u(kk)
-            add(ix, ix, 2 * cx.T @ (w_y[:, None] * cx))
-            q[ix:ix + nx] = -2 * cx.T @ (w_y * e)
-            add(iu, iu, weight)
-            if kk == 0:
-                q[iu:iu + nu] += -2 * w_u * np.r_[self.t_prev, c.committed]
-            else:
-                ju = self._index_u(kk - 1)
-                add(ju, ju, weight)
-                add(iu, ju, -weight)
-                add(ju, iu, -weight)
-        p_matrix = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_z, n_z))
-        return p_matrix.tocsc(), q
 
 
 def _discretise(a_c: np.ndarray, b_c: np.ndarray, affine: np.ndarray, dt: float):

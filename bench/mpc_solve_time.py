@@ -1,9 +1,10 @@
 """MPC solve time per sample for `ltv` and `nmpc`, and do-mpc (CasADi + IPOPT) on the same model,
 horizon, cost and states, side by side in one run, against the 1 s sample time.
 
-Each controller is stepped in closed loop with its own prediction model as the plant
-(the same sequence of problems for all three), from the paper's start (payload at rest
-on the ground) through the paper's waypoints. Prints median and worst solve times.
+Each controller runs in closed loop with the plant model (elastic tethers, cosim.plant,
+integrated directly, no FMI), from the paper's start (payload at rest on the ground)
+through the paper's waypoints; a command computed at t applies from t + 1 s, as in the
+co-simulation. Prints median and worst solve times per sample.
 
     python bench/mpc_solve_time.py [--samples 25]
 """
@@ -39,19 +40,54 @@ def start_state(params: PlantParams) -> np.ndarray:
     return x
 
 
-def run_ours(solver: str, samples: int) -> list[float]:
-    params, settings = PlantParams(), MpcSettings(solver=solver)
-    controller = MpcController(params, UgvParams(), settings)
-    table = WaypointTable.parse(PAPER_WAYPOINTS)
-    x = start_state(params)
-    times = []
-    for k in range(samples):
-        preview = table.at(k + np.arange(1, settings.horizon + 1))
+def measured_state(plant: PlantModel, x: np.ndarray, ugv: np.ndarray) -> np.ndarray:
+    """The MPC's 34 states from the plant state and the UGV states (n x 6)."""
+    out = plant.output_dict(x, np.column_stack([ugv[:, [0, 1, 3, 4]], np.zeros((len(ugv), 2))]).ravel())
+    names = ["balloon.x", "balloon.y", "balloon.z", "balloon.phi", "balloon.theta", "balloon.psi",
+             "payload.phi", "payload.theta", "balloon.vx", "balloon.vy", "balloon.vz",
+             "balloon.dphi", "balloon.dtheta", "balloon.dpsi", "payload.dphi", "payload.dtheta"]
+    return np.concatenate([[out[n] for n in names], ugv.ravel()])
+
+
+def closed_loop(decide, samples: int) -> list[float]:
+    """Run ``decide(t, state) -> accelerations (n x 2)`` every 1 s for ``samples`` s; returns solve times."""
+    from cosim.integrators import Stepper
+    from cosim.ugv import UgvModel
+
+    params = PlantParams()
+    plant, ugv_model = PlantModel(params), UgvModel(UgvParams())
+    stepper = Stepper(plant.rhs)
+    ring = ring_positions(RING_RADIUS)
+    x = EquilibriumSolver(plant).solve(ring).x
+    ugv = np.zeros((3, 6))
+    ugv[:, 0:2] = ring
+    applied, times = np.zeros((3, 2)), []
+    for second in range(samples):
         started = time.perf_counter()
-        result = controller.solve(x, preview)
+        command = decide(float(second), measured_state(plant, x, ugv))
         times.append(time.perf_counter() - started)
-        u = np.concatenate([controller.previous_tensions, controller.committed])
-        x = np.asarray(controller._functions["step1"](x, u, np.zeros(3))).ravel()
+        for _ in range(20):  # 1 s of plant at 0.05 s, the previous command applying
+            a = np.column_stack([applied, np.zeros(3)])
+            inputs = np.column_stack([ugv[:, 0], ugv[:, 1], ugv[:, 3], ugv[:, 4], a[:, 0], a[:, 1]]).ravel()
+            x = stepper.advance(x, inputs, np.zeros(3), 0.05)
+            ugv = np.array([np.asarray(ugv_model.step(u, aa, 0.05)).ravel() for u, aa in zip(ugv, a)])
+        applied = np.clip(command, -0.1, 0.1)
+    return times
+
+
+def run_ours(solver: str, samples: int) -> list[float]:
+    settings = MpcSettings(solver=solver)
+    controller = MpcController(PlantParams(), UgvParams(), settings)
+    table = WaypointTable.parse(PAPER_WAYPOINTS)
+    statuses = []
+
+    def decide(t: float, state: np.ndarray) -> np.ndarray:
+        result = controller.solve(state, table.at(t + np.arange(1, settings.horizon + 1)))
+        statuses.append(result.status)
+        return result.accelerations[:, 0:2]
+
+    times = closed_loop(decide, samples)
+    print(f"{solver}: statuses {sorted(set(statuses))} (0 ok, 1 previous plan, 2 braking)")
     return times
 
 
@@ -99,17 +135,15 @@ def run_do_mpc(samples: int) -> list[float]:
 
     mpc.set_tvp_fun(tvp)
     mpc.setup()
-    state = start_state(params)
-    mpc.x0 = state
+    mpc.x0 = start_state(params)
     mpc.set_initial_guess()
-    times = []
-    for step in range(samples):
-        clock["t"] = float(step)
-        started = time.perf_counter()
+
+    def decide(t: float, state: np.ndarray) -> np.ndarray:
+        clock["t"] = t
         u0 = np.asarray(mpc.make_step(state)).ravel()
-        times.append(time.perf_counter() - started)
-        state = np.asarray(ours._functions["step1"](state, u0, np.zeros(3))).ravel()
-    return times
+        return u0[3:9].reshape(3, 2)
+
+    return closed_loop(decide, samples)
 
 
 def summary(name: str, times: list[float]) -> str:

@@ -105,3 +105,43 @@ def test_freeing_after_a_failed_initialisation_does_not_crash(built_fmus):
     healthy.do_step(0.0, 0.05)
     healthy.free()
     fmu.cleanup()
+
+
+def _equilibrium_payload_height(radius: float) -> float:
+    from cosim.equilibrium import EquilibriumSolver
+    from cosim.parameters import PlantParams
+    from cosim.plant import PlantModel
+    from cosim.simulate import ring_positions
+
+    return EquilibriumSolver(PlantModel(PlantParams())).solve(ring_positions(radius)).x[8]
+
+
+def _ring_inputs(radius: float) -> dict:
+    from cosim.simulate import ring_positions
+
+    ring = ring_positions(radius)
+    return {f"ugv{i + 1}.{a}": ring[i, k] for i in range(3) for k, a in enumerate("xy")}
+
+
+def test_plant_starts_at_the_equilibrium_of_inputs_set_during_initialisation(built_fmus):
+    fmu = Fmu(built_fmus["BalloonPlant"])
+    plant = fmu.instantiate("plant")
+    plant.setup_experiment(0.0)
+    plant.enter_initialization_mode()
+    plant.set_values(_ring_inputs(3.7))
+    plant.exit_initialization_mode()
+    assert plant.get_values(["payload.z"])["payload.z"] == pytest.approx(_equilibrium_payload_height(3.7), abs=1e-9)
+    plant.do_step(0.0, 0.05)
+    assert abs(plant.get_values(["balloon.vz"])["balloon.vz"]) < 1e-9  # at rest: nothing moves
+    plant.free()
+    fmu.cleanup()
+
+
+def test_plant_restarts_at_the_equilibrium_of_inputs_first_seen_at_the_first_step(built_fmus):
+    fmu = Fmu(built_fmus["BalloonPlant"])
+    plant = initialise(fmu, {})  # initialised with the default inputs (3.5 m ring)
+    plant.set_values(_ring_inputs(3.8))
+    plant.do_step(0.0, 0.05)
+    assert plant.get_values(["payload.z"])["payload.z"] == pytest.approx(_equilibrium_payload_height(3.8), abs=1e-9)
+    plant.free()
+    fmu.cleanup()

@@ -300,7 +300,7 @@ class _QpBuilder:
         m_vector = np.concatenate(out_rhs + [weights * previous])
         p_matrix = 2 * m_matrix.T @ m_matrix
         q = -2 * m_matrix.T @ m_vector
-        scale = np.abs(p_matrix).max()  # the minimiser does not change; OSQP's factorisation is better conditioned
+        scale = np.abs(p_matrix).max()  # the minimiser does not change; OSQP factorises a better-conditioned matrix
         p_matrix = 0.5 * (p_matrix + p_matrix.T) / scale + 1e-9 * np.eye(N * nu)
         q = q / scale
         lb, ub = self._input_bounds()

@@ -1,0 +1,157 @@
+"""Wire protocol between the PC and a UGV over a serial link (specified in docs/protocol.md).
+
+A frame on the wire is COBS(body + crc) followed by one 0x00 delimiter, so a
+receiver resynchronises at the next 0x00 after any garbage. The body is
+
+    version u8 (= 1) | type u8 | sequence u16 | timestamp_us u32 | payload
+
+little-endian, and crc is CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no
+reflection, no final xor; check value 0x29B1 on b"123456789") of the body,
+big-endian. Payloads:
+
+    COMMAND  (type 1): four wheel angular-velocity references [rad/s], float32 (FL, FR, RL, RR)
+    FEEDBACK (type 2): four measured wheel speeds [rad/s] float32, four encoder counts int32,
+                       the sequence number it answers u16, status flags u8
+                       (bit 0: watchdog tripped, bit 1: fault)
+
+``FrameDecoder.feed`` never raises: frames that fail COBS, length, version,
+type or CRC checks are dropped and counted.
+"""
+
+from __future__ import annotations
+
+import binascii
+import struct
+from dataclasses import dataclass, field
+
+from cobs import cobs
+
+VERSION = 1
+TYPE_COMMAND, TYPE_FEEDBACK = 1, 2
+FLAG_WATCHDOG, FLAG_FAULT = 0x01, 0x02
+_HEADER = struct.Struct("<BBHI")
+_COMMAND = struct.Struct("<4f")
+_FEEDBACK = struct.Struct("<4f4iHB")
+_PAYLOADS = {TYPE_COMMAND: _COMMAND, TYPE_FEEDBACK: _FEEDBACK}
+DELIMITER = b"\x00"
+#: Longest encoded frame accepted; longer runs without a delimiter are discarded.
+MAX_FRAME = 128
+
+
+def crc16_ccitt_false(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE of ``data`` (check value 0x29B1 on b"123456789")."""
+    return binascii.crc_hqx(data, 0xFFFF)
+
+
+@dataclass(frozen=True)
+class Command:
+    """PC -> robot: wheel speed references [rad/s] (FL, FR, RL, RR)."""
+
+    sequence: int
+    timestamp_us: int
+    wheel_speeds: tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class Feedback:
+    """Robot -> PC: measured wheel speeds [rad/s], encoder counts, answered sequence, status flags."""
+
+    sequence: int
+    timestamp_us: int
+    wheel_speeds: tuple[float, float, float, float]
+    encoder_counts: tuple[int, int, int, int]
+    answered_sequence: int
+    flags: int
+
+    @property
+    def watchdog_tripped(self) -> bool:
+        return bool(self.flags & FLAG_WATCHDOG)
+
+    @property
+    def fault(self) -> bool:
+        return bool(self.flags & FLAG_FAULT)
+
+
+Message = Command | Feedback
+
+
+def encode(message: Message) -> bytes:
+    """The frame of ``message`` as sent on the wire (COBS-encoded, 0x00-terminated)."""
+    if isinstance(message, Command):
+        kind, payload = TYPE_COMMAND, _COMMAND.pack(*message.wheel_speeds)
+    else:
+        kind = TYPE_FEEDBACK
+        payload = _FEEDBACK.pack(*message.wheel_speeds, *message.encoder_counts, message.answered_sequence, message.flags)
+    body = _HEADER.pack(VERSION, kind, message.sequence & 0xFFFF, message.timestamp_us & 0xFFFFFFFF) + payload
+    return cobs.encode(body + crc16_ccitt_false(body).to_bytes(2, "big")) + DELIMITER
+
+
+def decode_frame(frame: bytes) -> Message | None:
+    """One frame without its delimiter -> message, or None if it is invalid in any way."""
+    try:
+        raw = cobs.decode(frame)
+    except cobs.DecodeError:
+        return None
+    if len(raw) < _HEADER.size + 2:
+        return None
+    body, crc = raw[:-2], int.from_bytes(raw[-2:], "big")
+    if crc16_ccitt_false(body) != crc:
+        return None
+    version, kind, sequence, timestamp = _HEADER.unpack_from(body)
+    layout = _PAYLOADS.get(kind)
+    if version != VERSION or layout is None or len(body) != _HEADER.size + layout.size:
+        return None
+    values = layout.unpack_from(body, _HEADER.size)
+    if kind == TYPE_COMMAND:
+        return Command(sequence, timestamp, tuple(values))
+    return Feedback(sequence, timestamp, tuple(values[0:4]), tuple(values[4:8]), values[8], values[9])
+
+
+@dataclass
+class FrameDecoder:
+    """Stream decoder: feed it bytes as they arrive, get the valid messages; it never raises."""
+
+    frames_ok: int = 0
+    frames_dropped: int = 0
+    _buffer: bytearray = field(default_factory=bytearray)
+
+    def feed(self, data: bytes) -> list[Message]:
+        messages = []
+        self._buffer.extend(data)
+        while True:
+            end = self._buffer.find(0)
+            if end < 0:
+                if len(self._buffer) > MAX_FRAME:  # no delimiter for too long: garbage
+                    self._buffer.clear()
+                    self.frames_dropped += 1
+                return messages
+            frame = bytes(self._buffer[:end])
+            del self._buffer[: end + 1]
+            if not frame:
+                continue  # an empty frame (two delimiters) carries nothing
+            message = decode_frame(frame) if len(frame) <= MAX_FRAME else None
+            if message is None:
+                self.frames_dropped += 1
+            else:
+                self.frames_ok += 1
+                messages.append(message)
+
+
+def reference_frames() -> list[tuple[str, Message, bytes]]:
+    """The protocol's reference frames (docs/protocol.md): name, message, encoded bytes."""
+    command = Command(sequence=1, timestamp_us=50_000, wheel_speeds=(1.0, -1.0, 2.5, 0.0))
+    feedback = Feedback(sequence=7, timestamp_us=50_250, wheel_speeds=(0.5, -0.5, 2.25, 0.0),
+                        encoder_counts=(100, -100, 450, 0), answered_sequence=1, flags=FLAG_WATCHDOG)
+    return [("command", command, encode(command)), ("feedback", feedback, encode(feedback))]
+
+
+def main() -> int:
+    print(f"CRC-16/CCITT-FALSE(b'123456789') = 0x{crc16_ccitt_false(b'123456789'):04X}")
+    for name, message, frame in reference_frames():
+        print(f"{name}: {message}")
+        print(f"  frame ({len(frame)} bytes): {frame.hex(' ')}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -45,6 +45,9 @@ def _parser() -> argparse.ArgumentParser:
     validate.add_argument("scenario", type=Path)
     validate.add_argument("--events", type=Path)
 
+    sub.add_parser("robot-emulator", add_help=False,
+                   help="run the UGV robot emulator (wire protocol on a pty or port); --help for its options")
+
     info = sub.add_parser("info", help="list components, variables and connections of a scenario")
     info.add_argument("scenario", type=Path)
     info.add_argument("--variables", action="store_true", help="list every variable of every component")
@@ -52,6 +55,11 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["robot-emulator"]:  # robot-side code of the cosim library: its own process and options
+        import os
+
+        os.execv(sys.executable, [sys.executable, "-m", "cosim.emulator", *argv[1:]])
     args = _parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)

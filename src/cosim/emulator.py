@@ -1,0 +1,190 @@
+"""Robot emulator: a UGV's wheel controller speaking the wire protocol (docs/protocol.md).
+
+It reads COMMAND frames from a file descriptor (a pseudo-terminal or a serial
+port), runs the four wheel loops of cosim.wheels in real time, answers every
+valid command with a FEEDBACK frame, and stops the wheels when no valid command
+has arrived for ``watchdog_timeout`` (reporting it in the flags). Faults can be
+injected: ignore (drop) or corrupt a fraction of frames, answer late, stop
+answering, or close the port after a time.
+
+    python -m cosim.emulator            # opens a pty pair and prints the device path to use
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import select
+import sys
+import time
+import tty
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .parameters import _problems_positive, _raise_if
+from .wheels import WheelDrive, WheelParams
+from .wire import FLAG_WATCHDOG, Command, Feedback, FrameDecoder, encode
+
+
+@dataclass(frozen=True)
+class Faults:
+    """Fault injection: fractions in [0, 1], times in seconds from the start (None: never)."""
+
+    drop: float = 0.0  # fraction of received frames ignored
+    corrupt: float = 0.0  # fraction of sent frames with one byte flipped
+    delay: float = 0.0  # extra latency of every answer [s]
+    stop_after: float | None = None  # stop answering (and reading) after this time [s]
+    close_after: float | None = None  # close the port after this time [s]
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        problems = _problems_positive(self, ("drop", "corrupt", "delay"), allow_zero=True)
+        problems += [f"Faults.{n} = {getattr(self, n)!r}: must be <= 1" for n in ("drop", "corrupt") if getattr(self, n) > 1]
+        _raise_if(problems)
+
+
+@dataclass
+class EmulatorStats:
+    commands: int = 0
+    feedbacks: int = 0
+    dropped_on_purpose: int = 0
+    corrupted_on_purpose: int = 0
+    watchdog_trips: int = 0
+
+
+@dataclass
+class RobotEmulator:
+    fd: int
+    wheels: WheelParams = field(default_factory=WheelParams)
+    faults: Faults = field(default_factory=Faults)
+    tick: float = 0.002  # wheel-loop period [s]
+
+    def __post_init__(self) -> None:
+        self.drive = WheelDrive(self.wheels)
+        self.decoder = FrameDecoder()
+        self.stats = EmulatorStats()
+        self.references = np.zeros(4)
+        self.watchdog_tripped = False
+        self._random = random.Random(self.faults.seed)
+        self._pending: list[tuple[float, bytes]] = []  # (send time, frame)
+        self._sequence = 0
+
+    def run(self, duration: float | None = None) -> EmulatorStats:
+        """Serve until ``duration`` seconds pass, the port closes, or close_after is reached."""
+        start = time.monotonic()
+        last_command = start
+        last_tick = start
+        while True:
+            now = time.monotonic()
+            elapsed = now - start
+            if duration is not None and elapsed >= duration:
+                break
+            if self.faults.close_after is not None and elapsed >= self.faults.close_after:
+                os.close(self.fd)
+                break
+            silent = self.faults.stop_after is not None and elapsed >= self.faults.stop_after
+            readable, _, _ = select.select([self.fd], [], [], self.tick)
+            now = time.monotonic()
+            if readable and not silent:
+                try:
+                    data = os.read(self.fd, 4096)
+                except OSError:
+                    break  # the other side closed the port
+                if not data:
+                    break
+                for message in self.decoder.feed(data):
+                    if isinstance(message, Command) and self._accept():
+                        last_command = now
+                        self._on_command(message, now - start)
+            if now - last_command > self.wheels.watchdog_timeout and not self.watchdog_tripped:
+                self.watchdog_tripped = True
+                self.stats.watchdog_trips += 1
+                self.references = np.zeros(4)
+                self.drive.stop()
+            self.drive.step(self.references, now - last_tick)
+            last_tick = now
+            if not silent:
+                self._flush(now)
+        return self.stats
+
+    def _accept(self) -> bool:
+        if self.faults.drop and self._random.random() < self.faults.drop:
+            self.stats.dropped_on_purpose += 1
+            return False
+        return True
+
+    def _on_command(self, command: Command, t: float) -> None:
+        self.stats.commands += 1
+        self.references = np.asarray(command.wheel_speeds, dtype=float)
+        flags = FLAG_WATCHDOG if self.watchdog_tripped else 0
+        self.watchdog_tripped = False
+        self._sequence = (self._sequence + 1) & 0xFFFF
+        feedback = Feedback(self._sequence, int(t * 1e6) & 0xFFFFFFFF, tuple(float(v) for v in self.drive.speeds),
+                            tuple(int(c) for c in self.drive.encoder_counts()), command.sequence, flags)
+        frame = encode(feedback)
+        if self.faults.corrupt and self._random.random() < self.faults.corrupt:
+            corrupted = bytearray(frame)
+            position = self._random.randrange(len(frame) - 1)
+            corrupted[position] = (corrupted[position] ^ 0x5A) or 0x01
+            frame = bytes(corrupted)
+            self.stats.corrupted_on_purpose += 1
+        self._pending.append((time.monotonic() + self.faults.delay, frame))
+
+    def _flush(self, now: float) -> None:
+        while self._pending and self._pending[0][0] <= now:
+            _, frame = self._pending.pop(0)
+            try:
+                os.write(self.fd, frame)
+                self.stats.feedbacks += 1
+            except OSError:
+                self._pending.clear()
+
+
+def open_pty() -> tuple[int, int, str]:
+    """A raw pseudo-terminal pair: (emulator's fd, the other end's fd kept open, device path to use)."""
+    emulator_fd, device_fd = os.openpty()
+    tty.setraw(device_fd)
+    tty.setraw(emulator_fd)
+    return emulator_fd, device_fd, os.ttyname(device_fd)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="cosim robot-emulator", description=__doc__.splitlines()[0])
+    parser.add_argument("--port", help="serial device to serve (default: a new pseudo-terminal)")
+    parser.add_argument("--duration", type=float, help="stop after this many seconds")
+    parser.add_argument("--drop", type=float, default=0.0, help="fraction of received frames ignored")
+    parser.add_argument("--corrupt", type=float, default=0.0, help="fraction of answers corrupted")
+    parser.add_argument("--delay", type=float, default=0.0, help="extra answer latency [s]")
+    parser.add_argument("--stop-after", type=float, help="stop answering after this many seconds")
+    parser.add_argument("--close-after", type=float, help="close the port after this many seconds")
+    parser.add_argument("--slip", type=float, default=0.0, help="wheel slip fraction in [0, 1)")
+    parser.add_argument("--watchdog", type=float, default=0.25, help="watchdog timeout [s]")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    try:
+        faults = Faults(args.drop, args.corrupt, args.delay, args.stop_after, args.close_after, args.seed)
+        wheels = WheelParams(slip=args.slip, watchdog_timeout=args.watchdog)
+    except ValueError as error:
+        print(f"cosim robot-emulator: error: {error}", file=sys.stderr)
+        return 2
+    if args.port:
+        try:
+            fd = os.open(args.port, os.O_RDWR | os.O_NOCTTY)
+        except OSError as error:
+            print(f"cosim robot-emulator: error: cannot open {args.port}: {error.strerror}", file=sys.stderr)
+            return 2
+        tty.setraw(fd)
+        path = args.port
+    else:
+        fd, _keep_open, path = open_pty()
+    print(path, flush=True)
+    stats = RobotEmulator(fd, wheels, faults).run(args.duration)
+    print(f"commands {stats.commands}, answers {stats.feedbacks}, watchdog trips {stats.watchdog_trips}, "
+          f"dropped {stats.dropped_on_purpose}, corrupted {stats.corrupted_on_purpose}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

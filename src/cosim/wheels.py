@@ -1,0 +1,73 @@
+"""The wheel level below the CKM: four PI wheel-speed loops driving motors with a first-order lag.
+
+Per wheel, with reference w_ref [rad/s], speed w [rad/s] and encoder angle q [rad]:
+
+    e = w_ref - w,   V = k_p e + k_i int(e) dt  (clipped to +-V_max, anti-windup by clamping)
+    tau dw/dt = K V - w          (motor with time constant tau [s], gain K [rad/s per V])
+    dq/dt = w,   counts = floor(q * N / (2 pi))   (encoder with N counts per revolution)
+
+The robot's ground velocity is (1 - slip) times the forward kinematics of the
+wheel speeds (slip in [0, 1)); ``watchdog_timeout`` is how long the robot runs
+on its last command before it stops its wheels (default 250 ms).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .parameters import _problems_positive, _raise_if, quantity
+
+
+@dataclass(frozen=True)
+class WheelParams:
+    kp: float = quantity(5.0, "1", "proportional gain of the wheel-speed loop [V per rad/s]")
+    ki: float = quantity(100.0, "1/s", "integral gain of the wheel-speed loop [V per rad]")
+    motor_gain: float = quantity(1.0, "1", "motor steady-state speed per volt [rad/s per V]")
+    motor_time_constant: float = quantity(0.05, "s", "motor time constant tau")
+    max_voltage: float = quantity(24.0, "1", "supply limit of the loop output [V]")
+    counts_per_revolution: int = quantity(1024, "1", "encoder counts per wheel revolution")
+    slip: float = quantity(0.0, "1", "fraction of wheel speed lost to slip at the ground")
+    watchdog_timeout: float = quantity(0.25, "s", "time without a valid command before the wheels stop")
+
+    def __post_init__(self) -> None:
+        problems = _problems_positive(self, ("kp", "motor_gain", "motor_time_constant", "max_voltage",
+                                             "counts_per_revolution", "watchdog_timeout"))
+        problems += _problems_positive(self, ("ki", "slip"), allow_zero=True)
+        if not problems and not self.slip < 1.0:
+            problems.append(f"WheelParams.slip = {self.slip!r}: must be in [0, 1)")
+        _raise_if(problems)
+
+
+@dataclass
+class WheelDrive:
+    """State and integration of the four wheel loops (explicit Euler on sub-steps of at most 1 ms)."""
+
+    params: WheelParams = field(default_factory=WheelParams)
+    speeds: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    integrals: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    angles: np.ndarray = field(default_factory=lambda: np.zeros(4))
+
+    def step(self, references: np.ndarray, dt: float) -> None:
+        p = self.params
+        n = max(1, math.ceil(dt / 1e-3))
+        h = dt / n
+        references = np.asarray(references, dtype=float)
+        for _ in range(n):
+            error = references - self.speeds
+            voltage = p.kp * error + p.ki * self.integrals
+            saturated = np.abs(voltage) >= p.max_voltage
+            self.integrals = np.where(saturated & (np.sign(voltage) == np.sign(error)), self.integrals,
+                                      self.integrals + error * h)
+            voltage = np.clip(voltage, -p.max_voltage, p.max_voltage)
+            self.speeds = self.speeds + h * (p.motor_gain * voltage - self.speeds) / p.motor_time_constant
+            self.angles = self.angles + h * self.speeds
+
+    def encoder_counts(self) -> np.ndarray:
+        return np.floor(self.angles * self.params.counts_per_revolution / (2 * math.pi)).astype(int)
+
+    def stop(self) -> None:
+        """Watchdog action: references to zero and the integrators cleared."""
+        self.integrals[:] = 0.0

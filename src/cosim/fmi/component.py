@@ -132,6 +132,9 @@ class Component:
     def on_input_set(self, name: str) -> None:
         """Called after an input was set (default: nothing)."""
 
+    def terminate(self) -> None:
+        """fmi2Terminate: release what the component holds (default: nothing)."""
+
     def initial_outputs(self) -> dict[str, Any]:
         """Outputs available in initialisation mode, before ``initialize`` (default: none)."""
         return {}

@@ -88,6 +88,14 @@ def step(slave: Any, component: Component, t: float, dt: float) -> bool:
     return True
 
 
+def terminate(slave: Any, component: Component) -> None:
+    """fmi2Terminate: let the component release its resources; problems are logged, never raised."""
+    try:
+        component.terminate()
+    except Exception as error:  # noqa: BLE001 - must not reach pythonfmu
+        slave.log(f"{slave.instance_name}: terminate: {type(error).__name__}: {error}", Fmi2Status.warning)
+
+
 def _fail(slave: Any, component: Component, reason: str) -> None:
     component.failure = reason
     slave.log(f"{slave.instance_name}: {reason}", Fmi2Status.error)

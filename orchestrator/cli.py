@@ -34,6 +34,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--record-every", type=int, default=1, help="base steps per recorded row (default 1)")
     run.add_argument("--set", dest="assignments", action="append", default=[], metavar="COMPONENT.PARAMETER=VALUE",
                      help="override a parameter for this run (repeatable), e.g. --set mpc.controller.kind=ltv")
+    run.add_argument("--hil", action="append", default=[], metavar="COMPONENT=PORT",
+                     help="replace a Ugv component by a robot on a serial port or pyserial URL (repeatable)")
+    run.add_argument("--real-time", nargs="?", type=float, const=1.0, metavar="FACTOR",
+                     help="pace the run against the wall clock (default factor 1; on by default with --hil)")
     run.add_argument("--plot", action="store_true", help="draw the figures into the results folder afterwards")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -47,6 +51,11 @@ def _parser() -> argparse.ArgumentParser:
 
     sub.add_parser("robot-emulator", add_help=False,
                    help="run the UGV robot emulator (wire protocol on a pty or port); --help for its options")
+
+    bench = sub.add_parser("hil-bench", help="the paper's scenario with ugv2 on the robot emulator, in real time")
+    bench.add_argument("--scenario", type=Path, default=DEFAULT_BUILD / "scenarios" / "paper_closed_loop.ssp")
+    bench.add_argument("--out", type=Path, default=Path("out/hil_bench"))
+    bench.add_argument("--stop-time", type=float, default=40.0)
 
     info = sub.add_parser("info", help="list components, variables and connections of a scenario")
     info.add_argument("scenario", type=Path)
@@ -103,6 +112,7 @@ def cmd_run(args) -> int:
         record=parse_recorded(args.record) if args.record else None,
         record_every=args.record_every, progress=progress,
         overrides=dict(parse_assignment(a) for a in args.assignments),
+        hil=dict(_hil_assignment(a) for a in args.hil), real_time=args.real_time,
     )
     try:
         result = run(args.scenario, options)
@@ -122,6 +132,13 @@ def cmd_run(args) -> int:
         for path in plot_results(args.out):
             print(path)
     return 0
+
+
+def _hil_assignment(text: str) -> tuple[str, str]:
+    component, equals, port = text.partition("=")
+    if not equals or not component or not port:
+        raise ScenarioError(f"--hil {text!r}: must read COMPONENT=PORT, e.g. ugv2=/dev/ttyUSB0")
+    return component, port
 
 
 def cmd_plot(args) -> int:
@@ -196,7 +213,19 @@ def cmd_info(args) -> int:
     return 0
 
 
-COMMANDS = {"build": cmd_build, "run": cmd_run, "plot": cmd_plot, "validate": cmd_validate, "info": cmd_info}
+def cmd_hil_bench(args) -> int:
+    from .hil_bench import hil_bench
+
+    results = hil_bench(args.scenario, args.out, args.stop_time)
+    print(f"ugv2 on the emulator at {results['port']}, {args.stop_time:g} s in real time:")
+    print(f"  lateness median {results['lateness_median_s'] * 1e3:.2f} ms, p99 {results['lateness_p99_s'] * 1e3:.2f} ms, "
+          f"max {results['lateness_max_s'] * 1e3:.2f} ms, missed deadlines {results['missed_deadlines']} of {results['steps']}")
+    print(f"  payload trajectory against the all-simulated run: max {results['payload_difference_max_m'] * 1e3:.1f} mm, "
+          f"RMS {results['payload_difference_rms_m'] * 1e3:.1f} mm")
+    return 0
+
+
+COMMANDS = {"hil-bench": cmd_hil_bench, "build": cmd_build, "run": cmd_run, "plot": cmd_plot, "validate": cmd_validate, "info": cmd_info}
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ co-simulation FMU.
 from __future__ import annotations
 
 import shutil
+import weakref
 from ctypes import byref
 from dataclasses import dataclass
 from pathlib import Path
@@ -91,7 +92,8 @@ class FmuInstance:
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=name,
         )
-        self._callbacks = self._make_callbacks()
+        _INSTANCES[name] = self
+        self._callbacks = _shared_callbacks()
         try:
             self._slave.instantiate(callbacks=self._callbacks, loggingOn=True)
         except Exception:
@@ -99,18 +101,10 @@ class FmuInstance:
         self._freed = False
 
     # -- logging ---------------------------------------------------------------------------
-    def _make_callbacks(self) -> fmi2CallbackFunctions:
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(callbacks))
-        return callbacks
-
-    def _log(self, _env, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+    def _log(self, status: int, category: bytes, message: bytes) -> None:
         label = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else str(status)
         entry = LogMessage(
-            instance=(instance or b"").decode("utf-8", "replace"),
+            instance=self.name,
             status=label,
             category=(category or b"").decode("utf-8", "replace"),
             text=(message or b"").decode("utf-8", "replace"),
@@ -229,6 +223,29 @@ class FmuInstance:
             self._slave.fmi2FreeInstance(self._slave.component)
             release_pythonfmu_state(self._slave.dll)
             self._slave.freeLibrary()
+
+
+# fmpy's native logger proxy keeps one Python logger for the whole process (the last one
+# registered wins), so one callback serves every instance and dispatches on the instance name.
+_INSTANCES: "weakref.WeakValueDictionary[str, FmuInstance]" = weakref.WeakValueDictionary()
+_CALLBACKS: list[fmi2CallbackFunctions] = []
+
+
+def _dispatch(_env, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+    target = _INSTANCES.get((instance or b"").decode("utf-8", "replace"))
+    if target is not None:
+        target._log(status, category, message)
+
+
+def _shared_callbacks() -> fmi2CallbackFunctions:
+    if not _CALLBACKS:
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(_dispatch)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(callbacks))
+        _CALLBACKS.append(callbacks)
+    return _CALLBACKS[0]
 
 
 def release_pythonfmu_state(dll) -> None:

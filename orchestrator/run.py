@@ -18,6 +18,7 @@ from typing import Callable
 from .errors import FmuCallError, ScenarioError
 from .events import EventPlayer, load_events
 from .master import Simulation
+from .pacing import RealTimePacer
 from .recording import CsvRecorder, write_json_atomically
 from .scenario import Endpoint, Scenario
 from .ssp import locate_ssd, read_ssd
@@ -33,6 +34,8 @@ class RunOptions:
     record: list[Endpoint] | None = None  # None: every output
     record_every: int = 1  # base steps per recorded row
     overrides: dict[str, object] = field(default_factory=dict)  # 'component.parameter' -> value
+    hil: dict[str, str] = field(default_factory=dict)  # component -> serial port: replaced by UgvSerialBridge.fmu
+    real_time: float | None = None  # pace at this real-time factor; default 1.0 when hil is given
     progress: Callable[[float, float, float], None] | None = None  # (t, t_end, real-time factor)
 
 
@@ -67,6 +70,31 @@ def with_parameters(scenario: Scenario, overrides: dict[str, object]) -> Scenari
         extra.setdefault(component, {})[parameter] = value
     components = tuple(replace(c, parameters={**c.parameters, **extra.get(c.name, {})}) for c in scenario.components)
     return replace(scenario, components=components)
+
+
+BRIDGE_FMU = "UgvSerialBridge.fmu"
+
+
+def with_hardware(scenario: Scenario, hil: dict[str, str]) -> Scenario:
+    """Replace each named Ugv component by UgvSerialBridge.fmu (found beside its FMU) on the given port."""
+    if not hil:
+        return scenario
+    names = {c.name: c for c in scenario.components}
+    components = []
+    for c in scenario.components:
+        if c.name in hil:
+            candidates = [c.fmu.parent / BRIDGE_FMU, Path("build/fmus") / BRIDGE_FMU,
+                          Path(__file__).resolve().parent.parent / "build" / "fmus" / BRIDGE_FMU]
+            bridge = next((p.resolve() for p in candidates if p.exists()), None)
+            if bridge is None:
+                raise ScenarioError(f"--hil {c.name}: {BRIDGE_FMU} not found beside {c.fmu.name} or in build/fmus "
+                                    "(run `cosim build`)")
+            c = replace(c, fmu=bridge, parameters={**c.parameters, "port": hil[c.name]})
+        components.append(c)
+    unknown = sorted(set(hil) - set(names))
+    if unknown:
+        raise ScenarioError(f"--hil {unknown[0]}=...: no component {unknown[0]!r} (components: {sorted(names)})")
+    return replace(scenario, components=tuple(components))
 
 
 def parse_assignment(text: str) -> tuple[str, object]:
@@ -105,7 +133,9 @@ def _versions() -> dict[str, str]:
 def run(scenario_path: Path, options: RunOptions) -> RunResult:
     """Run the scenario; ScenarioError (bad input) propagates before anything runs."""
     scenario_path = Path(scenario_path)
-    scenario = with_parameters(load_scenario(scenario_path), options.overrides)
+    scenario = with_hardware(with_parameters(load_scenario(scenario_path), options.overrides), options.hil)
+    factor = options.real_time if options.real_time is not None else (1.0 if options.hil else None)
+    pacer = RealTimePacer(factor, ns_to_seconds(scenario.base_step_ns)) if factor else None
     events = load_events(options.events) if options.events else None
     end_ns = _end_time(scenario, options, events)
     sim = Simulation(scenario)
@@ -121,8 +151,12 @@ def run(scenario_path: Path, options: RunOptions) -> RunResult:
         sim.initialize()
         if events is not None:
             player.check(sim)
+        if pacer is not None:
+            pacer.start()
         while sim.time_ns < end_ns:
             sim.step()
+            if pacer is not None:
+                pacer.wait_for(ns_to_seconds(sim.time_ns - scenario.start_ns))
             if options.progress is not None:
                 wall = time.perf_counter() - started
                 simulated = ns_to_seconds(sim.time_ns - scenario.start_ns)
@@ -147,6 +181,8 @@ def run(scenario_path: Path, options: RunOptions) -> RunResult:
             wall_time=wall,
             real_time_factor=simulated / wall if wall > 0 else None,
             units=recorder.units,
+            real_time=None if pacer is None else pacer.summary(),
+            hil=options.hil,
         )
         options.out.mkdir(parents=True, exist_ok=True)
         write_json_atomically(options.out / "metadata.json", meta)

@@ -1,0 +1,57 @@
+"""Hardware in the loop: a Ugv component swapped for the emulated robot by one option, in real time."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from orchestrator.build import pack_scenario
+from orchestrator.cli import main
+from orchestrator.hil_bench import hil_bench, start_emulator
+from orchestrator.plotting import read_results
+
+PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
+
+
+@pytest.fixture(scope="module")
+def paper_archive(built_fmus, tmp_path_factory):
+    return pack_scenario(PAPER, built_fmus["BalloonPlant"].parent, tmp_path_factory.mktemp("hil") / "paper.ssp")
+
+
+def test_hil_bench_runs_the_paper_scenario_with_ugv2_on_the_emulator(paper_archive, tmp_path, built_fmus, monkeypatch):
+    monkeypatch.chdir(built_fmus["BalloonPlant"].parent.parent)  # UgvSerialBridge.fmu is looked up in build/fmus
+    (Path("build")).mkdir(exist_ok=True)
+    link = Path("build/fmus")
+    if not link.exists():
+        link.symlink_to(built_fmus["BalloonPlant"].parent)
+    results = hil_bench(paper_archive, tmp_path, stop_time=3.0)
+    assert results["steps"] == 60 and results["real_time_factor_target"] == 1.0
+    assert results["payload_difference_max_m"] < 0.02
+    meta = json.loads((tmp_path / "hil" / "metadata.json").read_text())
+    assert meta["hil"] == {"ugv2": results["port"]} and meta["fmus"]["ugv2"]["file"].endswith("UgvSerialBridge.fmu")
+
+
+def test_lost_link_stops_the_run_naming_robot_port_and_time(paper_archive, tmp_path, built_fmus, monkeypatch, capsys):
+    monkeypatch.chdir(built_fmus["BalloonPlant"].parent.parent)
+    emulator, port = start_emulator(10.0, ["--stop-after", "1.5"])
+    try:
+        code = main(["run", str(paper_archive), "--out", str(tmp_path / "run"), "--hil", f"ugv2={port}",
+                     "--stop-time", "5", "--quiet"])
+    finally:
+        emulator.terminate()
+        emulator.wait(timeout=10)
+    assert code == 1
+    err = capsys.readouterr().err
+    assert f"ugv2: fmi2DoStep returned discard: ugv2: robot on {port}: no feedback within 0.1 s at t = " in err
+    data = read_results(tmp_path / "run")
+    assert 0.5 < data["time"][-1] < 2.5  # the completed steps are kept
+    meta = json.loads((tmp_path / "run" / "metadata.json").read_text())
+    assert meta["status"] == "failed"
+
+
+@pytest.mark.parametrize("option, message", [("ugv9=/dev/null", "no component 'ugv9'"), ("ugv2", "must read COMPONENT=PORT")])
+def test_bad_hil_options_are_user_errors(paper_archive, tmp_path, option, message, capsys):
+    assert main(["run", str(paper_archive), "--out", str(tmp_path / "o"), "--hil", option, "--quiet"]) == 2
+    assert message in capsys.readouterr().err

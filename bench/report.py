@@ -62,6 +62,12 @@ def bench(script: str, *args: str) -> str:
     return "\n".join(lines) if completed.returncode == 0 else f"(failed: {completed.stderr.strip()[-500:]})"
 
 
+def hil_bench_output() -> str:
+    completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "hil-bench", "--out", str(REPO / "out" / "hil_bench")],
+                               capture_output=True, text=True, cwd=REPO)
+    return completed.stdout.strip() if completed.returncode == 0 else f"(failed: {completed.stderr.strip()[-500:]})"
+
+
 def main() -> int:
     ensure_built()
     runs = {solver: paper_run(solver, REPO / "out" / f"report_{solver}") for solver in ("ltv", "nmpc")}
@@ -105,7 +111,11 @@ def main() -> int:
               bench("mpc_solve_time.py"), "```", "",
               "## FMU step cost", "", "`python bench/fmu_step_cost.py`:", "", "```", bench("fmu_step_cost.py"), "```", "",
               "## Our master against libcosim", "", "`python bench/master_vs_libcosim.py`:", "", "```",
-              bench("master_vs_libcosim.py"), "```", ""]
+              bench("master_vs_libcosim.py"), "```", "",
+              "## Hardware in the loop (robot emulator on a pseudo-terminal)", "",
+              "`python bench/serial_latency.py`:", "", "```", bench("serial_latency.py"), "```", "",
+              "`cosim hil-bench` (the paper's scenario with ugv2 on the emulator, 40 s in real time, against the",
+              "all-simulated run):", "", "```", hil_bench_output(), "```", ""]
     (DOCS / "results.md").write_text("\n".join(lines))
     print(f"wrote {DOCS / 'results.md'}")
     return 0

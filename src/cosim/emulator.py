@@ -106,7 +106,7 @@ class RobotEmulator:
             self.drive.step(self.references, now - last_tick)
             last_tick = now
             if not silent:
-                self._flush(now)
+                self._flush(time.monotonic())
         return self.stats
 
     def _accept(self) -> bool:

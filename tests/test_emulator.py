@@ -58,9 +58,11 @@ def test_wheel_loop_tracks_its_reference_with_the_motor_lag():
 def test_every_command_is_answered_and_wheels_follow():
     link = Link(duration=1.0)
     answers = []
-    for _ in range(20):  # 20 Hz for 1 s
+    started = time.monotonic()
+    for k in range(20):  # 20 Hz for 1 s
         link.send([4.0, -4.0, 4.0, -4.0])
         answers += link.receive(0.05)
+        time.sleep(max(0.0, started + (k + 1) * 0.05 - time.monotonic()))
     link.close()
     assert len(answers) >= 15
     assert answers[-1].answered_sequence == link.sequence or answers[-1].answered_sequence >= link.sequence - 1
@@ -73,6 +75,7 @@ def test_watchdog_stops_the_wheels_when_the_pc_goes_silent():
     for _ in range(6):
         link.send([6.0, 6.0, 6.0, 6.0])
         link.receive(0.05)
+        time.sleep(0.05)
     time.sleep(0.6)  # silent for longer than the 250 ms watchdog
     link.send([6.0, 6.0, 6.0, 6.0])
     answer = link.receive(0.2)

@@ -98,10 +98,10 @@ def test_dropped_and_corrupted_frames_are_not_answered_or_are_rejected():
 
 
 def test_stop_answering_fault():
-    link = Link(Faults(stop_after=0.2), duration=0.8)
+    link = Link(Faults(stop_after=0.3), duration=1.2)
     link.send([1.0, 1.0, 1.0, 1.0])
     assert link.receive(0.1)
-    time.sleep(0.2)
+    time.sleep(0.5)  # well past stop_after
     link.send([1.0, 1.0, 1.0, 1.0])
     assert link.receive(0.2) == []
     link.close()

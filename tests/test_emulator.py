@@ -105,3 +105,18 @@ def test_stop_answering_fault():
     link.send([1.0, 1.0, 1.0, 1.0])
     assert link.receive(0.2) == []
     link.close()
+
+
+def test_close_port_fault_ends_the_link():
+    link = Link(Faults(close_after=0.2), duration=2.0)
+    link.send([1.0, 1.0, 1.0, 1.0])
+    assert link.receive(0.1)
+    link.thread.join(timeout=2)
+    assert not link.thread.is_alive()  # the emulator closed its end and stopped
+    with pytest.raises(OSError):
+        for _ in range(50):
+            link.send([1.0, 1.0, 1.0, 1.0])  # writing to a pty whose other end is closed fails
+            time.sleep(0.01)
+            if not link.receive(0.01):
+                raise OSError("no answer from a closed port")
+    os.close(link.fd)

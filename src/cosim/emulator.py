@@ -30,13 +30,13 @@ from .wire import FLAG_WATCHDOG, Command, Feedback, FrameDecoder, encode
 
 @dataclass(frozen=True)
 class Faults:
-    """Fault injection: fractions in [0, 1], times in seconds from the start (None: never)."""
+    """Fault injection: fractions in [0, 1]; times in seconds from the first valid command (None: never)."""
 
     drop: float = 0.0  # fraction of received frames ignored
     corrupt: float = 0.0  # fraction of sent frames with one byte flipped
     delay: float = 0.0  # extra latency of every answer [s]
-    stop_after: float | None = None  # stop answering (and reading) after this time [s]
-    close_after: float | None = None  # close the port after this time [s]
+    stop_after: float | None = None  # stop answering (and reading) this long after the first command [s]
+    close_after: float | None = None  # close the port this long after the first command [s]
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -76,15 +76,16 @@ class RobotEmulator:
         start = time.monotonic()
         last_command = start
         last_tick = start
+        first_command = None  # the fault times count from here
         while True:
             now = time.monotonic()
-            elapsed = now - start
-            if duration is not None and elapsed >= duration:
+            if duration is not None and now - start >= duration:
                 break
-            if self.faults.close_after is not None and elapsed >= self.faults.close_after:
+            linked = 0.0 if first_command is None else now - first_command
+            if self.faults.close_after is not None and first_command is not None and linked >= self.faults.close_after:
                 os.close(self.fd)
                 break
-            silent = self.faults.stop_after is not None and elapsed >= self.faults.stop_after
+            silent = self.faults.stop_after is not None and first_command is not None and linked >= self.faults.stop_after
             readable, _, _ = select.select([self.fd], [], [], self.tick)
             now = time.monotonic()
             if readable and not silent:
@@ -97,6 +98,7 @@ class RobotEmulator:
                 for message in self.decoder.feed(data):
                     if isinstance(message, Command) and self._accept():
                         last_command = now
+                        first_command = now if first_command is None else first_command
                         self._on_command(message, now - start)
             if now - last_command > self.wheels.watchdog_timeout and not self.watchdog_tripped:
                 self.watchdog_tripped = True
@@ -157,8 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--drop", type=float, default=0.0, help="fraction of received frames ignored")
     parser.add_argument("--corrupt", type=float, default=0.0, help="fraction of answers corrupted")
     parser.add_argument("--delay", type=float, default=0.0, help="extra answer latency [s]")
-    parser.add_argument("--stop-after", type=float, help="stop answering after this many seconds")
-    parser.add_argument("--close-after", type=float, help="close the port after this many seconds")
+    parser.add_argument("--stop-after", type=float, help="stop answering this many seconds after the first command")
+    parser.add_argument("--close-after", type=float, help="close the port this many seconds after the first command")
     parser.add_argument("--slip", type=float, default=0.0, help="wheel slip fraction in [0, 1)")
     parser.add_argument("--watchdog", type=float, default=0.25, help="watchdog timeout [s]")
     parser.add_argument("--seed", type=int, default=0)

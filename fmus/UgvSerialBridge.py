@@ -1,36 +1,10 @@
 """UgvSerialBridge.fmu: a robot over a serial link in place of Ugv.fmu (core: cosim.fmi.bridge_component)."""
 
-from pythonfmu import Fmi2Slave
-
-from cosim.fmi import slave as glue
+# pythonfmu finds the slave by the text "class UgvSerialBridge(Fmi2Slave):"; the shared behaviour is ComponentSlave's.
+from cosim.fmi.slave import ComponentSlave as Fmi2Slave
 from cosim.fmi.bridge_component import BridgeComponent
 
 
 class UgvSerialBridge(Fmi2Slave):
-    author = "balloon-cosim"
+    component_class = BridgeComponent
     description = "Hardware in the loop: Ugv.fmu interface served by a robot speaking the wire protocol on a serial port"
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.component = glue.bind(self, BridgeComponent())
-
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self.component.time = start_time
-
-    def exit_initialization_mode(self):
-        glue.initialize(self, self.component)
-
-    def do_step(self, current_time, step_size):
-        return glue.step(self, self.component, current_time, step_size)
-
-    def _get_fmu_state(self):
-        return self.component.state()
-
-    def _set_fmu_state(self, state):
-        self.component.restore(state)
-
-    def to_xml(self, model_options=dict()):
-        return glue.complete_model_description(super().to_xml(model_options), self.component)
-
-    def terminate(self):
-        glue.terminate(self, self.component)

@@ -24,7 +24,6 @@ from __future__ import annotations
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, String
 
@@ -140,41 +139,3 @@ def _rewrite_model_structure(root: Element, variables: tuple[Variable, ...], ind
         dependencies = " ".join(str(index[name]) for name in v.depends_on)
         SubElement(outputs_node, "Unknown", {"index": str(index[v.name]), "dependencies": dependencies})
         SubElement(initial_node, "Unknown", {"index": str(index[v.name])})
-
-
-class ComponentSlave(Fmi2Slave):
-    """A pythonfmu slave whose behaviour is that of ``component_class`` (a Component).
-
-    The FMU scripts in fmus/ import it under the name ``Fmi2Slave``: pythonfmu's
-    loader finds the slave class with the regular expression
-    ``class Name(Fmi2Slave):``, so the name must stay, while everything the
-    slaves share lives here once.
-    """
-
-    component_class: type[Component]
-    author = "balloon-cosim"
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.component = bind(self, self.component_class())
-
-    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
-        self.component.time = start_time
-
-    def exit_initialization_mode(self):
-        initialize(self, self.component)
-
-    def do_step(self, current_time, step_size):
-        return step(self, self.component, current_time, step_size)
-
-    def terminate(self):
-        terminate(self, self.component)
-
-    def _get_fmu_state(self):
-        return self.component.state()
-
-    def _set_fmu_state(self, state):
-        self.component.restore(state)
-
-    def to_xml(self, model_options=dict()):
-        return complete_model_description(super().to_xml(model_options), self.component)

@@ -90,3 +90,16 @@ def test_a_port_that_cannot_be_opened_is_refused_at_initialisation():
     bridge.set("port", "/dev/does-not-exist")
     with pytest.raises(Exception, match="cannot open the robot's port '/dev/does-not-exist'"):
         bridge.initialize()
+
+
+def test_closed_port_is_an_error_naming_robot_port_and_time():
+    emulator, thread, device_fd, path = emulated_robot(Faults(close_after=0.3), duration=2.0)
+    bridge = bridge_on(path, reply_timeout=0.05)
+    with pytest.raises(StepError, match=rf"robot on {path}: (link lost|no feedback within 0.05 s) at t = [0-9.]+ s"):
+        for k in range(40):
+            bridge.step(k * DT, DT)
+            time.sleep(DT)
+    assert k >= 4  # it worked until the port closed
+    bridge.terminate()
+    thread.join(timeout=5)
+    os.close(device_fd)

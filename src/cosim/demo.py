@@ -12,7 +12,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 from .parameters import PlantParams, TetherParams, UgvParams
 from .profiles import paper_case

@@ -77,9 +77,6 @@ class Component:
             result.append(value)
         return result
 
-    def parameter(self, name: str) -> Any:
-        return self.values[name]
-
     # -- life cycle ------------------------------------------------------------------------
     def initialize(self) -> None:
         """Validate parameters and set up the model (raises ParameterError listing every problem)."""

@@ -163,7 +163,6 @@ class MpcController:
                 if u_new is None:
                     message = f"QP: {qp_status}"
                     break
-                step = np.abs(u_new - u_nom).max()
                 u_nom, x_nom = u_new, x_new
                 if s.solver == "ltv":
                     ok, message = True, qp_status

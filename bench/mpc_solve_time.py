@@ -75,9 +75,12 @@ def closed_loop(decide, samples: int) -> list[float]:
     return times
 
 
-def run_ours(solver: str, samples: int) -> list[float]:
-    settings = MpcSettings(solver=solver)
+def run_ours(solver: str, samples: int, **options) -> list[float]:
+    settings = MpcSettings(solver=solver, **options)
     controller = MpcController(PlantParams(), UgvParams(), settings)
+    for report in controller.compile_reports:
+        if report.library is None:
+            print(f"{report.name}: not compiled ({report.reason})", file=sys.stderr)
     table = WaypointTable.parse(PAPER_WAYPOINTS)
     statuses = []
 
@@ -87,7 +90,7 @@ def run_ours(solver: str, samples: int) -> list[float]:
         return result.accelerations[:, 0:2]
 
     times = closed_loop(decide, samples)
-    print(f"{solver}: statuses {sorted(set(statuses))} (0 ok, 1 previous plan, 2 braking)")
+    print(f"{solver} {options or ''}: statuses {sorted(set(statuses))} (0 ok, 1 previous plan, 2 braking)")
     return times
 
 
@@ -147,15 +150,25 @@ def run_do_mpc(samples: int) -> list[float]:
 
 
 def summary(name: str, times: list[float]) -> str:
-    return (f"{name:8s} median {statistics.median(times) * 1e3:8.1f} ms, worst {max(times) * 1e3:8.1f} ms "
+    return (f"{name:9s} median {statistics.median(times) * 1e3:8.1f} ms, worst {max(times) * 1e3:8.1f} ms "
             f"(first sample {times[0] * 1e3:.1f} ms), {len(times)} samples, sample time 1000 ms")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=25)
+    parser.add_argument("--ablation", action="store_true",
+                        help="also run ltv without each of its speed-ups (code generation, DAQP, one BLAS thread)")
     args = parser.parse_args(argv)
-    results = {"ltv": run_ours("ltv", args.samples), "nmpc": run_ours("nmpc", args.samples)}
+    defaults = MpcSettings()
+    print(f"settings: ltv and nmpc with qp_solver={defaults.qp_solver}, code_generation={defaults.code_generation}, "
+          f"blas_threads={defaults.blas_threads}; nmpc max_iterations={defaults.max_iterations}, nmpc-rti 1")
+    results = {"ltv": run_ours("ltv", args.samples), "nmpc": run_ours("nmpc", args.samples),
+               "nmpc-rti": run_ours("nmpc", args.samples, max_iterations=1)}
+    if args.ablation:
+        results["ltv-vm"] = run_ours("ltv", args.samples, code_generation=False)
+        results["ltv-osqp"] = run_ours("ltv", args.samples, qp_solver="osqp")
+        results["ltv-blas2"] = run_ours("ltv", args.samples, blas_threads=2)
     try:
         results["do-mpc"] = run_do_mpc(args.samples)
     except ImportError:
@@ -164,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         print(summary(name, times))
     if "do-mpc" in results:
         peer = statistics.median(results["do-mpc"])
-        for name in ("ltv", "nmpc"):
+        for name in ("ltv", "nmpc", "nmpc-rti"):
             print(f"median ratio {name}/do-mpc: {statistics.median(results[name]) / peer:.3f}")
     return 0
 

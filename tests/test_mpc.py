@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from cosim.equilibrium import EquilibriumSolver
-from cosim.mpc.controller import MpcController, MpcSettings, _discretise
+from cosim.mpc.controller import MpcController, MpcSettings
+from cosim.mpc.discretise import zoh_batch
 from cosim.mpc.prediction import PredictionModel
 from cosim.parameters import PlantParams, TetherParams, UgvParams
 from cosim.plant import PlantModel
@@ -68,7 +69,7 @@ def test_linearised_model_follows_the_nonlinear_one_for_small_inputs(model, rest
     f = model.ode(xs, us, np.zeros(3))
     jac = ca.Function("linearisation", [xs, us], [ca.jacobian(f, xs), ca.jacobian(f, us)])
     a_c, b_c = (np.asarray(m) for m in jac(x0, u0))
-    a_d, b_d, _ = _discretise(a_c, b_c, np.zeros(34), 1.0)
+    a_d, b_d, _ = (m[0] for m in zoh_batch(a_c[None], b_c[None], np.zeros((1, 34)), 1.0))
     du = np.zeros(12)
     du[3] = du[6] = du[9] = 0.01  # all UGVs accelerate along +x at 0.01 m/s^2
     du[0:3] = [0.05, -0.02, -0.02]

@@ -58,6 +58,15 @@ class Variable:
         return "continuous" if self.type == "Real" else "discrete"
 
 
+def _variable_type(value: object) -> VariableType:
+    """The FMI type of a parameter value (bool before int: bool is an int in Python)."""
+    if isinstance(value, bool):
+        return "Boolean"
+    if isinstance(value, str):
+        return "String"
+    return "Integer" if isinstance(value, int) else "Real"
+
+
 def parameter_variables(prefix: str, defaults: object, names: tuple[str, ...] | None = None) -> list[Variable]:
     """FMU parameters '<prefix>.<field>' ('<field>' if prefix is '') for the fields of a parameter dataclass.
 
@@ -70,7 +79,7 @@ def parameter_variables(prefix: str, defaults: object, names: tuple[str, ...] | 
         if "unit" not in f.metadata or (names is not None and f.name not in names):
             continue
         start = getattr(defaults, f.name)
-        kind: VariableType = "String" if isinstance(start, str) else ("Integer" if isinstance(start, int) else "Real")
+        kind = _variable_type(start)
         unit = (f.metadata["unit"] or None) if kind == "Real" else None
         name = f"{prefix}.{f.name}" if prefix else f.name
         result.append(Variable(name, "parameter", f.metadata["doc"], unit, start, kind))

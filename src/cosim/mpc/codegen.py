@@ -1,0 +1,139 @@
+"""Compile CasADi functions to C once per machine, and load them from a cache.
+
+``compiled(fn)`` generates C code for ``fn`` (casadi.CodeGenerator), compiles it
+with the system C compiler into a shared library named after the SHA-256 of the
+code, and returns the loaded ``casadi.external``. The same model and settings give
+the same code, so the library is built once and reused by every later process
+(an FMU instance, a campaign run). Without a compiler, or if compiling fails, the
+function is returned unchanged (CasADi's virtual machine evaluates it, about ten
+times slower) and ``CompileReport.reason`` says why.
+
+Cache folder: $COSIM_JIT_CACHE, else $XDG_CACHE_HOME/balloon-cosim/jit, else
+~/.cache/balloon-cosim/jit. Compiler: $CC, else cc. Flags: -O1 (-O2 compiles
+50 % longer for a few per cent).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+COMPILE_FLAGS = ("-O1", "-shared", "-fPIC")
+COMPILE_TIMEOUT_S = 600.0
+
+
+@dataclass(frozen=True)
+class CompileReport:
+    """What ``compiled`` did: ``library`` is the shared object used, or None with the ``reason``."""
+
+    name: str
+    library: Path | None
+    built: bool = False
+    reason: str = ""
+
+
+def cache_dir() -> Path:
+    """The folder of compiled libraries (see the module docstring)."""
+    if os.environ.get("COSIM_JIT_CACHE"):
+        return Path(os.environ["COSIM_JIT_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "balloon-cosim" / "jit"
+
+
+def generate_c(fn: ca.Function) -> str:
+    """The C source of ``fn`` and its derivatives-free entry points."""
+    with tempfile.TemporaryDirectory() as work:
+        name = f"{fn.name()}.c"
+        generator = ca.CodeGenerator(name, {"with_header": False})
+        generator.add(fn)
+        previous = os.getcwd()
+        os.chdir(work)
+        try:
+            generator.generate()
+            return Path(work, name).read_text()
+        finally:
+            os.chdir(previous)
+
+
+def compiled(fn: ca.Function, folder: Path | None = None) -> tuple[ca.Function, CompileReport]:
+    """``fn`` compiled to machine code (cached), or ``fn`` itself with the reason it is not."""
+    source = generate_c(fn)
+    digest = hashlib.sha256((source + " ".join(COMPILE_FLAGS) + ca.__version__).encode()).hexdigest()[:20]
+    folder = cache_dir() if folder is None else folder
+    library = folder / f"{fn.name()}_{digest}.so"
+    built = False
+    if not library.exists():
+        reason = _build(source, library)
+        if reason:
+            return fn, CompileReport(fn.name(), None, False, reason)
+        built = True
+    try:
+        return ca.external(fn.name(), str(library)), CompileReport(fn.name(), library, built)
+    except RuntimeError as error:
+        return fn, CompileReport(fn.name(), None, False, f"loading {library} failed: {error}")
+
+
+def _build(source: str, library: Path) -> str:
+    """Compile ``source`` into ``library`` atomically; return '' or why it failed."""
+    compiler = os.environ.get("CC", "cc")
+    if shutil.which(compiler) is None:
+        return f"no C compiler ({compiler!r} not on PATH)"
+    try:
+        library.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=library.parent) as work:
+            c_file, so_file = Path(work, "f.c"), Path(work, "f.so")
+            c_file.write_text(source)
+            done = subprocess.run([compiler, *COMPILE_FLAGS, "-o", str(so_file), str(c_file)],
+                                  capture_output=True, text=True, timeout=COMPILE_TIMEOUT_S, check=False)
+            if done.returncode != 0:
+                return f"{compiler} failed: {done.stderr.strip()[-400:]}"
+            os.replace(so_file, library)  # atomic: a concurrent builder finds a whole library or none
+    except (OSError, subprocess.SubprocessError) as error:
+        return f"compiling into {library.parent} failed: {error}"
+    return ""
+
+
+class DenseCall:
+    """Calls a casadi Function on numpy arrays through bound buffers, without DM conversions.
+
+    Inputs and outputs must be dense (see ``densified``). An input given with the
+    rows of one instance of a mapped function (a column) is repeated over the
+    columns, as casadi does. Each call copies the inputs in and returns copies of
+    the outputs with their 2-D shapes.
+    """
+
+    def __init__(self, fn: ca.Function):
+        self.function = fn
+        self._buffer, self._evaluate = fn.buffer()
+        # casadi binds 1-D C-contiguous buffers; the 2-D column-major views share their memory
+        self._inputs = [np.zeros(fn.numel_in(i)) for i in range(fn.n_in())]
+        self._outputs = [np.zeros(fn.numel_out(i)) for i in range(fn.n_out())]
+        self._input_shapes = [fn.size_in(i) for i in range(fn.n_in())]
+        self._output_shapes = [fn.size_out(i) for i in range(fn.n_out())]
+        for i, array in enumerate(self._inputs):
+            self._buffer.set_arg(i, memoryview(array))
+        for i, array in enumerate(self._outputs):
+            self._buffer.set_res(i, memoryview(array))
+
+    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
+        for target, shape, value in zip(self._inputs, self._input_shapes, args, strict=True):
+            view = target.reshape(shape, order="F")
+            value = np.asarray(value, dtype=float)
+            view[...] = np.reshape(value, shape if value.size == target.size else (shape[0], -1))
+        self._evaluate()
+        return [array.reshape(shape, order="F").copy() for array, shape in zip(self._outputs, self._output_shapes)]
+
+
+def densified(fn: ca.Function) -> ca.Function:
+    """``fn`` with every output dense (structural zeros stored), as DenseCall needs."""
+    inputs = fn.sx_in() if fn.is_a("SXFunction") else fn.mx_in()
+    outputs = fn.call(inputs)
+    return ca.Function(fn.name(), inputs, [ca.densify(o) for o in outputs], fn.name_in(), fn.name_out())

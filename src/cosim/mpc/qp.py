@@ -1,0 +1,105 @@
+"""The MPC's quadratic program, condensed to the inputs, and its solvers.
+
+Stage models x_{k+1} = A_k x_k + B_k u_k + d_k (k = 0..N-1, from the linearisation)
+give, with the states eliminated, X_k = G_k U + c_k for U = [u_0, ..., u_{N-1}]
+(``condense``). With y_k ~ y_k^nom + C_k (x_k - x_k^nom) and K_k ~ K_k^nom + Kx_k (x_k - x_k^nom)
+the problem of cosim.mpc.controller becomes
+
+    min_U  sum_k |W_y (r_k - y_k)|^2 + |W_u (D U - u_prev)|^2
+    s.t.   Kx_k G_k U = L^2 - K_k^nom + Kx_k (x_k^nom - c_k)       (taut tethers)
+           -v_max <= E (G_k U + c_k) <= v_max                   (UGV speeds)
+           u_min <= U <= u_max, u_0's accelerations = committed  (bounds)
+
+with D the difference operator (u_k - u_{k-1}). ``solve_qp`` solves it with DAQP
+(a dual active-set method for small dense QPs, exact active set) or OSQP (ADMM).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+QP_SOLVERS = ("daqp", "osqp")
+DAQP_INFINITY = 1e30
+DAQP_EQUALITY = 5  # sense flag: active and immutable
+
+
+@dataclass
+class CondensedQp:
+    """0.5 U'HU + f'U subject to lower <= [U; A U] <= upper (the first len(U) rows are bounds)."""
+
+    hessian: np.ndarray
+    gradient: np.ndarray
+    constraints: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def with_rows(self, rows: np.ndarray) -> CondensedQp:
+        """The QP with only the general constraint rows ``rows`` (indices), and all bounds."""
+        n = len(self.gradient)
+        keep = np.r_[np.arange(n), n + np.asarray(rows, dtype=int)]
+        return CondensedQp(self.hessian, self.gradient, self.constraints[rows], self.lower[keep], self.upper[keep])
+
+    def row_violation(self, u: np.ndarray) -> np.ndarray:
+        """How far each general constraint row is outside its bounds at U (0 inside)."""
+        n = len(self.gradient)
+        values = self.constraints @ u
+        return np.maximum(self.lower[n:] - values, 0.0) + np.maximum(values - self.upper[n:], 0.0)
+
+
+def condense(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """G (N, nx, N nu) and c (N, nx) with x_{k+1} = G_k U + c_k (G_k's row block k is x_{k+1})."""
+    n_stages, nx, nu = b_d.shape
+    gamma = np.zeros((n_stages, nx, n_stages * nu))
+    offset = np.zeros((n_stages, nx))
+    previous_rows, previous_offset = np.zeros((nx, n_stages * nu)), x0
+    for k in range(n_stages):
+        rows = a_d[k] @ previous_rows if k else np.zeros((nx, n_stages * nu))
+        rows[:, k * nu:(k + 1) * nu] = b_d[k]
+        gamma[k], offset[k] = rows, a_d[k] @ previous_offset + d[k]
+        previous_rows, previous_offset = rows, offset[k]
+    return gamma, offset
+
+
+def difference_operator(n_stages: int, nu: int) -> np.ndarray:
+    """D with (D U)_k = u_k - u_{k-1} (u_{-1} is supplied separately)."""
+    size = n_stages * nu
+    return np.eye(size) - np.eye(size, k=-nu)
+
+
+def solve_qp(qp: CondensedQp, solver: str, warm_start: np.ndarray | None = None) -> tuple[np.ndarray | None, str]:
+    """(U, message): U is None when the solver found no solution, the message says why."""
+    if solver == "daqp":
+        return _solve_daqp(qp)
+    return _solve_osqp(qp, warm_start)
+
+
+def _solve_daqp(qp: CondensedQp) -> tuple[np.ndarray | None, str]:
+    import daqp
+
+    upper = np.minimum(qp.upper, DAQP_INFINITY)
+    lower = np.maximum(qp.lower, -DAQP_INFINITY)
+    sense = np.where(np.abs(upper - lower) <= 1e-12 * (1.0 + np.abs(upper)), DAQP_EQUALITY, 0).astype(np.intc)
+    x, _, flag, info = daqp.solve(qp.hessian, qp.gradient, qp.constraints, upper, lower, sense)
+    if flag not in (1, 2) or not np.all(np.isfinite(x)):
+        return None, f"daqp exit flag {flag} after {info.get('iterations')} iterations"
+    return np.asarray(x), f"daqp solved in {info.get('iterations')} iterations"
+
+
+def _solve_osqp(qp: CondensedQp, warm_start: np.ndarray | None) -> tuple[np.ndarray | None, str]:
+    import osqp
+
+    n = len(qp.gradient)
+    a_matrix = sp.csc_matrix(np.vstack([np.eye(n), qp.constraints]))
+    solver = osqp.OSQP()
+    solver.setup(P=sp.triu(sp.csc_matrix(qp.hessian), format="csc"), q=qp.gradient, A=a_matrix,
+                 l=qp.lower, u=qp.upper, verbose=False, eps_abs=1e-6, eps_rel=1e-6, max_iter=20000, polishing=True)
+    if warm_start is not None:
+        solver.warm_start(x=warm_start)
+    result = solver.solve(raise_error=False)
+    status = str(result.info.status)
+    if result.x is None or not np.all(np.isfinite(result.x)) or not status.lower().startswith("solved"):
+        return None, f"osqp: {status}"
+    return np.asarray(result.x), f"osqp: {status}"

@@ -62,10 +62,43 @@ def bench(script: str, *args: str) -> str:
     return "\n".join(lines) if completed.returncode == 0 else f"(failed: {completed.stderr.strip()[-500:]})"
 
 
-def hil_bench_output() -> str:
-    completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "hil-bench", "--out", str(REPO / "out" / "hil_bench")],
+def hil_bench_output(rate: float) -> str:
+    out = REPO / "out" / f"hil_bench_{rate:g}hz"
+    completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "hil-bench", "--out", str(out), "--rate", str(rate)],
                                capture_output=True, text=True, cwd=REPO)
     return completed.stdout.strip() if completed.returncode == 0 else f"(failed: {completed.stderr.strip()[-500:]})"
+
+
+def hil_figure(rate: float) -> str:
+    """Payload position and ugv2 velocity, HIL against all-simulated, from the last hil-bench run at ``rate``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from orchestrator.plotting import read_results
+
+    out = REPO / "out" / f"hil_bench_{rate:g}hz"
+    hil, sim = read_results(out / "hil"), read_results(out / "simulated")
+    figure, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for axis in "xyz":
+        axes[0].plot(sim["time"], sim[f"plant.payload.{axis}"], label=f"{axis} simulated")
+        axes[0].plot(hil["time"], hil[f"plant.payload.{axis}"], "--", label=f"{axis} ugv2 on the emulator")
+    axes[0].set_ylabel("payload position [m]")
+    axes[0].legend(ncol=3, fontsize=7)
+    for axis in ("vx", "vy"):
+        axes[1].plot(sim["time"], sim[f"ugv2.{axis}"], label=f"ugv2.{axis} simulated")
+        axes[1].plot(hil["time"], hil[f"ugv2.{axis}"], "--", label=f"ugv2.{axis} emulator odometry")
+    axes[1].set_ylabel("velocity [m/s]")
+    axes[1].set_xlabel("time [s]")
+    axes[1].legend(ncol=2, fontsize=7)
+    figure.suptitle(f"paper scenario, ugv2 on the robot emulator at {rate:g} Hz, real time")
+    target = FIGURES / "hil"
+    target.mkdir(parents=True, exist_ok=True)
+    name = f"payload_hil_vs_simulated_{rate:g}hz.png"
+    figure.savefig(target / name, dpi=110)
+    plt.close(figure)
+    return f"figures/hil/{name}"
 
 
 def main() -> int:
@@ -107,15 +140,30 @@ def main() -> int:
         for name in ("payload_position", "swing_rates", "ugv_accelerations", "tensions"):
             lines.append(f"![{solver} {name}](figures/{solver}/{name}.png)")
         lines.append("")
-    lines += ["## MPC solve times against do-mpc", "", "`python bench/mpc_solve_time.py`:", "", "```",
-              bench("mpc_solve_time.py"), "```", "",
+    lines += ["## MPC solve times against do-mpc", "", "`python bench/mpc_solve_time.py --ablation` (closed loop with the",
+              "plant model, 25 samples; `ltv-vm`, `ltv-osqp` and `ltv-blas2` each undo one speed-up of `ltv`):", "", "```",
+              bench("mpc_solve_time.py", "--ablation"), "```", "",
+              "What got there: the model functions (the ODE's Jacobians, the RK4 shooting) are generated as C by",
+              "CasADi and compiled once per machine (`code_generation`); the yaw states, which act on nothing with",
+              "the yaw acceleration held at zero, leave the optimisation (28 states); the 15 zero-order-hold",
+              "discretisations are one batched, balanced Pade-13 matrix exponential on the top block row; the",
+              "condensed QP (135 inputs) is solved by DAQP, a dual active-set method, with the speed bounds added",
+              "only where they can become active; one BLAS thread (`blas_threads`). `nmpc` is sequential quadratic",
+              "programming on the multiple-shooting problem, warm-started from the shifted solution, at most",
+              "`max_iterations` = 3 iterations per sample (`nmpc-rti`: one, a real-time iteration). Its full steps",
+              "are not globalised: within 10 iterations the shooting gaps reach 1e-6 in some samples and stall near",
+              "1e-2 in others (measured in the closed loop), so the 3-iteration plan is an approximate optimum;",
+              "the tracking numbers above are for it.", "",
               "## FMU step cost", "", "`python bench/fmu_step_cost.py`:", "", "```", bench("fmu_step_cost.py"), "```", "",
               "## Our master against libcosim", "", "`python bench/master_vs_libcosim.py`:", "", "```",
               bench("master_vs_libcosim.py"), "```", "",
               "## Hardware in the loop (robot emulator on a pseudo-terminal)", "",
               "`python bench/serial_latency.py`:", "", "```", bench("serial_latency.py"), "```", "",
-              "`cosim hil-bench` (the paper's scenario with ugv2 on the emulator, 40 s in real time, against the",
-              "all-simulated run):", "", "```", hil_bench_output(), "```", ""]
+              "`cosim hil-bench` and `cosim hil-bench --rate 50` (the paper's scenario with ugv2 on the emulator,",
+              "40 s in real time, against the all-simulated run; lateness is how late each communication point was",
+              "released, work the wall time of one step's computation; goal: p99 lateness below 2 ms, no missed",
+              "deadline):", "", "```", hil_bench_output(20.0), "", hil_bench_output(50.0), "```", "",
+              f"![HIL against simulated, 20 Hz]({hil_figure(20.0)})", ""]
     (DOCS / "results.md").write_text("\n".join(lines))
     print(f"wrote {DOCS / 'results.md'}")
     return 0

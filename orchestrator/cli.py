@@ -38,6 +38,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="replace a Ugv component by a robot on a serial port or pyserial URL (repeatable)")
     run.add_argument("--real-time", nargs="?", type=float, const=1.0, metavar="FACTOR",
                      help="pace the run against the wall clock (default factor 1; on by default with --hil)")
+    run.add_argument("--base-step", type=float, metavar="SECONDS",
+                     help="communication step of every component without its own (default: the scenario's)")
     run.add_argument("--plot", action="store_true", help="draw the figures into the results folder afterwards")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -56,6 +58,8 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--scenario", type=Path, default=DEFAULT_BUILD / "scenarios" / "paper_closed_loop.ssp")
     bench.add_argument("--out", type=Path, default=Path("out/hil_bench"))
     bench.add_argument("--stop-time", type=float, default=40.0)
+    bench.add_argument("--rate", type=float, default=20.0, metavar="HZ",
+                       help="command rate of the robot and the plant's step (default 20 Hz, the paper's)")
 
     info = sub.add_parser("info", help="list components, variables and connections of a scenario")
     info.add_argument("scenario", type=Path)
@@ -112,7 +116,7 @@ def cmd_run(args) -> int:
         record=parse_recorded(args.record) if args.record else None,
         record_every=args.record_every, progress=progress,
         overrides=dict(parse_assignment(a) for a in args.assignments),
-        hil=dict(_hil_assignment(a) for a in args.hil), real_time=args.real_time,
+        hil=dict(_hil_assignment(a) for a in args.hil), real_time=args.real_time, base_step=args.base_step,
     )
     try:
         result = run(args.scenario, options)
@@ -216,10 +220,12 @@ def cmd_info(args) -> int:
 def cmd_hil_bench(args) -> int:
     from .hil_bench import hil_bench
 
-    results = hil_bench(args.scenario, args.out, args.stop_time)
-    print(f"ugv2 on the emulator at {results['port']}, {args.stop_time:g} s in real time:")
+    results = hil_bench(args.scenario, args.out, args.stop_time, rate=args.rate)
+    print(f"ugv2 on the emulator at {results['port']}, {args.stop_time:g} s in real time at {args.rate:g} Hz:")
     print(f"  lateness median {results['lateness_median_s'] * 1e3:.2f} ms, p99 {results['lateness_p99_s'] * 1e3:.2f} ms, "
-          f"max {results['lateness_max_s'] * 1e3:.2f} ms, missed deadlines {results['missed_deadlines']} of {results['steps']}")
+          f"max {results['lateness_max_s'] * 1e3:.2f} ms (at t = {results['lateness_max_at_s']:g} s), missed deadlines {results['missed_deadlines']} of {results['steps']}")
+    print(f"  work per step p99 {results['work_p99_s'] * 1e3:.2f} ms, max {results['work_max_s'] * 1e3:.2f} ms "
+          f"(of {1e3 / args.rate:.0f} ms)")
     print(f"  payload trajectory against the all-simulated run: max {results['payload_difference_max_m'] * 1e3:.1f} mm, "
           f"RMS {results['payload_difference_rms_m'] * 1e3:.1f} mm")
     return 0

@@ -28,15 +28,19 @@ def start_emulator(duration: float, extra: list[str] = ()) -> tuple[subprocess.P
     return process, port
 
 
-def hil_bench(scenario: Path, out: Path, stop_time: float, robot: str = "ugv2") -> dict:
-    """Run both variants; returns the numbers that are printed."""
+def hil_bench(scenario: Path, out: Path, stop_time: float, robot: str = "ugv2", rate: float = 20.0) -> dict:
+    """Run both variants at ``rate`` [Hz] communication points; returns the numbers that are printed."""
+    if not (rate > 0):
+        raise OrchestratorError(f"--rate {rate!r}: must be > 0 Hz")
+    step = 1.0 / rate
+    common = dict(stop_time=stop_time, base_step=step, overrides={"plant.solver.expected_step": step})
     emulator, port = start_emulator(stop_time + 10.0)
     try:
-        hil = run(scenario, RunOptions(out=out / "hil", stop_time=stop_time, hil={robot: port}))
+        hil = run(scenario, RunOptions(out=out / "hil", hil={robot: port}, **common))
     finally:
         emulator.terminate()
         emulator.wait(timeout=10)
-    simulated = run(scenario, RunOptions(out=out / "simulated", stop_time=stop_time))
+    simulated = run(scenario, RunOptions(out=out / "simulated", **common))
     if hil.status != "completed" or simulated.status != "completed":
         raise OrchestratorError(f"hil run {hil.status} ({hil.error}), simulated run {simulated.status} ({simulated.error})")
     a, b = read_results(out / "hil"), read_results(out / "simulated")

@@ -36,6 +36,7 @@ class RunOptions:
     overrides: dict[str, object] = field(default_factory=dict)  # 'component.parameter' -> value
     hil: dict[str, str] = field(default_factory=dict)  # component -> serial port: replaced by UgvSerialBridge.fmu
     real_time: float | None = None  # pace at this real-time factor; default 1.0 when hil is given
+    base_step: float | None = None  # [s]; default: the scenario's base step (components with their own step keep it)
     progress: Callable[[float, float, float], None] | None = None  # (t, t_end, real-time factor)
 
 
@@ -73,6 +74,18 @@ def with_parameters(scenario: Scenario, overrides: dict[str, object]) -> Scenari
 
 
 BRIDGE_FMU = "UgvSerialBridge.fmu"
+
+
+def with_base_step(scenario: Scenario, step: float) -> Scenario:
+    """The scenario with another base step [s]; every component's own step must stay a multiple of it."""
+    if not (step > 0 and step < float("inf")):
+        raise ScenarioError(f"base step {step!r} s: must be a finite number > 0")
+    step_ns = seconds_to_ns(step)
+    for c in scenario.components:
+        if c.step_ns is not None and c.step_ns % step_ns != 0:
+            raise ScenarioError(f"base step {step:g} s: component {c.name!r} steps every {ns_to_seconds(c.step_ns):g} s, "
+                                "which is not a multiple of it")
+    return replace(scenario, base_step_ns=step_ns)
 
 
 def with_hardware(scenario: Scenario, hil: dict[str, str]) -> Scenario:
@@ -134,6 +147,8 @@ def run(scenario_path: Path, options: RunOptions) -> RunResult:
     """Run the scenario; ScenarioError (bad input) propagates before anything runs."""
     scenario_path = Path(scenario_path)
     scenario = with_hardware(with_parameters(load_scenario(scenario_path), options.overrides), options.hil)
+    if options.base_step is not None:
+        scenario = with_base_step(scenario, options.base_step)
     factor = options.real_time if options.real_time is not None else (1.0 if options.hil else None)
     pacer = RealTimePacer(factor, ns_to_seconds(scenario.base_step_ns)) if factor else None
     events = load_events(options.events) if options.events else None

@@ -18,9 +18,10 @@ from cosim.wire import Command, Feedback, FrameDecoder, encode
 class Link:
     """The PC side of a pty with an emulator thread on the other side."""
 
-    def __init__(self, faults: Faults = Faults(), duration: float = 2.0, wheels: WheelParams = WheelParams()):
+    def __init__(self, faults: Faults = Faults(), duration: float = 2.0, wheels: WheelParams = WheelParams(),
+                 truth_log=None):
         emulator_fd, self.fd, _ = open_pty()
-        self.emulator = RobotEmulator(emulator_fd, wheels, faults)
+        self.emulator = RobotEmulator(emulator_fd, wheels, faults, truth_log=truth_log)
         self.thread = threading.Thread(target=self.emulator.run, args=(duration,), daemon=True)
         self.thread.start()
         self.decoder = FrameDecoder()
@@ -120,3 +121,29 @@ def test_close_port_fault_ends_the_link():
             if not link.receive(0.01):
                 raise OSError("no answer from a closed port")
     os.close(link.fd)
+
+
+@pytest.mark.parametrize("slip", [0.0, 0.25])
+def test_slip_makes_the_ground_lag_the_encoders(slip):
+    """Straight ahead (all wheels equal): odometry from the encoders gives r * angle; the true
+    ground distance is (1 - slip) times that (the encoders see the wheels, not the ground)."""
+    import io
+
+    from cosim.parameters import UgvParams
+
+    log = io.StringIO()
+    link = Link(duration=1.0, wheels=WheelParams(slip=slip), truth_log=log)
+    started = time.monotonic()
+    for k in range(16):
+        link.send([5.0, 5.0, 5.0, 5.0])
+        link.receive(0.04)
+        time.sleep(max(0.0, started + (k + 1) * 0.05 - time.monotonic()))
+    link.close()
+    odometry = UgvParams().wheel_radius * link.emulator.drive.angles.mean()
+    x_true, y_true, theta_true = link.emulator.pose
+    assert odometry > 0.1
+    assert x_true == pytest.approx((1.0 - slip) * odometry, rel=0.02)
+    assert abs(y_true) < 1e-9 and abs(theta_true) < 1e-9
+    rows = log.getvalue().splitlines()
+    assert rows[0] == "time,x,y,theta,vx,vy" and len(rows) >= 12
+    assert float(rows[-1].split(",")[1]) <= x_true + 1e-9

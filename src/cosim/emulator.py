@@ -7,6 +7,13 @@ has arrived for ``watchdog_timeout`` (reporting it in the flags). Faults can be
 injected: ignore (drop) or corrupt a fraction of frames, answer late, stop
 answering, or close the port after a time.
 
+Ground truth: the robot's pose in the world is integrated from the wheel speeds
+through the mecanum forward kinematics, scaled by (1 - slip), from ``start_pose``
+(x, y, theta [m, m, rad]). The encoders see the wheels, not the ground, so with
+slip the PC's odometry runs ahead of the truth. With ``truth_log`` (an open text
+file) a CSV row "time,x,y,theta,vx,vy" [s, m, m, rad, m/s, m/s] is written at
+every answered command (time from the first command).
+
     python -m cosim.emulator            # opens a pty pair and prints the device path to use
 """
 
@@ -20,10 +27,12 @@ import sys
 import time
 import tty
 from dataclasses import dataclass, field
+from typing import TextIO
 
 import numpy as np
 
-from .parameters import _problems_positive, _raise_if
+from .parameters import UgvParams, _problems_positive, _raise_if
+from .ugv import forward_matrix
 from .wheels import WheelDrive, WheelParams
 from .wire import FLAG_WATCHDOG, Command, Feedback, FrameDecoder, encode
 
@@ -60,9 +69,18 @@ class RobotEmulator:
     wheels: WheelParams = field(default_factory=WheelParams)
     faults: Faults = field(default_factory=Faults)
     tick: float = 0.002  # wheel-loop period [s]
+    ugv: UgvParams = field(default_factory=UgvParams)
+    start_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    truth_log: TextIO | None = None
 
     def __post_init__(self) -> None:
         self.drive = WheelDrive(self.wheels)
+        self.pose = np.array(self.start_pose, dtype=float)  # true x, y, theta on the ground
+        self.ground_velocity = np.zeros(2)  # true vx, vy in the world frame [m/s]
+        self._forward = forward_matrix(self.ugv)
+        self._first_command: float | None = None
+        if self.truth_log is not None:
+            self.truth_log.write("time,x,y,theta,vx,vy\n")
         self.decoder = FrameDecoder()
         self.stats = EmulatorStats()
         self.references = np.zeros(4)
@@ -106,10 +124,24 @@ class RobotEmulator:
                 self.references = np.zeros(4)
                 self.drive.stop()
             self.drive.step(self.references, now - last_tick)
+            self._move_on_the_ground(now - last_tick)
             last_tick = now
             if not silent:
                 self._flush(time.monotonic())
         return self.stats
+
+    def _move_on_the_ground(self, dt: float) -> None:
+        """Integrate the true pose: body velocity (1 - slip) F w, rotated into the world by theta."""
+        vx, vy, wz = (1.0 - self.wheels.slip) * (self._forward @ self.drive.speeds)
+        c, s = np.cos(self.pose[2]), np.sin(self.pose[2])
+        self.ground_velocity = np.array([c * vx - s * vy, s * vx + c * vy])
+        self.pose += dt * np.array([self.ground_velocity[0], self.ground_velocity[1], wz])
+
+    def _log_truth(self, t: float) -> None:
+        if self.truth_log is not None:
+            x, y, theta = self.pose
+            self.truth_log.write(f"{t:.6f},{x:.9g},{y:.9g},{theta:.9g},{self.ground_velocity[0]:.9g},"
+                                 f"{self.ground_velocity[1]:.9g}\n")
 
     def _accept(self) -> bool:
         if self.faults.drop and self._random.random() < self.faults.drop:
@@ -133,6 +165,8 @@ class RobotEmulator:
             frame = bytes(corrupted)
             self.stats.corrupted_on_purpose += 1
         self._pending.append((time.monotonic() + self.faults.delay, frame))
+        self._first_command = t if self._first_command is None else self._first_command
+        self._log_truth(t - self._first_command)
 
     def _flush(self, now: float) -> None:
         while self._pending and self._pending[0][0] <= now:
@@ -164,6 +198,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--slip", type=float, default=0.0, help="wheel slip fraction in [0, 1)")
     parser.add_argument("--watchdog", type=float, default=0.25, help="watchdog timeout [s]")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--start", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("X", "Y", "THETA"),
+                        help="the robot's true start pose in the world [m, m, rad]")
+    parser.add_argument("--truth-log", help="write the true ground pose (CSV) at every answered command")
     args = parser.parse_args(argv)
     try:
         faults = Faults(args.drop, args.corrupt, args.delay, args.stop_after, args.close_after, args.seed)
@@ -182,7 +219,12 @@ def main(argv: list[str] | None = None) -> int:
     else:
         fd, _keep_open, path = open_pty()
     print(path, flush=True)
-    stats = RobotEmulator(fd, wheels, faults).run(args.duration)
+    truth = open(args.truth_log, "w", buffering=1) if args.truth_log else None  # noqa: SIM115 (closed below)
+    try:
+        stats = RobotEmulator(fd, wheels, faults, start_pose=tuple(args.start), truth_log=truth).run(args.duration)
+    finally:
+        if truth is not None:
+            truth.close()
     print(f"commands {stats.commands}, answers {stats.feedbacks}, watchdog trips {stats.watchdog_trips}, "
           f"dropped {stats.dropped_on_purpose}, corrupted {stats.corrupted_on_purpose}", file=sys.stderr)
     return 0

@@ -89,6 +89,10 @@ class Stepper:
             self._cache[n] = ca.Function(f"advance_{n}", [x, ugv0, wind, dt], [trajectory[:-1, -1]])
         return self._cache[n]
 
+    def prepare(self, dt: float) -> None:
+        """Build the function for steps of dt [s] now (the first step of that length is then not slower)."""
+        self._advance_function(self.substeps(dt))
+
     def advance(self, x, ugv0, wind, dt: float) -> np.ndarray:
         """State after dt seconds, as a flat numpy array."""
         return np.asarray(self._advance_function(self.substeps(dt))(x, ugv0, wind, dt)).ravel()

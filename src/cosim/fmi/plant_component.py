@@ -3,7 +3,8 @@
 Inputs   ugv{i}.x, .y [m], .vx, .vy [m/s], .ax, .ay [m/s2] (i = 1..3), wind.vx/vy/vz [m/s]
 Outputs  every plant signal (cosim.plant.PlantModel.output_names): balloon and payload
          pose and rates, payload swing angles and rates, tensions, stretches
-Params   env.*, balloon.*, payload.*, tether.* (cosim.parameters), solver.max_substep [s]
+Params   env.*, balloon.*, payload.*, tether.* (cosim.parameters), solver.max_substep [s],
+         solver.expected_step [s]
 
 Within a step the UGVs are extrapolated at the acceleration they report at
 its start. The plant starts at the static equilibrium for the UGV positions
@@ -28,6 +29,8 @@ from ..simulate import ring_positions
 from .component import Component, StepError, build_parameters
 from .variables import Variable, parameter_variables
 
+EXPECTED_STEP = 0.05  # [s]: the paper robots' command period (20 Hz)
+
 N_UGV = 3
 #: Default UGV ring radius [m] of the input start values: the payload hangs ~0.43 m above ground.
 DEFAULT_RING_RADIUS = 3.5
@@ -50,9 +53,11 @@ def plant_variables() -> list[Variable]:
     variables += parameter_variables("balloon", BalloonParams())
     variables += parameter_variables("payload", PayloadParams())
     variables += [v for v in parameter_variables("tether", TetherParams()) if v.name != "tether.count"]
-    variables.append(
-        Variable("solver.max_substep", "parameter", "longest internal RK4 sub-step", "s", DEFAULT_MAX_SUBSTEP)
-    )
+    variables += [
+        Variable("solver.max_substep", "parameter", "longest internal RK4 sub-step", "s", DEFAULT_MAX_SUBSTEP),
+        Variable("solver.expected_step", "parameter", "communication step the integrator is built for at "
+                 "initialisation (others work; their first step builds it, ~60 ms)", "s", EXPECTED_STEP),
+    ]
     ring = ring_positions(DEFAULT_RING_RADIUS, N_UGV)
     ugv_inputs = ugv_input_names(N_UGV)
     for name in ugv_inputs:
@@ -94,22 +99,24 @@ class PlantComponent(Component):
                 if var.causality == "parameter" and var.name.startswith(prefix + ".")
             }
 
-        env, balloon, payload, tethers, max_substep = build_parameters(
+        env, balloon, payload, tethers, max_substep, expected_step = build_parameters(
             [
                 ("Environment", "env", lambda: replace(EARTH_LAB, name="fmu", **group("env"))),
                 ("BalloonParams", "balloon", lambda: BalloonParams(**group("balloon"))),
                 ("PayloadParams", "payload", lambda: PayloadParams(**group("payload"))),
                 ("TetherParams", "tether", lambda: TetherParams(**group("tether"))),
                 ("solver", "solver", lambda: _positive("solver.max_substep", v)),
+                ("solver", "solver", lambda: _positive("solver.expected_step", v)),
             ]
         )
         (params,) = build_parameters([("BalloonParams", "balloon", lambda: PlantParams(env, balloon, payload, tethers))])
-        return params, max_substep
+        return params, max_substep, expected_step
 
     def setup(self) -> None:
-        params, max_substep = self.plant_params()
+        params, max_substep, expected_step = self.plant_params()
         self.model = PlantModel(params)
         self._stepper = Stepper(self.model.rhs, max_substep)
+        self._stepper.prepare(expected_step)  # a real-time run's first step is not late by the build
         self._solver = EquilibriumSolver(self.model)
         self._x = None
         try:

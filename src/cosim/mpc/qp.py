@@ -18,7 +18,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import daqp
 import numpy as np
+import osqp
 import scipy.sparse as sp
 
 QP_SOLVERS = ("daqp", "osqp")
@@ -77,8 +79,6 @@ def solve_qp(qp: CondensedQp, solver: str, warm_start: np.ndarray | None = None)
 
 
 def _solve_daqp(qp: CondensedQp) -> tuple[np.ndarray | None, str]:
-    import daqp
-
     upper = np.minimum(qp.upper, DAQP_INFINITY)
     lower = np.maximum(qp.lower, -DAQP_INFINITY)
     sense = np.where(np.abs(upper - lower) <= 1e-12 * (1.0 + np.abs(upper)), DAQP_EQUALITY, 0).astype(np.intc)
@@ -89,8 +89,6 @@ def _solve_daqp(qp: CondensedQp) -> tuple[np.ndarray | None, str]:
 
 
 def _solve_osqp(qp: CondensedQp, warm_start: np.ndarray | None) -> tuple[np.ndarray | None, str]:
-    import osqp
-
     n = len(qp.gradient)
     a_matrix = sp.csc_matrix(np.vstack([np.eye(n), qp.constraints]))
     solver = osqp.OSQP()

@@ -10,4 +10,13 @@ others; importing everything at once means no later import depends on that
 first FMU's (possibly already deleted) extraction folder.
 """
 
-from . import bridge_component, component, controller_component, plant_component, slave, ugv_component, variables  # noqa: F401
+from . import (  # noqa: F401
+    bridge_component,
+    component,
+    controller_component,
+    plant_component,
+    slave,
+    ugv_component,
+    variables,
+    wind_component,
+)

@@ -1,0 +1,101 @@
+"""The wind model: gust statistics against the Gauss-Markov process's closed form, seeding,
+saved state, and Wind.fmu pushing the balloon downwind in co-simulation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cosim.errors import ParameterError
+from cosim.wind import GustGenerator, WindParams
+
+
+def test_gust_statistics_match_the_first_order_process():
+    """Stationary std sigma (vertical: ratio * sigma) and autocorrelation exp(-s / tau).
+
+    200 000 samples at dt = 0.25 s with tau = 2 s: about 25 000 correlation times, so the
+    sample std is within ~1 % and the lag-tau autocorrelation within ~0.02 of exp(-1)."""
+    params = WindParams(mean_x=1.0, intensity=0.4, vertical_ratio=0.5, time_constant=2.0, seed=3)
+    generator = GustGenerator(params)
+    samples = np.array([generator.step(0.25) for _ in range(200_000)])
+    assert samples.mean(axis=0) == pytest.approx([1.0, 0.0, 0.0], abs=0.02)
+    assert samples.std(axis=0) == pytest.approx([0.4, 0.4, 0.2], rel=0.03)
+    gust = samples[:, 0] - samples[:, 0].mean()
+    lag = 8  # tau / dt
+    correlation = np.dot(gust[:-lag], gust[lag:]) / np.dot(gust, gust)
+    assert correlation == pytest.approx(np.exp(-1.0), abs=0.03)
+
+
+def test_the_same_seed_gives_the_same_gusts_and_another_seed_others():
+    a = [GustGenerator(WindParams(intensity=0.2, seed=5)).step(0.05) for _ in range(3)]
+    b = [GustGenerator(WindParams(intensity=0.2, seed=5)).step(0.05) for _ in range(3)]
+    c = GustGenerator(WindParams(intensity=0.2, seed=6)).step(0.05)
+    assert np.array_equal(a, b) and not np.allclose(a[0], c)
+
+
+def test_saved_state_continues_identically():
+    generator = GustGenerator(WindParams(intensity=0.3, seed=2))
+    for _ in range(10):
+        generator.step(0.1)
+    saved = generator.state()
+    ahead = [generator.step(0.1) for _ in range(5)]
+    generator.restore(saved)
+    assert np.array_equal(ahead, [generator.step(0.1) for _ in range(5)])
+
+
+def test_no_intensity_is_the_steady_wind():
+    generator = GustGenerator(WindParams(mean_x=0.5, mean_z=-0.1))
+    assert np.array_equal(generator.step(1.0), [0.5, 0.0, -0.1])
+
+
+def test_bad_wind_parameters_are_named_together():
+    with pytest.raises(ParameterError) as caught:
+        WindParams(intensity=-1.0, time_constant=0.0, seed=-2)
+    text = str(caught.value)
+    assert "intensity = -1.0" in text and "time_constant = 0.0" in text and "seed = -2" in text
+
+
+def test_wind_fmu_pushes_the_balloon_downwind(built_fmus, tmp_path):
+    """Plant, three UGVs standing still and Wind.fmu with a steady 0.5 m/s along +y: the balloon
+    and the payload drift towards +y, and with the wind reversed by the same amount towards -y."""
+    from orchestrator.plotting import read_results
+    from orchestrator.run import RunOptions, run
+
+    fmus = built_fmus["BalloonPlant"].parent
+    body = f'''
+name = "wind_drift"
+base_step = 0.05
+stop_time = 8.0
+fmu_dir = "{fmus}"
+connections = [
+  "wind.wind.vx -> plant.wind.vx", "wind.wind.vy -> plant.wind.vy", "wind.wind.vz -> plant.wind.vz",
+  "ugv1.x -> plant.ugv1.x", "ugv1.y -> plant.ugv1.y",
+  "ugv2.x -> plant.ugv2.x", "ugv2.y -> plant.ugv2.y",
+  "ugv3.x -> plant.ugv3.x", "ugv3.y -> plant.ugv3.y",
+]
+[components.plant]
+fmu = "BalloonPlant.fmu"
+[components.ugv1]
+fmu = "Ugv.fmu"
+parameters = {{ x0 = 3.5, y0 = 0.0 }}
+[components.ugv2]
+fmu = "Ugv.fmu"
+parameters = {{ x0 = -1.75, y0 = 3.0311 }}
+[components.ugv3]
+fmu = "Ugv.fmu"
+parameters = {{ x0 = -1.75, y0 = -3.0311 }}
+[components.wind]
+fmu = "Wind.fmu"
+parameters = {{ mean_y = MEAN }}
+'''
+    drift = {}
+    for mean in (0.5, -0.5):
+        scenario = tmp_path / f"wind_{mean}.toml"
+        scenario.write_text(body.replace("MEAN", str(mean)))
+        result = run(scenario, RunOptions(out=tmp_path / f"run_{mean}"))
+        assert result.status == "completed", result.error
+        d = read_results(tmp_path / f"run_{mean}")
+        assert d["wind.wind.vy"][-1] == mean
+        drift[mean] = (d["plant.balloon.y"][-1] - d["plant.balloon.y"][0], d["plant.payload.y"][-1] - d["plant.payload.y"][0])
+    assert drift[0.5][0] > 0.01 and drift[0.5][1] > 0.0
+    assert drift[-0.5][0] == pytest.approx(-drift[0.5][0], rel=0.05)  # mirror symmetry of the formation

@@ -23,12 +23,13 @@ DOCS = REPO / "docs"
 FIGURES = DOCS / "figures"
 
 
-def paper_run(solver: str, out: Path) -> dict:
+def paper_run(solver: str, out: Path, scenario: str = "paper_closed_loop", overrides: dict | None = None,
+              figures: bool = True) -> dict:
     from orchestrator.plotting import plot_results, read_results
     from orchestrator.run import RunOptions, run
 
-    archive = REPO / "build" / "scenarios" / "paper_closed_loop.ssp"
-    result = run(archive, RunOptions(out=out, overrides={"mpc.controller.kind": solver}))
+    archive = REPO / "build" / "scenarios" / f"{scenario}.ssp"
+    result = run(archive, RunOptions(out=out, overrides={"mpc.controller.kind": solver, **(overrides or {})}))
     if result.status != "completed":
         raise SystemExit(f"{solver}: run {result.status}: {result.error}")
     d = read_results(out)
@@ -39,10 +40,11 @@ def paper_run(solver: str, out: Path) -> dict:
     accel = np.column_stack([d[f"ugv{i}.applied_a{a}"] for i in (1, 2, 3) for a in "xy"])
     tension = np.column_stack([d[f"plant.tether{i}.tension"] for i in (1, 2, 3)])
     samples = d["mpc.solve_time"][20::20]  # one value per controller sample (1 s)
-    figures = FIGURES / solver
-    figures.mkdir(parents=True, exist_ok=True)
-    for png in plot_results(out, title=f"paper scenario, {solver}"):
-        shutil.copy(png, figures / png.name)
+    if figures:
+        target = FIGURES / solver
+        target.mkdir(parents=True, exist_ok=True)
+        for png in plot_results(out, title=f"paper scenario, {solver}"):
+            shutil.copy(png, target / png.name)
     return {
         "rms_error": float(np.sqrt(np.mean(error**2))),
         "max_error_30_40": float(error[settled].max()),
@@ -140,6 +142,18 @@ def main() -> int:
         for name in ("payload_position", "swing_rates", "ugv_accelerations", "tensions"):
             lines.append(f"![{solver} {name}](figures/{solver}/{name}.png)")
         lines.append("")
+    calm = {"steady 0.3 m/s, no gusts": {"wind.intensity": 0.0}, "steady 0.3 m/s, gusts 0.15 m/s, 5 s": {}}
+    windy = {label: paper_run("ltv", REPO / "out" / f"report_wind_{k}", "paper_wind", o, figures=False)
+             for k, (label, o) in enumerate(calm.items())}
+    lines += ["## The paper's task under wind", "",
+              "`scenarios/paper_wind.toml`: the paper's scenario with Wind.fmu (steady wind towards +y plus seeded",
+              "first-order gusts, seed 1) on the plant; the MPC (`ltv`) measures the wind and holds it over its",
+              "horizon, the gusts ahead are unknown to it.", "",
+              "| quantity | " + " | ".join(windy) + " |", "|---|" + "---|" * len(windy)]
+    for label, _, key, fmt in rows[:5]:
+        lines.append(f"| {label} | " + " | ".join(fmt.format(r[key]) for r in windy.values()) + " |")
+    lines += ["", "The 3 cm goal of the calm scenario holds in steady wind; gusts of 0.15 m/s the controller",
+              "cannot preview push the error above it.", ""]
     lines += ["## MPC solve times against do-mpc", "", "`python bench/mpc_solve_time.py --ablation` (closed loop with the",
               "plant model, 25 samples; `ltv-vm`, `ltv-osqp` and `ltv-blas2` each undo one speed-up of `ltv`):", "", "```",
               bench("mpc_solve_time.py", "--ablation"), "```", "",

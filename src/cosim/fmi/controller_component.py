@@ -3,7 +3,8 @@
 Inputs   balloon.x/y/z [m], balloon.phi/theta/psi [rad] and their rates, payload.x/y/z [m],
          payload.vx/vy/vz [m/s], payload.phi/theta [rad], payload.dphi/dtheta [rad/s];
          ugv{i}.x/y [m], ugv{i}.theta [rad], ugv{i}.vx/vy [m/s], ugv{i}.omega [rad/s]
-         (names match the BalloonPlant and Ugv outputs)
+         (names match the BalloonPlant and Ugv outputs); wind.vx/vy/vz [m/s], the measured
+         wind the prediction assumes over the horizon (default 0: calm air; Wind.fmu's outputs)
 Outputs  ugv{i}.ax/ay [m/s2], ugv{i}.alpha [rad/s2]; ref.x/y/z [m]; solve_time [s]; status
 Params   controller.kind: 'ltv' or 'nmpc' (cosim.mpc.controller) or 'baseline' (a PD law,
          cosim.controllers.baseline, not an MPC); reference.waypoints (rows 't x y z', held
@@ -30,6 +31,7 @@ from dataclasses import replace
 from ..controllers.baseline import BaselineGains, baseline_command
 from ..errors import ParameterError
 from ..mpc.controller import MpcController, MpcSettings
+from ..plant import WIND_NAMES
 from ..parameters import EARTH_LAB, BalloonParams, PayloadParams, PlantParams, TetherParams, UgvParams
 from ..reference import PAPER_WAYPOINTS, WaypointTable
 from .component import Component, build_parameters
@@ -78,6 +80,8 @@ def controller_variables() -> list[Variable]:
     for i in range(1, N_UGV + 1):
         for field_name, unit in UGV_INPUTS.items():
             variables.append(Variable(f"ugv{i}.{field_name}", "input", f"measured UGV {i} {field_name}", unit, 0.0))
+    for name, axis in zip(WIND_NAMES, "xyz"):
+        variables.append(Variable(name, "input", f"measured wind, inertial {axis} (held over the horizon)", "m/s", 0.0))
     for i in range(1, N_UGV + 1):
         variables += [
             Variable(f"ugv{i}.ax", "output", f"UGV {i} commanded acceleration, inertial x", "m/s2"),
@@ -151,7 +155,7 @@ class ControllerComponent(Component):
             state = np.concatenate([balloon[0:6], payload[6:8], balloon[6:12], payload[8:10], ugv.ravel()])
             horizon = self.mpc.settings.horizon
             preview = self.waypoints.at(t + dt * np.arange(1, horizon + 1))
-            result = self.mpc.solve(state, preview)
+            result = self.mpc.solve(state, preview, np.array(self.inputs(list(WIND_NAMES))))
             self._command, self._status = result.accelerations, result.status
             if result.status != STATUS_OK:
                 self.warnings.append(f"t = {t:.6g} s: MPC status {result.status}: {result.message}")

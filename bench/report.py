@@ -103,6 +103,43 @@ def hil_figure(rate: float) -> str:
     return f"figures/hil/{name}"
 
 
+def campaign_section() -> list[str]:
+    """The shipped wind-robustness campaign on a local Dask cluster: binned numbers and its summary plot."""
+    import pyarrow.parquet as pq
+
+    out = REPO / "out" / "campaign_wind_robustness"
+    shutil.rmtree(out, ignore_errors=True)
+    spec = REPO / "scenarios" / "campaigns" / "wind_robustness.toml"
+    started = datetime.datetime.now()
+    completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "campaign", str(spec), "--out", str(out), "--quiet"],
+                               capture_output=True, text=True, cwd=REPO)
+    wall = (datetime.datetime.now() - started).total_seconds()
+    if completed.returncode != 0:
+        return [f"(campaign failed: {completed.stderr.strip()[-500:]})", ""]
+    rows = pq.read_table(out / "campaign.parquet").to_pylist()
+    lines = ["## Campaign: robustness under wind", "",
+             "`cosim campaign scenarios/campaigns/wind_robustness.toml` (24 runs of `paper_wind`, local Dask cluster of",
+             f"one worker process per core, {wall:.0f} s wall): gust intensity uniform in [0, 0.4] m/s, a new gust seed",
+             "per run, balloon drag coefficient N(0.47, 0.05), payload mass uniform in [0.9, 1.1] kg; the MPC keeps its",
+             "nominal model.", "",
+             "| gust intensity [m/s] | runs | completed | median / max settled tracking error [m] | max swing rate [rad/s] | min tension [N] | slack |",
+             "|---|---|---|---|---|---|---|"]
+    edges = [0.0, 0.1, 0.2, 0.3, 0.4]
+    for low, high in zip(edges[:-1], edges[1:]):
+        group = [r for r in rows if low <= r["param.wind.intensity"] < high]
+        ok = [r for r in group if r["status"] == "completed"]
+        if not group:
+            continue
+        errors = [r["tracking_max_settled_m"] for r in ok]
+        lines.append(f"| {low:.1f}-{high:.1f} | {len(group)} | {len(ok)} | "
+                     f"{np.median(errors):.3f} / {max(errors):.3f} | {max(r['swing_max_settled_rad_s'] for r in ok):.4f} | "
+                     f"{min(r['tension_min_n'] for r in ok):.2f} | {sum(bool(r['slack']) for r in ok)} |")
+    target = FIGURES / "campaign"
+    target.mkdir(parents=True, exist_ok=True)
+    shutil.copy(out / "summary.png", target / "wind_robustness.png")
+    return lines + ["", "![wind robustness campaign](figures/campaign/wind_robustness.png)", ""]
+
+
 def main() -> int:
     ensure_built()
     runs = {solver: paper_run(solver, REPO / "out" / f"report_{solver}") for solver in ("ltv", "nmpc")}
@@ -154,6 +191,7 @@ def main() -> int:
         lines.append(f"| {label} | " + " | ".join(fmt.format(r[key]) for r in windy.values()) + " |")
     lines += ["", "The 3 cm goal of the calm scenario holds in steady wind; gusts of 0.15 m/s the controller",
               "cannot preview push the error above it.", ""]
+    lines += campaign_section()
     lines += ["## MPC solve times against do-mpc", "", "`python bench/mpc_solve_time.py --ablation` (closed loop with the",
               "plant model, 25 samples; `ltv-vm`, `ltv-osqp` and `ltv-blas2` each undo one speed-up of `ltv`):", "", "```",
               bench("mpc_solve_time.py", "--ablation"), "```", "",

@@ -61,6 +61,15 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--rate", type=float, default=20.0, metavar="HZ",
                        help="command rate of the robot and the plant's step (default 20 Hz, the paper's)")
 
+    campaign = sub.add_parser("campaign", help="many runs with sampled parameters on Dask, into one Parquet table")
+    campaign.add_argument("spec", type=Path, help="campaign spec (TOML; see orchestrator/campaign_spec.py)")
+    campaign.add_argument("--out", type=Path, required=True, help="campaign folder (resumed if it holds this campaign)")
+    campaign.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    campaign.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+    campaign.add_argument("--keep-results", action="store_true", help="keep every run's results.csv in OUT/runs/")
+    campaign.add_argument("--plot-against", metavar="COMPONENT.PARAMETER", help="x axis of the summary plot")
+    campaign.add_argument("--quiet", action="store_true", help="no progress bar")
+
     info = sub.add_parser("info", help="list components, variables and connections of a scenario")
     info.add_argument("scenario", type=Path)
     info.add_argument("--variables", action="store_true", help="list every variable of every component")
@@ -231,7 +240,43 @@ def cmd_hil_bench(args) -> int:
     return 0
 
 
-COMMANDS = {"hil-bench": cmd_hil_bench, "build": cmd_build, "run": cmd_run, "plot": cmd_plot, "validate": cmd_validate, "info": cmd_info}
+def cmd_campaign(args) -> int:
+    from .campaign import CampaignInterrupted, run_campaign
+    from .campaign_spec import load_spec
+
+    spec = load_spec(args.spec)
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError(f"--workers {args.workers}: must be >= 1")
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(total=spec.runs, unit="run", desc=spec.name)
+
+    def progress(finished: int, total: int) -> None:
+        if bar is not None:
+            bar.n = finished
+            bar.refresh()
+
+    try:
+        result = run_campaign(spec, args.out, args.scheduler, args.workers, args.keep_results, progress, args.plot_against)
+    except CampaignInterrupted as stop:
+        print(f"cosim campaign: {stop}", file=sys.stderr)
+        return 130
+    finally:
+        if bar is not None:
+            bar.close()
+    failed = [r for r in result.rows if r["status"] != "completed"]
+    print(f"campaign {spec.name}: {len(result.rows)} of {spec.runs} runs in {result.table} "
+          f"({result.executed} run now, {result.skipped} already finished), {len(failed)} failed")
+    for row in failed[:5]:
+        print(f"  run {row['run']}: {row['error']}")
+    if result.summary_plot is not None:
+        print(f"summary plot: {result.summary_plot}")
+    return 0
+
+
+COMMANDS = {"campaign": cmd_campaign, "hil-bench": cmd_hil_bench, "build": cmd_build, "run": cmd_run, "plot": cmd_plot, "validate": cmd_validate, "info": cmd_info}
 
 
 if __name__ == "__main__":

@@ -69,3 +69,60 @@ def paper_case(case: int, amplitude: float = 0.05, start: float = 1.0, t_accel: 
     if case not in directions:
         raise ParameterError([f"case = {case!r}: the paper's experiments are 1, 2 and 3"])
     return [RestToRestMove(d, amplitude, start, t_accel, t_coast) for d in directions[case]]
+
+
+TABLE_QUANTITIES = ("acceleration", "velocity")
+
+
+@dataclass(frozen=True)
+class ProfileTable:
+    """A table of per-UGV planar accelerations or velocities against time.
+
+    Rows "t q1x q1y q2x q2y ... qnx qny" [s, m/s^2 or m/s], times strictly increasing.
+    ``acceleration`` rows are held until the next row (and after the last); ``velocity``
+    rows are interpolated linearly, so the acceleration is the slope of the segment that
+    contains t (zero before the first and after the last row): integrating it from the
+    first row's velocity gives back the table exactly.
+    """
+
+    times: np.ndarray  # (K,)
+    values: np.ndarray  # (K, 2 n)
+    quantity: str = "acceleration"
+
+    @classmethod
+    def parse(cls, text: str, n_ugv: int, quantity: str = "acceleration") -> ProfileTable:
+        """Rows separated by ';' or newlines; every problem named at once (ParameterError)."""
+        problems = [] if quantity in TABLE_QUANTITIES else [f"table quantity {quantity!r}: allowed: {', '.join(TABLE_QUANTITIES)}"]
+        rows = []
+        for number, line in enumerate(text.replace(";", "\n").splitlines(), start=1):
+            if not line.strip() or line.strip().startswith("#"):
+                continue
+            try:
+                row = [float(v) for v in line.replace(",", " ").split()]
+            except ValueError:
+                problems.append(f"table row {number} {line.strip()!r}: not numbers")
+                continue
+            if len(row) != 1 + 2 * n_ugv or not all(np.isfinite(row)):
+                problems.append(f"table row {number} {line.strip()!r}: needs {1 + 2 * n_ugv} finite numbers (t and x, y per UGV)")
+                continue
+            rows.append(row)
+        if not rows and not problems:
+            problems.append("table: no rows")
+        table = np.array(rows) if rows else np.zeros((0, 1 + 2 * n_ugv))
+        if len(table) > 1 and not np.all(np.diff(table[:, 0]) > 0):
+            problems.append("table: times must increase strictly from row to row")
+        if problems:
+            raise ParameterError(problems)
+        return cls(table[:, 0].copy(), table[:, 1:].copy(), quantity)
+
+    def acceleration(self, t: float) -> np.ndarray:
+        """Planar accelerations of every UGV at time t, shape (n, 2) [m/s^2]."""
+        n = self.values.shape[1] // 2
+        if self.quantity == "acceleration":
+            k = int(np.searchsorted(self.times, t, side="right")) - 1
+            return self.values[k].reshape(n, 2) if k >= 0 else np.zeros((n, 2))
+        k = int(np.searchsorted(self.times, t, side="right")) - 1
+        if k < 0 or k >= len(self.times) - 1:
+            return np.zeros((n, 2))
+        slope = (self.values[k + 1] - self.values[k]) / (self.times[k + 1] - self.times[k])
+        return slope.reshape(n, 2)

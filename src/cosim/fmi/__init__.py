@@ -15,6 +15,7 @@ from . import (  # noqa: F401
     component,
     controller_component,
     plant_component,
+    profile_component,
     slave,
     ugv_component,
     variables,

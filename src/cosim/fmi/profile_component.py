@@ -1,0 +1,107 @@
+"""Profile: feed-forward UGV accelerations, from rest-to-rest moves or a table, as an FMU core.
+
+Outputs  ugv{i}.ax, ugv{i}.ay [m/s2], ugv{i}.alpha [rad/s2] (always 0), i = 1..3: the same names
+         as Mpc.fmu's outputs, for the Ugv inputs ax, ay, alpha
+Params   mode: 'moves' or 'table'.
+         moves (cosim.profiles.RestToRestMove, the paper's validation experiments): amplitude
+         [m/s2], start, t_accel, t_coast [s] shared by all UGVs, ugv{i}.direction_x/_y (a unit
+         vector, or 0, 0 for a UGV that stays);
+         table (cosim.profiles.ProfileTable): table (rows 't a1x a1y a2x a2y a3x a3y'),
+         table.quantity: 'acceleration' (held between rows) or 'velocity' (linear; its slope)
+
+The output published at the end of a step is the acceleration at that time, which a Jacobi
+master hands to the UGVs for the next step: a piecewise-constant profile with its switching
+times on the step grid is applied exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..profiles import ProfileTable, RestToRestMove
+from .component import Component, build_parameters
+from .variables import Variable
+
+N_UGV = 3
+MODES = ("moves", "table")
+CASE1_DIRECTIONS = ((1.0, 0.0), (1.0, 0.0), (1.0, 0.0))
+
+
+def profile_variables() -> list[Variable]:
+    """Every variable of Profile.fmu (the names are a contract)."""
+    variables = [
+        Variable("mode", "parameter", "'moves' (rest-to-rest moves) or 'table'", None, "moves", "String"),
+        Variable("amplitude", "parameter", "acceleration magnitude of every move", "m/s2", 0.05),
+        Variable("start", "parameter", "time the moves begin", "s", 1.0),
+        Variable("t_accel", "parameter", "duration of the acceleration and of the deceleration phase", "s", 2.0),
+        Variable("t_coast", "parameter", "duration of the constant-velocity phase between them", "s", 0.0),
+        Variable("table", "parameter", "rows 't a1x a1y a2x a2y a3x a3y' (mode table)", None, "0 0 0 0 0 0 0", "String"),
+        Variable("table.quantity", "parameter", "'acceleration' (held) or 'velocity' (linear)", None, "acceleration", "String"),
+    ]
+    for i, (dx, dy) in enumerate(CASE1_DIRECTIONS, start=1):
+        variables.append(Variable(f"ugv{i}.direction_x", "parameter", f"UGV {i} direction of motion, x", "1", dx))
+        variables.append(Variable(f"ugv{i}.direction_y", "parameter", f"UGV {i} direction of motion, y", "1", dy))
+    for i in range(1, N_UGV + 1):
+        variables += [
+            Variable(f"ugv{i}.ax", "output", f"UGV {i} feed-forward acceleration, inertial x", "m/s2"),
+            Variable(f"ugv{i}.ay", "output", f"UGV {i} feed-forward acceleration, inertial y", "m/s2"),
+            Variable(f"ugv{i}.alpha", "output", f"UGV {i} yaw acceleration (0)", "rad/s2"),
+        ]
+    return variables
+
+
+class ProfileComponent(Component):
+    """The profile generator behind Profile.fmu."""
+
+    def __init__(self) -> None:
+        super().__init__(profile_variables())
+        self._accelerations = lambda t: np.zeros((N_UGV, 2))
+
+    def setup(self) -> None:
+        v = self.values
+        mode = v["mode"]
+        if mode not in MODES:
+            raise ParameterError([f"mode = {mode!r}: allowed: {', '.join(MODES)}"])
+        if mode == "table":
+            (table,) = build_parameters([("table", "table", lambda: ProfileTable.parse(v["table"], N_UGV, v["table.quantity"]))])
+            self._accelerations = table.acceleration
+            return
+        moves = self._moves()
+        self._accelerations = lambda t: np.array([np.zeros(2) if m is None else m.acceleration(t) for m in moves])
+
+    def _moves(self) -> list[RestToRestMove | None]:
+        """One move per UGV (None: it stays); every problem named at once."""
+        v, problems, directions = self.values, [], []
+        for i in range(1, N_UGV + 1):
+            direction = (float(v[f"ugv{i}.direction_x"]), float(v[f"ugv{i}.direction_y"]))
+            if direction != (0.0, 0.0) and not abs(np.hypot(*direction) - 1.0) <= 1e-9:
+                problems.append(f"ugv{i}.direction_x, ugv{i}.direction_y = {direction}: must be a unit vector, or 0, 0")
+            directions.append(direction)
+        try:
+            template = RestToRestMove((1.0, 0.0), float(v["amplitude"]), float(v["start"]), float(v["t_accel"]),
+                                      float(v["t_coast"]))
+        except ParameterError as error:
+            problems += [p.replace("RestToRestMove.", "") for p in error.problems]
+        if problems:
+            raise ParameterError(problems)
+        return [None if d == (0.0, 0.0) else replace(template, direction=d) for d in directions]
+
+    def advance(self, t: float, dt: float) -> None:
+        pass  # the outputs are a function of time alone
+
+    def compute_outputs(self) -> dict[str, Any]:
+        a = self._accelerations(self.time)
+        outputs: dict[str, Any] = {}
+        for i in range(N_UGV):
+            outputs.update({f"ugv{i + 1}.ax": float(a[i, 0]), f"ugv{i + 1}.ay": float(a[i, 1]), f"ugv{i + 1}.alpha": 0.0})
+        return outputs
+
+    def internal_state(self) -> Any:
+        return None
+
+    def restore_internal(self, internal: Any) -> None:
+        pass

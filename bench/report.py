@@ -140,6 +140,24 @@ def campaign_section() -> list[str]:
     return lines + ["", "![wind robustness campaign](figures/campaign/wind_robustness.png)", ""]
 
 
+def validation_section() -> list[str]:
+    """validate-model on the shipped SYNTHETIC log, fitting the balloon's drag coefficient."""
+    log = REPO / "data" / "synthetic" / "case2_slip_drag0.6.csv"
+    out = REPO / "out" / "validation_case2"
+    completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "validate-model", str(log), "--out", str(out),
+                                "--fit", "balloon.drag_coefficient"], capture_output=True, text=True, cwd=REPO)
+    if completed.returncode != 0:
+        return [f"(validate-model failed: {completed.stderr.strip()[-500:]})", ""]
+    target = FIGURES / "validation"
+    target.mkdir(parents=True, exist_ok=True)
+    shutil.copy(out / "validation.png", target / "case2_synthetic.png")
+    return ["## Model validation on a SYNTHETIC log", "",
+            "`cosim validate-model data/synthetic/case2_slip_drag0.6.csv --fit balloon.drag_coefficient` (the log is",
+            "synthetic: the paper's Case 2 through the emulator's wheel physics with slip, a plant with a true drag",
+            "coefficient of 0.6; docs/validation.md):", "", "```", completed.stdout.strip(), "```", "",
+            "![validation on a synthetic log](figures/validation/case2_synthetic.png)", ""]
+
+
 def main() -> int:
     ensure_built()
     runs = {solver: paper_run(solver, REPO / "out" / f"report_{solver}") for solver in ("ltv", "nmpc")}
@@ -191,6 +209,7 @@ def main() -> int:
         lines.append(f"| {label} | " + " | ".join(fmt.format(r[key]) for r in windy.values()) + " |")
     lines += ["", "The 3 cm goal of the calm scenario holds in steady wind; gusts of 0.15 m/s the controller",
               "cannot preview push the error above it.", ""]
+    lines += validation_section()
     lines += campaign_section()
     lines += ["## MPC solve times against do-mpc", "", "`python bench/mpc_solve_time.py --ablation` (closed loop with the",
               "plant model, 25 samples; `ltv-vm`, `ltv-osqp` and `ltv-blas2` each undo one speed-up of `ltv`):", "", "```",

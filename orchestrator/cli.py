@@ -70,6 +70,18 @@ def _parser() -> argparse.ArgumentParser:
     campaign.add_argument("--plot-against", metavar="COMPONENT.PARAMETER", help="x axis of the summary plot")
     campaign.add_argument("--quiet", action="store_true", help="no progress bar")
 
+    check = sub.add_parser("validate-model", help="replay a measured UGV motion into the plant and compare the payload")
+    check.add_argument("log", type=Path, help="measured log (CSV; columns in docs/validation.md)")
+    check.add_argument("--out", type=Path, required=True, help="folder for validation.json, validation.png and the replay")
+    check.add_argument("--fmu-dir", type=Path, default=DEFAULT_BUILD / "fmus", help="folder of the built FMUs")
+    check.add_argument("--fit", action="append", default=[], metavar="PARAMETER",
+                       help="fit this plant parameter by least squares (repeatable), e.g. balloon.drag_coefficient")
+    check.add_argument("--set", dest="assignments", action="append", default=[], metavar="PARAMETER=VALUE",
+                       help="a plant parameter for the replay (repeatable)")
+    check.add_argument("--cutoff", type=float, default=0.5, help="low-pass cutoff of the replayed motion [Hz] (default 0.5)")
+    check.add_argument("--replay", choices=("positions", "velocities"), default="positions",
+                       help="replay the derivative of the filtered positions (default, no drift) or the filtered velocities")
+
     info = sub.add_parser("info", help="list components, variables and connections of a scenario")
     info.add_argument("scenario", type=Path)
     info.add_argument("--variables", action="store_true", help="list every variable of every component")
@@ -276,7 +288,28 @@ def cmd_campaign(args) -> int:
     return 0
 
 
-COMMANDS = {"campaign": cmd_campaign, "hil-bench": cmd_hil_bench, "build": cmd_build, "run": cmd_run, "plot": cmd_plot, "validate": cmd_validate, "info": cmd_info}
+def cmd_validate_model(args) -> int:
+    from .run import parse_assignment
+    from .validation import validate_model
+
+    plant = dict(parse_assignment(a) for a in args.assignments)
+    report = validate_model(args.log, args.out, args.fmu_dir, args.fit, plant, args.cutoff, replay=args.replay)
+    label = " (a SYNTHETIC log)" if report["synthetic"] else ""
+    print(f"{args.log}{label}: {report['samples']} samples, payload simulated - measured:")
+    for axis, e in report["errors"].items():
+        print(f"  {axis}: RMS {e['rms_m'] * 1e3:.1f} mm, max {e['max_m'] * 1e3:.1f} mm")
+    if "fit" in report:
+        fit = report["fit"]
+        print(f"fitted in {fit['evaluations']} replays:")
+        for name, value in fit["values"].items():
+            print(f"  {name} = {value:.4g} +- {fit['std'][name]:.2g} (1 sigma)")
+        for axis, e in fit["errors"].items():
+            print(f"  {axis}: RMS {e['rms_m'] * 1e3:.1f} mm, max {e['max_m'] * 1e3:.1f} mm")
+    print(f"plot: {report['plot']}")
+    return 0
+
+
+COMMANDS = {"validate-model": cmd_validate_model, "campaign": cmd_campaign, "hil-bench": cmd_hil_bench, "build": cmd_build, "run": cmd_run, "plot": cmd_plot, "validate": cmd_validate, "info": cmd_info}
 
 
 if __name__ == "__main__":

@@ -32,8 +32,7 @@ from typing import TextIO
 import numpy as np
 
 from .parameters import UgvParams, _problems_positive, _raise_if
-from .ugv import forward_matrix
-from .wheels import WheelDrive, WheelParams
+from .wheels import GroundRobot, WheelParams
 from .wire import FLAG_WATCHDOG, Command, Feedback, FrameDecoder, encode
 
 
@@ -74,10 +73,8 @@ class RobotEmulator:
     truth_log: TextIO | None = None
 
     def __post_init__(self) -> None:
-        self.drive = WheelDrive(self.wheels)
-        self.pose = np.array(self.start_pose, dtype=float)  # true x, y, theta on the ground
-        self.ground_velocity = np.zeros(2)  # true vx, vy in the world frame [m/s]
-        self._forward = forward_matrix(self.ugv)
+        self.robot = GroundRobot(self.ugv, self.wheels, np.array(self.start_pose, dtype=float))
+        self.drive = self.robot.drive
         self._first_command: float | None = None
         if self.truth_log is not None:
             self.truth_log.write("time,x,y,theta,vx,vy\n")
@@ -123,25 +120,22 @@ class RobotEmulator:
                 self.stats.watchdog_trips += 1
                 self.references = np.zeros(4)
                 self.drive.stop()
-            self.drive.step(self.references, now - last_tick)
-            self._move_on_the_ground(now - last_tick)
+            self.robot.step(self.references, now - last_tick)
             last_tick = now
             if not silent:
                 self._flush(time.monotonic())
         return self.stats
 
-    def _move_on_the_ground(self, dt: float) -> None:
-        """Integrate the true pose: body velocity (1 - slip) F w, rotated into the world by theta."""
-        vx, vy, wz = (1.0 - self.wheels.slip) * (self._forward @ self.drive.speeds)
-        c, s = np.cos(self.pose[2]), np.sin(self.pose[2])
-        self.ground_velocity = np.array([c * vx - s * vy, s * vx + c * vy])
-        self.pose += dt * np.array([self.ground_velocity[0], self.ground_velocity[1], wz])
+    @property
+    def pose(self) -> np.ndarray:
+        """The robot's true pose on the ground: x, y [m], theta [rad]."""
+        return self.robot.pose
 
     def _log_truth(self, t: float) -> None:
         if self.truth_log is not None:
-            x, y, theta = self.pose
-            self.truth_log.write(f"{t:.6f},{x:.9g},{y:.9g},{theta:.9g},{self.ground_velocity[0]:.9g},"
-                                 f"{self.ground_velocity[1]:.9g}\n")
+            x, y, theta = self.robot.pose
+            vx, vy = self.robot.velocity
+            self.truth_log.write(f"{t:.6f},{x:.9g},{y:.9g},{theta:.9g},{vx:.9g},{vy:.9g}\n")
 
     def _accept(self) -> bool:
         if self.faults.drop and self._random.random() < self.faults.drop:

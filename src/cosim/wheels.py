@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .parameters import _problems_positive, _raise_if, quantity
+from .parameters import UgvParams, _problems_positive, _raise_if, quantity
+from .ugv import forward_matrix
 
 
 @dataclass(frozen=True)
@@ -71,3 +72,31 @@ class WheelDrive:
     def stop(self) -> None:
         """Watchdog action: references to zero and the integrators cleared."""
         self.integrals[:] = 0.0
+
+
+@dataclass
+class GroundRobot:
+    """A mecanum robot on the ground: the wheel loops, and the true pose they move it to.
+
+    Body velocity = (1 - slip) F w (F the forward kinematics of cosim.ugv, w the wheel
+    speeds), rotated into the world by the heading and integrated: x, y [m], theta [rad].
+    The encoders (``drive.encoder_counts``) see the wheels, not the ground.
+    """
+
+    ugv: UgvParams = field(default_factory=UgvParams)
+    wheels: WheelParams = field(default_factory=WheelParams)
+    pose: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self) -> None:
+        self.drive = WheelDrive(self.wheels)
+        self.pose = np.array(self.pose, dtype=float)
+        self.velocity = np.zeros(2)  # true ground velocity in the world [m/s]
+        self._forward = forward_matrix(self.ugv)
+
+    def step(self, references: np.ndarray, dt: float) -> None:
+        """Run the wheel loops on ``references`` [rad/s] for dt [s] and move on the ground."""
+        self.drive.step(references, dt)
+        vx, vy, wz = (1.0 - self.wheels.slip) * (self._forward @ self.drive.speeds)
+        c, s = np.cos(self.pose[2]), np.sin(self.pose[2])
+        self.velocity = np.array([c * vx - s * vy, s * vx + c * vy])
+        self.pose = self.pose + dt * np.array([self.velocity[0], self.velocity[1], wz])

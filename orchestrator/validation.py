@@ -1,0 +1,259 @@
+"""``cosim validate-model``: replay a measured UGV motion into the plant and compare the payload.
+
+As in the paper's validation (section "Experiments"): the measured UGV velocities are
+low-pass filtered (zero-phase Butterworth, ``cutoff`` [Hz]) and replayed through Profile.fmu
+(table of velocities, linear: its slope is the filtered acceleration) into three Ugv.fmu and
+BalloonPlant.fmu, which start at rest at the measured first positions. The simulated payload
+position is compared with the measured one per axis (RMS and maximum error) and drawn over
+it. With ``fit`` names (plant parameters such as balloon.drag_coefficient), those are fitted by
+nonlinear least squares on the payload positions (scipy.optimize.least_squares, one
+co-simulation per evaluation), and reported with their standard uncertainty from the
+Jacobian at the optimum: cov = s^2 (J'J)^-1, s^2 = |r|^2 / (m - p).
+
+The log (CSV, '#' lines are comments; docs/validation.md): time [s]; ugv1.x, ugv1.y, ...,
+ugv3.y [m]; optional ugv{i}.vx, ugv{i}.vy [m/s] (else the positions are differentiated);
+payload.x, payload.y, payload.z [m].
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ScenarioError
+from .plotting import read_results
+from .recording import write_json_atomically
+from .run import RunOptions, run
+
+N_UGV = 3
+AXES = "xyz"
+REPLAY_A_MAX = 10.0  # [m/s^2]: the replayed UGVs must not saturate what was measured
+
+
+@dataclass
+class MeasuredLog:
+    time: np.ndarray  # (K,)
+    ugv_xy: np.ndarray  # (K, 3, 2)
+    ugv_velocity: np.ndarray | None  # (K, 3, 2) or None
+    payload: np.ndarray  # (K, 3)
+    comments: list[str] = field(default_factory=list)
+
+
+def read_log(path: Path) -> MeasuredLog:
+    """Read and check a log; ScenarioError lists every problem."""
+    path = Path(path)
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot read: {error.strerror}") from None
+    comments = [line for line in lines if line.startswith("#")]
+    rows = list(csv.reader(line for line in lines if line.strip() and not line.startswith("#")))
+    if not rows:
+        raise ScenarioError(f"{path}: no header row")
+    header = [name.strip() for name in rows[0]]
+    positions = [f"ugv{i}.{a}" for i in range(1, N_UGV + 1) for a in "xy"]
+    required = ["time", *positions, "payload.x", "payload.y", "payload.z"]
+    problems = [f"missing column {name!r}" for name in required if name not in header]
+    data = []
+    for number, row in enumerate(rows[1:], start=2):
+        try:
+            data.append([float(v) for v in row])
+        except ValueError:
+            problems.append(f"data row {number}: not numbers")
+        if len(row) != len(header):
+            problems.append(f"data row {number}: {len(row)} values for {len(header)} columns")
+        if len(problems) > 10:
+            break
+    if len(data) < 10:
+        problems.append(f"{len(data)} data rows: at least 10 needed")
+    if problems:
+        raise ScenarioError(f"{path}: " + "; ".join(problems))
+    table = np.array(data)
+    column = {name: table[:, k] for k, name in enumerate(header)}
+    if not np.all(np.diff(column["time"]) > 0):
+        raise ScenarioError(f"{path}: time must increase strictly from row to row")
+    velocities = [f"ugv{i}.{a}" for i in range(1, N_UGV + 1) for a in ("vx", "vy")]
+    return MeasuredLog(
+        column["time"] - column["time"][0],
+        np.stack([column[n] for n in positions], axis=1).reshape(-1, N_UGV, 2),
+        np.stack([column[n] for n in velocities], axis=1).reshape(-1, N_UGV, 2) if all(n in column for n in velocities) else None,
+        np.stack([column[f"payload.{a}"] for a in AXES], axis=1),
+        comments,
+    )
+
+
+def replay_velocities(log: MeasuredLog, cutoff: float, source: str = "positions") -> np.ndarray:
+    """Filtered UGV velocities (K, 3, 2) [m/s] to replay.
+
+    ``positions``: the derivative of the zero-phase filtered measured positions, so that the
+    replayed UGVs follow the measured positions without drift; ``velocities``: the filtered
+    measured velocities (the paper's way; their noise integrates into a position drift).
+    """
+    from scipy.signal import butter, filtfilt
+
+    rate = 1.0 / float(np.median(np.diff(log.time)))
+    if not 0 < cutoff < 0.5 * rate:
+        raise ScenarioError(f"--cutoff {cutoff:g} Hz: must be between 0 and half the log's sample rate ({0.5 * rate:g} Hz)")
+    b, a = butter(2, cutoff / (0.5 * rate))
+    if source == "velocities":
+        if log.ugv_velocity is None:
+            raise ScenarioError("--replay velocities: the log has no ugv{i}.vx, ugv{i}.vy columns")
+        return filtfilt(b, a, log.ugv_velocity, axis=0)
+    if source != "positions":
+        raise ScenarioError(f"--replay {source!r}: allowed: positions, velocities")
+    return np.gradient(filtfilt(b, a, log.ugv_xy, axis=0), log.time, axis=0)
+
+
+def replay_scenario(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, plant: dict[str, Any], step: float) -> str:
+    """TOML text of the replay: Profile.fmu (velocity table) -> 3 Ugv.fmu -> BalloonPlant.fmu."""
+    table = velocities.reshape(len(log.time), -1).copy()
+    table[0] = 0.0  # the UGVs start at rest
+    rows = "; ".join(f"{t:.6f} " + " ".join(f"{v:.6g}" for v in row) for t, row in zip(log.time, table))
+    connections = []
+    for i in range(1, N_UGV + 1):
+        connections += [f'"profile.ugv{i}.{a} -> ugv{i}.{a}"' for a in ("ax", "ay", "alpha")]
+        connections += [f'"ugv{i}.{a} -> plant.ugv{i}.{a}"' for a in ("x", "y", "vx", "vy")]
+        connections += [f'"ugv{i}.applied_{a} -> plant.ugv{i}.{a}"' for a in ("ax", "ay")]
+    plant_parameters = ", ".join(f'"{k}" = {_toml_value(v)}' for k, v in plant.items())
+    lines = [f'name = "replay"', f"base_step = {step}", f"stop_time = {float(log.time[-1])}", 'algorithm = "jacobi"',
+             f'fmu_dir = "{Path(fmu_dir).resolve()}"', "connections = [" + ", ".join(connections) + "]", "",
+             "[components.plant]", 'fmu = "BalloonPlant.fmu"', f"parameters = {{ {plant_parameters} }}", ""]
+    for i in range(1, N_UGV + 1):
+        x0, y0 = log.ugv_xy[0, i - 1]
+        lines += [f"[components.ugv{i}]", 'fmu = "Ugv.fmu"', f"parameters = {{ x0 = {x0:.6f}, y0 = {y0:.6f}, a_max = {REPLAY_A_MAX} }}", ""]
+    lines += ["[components.profile]", 'fmu = "Profile.fmu"',
+              f'parameters = {{ mode = "table", "table.quantity" = "velocity", table = "{rows}" }}', ""]
+    return "\n".join(lines)
+
+
+def simulate_payload(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, plant: dict[str, Any], step: float,
+                     keep: Path | None = None) -> np.ndarray:
+    """Simulated payload positions at the log's times (K, 3)."""
+    with tempfile.TemporaryDirectory() as work:
+        folder = Path(work) if keep is None else Path(keep)
+        folder.mkdir(parents=True, exist_ok=True)
+        scenario = folder / "replay.toml"
+        scenario.write_text(replay_scenario(log, velocities, fmu_dir, plant, step))
+        result = run(scenario, RunOptions(out=folder / "results", record_every=1))
+        if result.status != "completed":
+            raise ScenarioError(f"the replay failed at t = {result.stopped_at:g} s: {result.error}")
+        d = read_results(folder / "results")
+    return np.column_stack([np.interp(log.time, d["time"], d[f"plant.payload.{a}"]) for a in AXES])
+
+
+def error_table(measured: np.ndarray, simulated: np.ndarray) -> dict[str, dict[str, float]]:
+    """Per axis: RMS and maximum of simulated - measured [m]."""
+    e = simulated - measured
+    return {a: {"rms_m": float(np.sqrt(np.mean(e[:, k] ** 2))), "max_m": float(np.abs(e[:, k]).max())} for k, a in enumerate(AXES)}
+
+
+@dataclass
+class FitResult:
+    values: dict[str, float]
+    std: dict[str, float]
+    evaluations: int
+    rms_m: float
+
+
+def fit_parameters(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, plant: dict[str, Any], names: list[str],
+                   initial: dict[str, float], step: float) -> FitResult:
+    """Least-squares fit of plant parameters ``names`` from ``initial`` (see the module docstring)."""
+    from scipy.optimize import least_squares
+
+    x0 = np.array([initial[n] for n in names], dtype=float)
+    count = {"n": 0}
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        count["n"] += 1
+        values = {**plant, **dict(zip(names, x.tolist()))}
+        return (simulate_payload(log, velocities, fmu_dir, values, step) - log.payload).ravel()
+
+    solution = least_squares(residual, x0, x_scale=np.abs(x0) + 1e-12, diff_step=1e-3, bounds=(0.0, np.inf), max_nfev=40)
+    m, p = solution.fun.size, len(names)
+    s2 = 2.0 * solution.cost / max(m - p, 1)
+    try:
+        covariance = s2 * np.linalg.inv(solution.jac.T @ solution.jac)
+        std = np.sqrt(np.diag(covariance))
+    except np.linalg.LinAlgError:
+        std = np.full(p, math.inf)
+    return FitResult(dict(zip(names, solution.x.tolist())), dict(zip(names, std.tolist())), count["n"],
+                     float(np.sqrt(np.mean(solution.fun**2))))
+
+
+def overlay_plot(path: Path, log: MeasuredLog, curves: dict[str, np.ndarray], title: str) -> Path:
+    """Measured and simulated payload position per axis, the style of the paper's validation figure."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    for k, (axis, ax) in enumerate(zip(AXES, axes)):
+        ax.plot(log.time, log.payload[:, k], ".", markersize=2, color="0.4", label="measured")
+        for label, values in curves.items():
+            ax.plot(log.time, values[:, k], label=label)
+        ax.set_ylabel(f"payload {axis} [m]")
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    figure.suptitle(title, fontsize=10)
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
+
+
+def validate_model(log_path: Path, out: Path, fmu_dir: Path, fit: list[str] | None = None,
+                   plant: dict[str, Any] | None = None, cutoff: float = 0.5, step: float = 0.05,
+                   replay: str = "positions") -> dict:
+    """Replay, compare, optionally fit; writes out/validation.json and out/validation.png; returns the report."""
+    log = read_log(log_path)
+    plant = dict(plant or {})
+    starts = plant_start_values(Path(fmu_dir) / "BalloonPlant.fmu")
+    for name in fit or []:
+        if not isinstance(starts.get(name), float):
+            real = sorted(k for k, v in starts.items() if isinstance(v, float))
+            raise ScenarioError(f"--fit {name}: not a Real parameter of BalloonPlant.fmu (those are: {', '.join(real)})")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    velocities = replay_velocities(log, cutoff, replay)
+    nominal = simulate_payload(log, velocities, fmu_dir, plant, step, keep=out / "replay")
+    report: dict[str, Any] = {"log": str(log_path), "synthetic": any("SYNTHETIC" in c for c in log.comments),
+                              "samples": len(log.time), "cutoff_hz": cutoff, "replay": replay, "plant_parameters": plant,
+                              "errors": error_table(log.payload, nominal)}
+    curves = {"simulated": nominal}
+    if fit:
+        result = fit_parameters(log, velocities, fmu_dir, plant, fit, {n: float(plant.get(n, starts[n])) for n in fit}, step)
+        fitted = simulate_payload(log, velocities, fmu_dir, {**plant, **result.values}, step)
+        report["fit"] = {"values": result.values, "std": result.std, "evaluations": result.evaluations,
+                         "errors": error_table(log.payload, fitted)}
+        curves["simulated, fitted"] = fitted
+    title = f"{Path(log_path).name}{' (SYNTHETIC log)' if report['synthetic'] else ''}: payload, measured and simulated"
+    report["plot"] = str(overlay_plot(out / "validation.png", log, curves, title))
+    write_json_atomically(out / "validation.json", report)
+    return report
+
+
+def plant_start_values(fmu: Path) -> dict[str, Any]:
+    """The parameters of the plant FMU and their start values, from its modelDescription.xml."""
+    from fmpy import read_model_description
+
+    if not fmu.exists():
+        raise ScenarioError(f"{fmu} not found: run `cosim build` or give --fmu-dir")
+    values: dict[str, Any] = {}
+    for variable in read_model_description(str(fmu)).modelVariables:
+        if variable.causality == "parameter":
+            values[variable.name] = float(variable.start) if variable.type == "Real" else variable.start
+    return values
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    return '"' + str(value).replace('"', '\\"') + '"'

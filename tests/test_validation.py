@@ -1,0 +1,58 @@
+"""`cosim validate-model` on SYNTHETIC logs (cosim.synthetic_log: the emulator's wheel physics with
+slip, the plant with a known drag coefficient), and the log reader's checks."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from cosim.synthetic_log import SyntheticExperiment, write
+from orchestrator.cli import main
+from orchestrator.errors import ScenarioError
+from orchestrator.validation import read_log, validate_model
+
+
+@pytest.fixture(scope="module")
+def synthetic_log(tmp_path_factory):
+    return write(tmp_path_factory.mktemp("log") / "case2.csv", SyntheticExperiment(case=2, balloon_drag=0.6, seed=4))
+
+
+def test_fit_recovers_the_drag_coefficient_of_a_synthetic_log(synthetic_log, built_fmus, tmp_path):
+    """Truth 0.6, start 0.47 (nominal): recovered within 6 % (the replay of filtered motion biases the
+    estimate by about -3.5 %, measured on Cases 1 and 2 at 0.47 and 0.6); the fit lowers the error."""
+    report = validate_model(synthetic_log, tmp_path / "v", built_fmus["BalloonPlant"].parent,
+                            fit=["balloon.drag_coefficient"])
+    assert report["synthetic"] is True
+    fitted = report["fit"]["values"]["balloon.drag_coefficient"]
+    assert fitted == pytest.approx(0.6, rel=0.06)
+    assert report["fit"]["errors"]["y"]["rms_m"] < report["errors"]["y"]["rms_m"]
+    assert report["fit"]["std"]["balloon.drag_coefficient"] > 0
+    assert (tmp_path / "v" / "validation.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "v" / "validation.json").read_text())["samples"] == 401
+
+
+def test_with_the_true_parameters_the_replay_matches_to_a_few_millimetres(synthetic_log, built_fmus, tmp_path, capsys):
+    code = main(["validate-model", str(synthetic_log), "--out", str(tmp_path / "t"), "--fmu-dir",
+                 str(built_fmus["BalloonPlant"].parent), "--set", "balloon.drag_coefficient=0.6"])
+    assert code == 0
+    report = json.loads((tmp_path / "t" / "validation.json").read_text())
+    for axis in "xyz":
+        assert report["errors"][axis]["rms_m"] < 0.005  # noise 2 mm plus the replay's smoothing
+    assert "SYNTHETIC" in capsys.readouterr().out
+
+
+def test_a_log_with_problems_is_refused_naming_them(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("# a comment\ntime,ugv1.x,payload.x\n" + "\n".join(f"{t},0,0" for t in (0, 1, 1, 2)) + "\n")
+    with pytest.raises(ScenarioError) as caught:
+        read_log(bad)
+    text = str(caught.value)
+    assert "missing column 'ugv2.y'" in text and "missing column 'payload.z'" in text and "at least 10" in text
+
+
+def test_fitting_an_unknown_parameter_is_a_user_error(synthetic_log, built_fmus, tmp_path, capsys):
+    code = main(["validate-model", str(synthetic_log), "--out", str(tmp_path / "u"), "--fmu-dir",
+                 str(built_fmus["BalloonPlant"].parent), "--fit", "balloon.colour"])
+    assert code == 2
+    assert "balloon.colour" in capsys.readouterr().err

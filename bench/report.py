@@ -209,6 +209,18 @@ def main() -> int:
         lines.append(f"| {label} | " + " | ".join(fmt.format(r[key]) for r in windy.values()) + " |")
     lines += ["", "The 3 cm goal of the calm scenario holds in steady wind; gusts of 0.15 m/s the controller",
               "cannot preview push the error above it.", ""]
+    mars = {solver: paper_run(solver, REPO / "out" / f"report_mars_{solver}", "mars_tracking", figures=False)
+            for solver in ("ltv", "nmpc")}
+    lines += ["## The tracking task on Mars", "",
+              "`scenarios/mars_tracking.toml` (`cosim.parameters.mars_plant`): Mars atmosphere (636 Pa, 210 K,",
+              "g = 3.711 m/s^2), a 10 m envelope of 12 um Mylar (5.25 kg; the paper's 2.2 m PVC balloon cannot lift",
+              "itself there), 12 m robot tethers, a 2 m payload tether, UGVs on a 10 m ring, the payload hanging",
+              "1.08 m above the ground; waypoints 1.4 m across while raising and lowering it; the MPC's model",
+              "describes the Mars plant.", "",
+              "| quantity | goal | ltv | nmpc |", "|---|---|---|---|"]
+    for label, goal, key, fmt in rows[:8]:
+        lines.append(f"| {label} | {goal} | {fmt.format(mars['ltv'][key])} | {fmt.format(mars['nmpc'][key])} |")
+    lines += [""]
     lines += validation_section()
     lines += campaign_section()
     lines += ["## MPC solve times against do-mpc", "", "`python bench/mpc_solve_time.py --ablation` (closed loop with the",

@@ -121,7 +121,7 @@ def replay_scenario(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, pla
         connections += [f'"ugv{i}.{a} -> plant.ugv{i}.{a}"' for a in ("x", "y", "vx", "vy")]
         connections += [f'"ugv{i}.applied_{a} -> plant.ugv{i}.{a}"' for a in ("ax", "ay")]
     plant_parameters = ", ".join(f'"{k}" = {_toml_value(v)}' for k, v in plant.items())
-    lines = [f'name = "replay"', f"base_step = {step}", f"stop_time = {float(log.time[-1])}", 'algorithm = "jacobi"',
+    lines = ['name = "replay"', f"base_step = {step}", f"stop_time = {float(log.time[-1])}", 'algorithm = "jacobi"',
              f'fmu_dir = "{Path(fmu_dir).resolve()}"', "connections = [" + ", ".join(connections) + "]", "",
              "[components.plant]", 'fmu = "BalloonPlant.fmu"', f"parameters = {{ {plant_parameters} }}", ""]
     for i in range(1, N_UGV + 1):

@@ -89,7 +89,7 @@ def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_st
     refs = np.zeros((N, 5))
     refs[:, 0:3] = [0.3, -0.2, 0.5]
     z0 = controller.reduce(x_full)
-    t_prev = controller._static_tensions()
+    t_prev = controller._static_tensions(x_full)
     stage = _QpStage(controller, z0, refs, t_prev, np.zeros(3))
     u_nom, x_nom = controller._nominal(z0, t_prev, np.zeros(3))
     u_qp, _, message = stage.solve(u_nom, x_nom, None)

@@ -242,6 +242,25 @@ class PlantParams:
             )
 
 
+MYLAR_12UM_AREAL_DENSITY = 0.0167  # [kg/m^2]: 12 um polyester film (1390 kg/m^3), cosim.lift
+
+
+def mars_balloon(diameter: float = 10.0) -> BalloonParams:
+    """An envelope that floats the 1 kg payload on Mars: 12 um Mylar, mass = areal density x pi d^2.
+
+    At d = 10 m: 5.25 kg structure, net buoyancy 16.5 N, 12.8 N left for the tethers after
+    the 1 kg payload's 3.7 N (python -m cosim.lift gives the smallest such envelope, 7.3 m).
+    The larger sphere turns against more air: rotational damping 0.5 N m s/rad (chosen).
+    """
+    return BalloonParams(mass=MYLAR_12UM_AREAL_DENSITY * math.pi * diameter**2, diameter=diameter, rotational_damping=0.5)
+
+
+def mars_plant() -> PlantParams:
+    """The Mars preset: the Mars atmosphere, a 10 m Mylar balloon, 12 m robot tethers, a 2 m payload tether."""
+    return PlantParams(environment=MARS, balloon=mars_balloon(), payload=PayloadParams(tether_length=2.0),
+                       tethers=TetherParams(length=12.0))
+
+
 def net_buoyancy(balloon: BalloonParams, env: Environment) -> float:
     """Net upward force on the empty balloon, paper eq. (1) [N].
 

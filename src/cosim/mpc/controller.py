@@ -204,7 +204,7 @@ class MpcController:
             return self._finish(self._fallback(x0, f"state entries {bad} are not finite", 0), started)
         refs = np.zeros((s.horizon, 5))
         refs[:, 0:3] = np.asarray(references, dtype=float)
-        t_prev = self.previous_tensions if self.previous_tensions is not None else self._static_tensions()
+        t_prev = self.previous_tensions if self.previous_tensions is not None else self._static_tensions(x0)
         z0 = self.reduce(x0)
         stage = _QpStage(self, z0, refs, t_prev, wind)
         u_nom, x_nom = self._nominal(z0, t_prev, wind)
@@ -240,11 +240,22 @@ class MpcController:
         result.solve_time = time.perf_counter() - started
         return result
 
-    def _static_tensions(self) -> np.ndarray:
-        """A first guess of the tensions: net lift shared by the tethers at ~45 deg [N]."""
-        b, env, pl = self.plant.balloon, self.plant.environment, self.plant.payload
-        lift = (env.rho_air - env.rho_gas) * b.volume * env.g - b.mass * env.g - pl.mass * env.g
-        return np.full(self.n, max(lift / self.n / 0.7, self.settings.min_tension))
+    def _static_tensions(self, x0: np.ndarray) -> np.ndarray:
+        """Tensions that hold the balloon and payload still in state x0 [N] (first guess, first sample).
+
+        The accelerations are affine in the tensions, ddq = f0 + B_T T: T is their least-squares
+        zero, clipped to at least ``min_tension``.
+        """
+        zero_inputs = np.zeros(self.model.n_u)
+        accelerations = slice(8, N_BP)  # ddq of the balloon and payload states
+        f0 = np.asarray(self.model.ode(x0, zero_inputs, np.zeros(3))).ravel()[accelerations]
+        columns = []
+        for i in range(self.n):
+            unit = zero_inputs.copy()
+            unit[i] = 1.0
+            columns.append(np.asarray(self.model.ode(x0, unit, np.zeros(3))).ravel()[accelerations] - f0)
+        tensions, *_ = np.linalg.lstsq(np.column_stack(columns), -f0, rcond=None)
+        return np.maximum(tensions, self.settings.min_tension)
 
     def _nominal(self, x0: np.ndarray, t_prev: np.ndarray, wind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Shifted previous plan (inputs and prediction), or holding the committed command."""

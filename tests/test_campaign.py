@@ -113,3 +113,18 @@ def test_campaign_command_prints_the_summary(campaign, tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "4 of 4 runs" in printed and "1 failed" in printed and "run 1:" in printed
     assert (tmp_path / "cli" / "summary.png").stat().st_size > 1000
+
+
+def test_an_existing_scheduler_is_used_when_given(campaign, tmp_path):
+    """The same campaign on a cluster started elsewhere, reached by its address."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        result = run_campaign(load_spec(campaign), tmp_path / "remote", scheduler=cluster.scheduler_address)
+    assert result.executed == 4
+    assert [r["status"] for r in _read_table(tmp_path / "remote" / "campaign.parquet")].count("failed") == 1
+
+
+def test_an_unreachable_scheduler_is_a_user_error(campaign, tmp_path):
+    with pytest.raises(Exception, match="cannot connect"):
+        run_campaign(load_spec(campaign), tmp_path / "nowhere", scheduler="tcp://127.0.0.1:9")

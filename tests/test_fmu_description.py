@@ -27,10 +27,20 @@ CONTRACT = {
         "parameter": ["x0", "y0", "theta0", "a_max", "wheel_radius", "lx", "ly"],
     },
     "Mpc": {
-        "input": ["payload.x", "payload.y", "payload.z", "payload.dphi", "payload.dtheta", "ugv1.x", "ugv3.vy"],
+        "input": ["payload.x", "payload.y", "payload.z", "payload.dphi", "payload.dtheta", "ugv1.x", "ugv3.vy",
+                  "wind.vx", "wind.vy", "wind.vz"],
         "output": [f"ugv{i}.{f}" for i in (1, 2, 3) for f in ("ax", "ay", "alpha")]
         + ["ref.x", "ref.y", "ref.z", "solve_time", "status"],
         "parameter": ["reference.waypoints", "controller.kind"],
+    },
+    "Wind": {
+        "output": ["wind.vx", "wind.vy", "wind.vz"],
+        "parameter": ["mean_x", "mean_y", "mean_z", "intensity", "vertical_ratio", "time_constant", "seed"],
+    },
+    "Profile": {
+        "output": [f"ugv{i}.{f}" for i in (1, 2, 3) for f in ("ax", "ay", "alpha")],
+        "parameter": ["mode", "amplitude", "start", "t_accel", "t_coast", "table", "table.quantity",
+                      "ugv1.direction_x", "ugv3.direction_y"],
     },
 }
 

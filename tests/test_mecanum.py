@@ -61,3 +61,33 @@ def test_step_is_the_exact_double_integrator(ugv):
     x1 = np.asarray(ugv.step(x0, u, dt)).ravel()
     assert x1[:3] == pytest.approx(x0[:3] + x0[3:] * dt + 0.5 * u * dt**2)
     assert x1[3:] == pytest.approx(x0[3:] + u * dt)
+
+
+def test_ugv_fmu_core_with_slip_moves_less_than_its_wheels_turn():
+    """slip 0.25: pose, velocity and applied accelerations are 0.75 of the commanded motion, the
+    wheel-speed references are those of the commanded motion (the wheels turn as commanded)."""
+    import pytest as _pytest
+
+    from cosim.errors import ParameterError
+    from cosim.fmi.ugv_component import UgvComponent
+
+    outputs = {}
+    for slip in (0.0, 0.25):
+        c = UgvComponent()
+        c.set("x0", 1.0)
+        c.set("slip", slip)
+        c.initialize()
+        c.set("ax", 0.1)
+        for k in range(20):
+            c.step(0.1 * k, 0.1)
+        outputs[slip] = c.compute_outputs()
+    moved = {s: o["x"] - 1.0 for s, o in outputs.items()}
+    assert moved[0.0] == _pytest.approx(0.5 * 0.1 * 2.0**2, rel=1e-12)
+    assert moved[0.25] == _pytest.approx(0.75 * moved[0.0], rel=1e-12)
+    assert outputs[0.25]["vx"] == _pytest.approx(0.75 * outputs[0.0]["vx"], rel=1e-12)
+    assert outputs[0.25]["applied_ax"] == _pytest.approx(0.075, rel=1e-12)
+    assert outputs[0.25]["wheel_fl"] == outputs[0.0]["wheel_fl"]
+    c = UgvComponent()
+    c.set("slip", 1.0)
+    with _pytest.raises(ParameterError, match="slip = 1.0"):
+        c.initialize()

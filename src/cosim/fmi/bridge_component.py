@@ -2,6 +2,7 @@
 
 Exactly the variables of Ugv.fmu (cosim.fmi.ugv_component), plus the parameters
 ``port`` (a device path or a pyserial URL), ``baud`` and ``reply_timeout`` [s].
+Ugv.fmu's ``slip`` is accepted and ignored: a real robot slips as it does.
 
 Each doStep(t, dt): the commanded accelerations (saturated) are integrated into
 a velocity reference, as in the paper: v_ref = v_0 + a (t - t_0), where v_0 is

@@ -4,7 +4,10 @@ Inputs   ax, ay [m/s2], alpha [rad/s2]: commanded inertial accelerations
 Outputs  x, y [m], theta [rad], vx, vy [m/s], omega [rad/s]; wheel_fl/fr/rl/rr [rad/s]
          (wheel speed references from T_kin); applied_ax/ay/alpha: the commands
          after saturation (direct feedthrough of the inputs)
-Params   x0, y0 [m], theta0 [rad] (start pose, at rest), a_max, alpha_max, wheel_radius, lx, ly
+Params   x0, y0 [m], theta0 [rad] (start pose, at rest), a_max, alpha_max, wheel_radius, lx, ly,
+         slip: the fraction of the commanded motion lost at the ground, in [0, 1): the wheels turn
+         as commanded (wheel_* outputs), the robot moves (1 - slip) times as far and as fast
+         (pose, velocity and applied_* outputs, which the plant sees)
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ def ugv_variables() -> list[Variable]:
         Variable("x0", "parameter", "start position, inertial x", "m", 0.0),
         Variable("y0", "parameter", "start position, inertial y", "m", 0.0),
         Variable("theta0", "parameter", "start heading", "rad", 0.0),
+        Variable("slip", "parameter", "fraction of the commanded motion lost at the ground, in [0, 1)", "1", 0.0),
     ]
     variables += parameter_variables("", UgvParams())
     for name in UGV_INPUT_NAMES:
@@ -66,17 +70,22 @@ class UgvComponent(Component):
         super().__init__(ugv_variables())
         self.model: UgvModel | None = None
         self._x = np.zeros(6)
+        self._start = np.zeros(3)
+        self._ground = 1.0  # 1 - slip
 
     def setup(self) -> None:
         names = ("a_max", "alpha_max", "wheel_radius", "lx", "ly")
-        params, start = build_parameters(
+        params, start, slip = build_parameters(
             [
                 ("UgvParams", "", lambda: UgvParams(**{n: self.values[n] for n in names})),
                 ("pose", "", lambda: _finite_pose(self.values)),
+                ("slip", "", self._slip),
             ]
         )
         self.model = UgvModel(params)
-        self._x = np.array([*start, 0.0, 0.0, 0.0])
+        self._x = np.array([*start, 0.0, 0.0, 0.0])  # the commanded (wheel) motion
+        self._start = np.array(start, dtype=float)
+        self._ground = 1.0 - slip
 
     def _command(self) -> np.ndarray:
         return np.array(self.inputs(list(UGV_INPUT_NAMES)))
@@ -84,11 +93,18 @@ class UgvComponent(Component):
     def advance(self, t: float, dt: float) -> None:
         self._x = np.asarray(self.model.step(self._x, self._command(), dt)).ravel()
 
+    def _slip(self) -> float:
+        slip = self.values["slip"]
+        if not (isinstance(slip, (int, float)) and 0.0 <= slip < 1.0):
+            raise ParameterError([f"slip = {slip!r}: must be a number in [0, 1)"])
+        return float(slip)
+
     def compute_outputs(self) -> dict[str, float]:
-        outputs = dict(zip(UGV_STATE_NAMES, self._x.tolist()))
+        ground = np.concatenate([self._start + self._ground * (self._x[0:3] - self._start), self._ground * self._x[3:6]])
+        outputs = dict(zip(UGV_STATE_NAMES, ground.tolist()))
         outputs.update(zip(WHEEL_NAMES, np.asarray(self.model.wheel_speeds(self._x)).ravel().tolist()))
         raw = np.nan_to_num([float(self.values[n]) for n in UGV_INPUT_NAMES])
-        applied = np.asarray(self.model.saturate(raw)).ravel()
+        applied = self._ground * np.asarray(self.model.saturate(raw)).ravel()
         outputs.update({f"applied_{n}": float(a) for n, a in zip(UGV_INPUT_NAMES, applied)})
         return outputs
 
@@ -106,7 +122,7 @@ class UgvComponent(Component):
         return self._x.tolist()
 
     def restore_internal(self, internal: Any) -> None:
-        self._x = np.array(internal)
+        self._x = np.array(internal)  # the start pose and slip are parameters, set again by setup
 
 
 def _finite_pose(values: dict) -> tuple[float, float, float]:

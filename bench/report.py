@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import datetime
 import platform
+import re
 import shutil
 import subprocess
 import sys
@@ -101,6 +102,23 @@ def hil_figure(rate: float) -> str:
     figure.savefig(target / name, dpi=110)
     plt.close(figure)
     return f"figures/hil/{name}"
+
+
+def goal_lines(output: str) -> list[str]:
+    """The issue's solve-time goals against this run's numbers."""
+    found = {m.group(1): (float(m.group(2)), float(m.group(3)))
+             for m in re.finditer(r"^(\S+)\s+median\s+([\d.]+) ms, worst\s+([\d.]+) ms", output, re.MULTILINE)}
+    goals = [("ltv", 5.0, None), ("nmpc", 50.0, 250.0)]
+    lines = []
+    for name, median_goal, worst_goal in goals:
+        if name not in found:
+            continue
+        median, worst = found[name]
+        met = median <= median_goal and (worst_goal is None or worst <= worst_goal)
+        limit = f"median <= {median_goal:g} ms" + (f", worst <= {worst_goal:g} ms" if worst_goal else "")
+        lines.append(f"- goal {name}: {limit}; this run: median {median:g} ms, worst {worst:g} ms: "
+                     f"{'met' if met else 'NOT met'}")
+    return lines
 
 
 def campaign_section() -> list[str]:
@@ -223,10 +241,11 @@ def main() -> int:
     lines += [""]
     lines += validation_section()
     lines += campaign_section()
+    solve_times = bench("mpc_solve_time.py", "--ablation")
     lines += ["## MPC solve times against do-mpc", "", "`python bench/mpc_solve_time.py --ablation` (closed loop with the",
               "plant model, 25 samples; `ltv-vm`, `ltv-osqp` and `ltv-blas2` each undo one speed-up of `ltv`):", "", "```",
-              bench("mpc_solve_time.py", "--ablation"), "```", "",
-              "What got there: the model functions (the ODE's Jacobians, the RK4 shooting) are generated as C by",
+              solve_times, "```", "", *goal_lines(solve_times), "",
+              "What makes it fast: the model functions (the ODE's Jacobians, the RK4 shooting) are generated as C by",
               "CasADi and compiled once per machine (`code_generation`); the yaw states, which act on nothing with",
               "the yaw acceleration held at zero, leave the optimisation (28 states); the 15 zero-order-hold",
               "discretisations are one batched, balanced Pade-13 matrix exponential on the top block row; the",

@@ -56,12 +56,13 @@ def condense(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, x0: np.ndarray) ->
     n_stages, nx, nu = b_d.shape
     gamma = np.zeros((n_stages, nx, n_stages * nu))
     offset = np.zeros((n_stages, nx))
-    previous_rows, previous_offset = np.zeros((nx, n_stages * nu)), x0
+    previous_offset = x0
     for k in range(n_stages):
-        rows = a_d[k] @ previous_rows if k else np.zeros((nx, n_stages * nu))
-        rows[:, k * nu:(k + 1) * nu] = b_d[k]
-        gamma[k], offset[k] = rows, a_d[k] @ previous_offset + d[k]
-        previous_rows, previous_offset = rows, offset[k]
+        if k:  # x_{k+1} depends on u_0..u_k only: the columns after them stay zero
+            gamma[k, :, :k * nu] = a_d[k] @ gamma[k - 1, :, :k * nu]
+        gamma[k, :, k * nu:(k + 1) * nu] = b_d[k]
+        offset[k] = a_d[k] @ previous_offset + d[k]
+        previous_offset = offset[k]
     return gamma, offset
 
 

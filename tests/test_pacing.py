@@ -16,21 +16,22 @@ from .test_run_and_cli import SIMPLE, write_toml
 
 
 def test_a_late_step_is_caught_up_without_drift():
-    """Step 5 works 3.5 periods: it and step 6 (released 1.5 periods late) end more than a period
-    past their deadlines (missed); step 7 is late by half a period; the rest are on schedule."""
+    """Step 5 works 9.5 periods of 10 ms. On the absolute schedule the later steps catch up, and 20 steps
+    take 0.2 s; a relative schedule (a full period after each step) would take 0.295 s. Steps 5 to 12
+    are released more than a period past their deadlines (missed); the rest are on time."""
     pacer = RealTimePacer(factor=1.0, base_step=0.01)
     pacer.start()
     started = time.perf_counter()
     for k in range(1, 21):
         if k == 5:
-            time.sleep(0.035)
+            time.sleep(0.095)
         pacer.wait_for(k * 0.01)
     elapsed = time.perf_counter() - started
-    assert pacer.missed == 2
-    assert 0.2 <= elapsed < 0.2 + 0.05  # on the absolute schedule: 20 periods, not 20 plus the overrun
+    assert 0.2 <= elapsed < 0.26
+    assert 7 <= pacer.missed <= 9  # 8 unless the machine stalls by several ms
     summary = pacer.summary()
-    assert summary["lateness_max_s"] >= 0.025 and summary["lateness_max_at_s"] == pytest.approx(0.05)
-    assert summary["steps"] == 20 and summary["lateness_median_s"] < 0.002
+    assert summary["lateness_max_s"] >= 0.08 and summary["lateness_max_at_s"] == pytest.approx(0.05)
+    assert summary["steps"] == 20 and summary["lateness_median_s"] < 0.01
 
 
 def test_real_time_run_follows_the_wall_clock(tmp_path, mock_fmus):

@@ -172,7 +172,7 @@ def validation_section() -> list[str]:
     return ["## Model validation on a SYNTHETIC log", "",
             "`cosim validate-model data/synthetic/case2_slip_drag0.6.csv --fit balloon.drag_coefficient` (the log is",
             "synthetic: the paper's Case 2 through the emulator's wheel physics with slip, a plant with a true drag",
-            "coefficient of 0.6; docs/validation.md):", "", "```", completed.stdout.strip(), "```", "",
+            "coefficient of 0.6; docs/validation.md):", "", "```", completed.stdout.strip().replace(f"{REPO}/", ""), "```", "",
             "![validation on a synthetic log](figures/validation/case2_synthetic.png)", ""]
 
 

@@ -26,6 +26,8 @@ FIGURES = DOCS / "figures"
 
 def paper_run(solver: str, out: Path, scenario: str = "paper_closed_loop", overrides: dict | None = None,
               figures: bool = True) -> dict:
+    from orchestrator.campaign import run_metrics
+    from orchestrator.campaign_spec import MetricColumns
     from orchestrator.plotting import plot_results, read_results
     from orchestrator.run import RunOptions, run
 
@@ -34,27 +36,22 @@ def paper_run(solver: str, out: Path, scenario: str = "paper_closed_loop", overr
     if result.status != "completed":
         raise SystemExit(f"{solver}: run {result.status}: {result.error}")
     d = read_results(out)
-    t = d["time"]
-    settled = t >= 30.0
-    error = np.sqrt(sum((d[f"plant.payload.{a}"] - d[f"mpc.ref.{a}"]) ** 2 for a in "xyz"))
-    swing = np.maximum(np.abs(d["plant.payload.dphi"]), np.abs(d["plant.payload.dtheta"]))
+    metrics = run_metrics(out, MetricColumns(), settle_time=30.0)  # the campaign's metrics, settled from 30 s
     accel = np.column_stack([d[f"ugv{i}.applied_a{a}"] for i in (1, 2, 3) for a in "xy"])
-    tension = np.column_stack([d[f"plant.tether{i}.tension"] for i in (1, 2, 3)])
-    samples = d["mpc.solve_time"][20::20]  # one value per controller sample (1 s)
     if figures:
         target = FIGURES / solver
         target.mkdir(parents=True, exist_ok=True)
         for png in plot_results(out, title=f"paper scenario, {solver}"):
             shutil.copy(png, target / png.name)
     return {
-        "rms_error": float(np.sqrt(np.mean(error**2))),
-        "max_error_30_40": float(error[settled].max()),
-        "max_swing_30_40": float(swing[settled].max()),
+        "rms_error": metrics["tracking_rms_m"],
+        "max_error_30_40": metrics["tracking_max_settled_m"],
+        "max_swing_30_40": metrics["swing_max_settled_rad_s"],
         "max_accel": float(np.abs(accel).max()),
-        "min_tension": float(tension.min()),
+        "min_tension": metrics["tension_min_n"],
         "statuses": sorted({int(v) for v in d["mpc.status"]}),
-        "solve_median": float(np.median(samples)),
-        "solve_max": float(samples.max()),
+        "solve_median": metrics["solve_time_median_s"],
+        "solve_max": metrics["solve_time_max_s"],
         "wall": result.wall_time,
     }
 

@@ -288,6 +288,11 @@ def cmd_campaign(args) -> int:
     return 0
 
 
+def _print_errors(errors: dict) -> None:
+    for axis, e in errors.items():
+        print(f"  {axis}: RMS {e['rms_m'] * 1e3:.1f} mm, max {e['max_m'] * 1e3:.1f} mm")
+
+
 def cmd_validate_model(args) -> int:
     from .run import parse_assignment
     from .validation import validate_model
@@ -296,15 +301,13 @@ def cmd_validate_model(args) -> int:
     report = validate_model(args.log, args.out, args.fmu_dir, args.fit, plant, args.cutoff, replay=args.replay)
     label = " (a SYNTHETIC log)" if report["synthetic"] else ""
     print(f"{args.log}{label}: {report['samples']} samples, payload simulated - measured:")
-    for axis, e in report["errors"].items():
-        print(f"  {axis}: RMS {e['rms_m'] * 1e3:.1f} mm, max {e['max_m'] * 1e3:.1f} mm")
+    _print_errors(report["errors"])
     if "fit" in report:
         fit = report["fit"]
         print(f"fitted in {fit['evaluations']} replays:")
         for name, value in fit["values"].items():
             print(f"  {name} = {value:.4g} +- {fit['std'][name]:.2g} (1 sigma)")
-        for axis, e in fit["errors"].items():
-            print(f"  {axis}: RMS {e['rms_m'] * 1e3:.1f} mm, max {e['max_m'] * 1e3:.1f} mm")
+        _print_errors(fit["errors"])
     print(f"plot: {report['plot']}")
     return 0
 

@@ -17,6 +17,7 @@ payload.x, payload.y, payload.z [m].
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import tempfile
@@ -135,8 +136,8 @@ def replay_scenario(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, pla
 def simulate_payload(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, plant: dict[str, Any], step: float,
                      keep: Path | None = None) -> np.ndarray:
     """Simulated payload positions at the log's times (K, 3)."""
-    with tempfile.TemporaryDirectory() as work:
-        folder = Path(work) if keep is None else Path(keep)
+    with tempfile.TemporaryDirectory() if keep is None else contextlib.nullcontext(keep) as work:
+        folder = Path(work)
         folder.mkdir(parents=True, exist_ok=True)
         scenario = folder / "replay.toml"
         scenario.write_text(replay_scenario(log, velocities, fmu_dir, plant, step))

@@ -10,7 +10,7 @@ import scipy.linalg
 from cosim.errors import ParameterError
 from cosim.mpc.codegen import DenseCall, compiled, densified
 from cosim.mpc.controller import MpcController, MpcSettings, _QpStage
-from cosim.mpc.discretise import expm_augmented, zoh_batch
+from cosim.mpc.discretise import ZeroOrderHold, expm_augmented, zoh_batch
 from cosim.parameters import PlantParams, UgvParams
 
 from .test_mpc import rest_state  # noqa: F401  (fixture)
@@ -53,18 +53,56 @@ def test_dense_call_returns_what_casadi_returns_and_repeats_columns():
 
 
 @pytest.mark.parametrize("scale", [1e-3, 0.3, 2.0, 12.0])
-def test_augmented_exponential_matches_scipy(scale):
+@pytest.mark.parametrize("common_block", [False, True])
+def test_augmented_exponential_matches_scipy(scale, common_block):
+    """expm([[X_k, Y_k], [0, Z]]) for a stack, against scipy.linalg.expm of each whole matrix."""
     rng = np.random.default_rng(int(scale * 1000))
     x = rng.normal(size=(5, 7, 7)) * scale
     x[:, :, 2] *= 40.0  # one badly scaled column, as the pendulum angles give
     y = rng.normal(size=(5, 7, 3)) * 30.0
-    e, f = expm_augmented(x, y)
+    z = np.triu(rng.normal(size=(3, 3)), k=1) * scale if common_block else None
+    e, f, g = expm_augmented(x, y, z)
     for k in range(5):
         m = np.zeros((10, 10))
         m[:7, :7], m[:7, 7:] = x[k], y[k]
+        if z is not None:
+            m[7:, 7:] = z
         expected = scipy.linalg.expm(m)
         assert np.abs(e[k] - expected[:7, :7]).max() <= 1e-11 * np.abs(expected[:7, :7]).max()
         assert np.abs(f[k] - expected[:7, 7:]).max() <= 1e-11 * np.abs(expected[:7, 7:]).max()
+    bottom = scipy.linalg.expm(np.zeros((3, 3)) if z is None else z)  # the bottom block of any of them
+    assert np.abs(g - bottom).max() <= 1e-13 * np.abs(bottom).max()
+
+
+def _models_with_integrators(rng: np.random.Generator, stages: int) -> np.ndarray:
+    """[A, B, c] of 4 coupled states driven by a double integrator (p, v; dv/dt = u_1)."""
+    models = np.zeros((stages, 6, 6 + 2 + 1))
+    models[:, :4, :4] = rng.normal(size=(stages, 4, 4))
+    models[:, :4, 4] = rng.normal(size=stages)[:, None]  # the integrator's position acts on them
+    models[:, :4, 6:] = rng.normal(size=(stages, 4, 3))
+    models[:, 4, 5] = models[:, 5, 6] = 1.0  # dp/dt = v, dv/dt = u_1
+    return models
+
+
+def test_zero_order_hold_with_fixed_rows_equals_the_whole_discretisation():
+    models = _models_with_integrators(np.random.default_rng(3), 4)
+    a_d, b_d, d = ZeroOrderHold(0.8, split=4)(models)
+    whole = zoh_batch(models[:, :, :6], models[:, :, 6:8], models[:, :, 8], 0.8)
+    for ours, expected in zip((a_d, b_d, d), whole):
+        assert np.abs(ours - expected).max() <= 1e-12 * np.abs(expected).max()
+
+
+def test_zero_order_hold_discretises_whole_stacks_whose_fixed_rows_differ():
+    models = _models_with_integrators(np.random.default_rng(4), 3)
+    models[1, 5, 6] = 2.0  # the integrator's gain differs in one model: the rows are not common
+    a_d, b_d, d = ZeroOrderHold(0.5, split=4)(models)
+    for k in range(3):
+        m = np.zeros((9, 9))
+        m[:6] = models[k] * 0.5
+        expected = scipy.linalg.expm(m)
+        assert np.abs(a_d[k] - expected[:6, :6]).max() <= 1e-12 * np.abs(expected).max()
+        assert np.abs(b_d[k] - expected[:6, 6:8]).max() <= 1e-12 * np.abs(expected).max()
+        assert np.abs(d[k] - expected[:6, 8]).max() <= 1e-12 * np.abs(expected).max()
 
 
 def test_zero_order_hold_of_a_double_integrator_is_exact():
@@ -79,12 +117,15 @@ def test_zero_order_hold_of_a_double_integrator_is_exact():
     assert np.allclose(d[0], [-9.81 * dt**2 / 2, -9.81 * dt], atol=1e-14)
 
 
-def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_state):  # noqa: F811
-    """The condensed QP (states eliminated, speed rows added lazily) against the same QP in
-    its sparse multiple-shooting form (states as variables), built here from the stage models
-    with casadi.Opti and solved by IPOPT."""
+@pytest.mark.parametrize("bound", ["speed", "tension"])
+def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_state, bound):  # noqa: F811
+    """The reduced QP (tensions and states eliminated, tension and speed rows added lazily)
+    against the same QP in its sparse multiple-shooting form (states and tensions as
+    variables, taut tethers as equalities), built here from the stage models with
+    casadi.Opti and solved by IPOPT; once with a speed bound active, once a tension bound."""
     x_full, _, _ = rest_state
-    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(solver="ltv", max_speed=0.05))
+    options = {"max_speed": 0.05} if bound == "speed" else {"min_tension": 4.9}  # rest tensions about 4.7 N
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(solver="ltv", **options))
     s, n, N = controller.settings, controller.n, controller.settings.horizon
     refs = np.zeros((N, 5))
     refs[:, 0:3] = [0.3, -0.2, 0.5]
@@ -92,13 +133,14 @@ def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_st
     t_prev = controller._static_tensions(x_full)
     stage = _QpStage(controller, z0, refs, t_prev, np.zeros(3))
     u_nom, x_nom = controller._nominal(z0, t_prev, np.zeros(3))
-    u_qp, _, message = stage.solve(u_nom, x_nom, None)
+    u_qp, states_qp, message = stage.solve(u_nom, x_nom, None)
     assert u_qp is not None, message
 
     a_d, b_d, d, (y, yx, k, kx) = stage._stage_models(u_nom, x_nom, None)
     opti = ca.Opti()
     xs, us = opti.variable(controller.n_x, N), opti.variable(controller.n_u, N)
-    w_y, w_u = stage.k.output_weights, stage.k.input_weights[:controller.n_u]
+    w_y = np.r_[[s.weight_position / s.position_scale] * 3, [s.weight_swing_rate / s.swing_rate_scale] * 2]
+    w_u = np.r_[[s.weight_tension_change / s.tension_scale] * n, [s.weight_accel_change / s.accel_scale] * 2 * n]
     cost, previous = 0, np.r_[t_prev, controller.committed]
     for j in range(N):
         start = z0 if j == 0 else xs[:, j - 1]
@@ -107,22 +149,24 @@ def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_st
         cost += ca.sumsqr(w_y * (refs[j] - y_j))
         cost += ca.sumsqr(w_u * (us[:, j] - (previous if j == 0 else us[:, j - 1])))
         opti.subject_to(k[j] + kx[j] @ (xs[:, j] - x_nom[j]) == stage.lengths_sq)
-        opti.subject_to(opti.bounded(-s.max_speed, xs[stage.k.speed_index, j], s.max_speed))
-        opti.subject_to(us[0:n, j] >= s.min_tension)
+        if j:  # x_1 and T_0 follow from the committed command: no decision changes them
+            opti.subject_to(opti.bounded(-s.max_speed, xs[stage.k.speed_index, j], s.max_speed))
+            opti.subject_to(us[0:n, j] >= s.min_tension)
         opti.subject_to(opti.bounded(-0.1, us[n:, j], 0.1))
     opti.subject_to(us[n:, 0] == controller.committed)
     opti.minimize(cost)
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "tol": 1e-12, "sb": "yes"})
     solution = opti.solve()
     sparse = np.asarray(solution.value(us)).T
-    _, gamma, offset = stage.build(u_nom, x_nom, None)
-    states_qp = gamma @ u_qp.ravel() + offset
     cost_qp = float(ca.Function("cost", [us, xs], [cost])(u_qp.T, states_qp.T))
     # the objective is flat in some directions: compare it tightly, the inputs loosely (1 % of a_max)
     assert cost_qp == pytest.approx(float(solution.value(cost)), rel=1e-6)
     assert np.abs(sparse - u_qp).max() < 1e-3
-    speeds = np.asarray(opti.value(xs))[stage.k.speed_index]
-    assert np.abs(speeds).max() == pytest.approx(s.max_speed, abs=1e-6)  # the speed bounds were active
+    if bound == "speed":
+        speeds = np.asarray(opti.value(xs))[stage.k.speed_index]
+        assert np.abs(speeds).max() == pytest.approx(s.max_speed, abs=1e-6)  # a speed bound was active
+    else:
+        assert sparse[1:, 0:n].min() == pytest.approx(s.min_tension, abs=1e-6)  # a tension bound was active
 
 
 def test_settings_name_a_bad_qp_solver():

@@ -131,6 +131,13 @@ class DenseCall:
         self._evaluate()
         return [array.reshape(shape, order="F").copy() for array, shape in zip(self._outputs, self._output_shapes)]
 
+    def stacked(self, instances: int, *args: np.ndarray) -> list[np.ndarray]:
+        """The outputs of a function mapped over ``instances``, each as (instances, c, r) for an
+        instance output of r rows and c columns: instance k's output transposed (C order, no
+        transposing copy: a function that returns M' gives the stack of M)."""
+        self(*args)
+        return [array.reshape(instances, -1, shape[0]).copy() for array, shape in zip(self._outputs, self._output_shapes)]
+
 
 def densified(fn: ca.Function) -> ca.Function:
     """``fn`` with every output dense (structural zeros stored), as DenseCall needs."""

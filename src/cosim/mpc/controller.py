@@ -46,9 +46,9 @@ from threadpoolctl import ThreadpoolController
 
 from ..parameters import PlantParams, UgvParams, _problems_positive, _raise_if, quantity
 from .codegen import CompileReport, DenseCall, compiled, densified
-from .discretise import balancing, zoh_batch
+from .discretise import ZeroOrderHold
 from .prediction import N_BP, PredictionModel
-from .qp import QP_SOLVERS, CondensedQp, condense, difference_operator, solve_qp
+from .qp import QP_SOLVERS, CondensedQp, _apply, condense, difference_operator, eliminate_tensions, solve_qp
 
 SolverKind = Literal["nmpc", "ltv"]
 SOLVERS = ("nmpc", "ltv")
@@ -121,7 +121,7 @@ class MpcController:
         self.n_x = len(self.kept)
         self._functions = self._compile()
         self.qp_constants = _QpConstants.of(self)
-        self.state_scale: np.ndarray | None = None  # balancing of the discretisation (cosim.mpc.discretise)
+        self.zero_order_hold = ZeroOrderHold(settings.sample_time, split=N_BP)  # UGV rows: double integrators
         self._blas = ThreadpoolController()  # small matrices: one BLAS thread is several times faster than two
         self._plan_u: np.ndarray | None = None  # (N, n_u)
         self._plan_x: np.ndarray | None = None  # (N, n_x): x_1..x_N of the optimised states
@@ -167,8 +167,10 @@ class MpcController:
         full[self.kept.tolist()] = x
         f = m.ode(full, u_model, wind)[self.kept.tolist()]
         y, k = m.output(full), m.tether_lengths_sq(full)
-        linear = ca.Function("mpc_linear", [x, u, wind], [f, ca.jacobian(f, x), ca.jacobian(f, u),
-                                                         y, ca.jacobian(y, x), k, ca.jacobian(k, x)])
+        f_x, f_u = ca.jacobian(f, x), ca.jacobian(f, u)
+        # transposed, so that DenseCall.stacked gives [A, B, c], dy/dx, dK/dx per point
+        linear = ca.Function("mpc_linear", [x, u, wind], [ca.horzcat(f_x, f_u, f - f_x @ x - f_u @ u).T,
+                                                         y, ca.jacobian(y, x).T, k, ca.jacobian(k, x).T])
         step = ca.Function("mpc_shoot", [x, u, wind], [m.step(full, u_model, wind)[self.kept.tolist()]]).expand()
         linear, step = densified(linear), densified(step)
         self.compile_reports: list[CompileReport] = []
@@ -298,83 +300,119 @@ class _QpStage:
     discretised exactly: x_{k+1} = A_k x_k + B_k u_k + d_k, with d_k the exact affine
     term (ltv) or, with the nonlinear shooting F_k = F(x_k^nom, u_k^nom) given (nmpc),
     d_k = F_k - A_k x_k^nom - B_k u_k^nom, so that the QP's dynamics are exact at the
-    nominal point. Outputs and tether lengths are linearised at x_{k+1}^nom.
+    nominal point. Outputs and tether lengths are linearised at x_{k+1}^nom; the
+    tensions follow from the taut tethers and the states from the dynamics, which
+    leaves the accelerations a_1..a_{N-1} as the QP's variables.
     """
 
     def __init__(self, controller: MpcController, x0, refs, t_prev, wind):
         c = controller
-        self.c, self.x0, self.refs, self.wind = c, x0, refs, wind
+        self.c, self.x0, self.refs, self.wind, self.t_prev = c, x0, refs, wind, t_prev
         self.lengths_sq: np.ndarray | None = None  # K at x0 (at least L^2), from the first linearisation
         self.N, self.nu, self.nx, self.k = c.settings.horizon, c.n_u, c.n_x, c.qp_constants
-        previous = np.r_[t_prev, c.committed]  # u_{-1}: the input change of u_0 is taken from it
-        self.change_gradient = -self.k.difference[:self.nu].T @ (self.k.input_weights[:self.nu] * previous)
-        self.bounds = self.k.lower.copy(), self.k.upper.copy()
-        self.bounds[0][c.n:self.nu] = self.bounds[1][c.n:self.nu] = c.committed  # u_0's accelerations are committed
 
     def _stage_models(self, u_nom, x_nom, shooting):
-        N, nx = self.N, self.nx
-        starts = np.vstack([self.x0, x_nom[:-1]])
+        N = self.N
         points = np.vstack([self.x0, x_nom])  # x_0, x_1^nom..x_N^nom: one evaluation for all
         inputs = np.vstack([u_nom, u_nom[-1:]])
-        f, fx, fu, y, yx, k, kx = self.c._functions["linear"](points.T, inputs.T, self.wind)
-        a_c = fx.reshape(nx, N + 1, nx).transpose(1, 0, 2)
-        b_c = fu.reshape(nx, N + 1, self.nu).transpose(1, 0, 2)
-        affine = f.T - _apply(a_c, points) - _apply(b_c, inputs)
-        if self.c.state_scale is None:  # the balancing of the first linearisation serves every later one
-            self.c.state_scale = balancing(np.abs(a_c).max(axis=0) * self.c.settings.sample_time)
-        a_d, b_d, d = zoh_batch(a_c[:N], b_c[:N], affine[:N], self.c.settings.sample_time, self.c.state_scale)
+        models, y, yx, k, kx = self.c._functions["linear"].stacked(N + 1, points.T, inputs.T, self.wind)
+        a_d, b_d, d = self.c.zero_order_hold(models[:N])  # models: [A_k, B_k, c_k] of dx/dt = A x + B u + c
         if shooting is not None:
-            d = shooting - _apply(a_d, starts) - _apply(b_d, u_nom)
+            d = shooting - _apply(a_d, points[:N]) - _apply(b_d, u_nom)
         if self.lengths_sq is None:
-            self.lengths_sq = np.maximum(k[:, 0], self.c.plant.tethers.length**2)
-        outputs = (y[:, 1:].T, yx.reshape(-1, N + 1, nx).transpose(1, 0, 2)[1:],
-                   k[:, 1:].T, kx.reshape(-1, N + 1, nx).transpose(1, 0, 2)[1:])
-        return a_d, b_d, d, outputs
+            self.lengths_sq = np.maximum(k[0, 0], self.c.plant.tethers.length**2)
+        return a_d, b_d, d, (y[1:, 0], yx[1:], k[1:, 0], kx[1:])
 
-    def build(self, u_nom, x_nom, shooting) -> tuple[CondensedQp, np.ndarray, np.ndarray]:
-        """The condensed QP, and G, c of the state prediction X_k = G_k U + c_k."""
-        s = self.c.settings
+    def predict(self, u_nom, x_nom, shooting) -> _AffinePrediction:
+        """States x_1..x_N and tensions T_0..T_{N-1} as affine functions of the free accelerations."""
+        c, n, N = self.c, self.c.n, self.N
         a_d, b_d, d, (y, yx, k, kx) = self._stage_models(u_nom, x_nom, shooting)
-        gamma, offset = condense(a_d, b_d, d, self.x0)
-        weighted = self.k.output_weights[None, :, None] * yx
-        out_rows = (weighted @ gamma).reshape(-1, gamma.shape[2])
-        error = self.refs - y + _apply(yx, x_nom - offset)
-        out_rhs = (self.k.output_weights * error).ravel()
-        hessian = 2.0 * (out_rows.T @ out_rows + self.k.change_hessian)
-        gradient = 2.0 * (-out_rows.T @ out_rhs + self.change_gradient)
-        scale = np.abs(hessian).max()  # the minimiser does not change; the solver sees a better-scaled matrix
+        taut_rhs = self.lengths_sq - k + _apply(kx, x_nom)
+        elim = eliminate_tensions(a_d, b_d, d, kx, taut_rhs, n)
+        committed = c.committed
+        x1 = elim.a[0] @ self.x0 + elim.b[0] @ committed + elim.d[0]
+        n_free = (N - 1) * 2 * n
+        gamma, offset = np.zeros((N, self.nx, n_free)), np.empty((N, self.nx))
+        offset[0] = x1
+        if N > 1:
+            gamma[1:], offset[1:] = condense(elim.a[1:], elim.b[1:], elim.d[1:], x1)
+        # T_k = F_k x_k + J_k a_k + t_k: x_0 and a_0 fixed, x_k = row k-1 of the prediction
+        tension_rows = np.zeros((N, n, n_free))
+        tension_offset = np.empty((N, n))
+        tension_offset[0] = elim.tension_state[0] @ self.x0 + elim.tension_accel[0] @ committed + elim.tension_offset[0]
+        if N > 1:
+            tension_rows[1:] = elim.tension_state[1:] @ gamma[:-1]
+            tension_offset[1:] = _apply(elim.tension_state[1:], offset[:-1]) + elim.tension_offset[1:]
+            for j in range(1, N):
+                tension_rows[j, :, (j - 1) * 2 * n:j * 2 * n] += elim.tension_accel[j]
+        return _AffinePrediction(gamma, offset, tension_rows, tension_offset, y, yx)
+
+    def build(self, u_nom, x_nom, shooting) -> tuple[CondensedQp, _AffinePrediction]:
+        """The QP in w = [a_1..a_{N-1}] (cosim.mpc.qp), and the prediction it was built from.
+
+        Its general rows: the tension lower bounds of T_1..T_{N-1}, then the speed bounds of
+        x_2..x_N (T_0 and x_1 are fixed by the committed command: no decision changes them).
+        """
+        s, n, q = self.c.settings, self.c.n, self.k
+        p = self.predict(u_nom, x_nom, shooting)
+        out_rows = (q.output_weights[None, :, None] * p.yx @ p.gamma).reshape(-1, p.n_free)
+        out_rhs = (q.output_weights * (self.refs - p.y + _apply(p.yx, x_nom - p.offset))).ravel()
+        # |W_T (T_k - T_{k-1})|^2 with T_{-1} the tensions of the previous sample
+        change_rows = np.diff(p.tension_rows, axis=0, prepend=0.0) * q.tension_weights[None, :, None]
+        change_rhs = -np.diff(p.tension_offset, axis=0, prepend=self.t_prev[None, :]) * q.tension_weights
+        rows = np.vstack([out_rows, change_rows.reshape(-1, p.n_free)])
+        rhs = np.concatenate([out_rhs, change_rhs.ravel()])
+        hessian = 2.0 * (rows.T @ rows + q.accel_hessian)
+        gradient = -2.0 * (rows.T @ rhs + q.accel_gradient_map @ self.c.committed)
+        scale = np.abs(hessian).max() if hessian.size else 1.0  # the minimiser does not change; a better-scaled matrix
         hessian = 0.5 * (hessian + hessian.T) / scale + 1e-9 * np.eye(len(gradient))
-        taut_rows = (kx @ gamma).reshape(-1, gamma.shape[2])
-        taut = (self.lengths_sq - k + _apply(kx, x_nom - offset)).ravel()
-        speed_rows = gamma[:, self.k.speed_index].reshape(-1, gamma.shape[2])
-        speed_offset = offset[:, self.k.speed_index].ravel()
-        lower_u, upper_u = self.bounds
-        qp = CondensedQp(hessian, gradient / scale, np.vstack([taut_rows, speed_rows]),
-                         np.concatenate([lower_u, taut, -s.max_speed - speed_offset]),
-                         np.concatenate([upper_u, taut, s.max_speed - speed_offset]))
-        return qp, gamma, offset
+        speed_offset = p.offset[1:, q.speed_index].ravel()
+        qp = CondensedQp(hessian, gradient / scale,
+                         np.vstack([p.tension_rows[1:].reshape(-1, p.n_free),
+                                    p.gamma[1:, q.speed_index].reshape(-1, p.n_free)]),
+                         np.concatenate([q.lower, s.min_tension - p.tension_offset[1:].ravel(),
+                                         -s.max_speed - speed_offset]),
+                         np.concatenate([q.upper, np.full((self.N - 1) * n, np.inf), s.max_speed - speed_offset]))
+        return qp, p
 
     def solve(self, u_nom, x_nom, shooting):
         """(U (N, nu), X (N, nx), message), or (None, None, message) when the QP has no solution.
 
-        The speed bounds are added lazily: the QP is solved with the tether
-        equalities, the input bounds and the speed rows of the stages where the
-        nominal speed is above half the bound; if that solution breaks another
-        speed bound, again with every row. A solution that keeps every bound is
-        the optimum of the whole QP.
+        The tension and speed bounds are added lazily: the QP is solved with the
+        acceleration bounds and the rows whose nominal value is near its bound (speed
+        above half the bound, tension below 1.5 T_min); if that solution breaks another
+        row, again with every row. A solution that keeps every bound is the optimum
+        of the whole QP.
         """
-        qp, gamma, offset = self.build(u_nom, x_nom, shooting)
-        solver, n_taut = self.c.settings.qp_solver, self.N * self.c.n
-        near = np.abs(x_nom[:, self.k.speed_index]).ravel() > 0.5 * self.c.settings.max_speed
-        u, message = solve_qp(qp.with_rows(np.r_[np.arange(n_taut), n_taut + np.flatnonzero(near)]), solver,
-                              warm_start=u_nom.ravel())
-        if u is not None and np.any(qp.row_violation(u) > 1e-9):
-            u, message = solve_qp(qp, solver, warm_start=u)
-            message += " (all speed bounds)"
-        if u is None:
+        qp, p = self.build(u_nom, x_nom, shooting)
+        s, solver = self.c.settings, self.c.settings.qp_solver
+        near = np.r_[u_nom[1:, 0:self.c.n].ravel() < 1.5 * s.min_tension,
+                     np.abs(x_nom[1:, self.k.speed_index]).ravel() > 0.5 * s.max_speed]
+        w, message = solve_qp(qp.with_rows(np.flatnonzero(near)), solver, warm_start=u_nom[1:, self.c.n:].ravel())
+        if w is not None and np.any(qp.row_violation(w) > 1e-9):
+            w, message = solve_qp(qp, solver, warm_start=w)
+            message += " (all tension and speed bounds)"
+        if w is None:
             return None, None, message
-        x = gamma @ u + offset
-        return u.reshape(self.N, self.nu), x, message
+        accelerations = np.vstack([self.c.committed, w.reshape(self.N - 1, -1)])
+        tensions = (p.tension_rows @ w) + p.tension_offset
+        return np.hstack([tensions, accelerations]), p.gamma @ w + p.offset, message
+
+
+@dataclass(frozen=True)
+class _AffinePrediction:
+    """x_{k+1} = G_k w + c_k and T_k = P_k w + p_k (k = 0..N-1), with the outputs' linearisation."""
+
+    gamma: np.ndarray  # G (N, nx, n_free)
+    offset: np.ndarray  # c (N, nx)
+    tension_rows: np.ndarray  # P (N, n_T, n_free)
+    tension_offset: np.ndarray  # p (N, n_T)
+    y: np.ndarray  # y_k^nom at x_1..x_N (N, 5)
+    yx: np.ndarray  # dy/dx there (N, 5, nx)
+
+    @property
+    def n_free(self) -> int:
+        return self.gamma.shape[2]
 
 
 @dataclass(frozen=True)
@@ -382,26 +420,24 @@ class _QpConstants:
     """The parts of the QP that do not change from sample to sample."""
 
     output_weights: np.ndarray  # W_y, diagonal (5)
-    input_weights: np.ndarray  # W_u, diagonal (N nu)
-    difference: np.ndarray  # W_u D (N nu x N nu): weighted input changes
-    change_hessian: np.ndarray  # D' W_u^2 D
+    tension_weights: np.ndarray  # W_T, diagonal (n)
+    accel_hessian: np.ndarray  # D' W_a^2 D over w = a_1..a_{N-1} (a_0 committed)
+    accel_gradient_map: np.ndarray  # D' W_a^2 e_1: the a_0 term of the change cost's gradient
     speed_index: list[int]  # vx, vy of every UGV in the optimised states
-    lower: np.ndarray  # input bounds before the committed accelerations are fixed
+    lower: np.ndarray  # acceleration bounds of w
     upper: np.ndarray
 
     @classmethod
     def of(cls, c: MpcController) -> _QpConstants:
         s, n, N = c.settings, c.n, c.settings.horizon
         output_weights = np.r_[[s.weight_position / s.position_scale] * 3, [s.weight_swing_rate / s.swing_rate_scale] * 2]
-        input_weights = np.tile(np.r_[[s.weight_tension_change / s.tension_scale] * n,
-                                      [s.weight_accel_change / s.accel_scale] * 2 * n], N)
-        difference = input_weights[:, None] * difference_operator(N, c.n_u)
-        lower = np.tile(np.r_[np.full(n, s.min_tension), np.full(2 * n, -c.ugv.a_max)], N)
-        upper = np.tile(np.r_[np.full(n, np.inf), np.full(2 * n, c.ugv.a_max)], N)
-        return cls(output_weights, input_weights, difference, difference.T @ difference,
-                   [N_BP + 4 * i + j for i in range(n) for j in (2, 3)], lower, upper)
-
-
-def _apply(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """M_k v_k for stacks M (K, r, c) and v (K, c)."""
-    return (matrices @ vectors[:, :, None])[:, :, 0]
+        tension_weights = np.full(n, s.weight_tension_change / s.tension_scale)
+        accel_weights = np.tile(np.full(2 * n, s.weight_accel_change / s.accel_scale), N - 1)
+        # (a_k - a_{k-1}) for k = 1..N-1: D w - [a_0; 0; ...]
+        difference = accel_weights[:, None] * difference_operator(N - 1, 2 * n)
+        first = np.zeros(((N - 1) * 2 * n, 2 * n))
+        first[:2 * n] = np.eye(2 * n)
+        a_max = np.full((N - 1) * 2 * n, c.ugv.a_max)
+        return cls(output_weights, tension_weights, difference.T @ difference,
+                   difference.T @ (accel_weights[:, None] * first),
+                   [N_BP + 4 * i + j for i in range(n) for j in (2, 3)], -a_max, a_max)

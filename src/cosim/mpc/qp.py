@@ -1,17 +1,26 @@
-"""The MPC's quadratic program, condensed to the inputs, and its solvers.
+"""The MPC's quadratic program, reduced to the free accelerations, and its solvers.
 
-Stage models x_{k+1} = A_k x_k + B_k u_k + d_k (k = 0..N-1, from the linearisation)
-give, with the states eliminated, X_k = G_k U + c_k for U = [u_0, ..., u_{N-1}]
-(``condense``). With y_k ~ y_k^nom + C_k (x_k - x_k^nom) and K_k ~ K_k^nom + Kx_k (x_k - x_k^nom)
-the problem of cosim.mpc.controller becomes
+Stage models x_{k+1} = A_k x_k + B_k u_k + d_k (k = 0..N-1, from the linearisation),
+u_k = [T_k (tensions), a_k (UGV accelerations)], and the taut tethers linearised at
+x_{k+1}, C_k x_{k+1} = h_k, fix the tensions of every stage: C_k B_T,k is square
+(one tether length per tension), so
 
-    min_U  sum_k |W_y (r_k - y_k)|^2 + |W_u (D U - u_prev)|^2
-    s.t.   Kx_k G_k U = L^2 - K_k^nom + Kx_k (x_k^nom - c_k)       (taut tethers)
-           -v_max <= E (G_k U + c_k) <= v_max                   (UGV speeds)
-           u_min <= U <= u_max, u_0's accelerations = committed  (bounds)
+    T_k = F_k x_k + J_k a_k + t_k                 (``eliminate_tensions``)
 
-with D the difference operator (u_k - u_{k-1}). ``solve_qp`` solves it with DAQP
-(a dual active-set method for small dense QPs, exact active set) or OSQP (ADMM).
+and the dynamics become x_{k+1} = A~_k x_k + B~_k a_k + d~_k, with the taut
+equalities holding for every choice of the accelerations. a_0 is committed (the
+command already sent), so x_1 and T_0 are fixed, and with the states eliminated
+too (``condense``) every state and tension is affine in the free accelerations
+w = [a_1, ..., a_{N-1}]: X = G w + c, T = P w + p. The problem of
+cosim.mpc.controller becomes
+
+    min_w  sum_k |W_y (r_k - y_k)|^2 + |W_T (T_k - T_{k-1})|^2 + |W_a (a_k - a_{k-1})|^2
+    s.t.   -a_max <= w <= a_max                          (bounds)
+           T_min <= P w + p,  -v_max <= E (G w + c) <= v_max    (tensions, UGV speeds)
+
+a dense QP in 6 (N - 1) variables, with y_k ~ y_k^nom + C_y,k (x_k - x_k^nom).
+``solve_qp`` solves it with DAQP (a dual active-set method for small dense QPs,
+exact active set) or OSQP (ADMM).
 """
 
 from __future__ import annotations
@@ -51,6 +60,37 @@ class CondensedQp:
         return np.maximum(self.lower[n:] - values, 0.0) + np.maximum(values - self.upper[n:], 0.0)
 
 
+@dataclass
+class TautElimination:
+    """The tensions solved from the taut equalities, and the dynamics with them substituted.
+
+    T_k = F_k x_k + J_k a_k + t_k, x_{k+1} = A_k x_k + B_k a_k + d_k (k = 0..N-1).
+    """
+
+    tension_state: np.ndarray  # F (N, n_T, nx)
+    tension_accel: np.ndarray  # J (N, n_T, n_a)
+    tension_offset: np.ndarray  # t (N, n_T)
+    a: np.ndarray  # (N, nx, nx)
+    b: np.ndarray  # (N, nx, n_a)
+    d: np.ndarray  # (N, nx)
+
+
+def eliminate_tensions(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, taut_rows: np.ndarray,
+                       taut_rhs: np.ndarray, n_tensions: int) -> TautElimination:
+    """Solve C_k x_{k+1} = h_k for T_k, with x_{k+1} = A_k x_k + [B_T, B_a]_k [T_k; a_k] + d_k.
+
+    C_k B_T,k T_k = h_k - C_k (A_k x_k + B_a,k a_k + d_k); raises numpy.linalg.LinAlgError
+    when C_k B_T,k is singular (a tension that changes no tether length).
+    """
+    nx = a_d.shape[-1]
+    b_t, b_a = b_d[:, :, :n_tensions], b_d[:, :, n_tensions:]
+    n_a = b_a.shape[-1]
+    rhs = np.concatenate([taut_rows @ a_d, taut_rows @ b_a, (taut_rhs - _apply(taut_rows, d))[:, :, None]], axis=2)
+    solved = np.linalg.solve(taut_rows @ b_t, rhs)
+    f, j, t = -solved[:, :, :nx], -solved[:, :, nx:nx + n_a], solved[:, :, -1]
+    return TautElimination(f, j, t, a_d + b_t @ f, b_a + b_t @ j, d + _apply(b_t, t))
+
+
 def condense(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """G (N, nx, N nu) and c (N, nx) with x_{k+1} = G_k U + c_k (G_k's row block k is x_{k+1})."""
     n_stages, nx, nu = b_d.shape
@@ -66,6 +106,11 @@ def condense(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, x0: np.ndarray) ->
     return gamma, offset
 
 
+def _apply(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """M_k v_k for stacks M (K, r, c) and v (K, c)."""
+    return (matrices @ vectors[:, :, None])[:, :, 0]
+
+
 def difference_operator(n_stages: int, nu: int) -> np.ndarray:
     """D with (D U)_k = u_k - u_{k-1} (u_{-1} is supplied separately)."""
     size = n_stages * nu
@@ -74,6 +119,8 @@ def difference_operator(n_stages: int, nu: int) -> np.ndarray:
 
 def solve_qp(qp: CondensedQp, solver: str, warm_start: np.ndarray | None = None) -> tuple[np.ndarray | None, str]:
     """(U, message): U is None when the solver found no solution, the message says why."""
+    if len(qp.gradient) == 0:
+        return np.zeros(0), "no free inputs"
     if solver == "daqp":
         return _solve_daqp(qp)
     return _solve_osqp(qp, warm_start)

@@ -10,7 +10,7 @@ import scipy.linalg
 from cosim.errors import ParameterError
 from cosim.mpc.codegen import DenseCall, compiled, densified
 from cosim.mpc.controller import MpcController, MpcSettings, _QpStage
-from cosim.mpc.discretise import ZeroOrderHold, expm_augmented, zoh_batch
+from cosim.mpc.discretise import _THETA13, ZeroOrderHold, balanced_norm, balancing, expm_augmented, zoh_batch
 from cosim.parameters import PlantParams, UgvParams
 
 from .test_mpc import rest_state  # noqa: F401  (fixture)
@@ -103,6 +103,30 @@ def test_zero_order_hold_discretises_whole_stacks_whose_fixed_rows_differ():
         assert np.abs(a_d[k] - expected[:6, :6]).max() <= 1e-12 * np.abs(expected).max()
         assert np.abs(b_d[k] - expected[:6, 6:8]).max() <= 1e-12 * np.abs(expected).max()
         assert np.abs(d[k] - expected[:6, 8]).max() <= 1e-12 * np.abs(expected).max()
+
+
+def test_balancing_brings_the_norm_to_the_perron_root():
+    """min over diagonal D of |D^-1 A D|_1 is rho(|A|) (Perron-Frobenius): balancing attains it."""
+    rng = np.random.default_rng(5)
+    magnitude = np.abs(rng.normal(size=(8, 8))) * np.logspace(-2, 2, 8)[None, :]  # badly scaled columns
+    rho = float(np.abs(np.linalg.eigvals(magnitude)).max())
+    assert balanced_norm(magnitude, np.ones(8)) > 3 * rho
+    assert rho <= balanced_norm(magnitude, balancing(magnitude, floor=1e-9, tolerance=1e-6)) <= 1.001 * rho
+
+
+def test_the_paper_model_is_exponentiated_without_squaring(rest_state):  # noqa: F811
+    """At the paper's start the balanced 1-norm of the 15 balloon blocks is below Pade-13's bound."""
+    x_full, _, _ = rest_state
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings())
+    z0 = controller.reduce(x_full)
+    t_prev = controller._static_tensions(x_full)
+    u_nom, x_nom = controller._nominal(z0, t_prev, np.zeros(3))
+    _QpStage(controller, z0, np.zeros((15, 5)), t_prev, np.zeros(3))._stage_models(u_nom, x_nom, None)
+    zoh = controller.zero_order_hold
+    points, inputs = np.vstack([z0, x_nom]), np.vstack([u_nom, u_nom[-1:]])
+    models = controller._functions["linear"].stacked(16, points.T, inputs.T, np.zeros(3))[0][:15]
+    envelope = np.abs(models[:, :zoh.split, :zoh.split]).max(axis=0) * zoh.dt
+    assert balanced_norm(envelope, zoh.state_scale) < _THETA13
 
 
 def test_zero_order_hold_of_a_double_integrator_is_exact():

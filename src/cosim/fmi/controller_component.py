@@ -171,16 +171,8 @@ class ControllerComponent(Component):
         return {k: (v if isinstance(v, int) else float(v)) for k, v in outputs.items()}
 
     def internal_state(self) -> Any:
-        mpc = None
-        if self.mpc is not None:
-            mpc = {
-                "plan_u": None if self.mpc._plan_u is None else self.mpc._plan_u.tolist(),
-                "plan_x": None if self.mpc._plan_x is None else self.mpc._plan_x.tolist(),
-                "committed": self.mpc.committed.tolist(),
-                "previous_tensions": None if self.mpc.previous_tensions is None else self.mpc.previous_tensions.tolist(),
-            }
         return {
-            "mpc": mpc,
+            "mpc": None if self.mpc is None else self.mpc.memory(),
             "command": self._command.tolist(),
             "reference": list(map(float, self._reference)),
             "solve_time": self._solve_time,
@@ -189,11 +181,7 @@ class ControllerComponent(Component):
 
     def restore_internal(self, internal: Any) -> None:
         if self.mpc is not None and internal["mpc"] is not None:
-            m = internal["mpc"]
-            self.mpc._plan_u = None if m["plan_u"] is None else np.array(m["plan_u"])
-            self.mpc._plan_x = None if m["plan_x"] is None else np.array(m["plan_x"])
-            self.mpc.committed = np.array(m["committed"])
-            self.mpc.previous_tensions = None if m["previous_tensions"] is None else np.array(m["previous_tensions"])
+            self.mpc.restore(internal["mpc"])
         self._command = np.array(internal["command"])
         self._reference = np.array(internal["reference"])
         self._solve_time = internal["solve_time"]

@@ -190,6 +190,24 @@ class MpcController:
         starts = np.vstack([x0, states[:-1]])
         return self._functions["step"](starts.T, inputs.T, wind)[0].T
 
+    # -- what carries over from one sample to the next ---------------------------------------
+    def memory(self) -> dict:
+        """Everything a later sample depends on, as plain lists (an FMU state saves it)."""
+        def listed(array):
+            return None if array is None else np.asarray(array).tolist()
+        return {"plan_u": listed(self._plan_u), "plan_x": listed(self._plan_x), "committed": listed(self.committed),
+                "previous_tensions": listed(self.previous_tensions),
+                "balancing": listed(self.zero_order_hold.state_scale)}
+
+    def restore(self, memory: dict) -> None:
+        """Continue from ``memory()``: the later samples give bit for bit the same results."""
+        def array(value):
+            return None if value is None else np.array(value, dtype=float)
+        self._plan_u, self._plan_x = array(memory["plan_u"]), array(memory["plan_x"])
+        self.committed = array(memory["committed"])
+        self.previous_tensions = array(memory["previous_tensions"])
+        self.zero_order_hold.state_scale = array(memory["balancing"])
+
     # -- one sample ------------------------------------------------------------------------
     def solve(self, x0: np.ndarray, references: np.ndarray, wind: np.ndarray | None = None) -> MpcResult:
         """Accelerations for the next sample from state x0 and previewed references (N x 3) [m]."""
@@ -331,11 +349,8 @@ class _QpStage:
         elim = eliminate_tensions(a_d, b_d, d, kx, taut_rhs, n)
         committed = c.committed
         x1 = elim.a[0] @ self.x0 + elim.b[0] @ committed + elim.d[0]
-        n_free = (N - 1) * 2 * n
-        gamma, offset = np.zeros((N, self.nx, n_free)), np.empty((N, self.nx))
-        offset[0] = x1
-        if N > 1:
-            gamma[1:], offset[1:] = condense(elim.a[1:], elim.b[1:], elim.d[1:], x1)
+        gamma, offset = condense(elim.a[1:], elim.b[1:], elim.d[1:], x1)  # x_1..x_N
+        n_free = gamma.shape[2]
         # T_k = F_k x_k + J_k a_k + t_k: x_0 and a_0 fixed, x_k = row k-1 of the prediction
         tension_rows = np.zeros((N, n, n_free))
         tension_offset = np.empty((N, n))
@@ -343,8 +358,9 @@ class _QpStage:
         if N > 1:
             tension_rows[1:] = elim.tension_state[1:] @ gamma[:-1]
             tension_offset[1:] = _apply(elim.tension_state[1:], offset[:-1]) + elim.tension_offset[1:]
-            for j in range(1, N):
-                tension_rows[j, :, (j - 1) * 2 * n:j * 2 * n] += elim.tension_accel[j]
+            blocks = tension_rows[1:].reshape(N - 1, n, N - 1, 2 * n)  # a view: (stage, tension, a_j, axis)
+            stages = np.arange(N - 1)
+            blocks[stages, :, stages, :] += elim.tension_accel[1:]  # a_k's own term in T_k
         return _AffinePrediction(gamma, offset, tension_rows, tension_offset, y, yx)
 
     def build(self, u_nom, x_nom, shooting) -> tuple[CondensedQp, _AffinePrediction]:

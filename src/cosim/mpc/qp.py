@@ -92,18 +92,20 @@ def eliminate_tensions(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, taut_row
 
 
 def condense(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """G (N, nx, N nu) and c (N, nx) with x_{k+1} = G_k U + c_k (G_k's row block k is x_{k+1})."""
+    """G (N + 1, nx, N nu) and c (N + 1, nx) with x_k = G_k U + c_k, k = 0..N (G_0 = 0, c_0 = x0).
+
+    One product per stage on [c_k, G_k] (the offset as the first column): x_{k+1}
+    depends on u_0..u_k only, so the columns after them stay zero and are skipped.
+    """
     n_stages, nx, nu = b_d.shape
-    gamma = np.zeros((n_stages, nx, n_stages * nu))
-    offset = np.zeros((n_stages, nx))
-    previous_offset = x0
+    augmented = np.zeros((n_stages + 1, nx, 1 + n_stages * nu))
+    augmented[0, :, 0] = x0
     for k in range(n_stages):
-        if k:  # x_{k+1} depends on u_0..u_k only: the columns after them stay zero
-            gamma[k, :, :k * nu] = a_d[k] @ gamma[k - 1, :, :k * nu]
-        gamma[k, :, k * nu:(k + 1) * nu] = b_d[k]
-        offset[k] = a_d[k] @ previous_offset + d[k]
-        previous_offset = offset[k]
-    return gamma, offset
+        used = 1 + k * nu
+        augmented[k + 1, :, :used] = a_d[k] @ augmented[k, :, :used]
+        augmented[k + 1, :, 0] += d[k]
+        augmented[k + 1, :, used:used + nu] = b_d[k]
+    return augmented[:, :, 1:], augmented[:, :, 0]
 
 
 def _apply(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:

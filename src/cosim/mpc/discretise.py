@@ -107,7 +107,7 @@ def expm_top_row(top: np.ndarray, z: np.ndarray, state_scale: np.ndarray,
     numerator = v + u
     v -= u  # the denominator
     numerator[:, :, n:] -= v[:, :, n:] @ r_z
-    result = np.linalg.solve(v[:, :, :n], numerator)
+    result = np.linalg.inv(v[:, :, :n]) @ numerator  # faster than solve for these small, well-conditioned Q
     for _ in range(squarings):
         result = _top_product(result, result, r_z, n)
         r_z = r_z @ r_z

@@ -196,3 +196,22 @@ def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_st
 def test_settings_name_a_bad_qp_solver():
     with pytest.raises(ParameterError, match="qp_solver = 'cplex'"):
         MpcSettings(qp_solver="cplex")
+
+
+def test_implicit_jacobians_equal_differentiating_the_solve(rest_state):  # noqa: F811
+    """PredictionModel.linearised (implicit function theorem on M ddq = b) against casadi's
+    Jacobian of the ODE itself, at the paper's start moved off equilibrium."""
+    x_full, _, _ = rest_state
+    model = MpcController(PlantParams(), UgvParams(), MpcSettings(code_generation=False)).model
+    x, u, wind = ca.SX.sym("x", model.n_x), ca.SX.sym("u", model.n_u), ca.SX.sym("wind", 3)
+    xdot = model.ode(x, u, wind)
+    direct = ca.Function("direct", [x, u, wind], [ca.jacobian(xdot, x), ca.jacobian(xdot, u)])
+    rng = np.random.default_rng(6)
+    point = np.asarray(x_full, dtype=float) + rng.normal(size=model.n_x) * 0.05
+    inputs = np.r_[[4.0, 5.0, 6.0], rng.normal(size=9) * 0.05]
+    gust = np.array([1.0, -0.5, 0.2])
+    _, a_implicit, b_implicit = model.linearised(point, inputs, gust)
+    a_direct, b_direct = direct(point, inputs, gust)
+    for ours, expected in ((a_implicit, a_direct), (b_implicit, b_direct)):
+        ours, expected = np.asarray(ours), np.asarray(expected)
+        assert np.abs(ours - expected).max() <= 1e-12 * np.abs(expected).max()

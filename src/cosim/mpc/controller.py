@@ -165,13 +165,14 @@ class MpcController:
         u_model = ca.DM(self._select) @ u
         full = ca.SX.zeros(m.n_x)
         full[self.kept.tolist()] = x
-        f = m.ode(full, u_model, wind)[self.kept.tolist()]
+        kept = self.kept.tolist()
+        f, f_x, f_u = m.linearised(full, u_model, wind)  # the full model's; the kept rows and columns:
+        f, f_x, f_u = f[kept], f_x[kept, kept], (f_u @ ca.DM(self._select))[kept, :]
         y, k = m.output(full), m.tether_lengths_sq(full)
-        f_x, f_u = ca.jacobian(f, x), ca.jacobian(f, u)
         # transposed, so that DenseCall.stacked gives [A, B, c], dy/dx, dK/dx per point
         linear = ca.Function("mpc_linear", [x, u, wind], [ca.horzcat(f_x, f_u, f - f_x @ x - f_u @ u).T,
                                                          y, ca.jacobian(y, x).T, k, ca.jacobian(k, x).T])
-        step = ca.Function("mpc_shoot", [x, u, wind], [m.step(full, u_model, wind)[self.kept.tolist()]]).expand()
+        step = ca.Function("mpc_shoot", [x, u, wind], [m.step(full, u_model, wind)[kept]]).expand()
         linear, step = densified(linear), densified(step)
         self.compile_reports: list[CompileReport] = []
         if self.settings.code_generation:
@@ -402,8 +403,8 @@ class _QpStage:
         """
         qp, p = self.build(u_nom, x_nom, shooting)
         s, solver = self.c.settings, self.c.settings.qp_solver
-        near = np.r_[u_nom[1:, 0:self.c.n].ravel() < 1.5 * s.min_tension,
-                     np.abs(x_nom[1:, self.k.speed_index]).ravel() > 0.5 * s.max_speed]
+        near = np.concatenate([u_nom[1:, 0:self.c.n].ravel() < 1.5 * s.min_tension,
+                               np.abs(x_nom[1:, self.k.speed_index]).ravel() > 0.5 * s.max_speed])
         w, message = solve_qp(qp.with_rows(np.flatnonzero(near)), solver, warm_start=u_nom[1:, self.c.n:].ravel())
         if w is not None and np.any(qp.row_violation(w) > 1e-9):
             w, message = solve_qp(qp, solver, warm_start=w)

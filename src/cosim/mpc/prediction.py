@@ -50,8 +50,10 @@ class PredictionModel:
         x = ca.SX.sym("x", self.n_x)
         u = ca.SX.sym("u", self.n_u)
         wind = ca.SX.sym("wind", 3)
-        xdot, y, k = self._expressions(x, u, wind)
+        xdot, y, k, a_x, a_u = self._expressions(x, u, wind)
         self.ode = ca.Function("mpc_ode", [x, u, wind], [xdot], ["x", "u", "wind"], ["xdot"])
+        self.linearised = ca.Function("mpc_linearised", [x, u, wind], [xdot, a_x, a_u],
+                                      ["x", "u", "wind"], ["xdot", "A", "B"])
         self.output = ca.Function("mpc_output", [x], [y], ["x"], ["y"])
         self.tether_lengths_sq = ca.Function("mpc_tether_K", [x], [k], ["x"], ["K"])
         self.step = ca.Function("mpc_step", [x, u, wind], [self._rk4(x, u, wind, sample_time, substeps)],
@@ -67,7 +69,8 @@ class PredictionModel:
         return slice(start, start + N_UGV_INPUT)
 
     # -- equations -------------------------------------------------------------------------
-    def _expressions(self, x: ca.SX, u: ca.SX, wind: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    def _expressions(self, x: ca.SX, u: ca.SX, wind: ca.SX) -> tuple[ca.SX, ...]:
+        """(dx/dt, y, K, d(dx/dt)/dx, d(dx/dt)/du)."""
         p = self.params
         q = ca.vertcat(x[0:6], x[6:8])
         dq = ca.vertcat(x[8:14], x[14:16])
@@ -94,9 +97,13 @@ class PredictionModel:
         for i in range(self.n_ugv):
             ugv = x[self.ugv_slice(i)]
             ugv_rates.append(ca.vertcat(ugv[3:6], u[self.accel_slice(i)]))
-        xdot = ca.vertcat(dq[0:6], dq[6:8], ddq[0:6], ddq[6:8], *ugv_rates)
+        accel = ca.SX.sym("ddq", ddq.shape[0])  # ddq as a free symbol, for the Jacobians
+        xdot_of_accel = ca.vertcat(dq, accel, *ugv_rates)
+        a_x, a_u = _implicit_jacobians(xdot_of_accel, accel, mass_matrix @ accel - rhs, x, u)
+        a_x, a_u = ca.substitute([a_x, a_u], [accel], [ddq])
+        xdot = ca.vertcat(dq, ddq, *ugv_rates)
         y = ca.vertcat(r_p, dq[6:8])
-        return xdot, y, ca.vertcat(*k)
+        return xdot, y, ca.vertcat(*k), a_x, a_u
 
     def _rk4(self, x: ca.SX, u: ca.SX, wind: ca.SX, duration: float, substeps: int) -> ca.SX:
         h = duration / substeps
@@ -107,3 +114,17 @@ class PredictionModel:
             k4 = self.ode(x + h * k3, u, wind)
             x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         return x
+
+
+def _implicit_jacobians(f: ca.SX, accel: ca.SX, residual: ca.SX, x: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """df/dx, df/du of f(x, u, a(x, u)) where a solves residual(x, u, a) = M(x) a - b(x, u) = 0.
+
+    Implicit function theorem: da/dx = -M^-1 dr/dx (a held), so df/dx = f_x + f_a da/dx;
+    one solve of M with the partial derivatives instead of differentiating the solve itself
+    (about a third of the operations).
+    """
+    mass_matrix = ca.jacobian(residual, accel)
+    f_a = ca.jacobian(f, accel)
+    da_dx = -ca.solve(mass_matrix, ca.jacobian(residual, x))
+    da_du = -ca.solve(mass_matrix, ca.jacobian(residual, u))
+    return ca.jacobian(f, x) + f_a @ da_dx, ca.jacobian(f, u) + f_a @ da_du

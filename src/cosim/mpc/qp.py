@@ -50,7 +50,7 @@ class CondensedQp:
     def with_rows(self, rows: np.ndarray) -> CondensedQp:
         """The QP with only the general constraint rows ``rows`` (indices), and all bounds."""
         n = len(self.gradient)
-        keep = np.r_[np.arange(n), n + np.asarray(rows, dtype=int)]
+        keep = np.concatenate([np.arange(n), n + np.asarray(rows, dtype=int)])
         return CondensedQp(self.hessian, self.gradient, self.constraints[rows], self.lower[keep], self.upper[keep])
 
     def row_violation(self, u: np.ndarray) -> np.ndarray:

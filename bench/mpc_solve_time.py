@@ -149,6 +149,18 @@ def run_do_mpc(samples: int) -> list[float]:
     return closed_loop(decide, samples)
 
 
+def jacobian_operations() -> str:
+    """Operations per point of the model's Jacobians: implicit function theorem against differentiating the solve."""
+    import casadi as ca
+
+    model = MpcController(PlantParams(), UgvParams(), MpcSettings(code_generation=False)).model
+    x, u, wind = ca.SX.sym("x", model.n_x), ca.SX.sym("u", model.n_u), ca.SX.sym("wind", 3)
+    xdot = model.ode(x, u, wind)
+    direct = ca.Function("direct", [x, u, wind], [xdot, ca.jacobian(xdot, x), ca.jacobian(xdot, u)])
+    return (f"linearisation: {model.linearised.n_instructions()} operations per point (implicit Jacobians), "
+            f"{direct.n_instructions()} differentiating the solve")
+
+
 def summary(name: str, times: list[float]) -> str:
     return (f"{name:9s} median {statistics.median(times) * 1e3:8.1f} ms, worst {max(times) * 1e3:8.1f} ms "
             f"(first sample {times[0] * 1e3:.1f} ms), {len(times)} samples, sample time 1000 ms")
@@ -163,6 +175,7 @@ def main(argv: list[str] | None = None) -> int:
     defaults = MpcSettings()
     print(f"settings: ltv and nmpc with qp_solver={defaults.qp_solver}, code_generation={defaults.code_generation}, "
           f"blas_threads={defaults.blas_threads}; nmpc max_iterations={defaults.max_iterations}, nmpc-rti 1")
+    print(jacobian_operations())
     results = {"ltv": run_ours("ltv", args.samples), "nmpc": run_ours("nmpc", args.samples),
                "nmpc-rti": run_ours("nmpc", args.samples, max_iterations=1)}
     if args.ablation:

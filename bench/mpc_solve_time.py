@@ -149,6 +149,34 @@ def run_do_mpc(samples: int) -> list[float]:
     return closed_loop(decide, samples)
 
 
+def shooting_gaps(samples: int, **options) -> list[float]:
+    """The largest shooting gap of each nmpc sample's plan in the closed loop (from its message)."""
+    settings = MpcSettings(solver="nmpc", **options)
+    controller = MpcController(PlantParams(), UgvParams(), settings)
+    table = WaypointTable.parse(PAPER_WAYPOINTS)
+    gaps = []
+
+    def decide(t: float, state: np.ndarray) -> np.ndarray:
+        result = controller.solve(state, table.at(t + np.arange(1, settings.horizon + 1)))
+        gaps.append(float(result.message.split("gap ")[1].split()[0]) if "gap " in result.message else float("nan"))
+        return result.accelerations[:, 0:2]
+
+    closed_loop(decide, samples)
+    return gaps
+
+
+def convergence(samples: int) -> list[str]:
+    """nmpc's shooting gaps after 3 and 10 SQP iterations, with and without step damping."""
+    damping = MpcSettings().step_damping
+    lines = []
+    for label, options in ((f"step_damping {damping}", {}), ("full steps (step_damping 0)", {"step_damping": 0.0})):
+        for iterations in (3, 10):
+            gaps = shooting_gaps(samples, max_iterations=iterations, **options)
+            lines.append(f"nmpc gaps, {label}, at most {iterations:2d} iterations: median {statistics.median(gaps):.1e}, "
+                         f"largest {max(gaps):.1e}, {sum(g < 1e-6 for g in gaps)} of {len(gaps)} samples below 1e-6")
+    return lines
+
+
 def jacobian_operations() -> str:
     """Operations per point of the model's Jacobians: implicit function theorem against differentiating the solve."""
     import casadi as ca
@@ -171,7 +199,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--samples", type=int, default=25)
     parser.add_argument("--ablation", action="store_true",
                         help="also run ltv without each of its speed-ups (code generation, DAQP, one BLAS thread)")
+    parser.add_argument("--convergence", action="store_true",
+                        help="only print nmpc's shooting gaps after 3 and 10 SQP iterations, damped and full steps")
     args = parser.parse_args(argv)
+    if args.convergence:
+        print("\n".join(convergence(args.samples)))
+        return 0
     defaults = MpcSettings()
     print(f"settings: ltv and nmpc with qp_solver={defaults.qp_solver}, code_generation={defaults.code_generation}, "
           f"blas_threads={defaults.blas_threads}; nmpc max_iterations={defaults.max_iterations}, nmpc-rti 1")

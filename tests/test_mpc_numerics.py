@@ -215,3 +215,8 @@ def test_implicit_jacobians_equal_differentiating_the_solve(rest_state):  # noqa
     for ours, expected in ((a_implicit, a_direct), (b_implicit, b_direct)):
         ours, expected = np.asarray(ours), np.asarray(expected)
         assert np.abs(ours - expected).max() <= 1e-12 * np.abs(expected).max()
+
+
+def test_settings_refuse_a_negative_step_damping():
+    with pytest.raises(ParameterError, match="step_damping"):
+        MpcSettings(step_damping=-0.1)

@@ -25,7 +25,9 @@ with DAQP (dual active set; ``qp_solver = "osqp"`` for ADMM):
   sensitivities, until the shooting gaps are below ``defect_tolerance`` (then the
   nonlinear dynamics hold) or ``max_iterations`` is reached; warm-started from the
   shifted previous solution, whose gaps are already small (real-time iteration
-  in the limit ``max_iterations = 1``).
+  in the limit ``max_iterations = 1``). Each step is damped by a proximal term
+  mu |w - w_nom|^2 (``step_damping``; Levenberg-Marquardt), which leaves the
+  fixed points unchanged: full Gauss-Newton steps can cycle between two plans.
 
 The model functions are compiled to C once per machine (cosim.mpc.codegen,
 ``code_generation``); without a compiler they run in CasADi's virtual machine.
@@ -75,6 +77,8 @@ class MpcSettings:
     max_speed: float = quantity(0.5, "m/s", "bound of each UGV velocity component")
     max_iterations: int = quantity(3, "1", "SQP iteration limit per sample (nmpc); 1 is a real-time iteration")
     defect_tolerance: float = quantity(1e-6, "1", "largest shooting gap of a converged nmpc solution")
+    step_damping: float = quantity(0.01, "1", "nmpc: weight of |w - w_nom|^2 on each SQP step, relative to the QP "
+                                             "Hessian's largest entry (Levenberg-Marquardt; 0: full Gauss-Newton steps)")
     qp_solver: str = quantity("daqp", "", "QP solver: daqp (dual active set) or osqp (ADMM)")
     code_generation: bool = quantity(True, "", "compile the model functions to C (cached; needs a C compiler)")
     blas_threads: int = quantity(1, "1", "BLAS threads during a solve (its matrices are small: one thread is fastest)")
@@ -92,7 +96,7 @@ class MpcSettings:
         problems += _problems_positive(self, ("sample_time", "position_scale", "swing_rate_scale", "tension_scale",
                                               "accel_scale", "max_speed", "defect_tolerance"))
         problems += _problems_positive(self, ("weight_position", "weight_swing_rate", "weight_tension_change",
-                                              "weight_accel_change", "min_tension"), allow_zero=True)
+                                              "weight_accel_change", "min_tension", "step_damping"), allow_zero=True)
         _raise_if(problems)
 
 
@@ -382,6 +386,10 @@ class _QpStage:
         hessian = 2.0 * (rows.T @ rows + q.accel_hessian)
         gradient = -2.0 * (rows.T @ rhs + q.accel_gradient_map @ self.c.committed)
         scale = np.abs(hessian).max() if hessian.size else 1.0  # the minimiser does not change; a better-scaled matrix
+        if shooting is not None and s.step_damping > 0:  # nmpc: mu |w - w_nom|^2, zero at a fixed point
+            mu = s.step_damping * scale
+            hessian[np.diag_indices_from(hessian)] += 2.0 * mu
+            gradient -= 2.0 * mu * u_nom[1:, n:].ravel()
         hessian = 0.5 * (hessian + hessian.T) / scale + 1e-9 * np.eye(len(gradient))
         speed_offset = p.offset[1:, q.speed_index].ravel()
         qp = CondensedQp(hessian, gradient / scale,

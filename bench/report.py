@@ -58,7 +58,8 @@ def paper_run(solver: str, out: Path, scenario: str = "paper_closed_loop", overr
 
 def bench(script: str, *args: str) -> str:
     completed = subprocess.run([sys.executable, str(REPO / "bench" / script), *args], capture_output=True, text=True, cwd=REPO)
-    lines = [line for line in completed.stdout.splitlines() if line.strip()]
+    # OSQP's C code prints its polishing notes to stdout whatever its verbosity
+    lines = [line for line in completed.stdout.splitlines() if line.strip() and not line.startswith("Polishing not")]
     return "\n".join(lines) if completed.returncode == 0 else f"(failed: {completed.stderr.strip()[-500:]})"
 
 

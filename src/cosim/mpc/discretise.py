@@ -121,9 +121,9 @@ def balancing(envelope: np.ndarray, start: np.ndarray | None = None, floor: floa
 
     The largest column sum (the 1-norm) of D^-1 |A| D is at least rho(|A|), and
     D = 1 / w, w' |A| = rho w' (w the left Perron vector), attains it. w comes from
-    power iteration, from ``start`` (a previous result's 1 / D) or ones, until the
-    column sums are within ``tolerance`` of each other (they bracket rho, Collatz-
-    Wielandt). ``floor`` (relative to the largest entry) is added to every entry of
+    an eigendecomposition, or from power iteration from ``start`` (a previous
+    result's 1 / D) until the column sums are within ``tolerance`` of each other
+    (they bracket rho, Collatz-Wielandt). ``floor`` (relative to the largest entry) is added to every entry of
     |A| so that w is positive.
     """
     magnitude = np.abs(envelope)
@@ -131,7 +131,11 @@ def balancing(envelope: np.ndarray, start: np.ndarray | None = None, floor: floa
     if largest == 0.0:
         return np.ones(len(magnitude))
     positive = magnitude + floor * largest
-    w = np.ones(len(magnitude)) if start is None else np.asarray(start, dtype=float)
+    if start is None:  # the Perron vector directly; power iteration from ones can take hundreds of steps
+        values, vectors = np.linalg.eig(positive.T)
+        w = np.abs(np.real(vectors[:, np.argmax(np.real(values))]))
+    else:
+        w = np.asarray(start, dtype=float)
     for _ in range(max_iterations):
         column_sums = w @ positive
         ratios = column_sums / w

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from cosim.equilibrium import EquilibriumSolver
+from cosim.errors import ParameterError
 from cosim.mpc.controller import MpcController, MpcSettings
 from cosim.mpc.discretise import zoh_batch
 from cosim.mpc.prediction import PredictionModel
@@ -134,3 +135,41 @@ def test_paper_scenario_closed_loop_with_ltv(built_fmus, tmp_path):
     assert set(d["mpc.status"]) == {0.0}
     meta = json.loads((tmp_path / "run" / "metadata.json").read_text())
     assert meta["component_steps"]["mpc"] == 1.0
+
+
+def _planned(rest_state, references, **options):
+    """The ltv plan (states x_1..x_N, outputs) of one solve from the paper's start."""
+    x, _, _ = rest_state
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(solver="ltv", **options))
+    result = controller.solve(x, np.tile(references, (15, 1)))
+    assert result.status == 0, result.message
+    return controller, controller._plan_x, result.predicted_outputs
+
+
+def test_payload_height_bound_caps_the_plan(rest_state):
+    """A reference 0.5 m above the payload with a ceiling 0.2 m above it: the planned payload
+    stays below the ceiling (a soft bound, kept when a plan can keep it), where without the
+    ceiling it rises past it."""
+    x, _, _ = rest_state
+    z0 = float(np.asarray(PredictionModel(PlantParams(), UgvParams()).output(x)).ravel()[2])
+    reference = [0.0, 0.0, z0 + 0.5]
+    _, _, free = _planned(rest_state, reference)
+    assert free[:, 2].max() > z0 + 0.25
+    _, _, capped = _planned(rest_state, reference, payload_max_z=z0 + 0.2)
+    assert capped[:, 2].max() <= z0 + 0.2 + 1e-4
+    assert capped[-1, 2] > z0 + 0.15  # it still goes up to the ceiling
+
+
+def test_ugv_workspace_bound_holds_in_the_plan(rest_state):
+    """The payload pulled 0.5 m towards UGV 1 (at x = 3.5 m) moves it outwards past 3.8 m;
+    with max_ugv_position = 3.7 m no planned UGV coordinate leaves the workspace."""
+    controller, free, _ = _planned(rest_state, [0.5, 0.0, 0.4])
+    positions = controller.qp_constants.position_index
+    assert np.abs(free[:, positions]).max() > 3.8
+    controller, bounded, _ = _planned(rest_state, [0.5, 0.0, 0.4], max_ugv_position=3.7)
+    assert np.abs(bounded[:, positions]).max() <= 3.7 + 1e-6
+
+
+def test_settings_refuse_an_empty_payload_height_range():
+    with pytest.raises(ParameterError, match="payload_min_z"):
+        MpcSettings(payload_min_z=1.0, payload_max_z=0.5)

@@ -3,7 +3,8 @@
     min  sum_k |C_y W_y (r_k - y(x_k))|^2 + |C_u W_du (u_k - u_{k-1})|^2
     s.t. x_{k+1} = F(x_k, u_k)      (prediction model, cosim.mpc.prediction)
          K_i(x_k) = L_i^2           (taut tethers, eq. 7; L_i the measured tether length)
-         u_v >= T_min, |u_R| <= a_max, |v_UGV| <= v_max
+         u_v >= T_min, |u_R| <= a_max, |v_UGV| <= v_max, |p_UGV| <= p_max
+         r_P in the payload box (soft: violated only where no plan keeps it)
 
 over N samples of T_s (paper: 1 s, N = 15), the reference previewed over the
 horizon; u = [u_v (tensions), ax, ay of each UGV] (yaw acceleration held at zero).
@@ -75,6 +76,10 @@ class MpcSettings:
     weight_accel_change: float = quantity(0.3, "1", "w_du of acceleration changes")
     min_tension: float = quantity(1.0, "N", "lower bound of every tether tension (keeps them taut)")
     max_speed: float = quantity(0.5, "m/s", "bound of each UGV velocity component")
+    max_ugv_position: float = quantity(10.0, "m", "bound of each UGV position coordinate |x|, |y| (the workspace)")
+    max_payload_horizontal: float = quantity(10.0, "m", "bound of the payload's |x_P|, |y_P| (soft)")
+    payload_min_z: float = quantity(0.0, "m", "lowest payload height z_P, the ground (soft)")
+    payload_max_z: float = quantity(10.0, "m", "highest payload height z_P (soft)")
     max_iterations: int = quantity(3, "1", "SQP iteration limit per sample (nmpc); 1 is a real-time iteration")
     defect_tolerance: float = quantity(1e-6, "1", "largest shooting gap of a converged nmpc solution")
     step_damping: float = quantity(0.01, "1", "nmpc: weight of |w - w_nom|^2 on each SQP step, relative to the QP "
@@ -94,7 +99,11 @@ class MpcSettings:
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 problems.append(f"MpcSettings.{name} = {value!r}: must be an integer >= 1")
         problems += _problems_positive(self, ("sample_time", "position_scale", "swing_rate_scale", "tension_scale",
-                                              "accel_scale", "max_speed", "defect_tolerance"))
+                                              "accel_scale", "max_speed", "defect_tolerance", "max_ugv_position",
+                                              "max_payload_horizontal"))
+        if not self.payload_min_z < self.payload_max_z:
+            problems.append(f"MpcSettings.payload_min_z = {self.payload_min_z!r}, payload_max_z = "
+                            f"{self.payload_max_z!r}: the lowest height must be below the highest")
         problems += _problems_positive(self, ("weight_position", "weight_swing_rate", "weight_tension_change",
                                               "weight_accel_change", "min_tension", "step_damping"), allow_zero=True)
         _raise_if(problems)
@@ -368,12 +377,9 @@ class _QpStage:
             blocks[stages, :, stages, :] += elim.tension_accel[1:]  # a_k's own term in T_k
         return _AffinePrediction(gamma, offset, tension_rows, tension_offset, y, yx)
 
-    def build(self, u_nom, x_nom, shooting) -> tuple[CondensedQp, _AffinePrediction]:
-        """The QP in w = [a_1..a_{N-1}] (cosim.mpc.qp), and the prediction it was built from.
-
-        Its general rows: the tension lower bounds of T_1..T_{N-1}, then the speed bounds of
-        x_2..x_N (T_0 and x_1 are fixed by the committed command: no decision changes them).
-        """
+    def build(self, u_nom, x_nom, shooting) -> tuple[CondensedQp, _AffinePrediction, np.ndarray]:
+        """The QP in w = [a_1..a_{N-1}] (cosim.mpc.qp), the prediction it was built from, and
+        which of its general rows (``_bound_rows``) are near a bound at the nominal point."""
         s, n, q = self.c.settings, self.c.n, self.k
         p = self.predict(u_nom, x_nom, shooting)
         out_rows = (q.output_weights[None, :, None] * p.yx @ p.gamma).reshape(-1, p.n_free)
@@ -391,37 +397,72 @@ class _QpStage:
             hessian[np.diag_indices_from(hessian)] += 2.0 * mu
             gradient -= 2.0 * mu * u_nom[1:, n:].ravel()
         hessian = 0.5 * (hessian + hessian.T) / scale + 1e-9 * np.eye(len(gradient))
-        speed_offset = p.offset[1:, q.speed_index].ravel()
-        qp = CondensedQp(hessian, gradient / scale,
-                         np.vstack([p.tension_rows[1:].reshape(-1, p.n_free),
-                                    p.gamma[1:, q.speed_index].reshape(-1, p.n_free)]),
-                         np.concatenate([q.lower, s.min_tension - p.tension_offset[1:].ravel(),
-                                         -s.max_speed - speed_offset]),
-                         np.concatenate([q.upper, np.full((self.N - 1) * n, np.inf), s.max_speed - speed_offset]))
-        return qp, p
+        groups = self._bound_rows(p, u_nom, x_nom)
+        qp = CondensedQp(hessian, gradient / scale, np.vstack([g.rows for g in groups]),
+                         np.concatenate([q.lower, *(g.lower for g in groups)]),
+                         np.concatenate([q.upper, *(g.upper for g in groups)]),
+                         np.concatenate([np.full(len(g.rows), g.soft) for g in groups]))
+        return qp, p, np.concatenate([g.near for g in groups])
+
+    def _bound_rows(self, p: _AffinePrediction, u_nom, x_nom) -> list[_RowGroup]:
+        """The general rows of the QP, for T_1..T_{N-1} and x_2..x_N (T_0 and x_1 are fixed by
+        the committed command: no decision changes them), each with its nominal value's nearness."""
+        s, q, nw = self.c.settings, self.k, p.n_free
+        tensions = _RowGroup.of(p.tension_rows[1:], p.tension_offset[1:], s.min_tension, np.inf,
+                                u_nom[1:, 0:self.c.n] < 1.5 * s.min_tension)
+        speeds = _RowGroup.of(p.gamma[1:, q.speed_index], p.offset[1:, q.speed_index], -s.max_speed, s.max_speed,
+                              np.abs(x_nom[1:, q.speed_index]) > 0.5 * s.max_speed)
+        positions = _RowGroup.of(p.gamma[1:, q.position_index], p.offset[1:, q.position_index],
+                                 -s.max_ugv_position, s.max_ugv_position,
+                                 np.abs(x_nom[1:, q.position_index]) > 0.5 * s.max_ugv_position)
+        # r_P ~ y^nom + C_y (x - x^nom) at x_2..x_N
+        c_y = p.yx[1:, 0:3]
+        nominal = p.y[1:, 0:3]
+        low = np.array([-s.max_payload_horizontal, -s.max_payload_horizontal, s.payload_min_z])
+        high = np.array([s.max_payload_horizontal, s.max_payload_horizontal, s.payload_max_z])
+        payload = _RowGroup.of(c_y @ p.gamma[1:], nominal + _apply(c_y, p.offset[1:] - x_nom[1:]), low, high,
+                               np.minimum(nominal - low, high - nominal) < 0.25 * (high - low), soft=True)
+        return [tensions, speeds, positions, payload]
 
     def solve(self, u_nom, x_nom, shooting):
         """(U (N, nu), X (N, nx), message), or (None, None, message) when the QP has no solution.
 
-        The tension and speed bounds are added lazily: the QP is solved with the
-        acceleration bounds and the rows whose nominal value is near its bound (speed
-        above half the bound, tension below 1.5 T_min); if that solution breaks another
-        row, again with every row. A solution that keeps every bound is the optimum
-        of the whole QP.
+        The general rows (tension, speed, position and payload bounds) are added
+        lazily: the QP is solved with the acceleration bounds and the rows whose
+        nominal value is near a bound (``_bound_rows``); if that solution breaks a
+        row left out, again with every row. A solution that keeps every bound is
+        the optimum of the whole QP.
         """
-        qp, p = self.build(u_nom, x_nom, shooting)
-        s, solver = self.c.settings, self.c.settings.qp_solver
-        near = np.concatenate([u_nom[1:, 0:self.c.n].ravel() < 1.5 * s.min_tension,
-                               np.abs(x_nom[1:, self.k.speed_index]).ravel() > 0.5 * s.max_speed])
+        qp, p, near = self.build(u_nom, x_nom, shooting)
+        solver = self.c.settings.qp_solver
         w, message = solve_qp(qp.with_rows(np.flatnonzero(near)), solver, warm_start=u_nom[1:, self.c.n:].ravel())
-        if w is not None and np.any(qp.row_violation(w) > 1e-9):
+        if w is not None and np.any(qp.row_violation(w)[~near] > 1e-9):
             w, message = solve_qp(qp, solver, warm_start=w)
-            message += " (all tension and speed bounds)"
+            message += " (all bounds)"
         if w is None:
             return None, None, message
         accelerations = np.vstack([self.c.committed, w.reshape(self.N - 1, -1)])
         tensions = (p.tension_rows @ w) + p.tension_offset
         return np.hstack([tensions, accelerations]), p.gamma @ w + p.offset, message
+
+
+@dataclass(frozen=True)
+class _RowGroup:
+    """General QP rows lower <= rows w <= upper, flattened, with which are near a bound."""
+
+    rows: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    near: np.ndarray
+    soft: bool
+
+    @classmethod
+    def of(cls, rows, offset, low, high, near, soft: bool = False) -> _RowGroup:
+        """Rows (K, r, nw) of values rows w + offset (K, r) bounded by low, high (scalars or (r,))."""
+        n_free = rows.shape[-1]
+        low, high = np.broadcast_to(low, offset.shape), np.broadcast_to(high, offset.shape)
+        return cls(rows.reshape(-1, n_free), (low - offset).ravel(), (high - offset).ravel(),
+                   np.asarray(near).ravel(), soft)
 
 
 @dataclass(frozen=True)
@@ -449,6 +490,7 @@ class _QpConstants:
     accel_hessian: np.ndarray  # D' W_a^2 D over w = a_1..a_{N-1} (a_0 committed)
     accel_gradient_map: np.ndarray  # D' W_a^2 e_1: the a_0 term of the change cost's gradient
     speed_index: list[int]  # vx, vy of every UGV in the optimised states
+    position_index: list[int]  # x, y of every UGV
     lower: np.ndarray  # acceleration bounds of w
     upper: np.ndarray
 
@@ -465,4 +507,5 @@ class _QpConstants:
         a_max = np.full((N - 1) * 2 * n, c.ugv.a_max)
         return cls(output_weights, tension_weights, difference.T @ difference,
                    difference.T @ (accel_weights[:, None] * first),
-                   [N_BP + 4 * i + j for i in range(n) for j in (2, 3)], -a_max, a_max)
+                   [N_BP + 4 * i + j for i in range(n) for j in (2, 3)],
+                   [N_BP + 4 * i + j for i in range(n) for j in (0, 1)], -a_max, a_max)

@@ -17,6 +17,8 @@ cosim.mpc.controller becomes
     min_w  sum_k |W_y (r_k - y_k)|^2 + |W_T (T_k - T_{k-1})|^2 + |W_a (a_k - a_{k-1})|^2
     s.t.   -a_max <= w <= a_max                          (bounds)
            T_min <= P w + p,  -v_max <= E (G w + c) <= v_max    (tensions, UGV speeds)
+           -p_max <= E_p (G w + c) <= p_max                      (UGV positions)
+           r_min <= r_P^nom + C_r (G w + c - x^nom) <= r_max     (payload box, soft)
 
 a dense QP in 6 (N - 1) variables, with y_k ~ y_k^nom + C_y,k (x_k - x_k^nom).
 ``solve_qp`` solves it with DAQP (a dual active-set method for small dense QPs,
@@ -35,23 +37,31 @@ import scipy.sparse as sp
 QP_SOLVERS = ("daqp", "osqp")
 DAQP_INFINITY = 1e30
 DAQP_EQUALITY = 5  # sense flag: active and immutable
+DAQP_SOFT = 8  # sense flag: may be violated, at a large cost
 
 
 @dataclass
 class CondensedQp:
-    """0.5 U'HU + f'U subject to lower <= [U; A U] <= upper (the first len(U) rows are bounds)."""
+    """0.5 U'HU + f'U subject to lower <= [U; A U] <= upper (the first len(U) rows are bounds).
+
+    ``soft`` marks general rows that may be violated where no U keeps them (DAQP's soft
+    constraints, a large penalty on the violation; OSQP keeps them hard).
+    """
 
     hessian: np.ndarray
     gradient: np.ndarray
     constraints: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
+    soft: np.ndarray | None = None
 
     def with_rows(self, rows: np.ndarray) -> CondensedQp:
         """The QP with only the general constraint rows ``rows`` (indices), and all bounds."""
         n = len(self.gradient)
-        keep = np.concatenate([np.arange(n), n + np.asarray(rows, dtype=int)])
-        return CondensedQp(self.hessian, self.gradient, self.constraints[rows], self.lower[keep], self.upper[keep])
+        rows = np.asarray(rows, dtype=int)
+        keep = np.concatenate([np.arange(n), n + rows])
+        soft = None if self.soft is None else self.soft[rows]
+        return CondensedQp(self.hessian, self.gradient, self.constraints[rows], self.lower[keep], self.upper[keep], soft)
 
     def row_violation(self, u: np.ndarray) -> np.ndarray:
         """How far each general constraint row is outside its bounds at U (0 inside)."""
@@ -132,6 +142,8 @@ def _solve_daqp(qp: CondensedQp) -> tuple[np.ndarray | None, str]:
     upper = np.minimum(qp.upper, DAQP_INFINITY)
     lower = np.maximum(qp.lower, -DAQP_INFINITY)
     sense = np.where(np.abs(upper - lower) <= 1e-12 * (1.0 + np.abs(upper)), DAQP_EQUALITY, 0).astype(np.intc)
+    if qp.soft is not None:
+        sense[len(qp.gradient):][qp.soft] |= DAQP_SOFT
     x, _, flag, info = daqp.solve(qp.hessian, qp.gradient, qp.constraints, upper, lower, sense)
     if flag not in (1, 2) or not np.all(np.isfinite(x)):
         return None, f"daqp exit flag {flag} after {info.get('iterations')} iterations"

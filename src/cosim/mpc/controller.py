@@ -86,7 +86,7 @@ class MpcSettings:
                                              "Hessian's largest entry (Levenberg-Marquardt; 0: full Gauss-Newton steps)")
     qp_solver: str = quantity("daqp", "", "QP solver: daqp (dual active set) or osqp (ADMM)")
     code_generation: bool = quantity(True, "", "compile the model functions to C (cached; needs a C compiler)")
-    blas_threads: int = quantity(1, "1", "BLAS threads during a solve (its matrices are small: one thread is fastest)")
+    blas_threads: int = quantity(1, "1", "BLAS threads during a solve (its matrices are small: more gain nothing)")
 
     def __post_init__(self) -> None:
         problems = []
@@ -135,7 +135,7 @@ class MpcController:
         self._functions = self._compile()
         self.qp_constants = _QpConstants.of(self)
         self.zero_order_hold = ZeroOrderHold(settings.sample_time, split=N_BP)  # UGV rows: double integrators
-        self._blas = ThreadpoolController()  # small matrices: one BLAS thread is several times faster than two
+        self._blas = ThreadpoolController()  # small matrices: a second BLAS thread gains nothing (bench ablation)
         self._plan_u: np.ndarray | None = None  # (N, n_u)
         self._plan_x: np.ndarray | None = None  # (N, n_x): x_1..x_N of the optimised states
         self.committed = np.zeros(2 * self.n)  # accelerations applying during the current sample

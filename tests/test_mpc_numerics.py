@@ -220,3 +220,16 @@ def test_implicit_jacobians_equal_differentiating_the_solve(rest_state):  # noqa
 def test_settings_refuse_a_negative_step_damping():
     with pytest.raises(ParameterError, match="step_damping"):
         MpcSettings(step_damping=-0.1)
+
+
+@pytest.mark.parametrize("horizon", [1, 2])
+@pytest.mark.parametrize("solver", ["ltv", "nmpc"])
+def test_short_horizons_solve(rest_state, horizon, solver):  # noqa: F811
+    """Horizon 1 leaves no free acceleration (a_0 is committed): the command is zero, not an error."""
+    x_full, _, _ = rest_state
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(solver=solver, horizon=horizon,
+                                                                       code_generation=False))
+    result = controller.solve(x_full, np.tile([0.1, 0.0, 0.5], (horizon, 1)))
+    assert result.status == 0, result.message
+    assert np.all(np.isfinite(result.accelerations))
+    assert (np.abs(result.accelerations).max() == 0.0) == (horizon == 1)

@@ -382,12 +382,12 @@ class _QpStage:
         which of its general rows (``_bound_rows``) are near a bound at the nominal point."""
         s, n, q = self.c.settings, self.c.n, self.k
         p = self.predict(u_nom, x_nom, shooting)
-        out_rows = (q.output_weights[None, :, None] * p.yx @ p.gamma).reshape(-1, p.n_free)
+        out_rows = _stacked_rows(q.output_weights[None, :, None] * p.yx @ p.gamma)
         out_rhs = (q.output_weights * (self.refs - p.y + _apply(p.yx, x_nom - p.offset))).ravel()
         # |W_T (T_k - T_{k-1})|^2 with T_{-1} the tensions of the previous sample
         change_rows = np.diff(p.tension_rows, axis=0, prepend=0.0) * q.tension_weights[None, :, None]
         change_rhs = -np.diff(p.tension_offset, axis=0, prepend=self.t_prev[None, :]) * q.tension_weights
-        rows = np.vstack([out_rows, change_rows.reshape(-1, p.n_free)])
+        rows = np.vstack([out_rows, _stacked_rows(change_rows)])
         rhs = np.concatenate([out_rhs, change_rhs.ravel()])
         hessian = 2.0 * (rows.T @ rows + q.accel_hessian)
         gradient = -2.0 * (rows.T @ rhs + q.accel_gradient_map @ self.c.committed)
@@ -441,7 +441,7 @@ class _QpStage:
             message += " (all bounds)"
         if w is None:
             return None, None, message
-        accelerations = np.vstack([self.c.committed, w.reshape(self.N - 1, -1)])
+        accelerations = np.vstack([self.c.committed, w.reshape(self.N - 1, 2 * self.c.n)])
         tensions = (p.tension_rows @ w) + p.tension_offset
         return np.hstack([tensions, accelerations]), p.gamma @ w + p.offset, message
 
@@ -459,10 +459,14 @@ class _RowGroup:
     @classmethod
     def of(cls, rows, offset, low, high, near, soft: bool = False) -> _RowGroup:
         """Rows (K, r, nw) of values rows w + offset (K, r) bounded by low, high (scalars or (r,))."""
-        n_free = rows.shape[-1]
         low, high = np.broadcast_to(low, offset.shape), np.broadcast_to(high, offset.shape)
-        return cls(rows.reshape(-1, n_free), (low - offset).ravel(), (high - offset).ravel(),
+        return cls(_stacked_rows(rows), (low - offset).ravel(), (high - offset).ravel(),
                    np.asarray(near).ravel(), soft)
+
+
+def _stacked_rows(blocks: np.ndarray) -> np.ndarray:
+    """(K, r, c) row blocks as one (K r, c) matrix (c may be 0: a horizon of one sample)."""
+    return blocks.reshape(blocks.shape[0] * blocks.shape[1], blocks.shape[2])
 
 
 @dataclass(frozen=True)
@@ -503,7 +507,7 @@ class _QpConstants:
         # (a_k - a_{k-1}) for k = 1..N-1: D w - [a_0; 0; ...]
         difference = accel_weights[:, None] * difference_operator(N - 1, 2 * n)
         first = np.zeros(((N - 1) * 2 * n, 2 * n))
-        first[:2 * n] = np.eye(2 * n)
+        first[:2 * n] = np.eye(2 * n)[:len(first)]  # no rows with a horizon of one sample
         a_max = np.full((N - 1) * 2 * n, c.ugv.a_max)
         return cls(output_weights, tension_weights, difference.T @ difference,
                    difference.T @ (accel_weights[:, None] * first),

@@ -407,7 +407,7 @@ class _QpStage:
     def _bound_rows(self, p: _AffinePrediction, u_nom, x_nom) -> list[_RowGroup]:
         """The general rows of the QP, for T_1..T_{N-1} and x_2..x_N (T_0 and x_1 are fixed by
         the committed command: no decision changes them), each with its nominal value's nearness."""
-        s, q, nw = self.c.settings, self.k, p.n_free
+        s, q = self.c.settings, self.k
         tensions = _RowGroup.of(p.tension_rows[1:], p.tension_offset[1:], s.min_tension, np.inf,
                                 u_nom[1:, 0:self.c.n] < 1.5 * s.min_tension)
         speeds = _RowGroup.of(p.gamma[1:, q.speed_index], p.offset[1:, q.speed_index], -s.max_speed, s.max_speed,

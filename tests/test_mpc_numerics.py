@@ -9,6 +9,7 @@ import scipy.linalg
 
 from cosim.errors import ParameterError
 from cosim.mpc.codegen import DenseCall, compiled, densified
+from cosim.mpc.qp import eliminate_tensions
 from cosim.mpc.controller import MpcController, MpcSettings, _QpStage
 from cosim.mpc.discretise import _THETA13, ZeroOrderHold, balanced_norm, balancing, expm_augmented, zoh_batch
 from cosim.parameters import PlantParams, UgvParams
@@ -233,3 +234,20 @@ def test_short_horizons_solve(rest_state, horizon, solver):  # noqa: F811
     assert result.status == 0, result.message
     assert np.all(np.isfinite(result.accelerations))
     assert (np.abs(result.accelerations).max() == 0.0) == (horizon == 1)
+
+
+def test_eliminated_tensions_keep_the_taut_equalities_for_any_state_and_acceleration():
+    """T_k = F x + J a + t substituted: C_k x_{k+1} = h_k whatever x_k and a_k, and
+    x_{k+1} = A~ x + B~ a + d~ equals the stage model with those tensions."""
+    rng = np.random.default_rng(7)
+    stages, nx, n_t, n_a = 4, 6, 2, 3
+    a_d, b_d = rng.normal(size=(stages, nx, nx)), rng.normal(size=(stages, nx, n_t + n_a))
+    d, c = rng.normal(size=(stages, nx)), rng.normal(size=(stages, n_t, nx))
+    h = rng.normal(size=(stages, n_t))
+    elim = eliminate_tensions(a_d, b_d, d, c, h, n_t)
+    for k in range(stages):
+        x, a = rng.normal(size=nx), rng.normal(size=n_a)
+        tensions = elim.tension_state[k] @ x + elim.tension_accel[k] @ a + elim.tension_offset[k]
+        following = a_d[k] @ x + b_d[k] @ np.r_[tensions, a] + d[k]
+        assert np.abs(c[k] @ following - h[k]).max() < 1e-10
+        assert np.abs(elim.a[k] @ x + elim.b[k] @ a + elim.d[k] - following).max() < 1e-10

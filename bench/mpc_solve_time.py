@@ -149,31 +149,46 @@ def run_do_mpc(samples: int) -> list[float]:
     return closed_loop(decide, samples)
 
 
-def shooting_gaps(samples: int, **options) -> list[float]:
-    """The largest shooting gap of each nmpc sample's plan in the closed loop (from its message)."""
-    settings = MpcSettings(solver="nmpc", **options)
-    controller = MpcController(PlantParams(), UgvParams(), settings)
-    table = WaypointTable.parse(PAPER_WAYPOINTS)
-    gaps = []
-
-    def decide(t: float, state: np.ndarray) -> np.ndarray:
-        result = controller.solve(state, table.at(t + np.arange(1, settings.horizon + 1)))
-        gaps.append(float(result.message.split("gap ")[1].split()[0]) if "gap " in result.message else float("nan"))
-        return result.accelerations[:, 0:2]
-
-    closed_loop(decide, samples)
-    return gaps
+def _gap(message: str) -> float:
+    return float(message.split("gap ")[1].split()[0]) if "gap " in message else float("nan")
 
 
 def convergence(samples: int) -> list[str]:
-    """nmpc's shooting gaps after 3 and 10 SQP iterations, with and without step damping."""
-    damping = MpcSettings().step_damping
-    lines = []
-    for label, options in ((f"step_damping {damping}", {}), ("full steps (step_damping 0)", {"step_damping": 0.0})):
-        for iterations in (3, 10):
-            gaps = shooting_gaps(samples, max_iterations=iterations, **options)
-            lines.append(f"nmpc gaps, {label}, at most {iterations:2d} iterations: median {statistics.median(gaps):.1e}, "
-                         f"largest {max(gaps):.1e}, {sum(g < 1e-6 for g in gaps)} of {len(gaps)} samples below 1e-6")
+    """nmpc replayed at every sample of a closed loop (driven by the default nmpc): shooting gaps
+    and the distance of the next command from a 60-iteration solution, per SQP variant."""
+    table = WaypointTable.parse(PAPER_WAYPOINTS)
+    driver = MpcController(PlantParams(), UgvParams(), MpcSettings(solver="nmpc"))
+    recorded = []
+
+    def decide(t: float, state: np.ndarray) -> np.ndarray:
+        recorded.append((t, state.copy(), driver.memory()))
+        return driver.solve(state, table.at(t + np.arange(1, 16))).accelerations[:, 0:2]
+
+    closed_loop(decide, samples)
+
+    def replay(t, state, memory, **options):
+        controller = MpcController(PlantParams(), UgvParams(), MpcSettings(solver="nmpc", **options))
+        controller.restore(memory)
+        result = controller.solve(state, table.at(t + np.arange(1, 16)))
+        return result.accelerations[:, 0:2].ravel(), _gap(result.message)
+
+    variants = {"3 iterations (default)": {}, "3 iterations, full steps (step_damping 0)": {"step_damping": 0.0},
+                "10 iterations": {"max_iterations": 10},
+                "10 iterations, full steps": {"max_iterations": 10, "step_damping": 0.0}}
+    gaps, errors, reference_gaps = {k: [] for k in variants}, {k: [] for k in variants}, []
+    for t, state, memory in recorded[1:]:  # the first sample has no previous plan to restore
+        reference, reference_gap = replay(t, state, memory, max_iterations=60, defect_tolerance=1e-10)
+        reference_gaps.append(reference_gap)
+        for name, options in variants.items():
+            command, gap = replay(t, state, memory, **options)
+            gaps[name].append(gap)
+            errors[name].append(float(np.abs(command - reference).max()))
+    lines = [f"nmpc replayed at {len(reference_gaps)} samples; reference: 60 iterations, its largest gap "
+             f"{max(reference_gaps):.1e} (median {statistics.median(reference_gaps):.1e})"]
+    for name in variants:
+        lines.append(f"{name:45s} gap median {statistics.median(gaps[name]):.1e}, largest {max(gaps[name]):.1e}; "
+                     f"next command off the reference by median {statistics.median(errors[name]):.1e}, "
+                     f"largest {max(errors[name]):.1e} m/s^2")
     return lines
 
 
@@ -200,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ablation", action="store_true",
                         help="also run ltv without each of its speed-ups (code generation, DAQP, one BLAS thread)")
     parser.add_argument("--convergence", action="store_true",
-                        help="only print nmpc's shooting gaps after 3 and 10 SQP iterations, damped and full steps")
+                        help="only print nmpc's convergence: gaps and command errors after 3 and 10 SQP iterations")
     args = parser.parse_args(argv)
     if args.convergence:
         print("\n".join(convergence(args.samples)))

@@ -173,3 +173,16 @@ def test_ugv_workspace_bound_holds_in_the_plan(rest_state):
 def test_settings_refuse_an_empty_payload_height_range():
     with pytest.raises(ParameterError, match="payload_min_z"):
         MpcSettings(payload_min_z=1.0, payload_max_z=0.5)
+
+
+def test_nmpc_converges_to_the_nonlinear_solution_near_rest(rest_state):
+    """A small reference step from rest: the SQP's shooting gaps fall below 1e-9 (the nonlinear
+    dynamics hold) within 30 iterations, and the plan then satisfies the nonlinear model: a
+    rollout of its inputs through RK4 reproduces its states."""
+    x, _, _ = rest_state
+    settings = MpcSettings(solver="nmpc", max_iterations=30, defect_tolerance=1e-9)
+    controller = MpcController(PlantParams(), UgvParams(), settings)
+    result = controller.solve(x, np.tile([0.05, -0.05, 0.45], (15, 1)))
+    assert result.status == 0 and result.message.startswith("converged"), result.message
+    rollout = controller.rollout(controller.reduce(x), controller._plan_u, np.zeros(3))
+    assert np.abs(rollout - controller._plan_x).max() < 1e-7

@@ -26,9 +26,10 @@ with DAQP (dual active set; ``qp_solver = "osqp"`` for ADMM):
   sensitivities, until the shooting gaps are below ``defect_tolerance`` (then the
   nonlinear dynamics hold) or ``max_iterations`` is reached; warm-started from the
   shifted previous solution, whose gaps are already small (real-time iteration
-  in the limit ``max_iterations = 1``). Each step is damped by a proximal term
-  mu |w - w_nom|^2 (``step_damping``; Levenberg-Marquardt), which leaves the
-  fixed points unchanged: full Gauss-Newton steps can cycle between two plans.
+  in the limit ``max_iterations = 1``). Full Gauss-Newton steps can cycle
+  between plans: after a step that widened the largest gap, the next ones are
+  damped by a proximal term mu |w - w_nom|^2 (``step_damping``; Levenberg-
+  Marquardt), which leaves the fixed points unchanged.
 
 The model functions are compiled to C once per machine (cosim.mpc.codegen,
 ``code_generation``); without a compiler they run in CasADi's virtual machine.
@@ -82,8 +83,9 @@ class MpcSettings:
     payload_max_z: float = quantity(10.0, "m", "highest payload height z_P (soft)")
     max_iterations: int = quantity(3, "1", "SQP iteration limit per sample (nmpc); 1 is a real-time iteration")
     defect_tolerance: float = quantity(1e-6, "1", "largest shooting gap of a converged nmpc solution")
-    step_damping: float = quantity(0.01, "1", "nmpc: weight of |w - w_nom|^2 on each SQP step, relative to the QP "
-                                             "Hessian's largest entry (Levenberg-Marquardt; 0: full Gauss-Newton steps)")
+    step_damping: float = quantity(0.01, "1", "nmpc: weight of |w - w_nom|^2 on an SQP step after one that widened "
+                                             "the gaps, relative to the QP Hessian's largest entry (Levenberg-Marquardt; "
+                                             "0: full Gauss-Newton steps always)")
     qp_solver: str = quantity("daqp", "", "QP solver: daqp (dual active set) or osqp (ADMM)")
     code_generation: bool = quantity(True, "", "compile the model functions to C (cached; needs a C compiler)")
     blas_threads: int = quantity(1, "1", "BLAS threads during a solve (its matrices are small: more gain nothing)")
@@ -242,25 +244,14 @@ class MpcController:
         z0 = self.reduce(x0)
         stage = _QpStage(self, z0, refs, t_prev, wind)
         u_nom, x_nom = self._nominal(z0, t_prev, wind)
-        nonlinear = s.solver == "nmpc"
-        shooting = self.shoot(z0, x_nom, u_nom, wind) if nonlinear else None
-        iterations, message, ok = 0, "", False
         try:
-            for iterations in range(1, (s.max_iterations if nonlinear else 1) + 1):
-                u_new, x_new, message = stage.solve(u_nom, x_nom, shooting)
-                if u_new is None:
-                    ok = False
-                    break
-                u_nom, x_nom, ok = u_new, x_new, True
-                if not nonlinear:
-                    break
-                shooting = self.shoot(z0, x_nom, u_nom, wind)
-                gap = float(np.abs(shooting - x_nom).max())
-                message = f"{'converged' if gap < s.defect_tolerance else 'stopped'}: gap {gap:.1e} after {iterations} SQP iterations"
-                if gap < s.defect_tolerance:
-                    break
+            if s.solver == "nmpc":
+                u_nom, x_nom, message, iterations = self._sqp(stage, z0, u_nom, x_nom, wind)
+            else:
+                (u_nom, x_nom, message), iterations = stage.solve(u_nom, x_nom, None), 1
+            ok = u_nom is not None
         except (ValueError, np.linalg.LinAlgError) as error:
-            ok, message = False, f"{type(error).__name__}: {error}"
+            ok, message, iterations = False, f"{type(error).__name__}: {error}", 0
         if ok and np.all(np.isfinite(u_nom)) and np.all(np.isfinite(x_nom)):
             self._plan_u, self._plan_x = u_nom, x_nom
             self.previous_tensions = u_nom[0, 0:self.n].copy()
@@ -268,6 +259,33 @@ class MpcController:
         else:
             result = self._fallback(x0, message, iterations)
         return self._finish(result, started)
+
+    def _sqp(self, stage: _QpStage, z0, u_nom, x_nom, wind):
+        """nmpc: QP steps about the latest iterate until the largest shooting gap is below
+        ``defect_tolerance`` or ``max_iterations``; (U, X, message, iterations), U None on failure.
+
+        Levenberg-Marquardt damping on the steps: none while the gaps shrink; after a step that
+        widened the largest gap, a proximal weight of ``step_damping`` (ten times more after each
+        further widening, a tenth after each narrowing).
+        """
+        s = self.settings
+        shooting = self.shoot(z0, x_nom, u_nom, wind)
+        damping, previous_gap, message = 0.0, None, ""
+        for iteration in range(1, s.max_iterations + 1):
+            u_new, x_new, message = stage.solve(u_nom, x_nom, shooting, damping)
+            if u_new is None:
+                return None, None, message, iteration
+            u_nom, x_nom = u_new, x_new
+            shooting = self.shoot(z0, x_nom, u_nom, wind)
+            gap = float(np.abs(shooting - x_nom).max())
+            message = f"{'converged' if gap < s.defect_tolerance else 'stopped'}: gap {gap:.1e} after {iteration} SQP iterations"
+            if gap < s.defect_tolerance:
+                break
+            if previous_gap is not None:
+                damping = max(10.0 * damping, s.step_damping) if gap > previous_gap else 0.1 * damping
+                damping = 0.0 if damping < 0.01 * s.step_damping else damping
+            previous_gap = gap
+        return u_nom, x_nom, message, iteration
 
     def _finish(self, result: MpcResult, started: float) -> MpcResult:
         self.committed = result.accelerations[:, 0:2].ravel().copy()
@@ -377,7 +395,7 @@ class _QpStage:
             blocks[stages, :, stages, :] += elim.tension_accel[1:]  # a_k's own term in T_k
         return _AffinePrediction(gamma, offset, tension_rows, tension_offset, y, yx)
 
-    def build(self, u_nom, x_nom, shooting) -> tuple[CondensedQp, _AffinePrediction, np.ndarray]:
+    def build(self, u_nom, x_nom, shooting, damping: float = 0.0) -> tuple[CondensedQp, _AffinePrediction, np.ndarray]:
         """The QP in w = [a_1..a_{N-1}] (cosim.mpc.qp), the prediction it was built from, and
         which of its general rows (``_bound_rows``) are near a bound at the nominal point."""
         s, n, q = self.c.settings, self.c.n, self.k
@@ -392,8 +410,8 @@ class _QpStage:
         hessian = 2.0 * (rows.T @ rows + q.accel_hessian)
         gradient = -2.0 * (rows.T @ rhs + q.accel_gradient_map @ self.c.committed)
         scale = np.abs(hessian).max() if hessian.size else 1.0  # the minimiser does not change; a better-scaled matrix
-        if shooting is not None and s.step_damping > 0:  # nmpc: mu |w - w_nom|^2, zero at a fixed point
-            mu = s.step_damping * scale
+        if damping > 0:  # nmpc: mu |w - w_nom|^2 (Levenberg-Marquardt), zero at a fixed point
+            mu = damping * scale
             hessian[np.diag_indices_from(hessian)] += 2.0 * mu
             gradient -= 2.0 * mu * u_nom[1:, n:].ravel()
         hessian = 0.5 * (hessian + hessian.T) / scale + 1e-9 * np.eye(len(gradient))
@@ -424,7 +442,7 @@ class _QpStage:
                                np.minimum(nominal - low, high - nominal) < 0.25 * (high - low), soft=True)
         return [tensions, speeds, positions, payload]
 
-    def solve(self, u_nom, x_nom, shooting):
+    def solve(self, u_nom, x_nom, shooting, damping: float = 0.0):
         """(U (N, nu), X (N, nx), message), or (None, None, message) when the QP has no solution.
 
         The general rows (tension, speed, position and payload bounds) are added
@@ -433,7 +451,7 @@ class _QpStage:
         row left out, again with every row. A solution that keeps every bound is
         the optimum of the whole QP.
         """
-        qp, p, near = self.build(u_nom, x_nom, shooting)
+        qp, p, near = self.build(u_nom, x_nom, shooting, damping)
         solver = self.c.settings.qp_solver
         w, message = solve_qp(qp.with_rows(np.flatnonzero(near)), solver, warm_start=u_nom[1:, self.c.n:].ravel())
         if w is not None and np.any(qp.row_violation(w)[~near] > 1e-9):

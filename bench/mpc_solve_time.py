@@ -183,8 +183,8 @@ def convergence(samples: int) -> list[str]:
             command, gap = replay(t, state, memory, **options)
             gaps[name].append(gap)
             errors[name].append(float(np.abs(command - reference).max()))
-    lines = [f"nmpc replayed at {len(reference_gaps)} samples; reference: 60 iterations, its largest gap "
-             f"{max(reference_gaps):.1e} (median {statistics.median(reference_gaps):.1e})"]
+    lines = [(f"nmpc replayed at {len(reference_gaps)} samples; reference: 60 iterations, its largest gap "
+              f"{max(reference_gaps):.1e} (median {statistics.median(reference_gaps):.1e})")]
     for name in variants:
         lines.append(f"{name:45s} gap median {statistics.median(gaps[name]):.1e}, largest {max(gaps[name]):.1e}; "
                      f"next command off the reference by median {statistics.median(errors[name]):.1e}, "

@@ -398,7 +398,7 @@ class _QpStage:
     def build(self, u_nom, x_nom, shooting, damping: float = 0.0) -> tuple[CondensedQp, _AffinePrediction, np.ndarray]:
         """The QP in w = [a_1..a_{N-1}] (cosim.mpc.qp), the prediction it was built from, and
         which of its general rows (``_bound_rows``) are near a bound at the nominal point."""
-        s, n, q = self.c.settings, self.c.n, self.k
+        n, q = self.c.n, self.k
         p = self.predict(u_nom, x_nom, shooting)
         out_rows = _stacked_rows(q.output_weights[None, :, None] * p.yx @ p.gamma)
         out_rhs = (q.output_weights * (self.refs - p.y + _apply(p.yx, x_nom - p.offset))).ravel()

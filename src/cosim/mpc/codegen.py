@@ -5,12 +5,12 @@ with the system C compiler into a shared library named after the SHA-256 of the
 code, and returns the loaded ``casadi.external``. The same model and settings give
 the same code, so the library is built once and reused by every later process
 (an FMU instance, a campaign run). Without a compiler, or if compiling fails, the
-function is returned unchanged (CasADi's virtual machine evaluates it, about ten
-times slower) and ``CompileReport.reason`` says why.
+function is returned unchanged (CasADi's virtual machine evaluates it, slower:
+bench/mpc_solve_time.py --ablation) and ``CompileReport.reason`` says why.
 
 Cache folder: $COSIM_JIT_CACHE, else $XDG_CACHE_HOME/balloon-cosim/jit, else
-~/.cache/balloon-cosim/jit. Compiler: $CC, else cc. Flags: -O1 (-O2 compiles
-50 % longer for a few per cent).
+~/.cache/balloon-cosim/jit. Compiler: $CC, else cc. Flags: -O1 (in a trial -O2
+compiled longer for little gain).
 """
 
 from __future__ import annotations

@@ -52,7 +52,7 @@ from ..parameters import PlantParams, UgvParams, _problems_positive, _raise_if, 
 from .codegen import CompileReport, DenseCall, compiled, densified
 from .discretise import ZeroOrderHold
 from .prediction import N_BP, PredictionModel
-from .qp import QP_SOLVERS, CondensedQp, _apply, condense, difference_operator, eliminate_tensions, solve_qp
+from .qp import QP_SOLVERS, CondensedQp, apply_each, condense, difference_operator, eliminate_tensions, solve_qp
 
 SolverKind = Literal["nmpc", "ltv"]
 SOLVERS = ("nmpc", "ltv")
@@ -359,7 +359,7 @@ class _QpStage:
         c = controller
         self.c, self.x0, self.refs, self.wind, self.t_prev = c, x0, refs, wind, t_prev
         self.lengths_sq: np.ndarray | None = None  # K at x0 (at least L^2), from the first linearisation
-        self.N, self.nu, self.nx, self.k = c.settings.horizon, c.n_u, c.n_x, c.qp_constants
+        self.N, self.k = c.settings.horizon, c.qp_constants
 
     def _stage_models(self, u_nom, x_nom, shooting):
         N = self.N
@@ -368,7 +368,7 @@ class _QpStage:
         models, y, yx, k, kx = self.c._functions["linear"].stacked(N + 1, points.T, inputs.T, self.wind)
         a_d, b_d, d = self.c.zero_order_hold(models[:N])  # models: [A_k, B_k, c_k] of dx/dt = A x + B u + c
         if shooting is not None:
-            d = shooting - _apply(a_d, points[:N]) - _apply(b_d, u_nom)
+            d = shooting - apply_each(a_d, points[:N]) - apply_each(b_d, u_nom)
         if self.lengths_sq is None:
             self.lengths_sq = np.maximum(k[0, 0], self.c.plant.tethers.length**2)
         return a_d, b_d, d, (y[1:, 0], yx[1:], k[1:, 0], kx[1:])
@@ -377,7 +377,7 @@ class _QpStage:
         """States x_1..x_N and tensions T_0..T_{N-1} as affine functions of the free accelerations."""
         c, n, N = self.c, self.c.n, self.N
         a_d, b_d, d, (y, yx, k, kx) = self._stage_models(u_nom, x_nom, shooting)
-        taut_rhs = self.lengths_sq - k + _apply(kx, x_nom)
+        taut_rhs = self.lengths_sq - k + apply_each(kx, x_nom)
         elim = eliminate_tensions(a_d, b_d, d, kx, taut_rhs, n)
         committed = c.committed
         x1 = elim.a[0] @ self.x0 + elim.b[0] @ committed + elim.d[0]
@@ -389,7 +389,7 @@ class _QpStage:
         tension_offset[0] = elim.tension_state[0] @ self.x0 + elim.tension_accel[0] @ committed + elim.tension_offset[0]
         if N > 1:
             tension_rows[1:] = elim.tension_state[1:] @ gamma[:-1]
-            tension_offset[1:] = _apply(elim.tension_state[1:], offset[:-1]) + elim.tension_offset[1:]
+            tension_offset[1:] = apply_each(elim.tension_state[1:], offset[:-1]) + elim.tension_offset[1:]
             blocks = tension_rows[1:].reshape(N - 1, n, N - 1, 2 * n)  # a view: (stage, tension, a_j, axis)
             stages = np.arange(N - 1)
             blocks[stages, :, stages, :] += elim.tension_accel[1:]  # a_k's own term in T_k
@@ -401,7 +401,7 @@ class _QpStage:
         n, q = self.c.n, self.k
         p = self.predict(u_nom, x_nom, shooting)
         out_rows = _stacked_rows(q.output_weights[None, :, None] * p.yx @ p.gamma)
-        out_rhs = (q.output_weights * (self.refs - p.y + _apply(p.yx, x_nom - p.offset))).ravel()
+        out_rhs = (q.output_weights * (self.refs - p.y + apply_each(p.yx, x_nom - p.offset))).ravel()
         # |W_T (T_k - T_{k-1})|^2 with T_{-1} the tensions of the previous sample
         change_rows = np.diff(p.tension_rows, axis=0, prepend=0.0) * q.tension_weights[None, :, None]
         change_rhs = -np.diff(p.tension_offset, axis=0, prepend=self.t_prev[None, :]) * q.tension_weights
@@ -438,7 +438,7 @@ class _QpStage:
         nominal = p.y[1:, 0:3]
         low = np.array([-s.max_payload_horizontal, -s.max_payload_horizontal, s.payload_min_z])
         high = np.array([s.max_payload_horizontal, s.max_payload_horizontal, s.payload_max_z])
-        payload = _RowGroup.of(c_y @ p.gamma[1:], nominal + _apply(c_y, p.offset[1:] - x_nom[1:]), low, high,
+        payload = _RowGroup.of(c_y @ p.gamma[1:], nominal + apply_each(c_y, p.offset[1:] - x_nom[1:]), low, high,
                                np.minimum(nominal - low, high - nominal) < 0.25 * (high - low), soft=True)
         return [tensions, speeds, positions, payload]
 

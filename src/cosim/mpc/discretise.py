@@ -155,7 +155,7 @@ class ZeroOrderHold:
 
     The rows ``split``.. of [A_k, B_k, c_k] must be the same for every k and zero in the
     columns before ``split`` (states that evolve on their own, as the UGVs' double
-    integrators); they form the common block Z of ``expm_augmented``. A stack that
+    integrators); they form the common block Z of ``expm_top_row``. A stack that
     does not have this structure is discretised whole (the same result, slower).
     A stack is balanced anew (from the previous balancing, a few power iterations:
     the models of one system change little) only when the previous balancing
@@ -197,11 +197,6 @@ class ZeroOrderHold:
         return a_d, b_d, d
 
 
-def zoh_batch(a: np.ndarray, b: np.ndarray, c: np.ndarray, dt: float,
-              state_scale: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A_d, B_d, d) of K continuous models a (K, n, n), b (K, n, m), c (K, n) over dt [s].
-
-    ``state_scale``: the balancing of expm_augmented (computed when None).
-    """
-    e, f, _ = expm_augmented(a * dt, np.concatenate([b, c[:, :, None]], axis=2) * dt, None, state_scale)
-    return e, f[:, :, :-1], f[:, :, -1]
+def zoh_batch(a: np.ndarray, b: np.ndarray, c: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A_d, B_d, d) of K continuous models a (K, n, n), b (K, n, m), c (K, n) over dt [s], whole."""
+    return ZeroOrderHold(dt, split=a.shape[1])(np.concatenate([a, b, c[:, :, None]], axis=2))

@@ -95,10 +95,10 @@ def eliminate_tensions(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, taut_row
     nx = a_d.shape[-1]
     b_t, b_a = b_d[:, :, :n_tensions], b_d[:, :, n_tensions:]
     n_a = b_a.shape[-1]
-    rhs = np.concatenate([taut_rows @ a_d, taut_rows @ b_a, (taut_rhs - _apply(taut_rows, d))[:, :, None]], axis=2)
+    rhs = np.concatenate([taut_rows @ a_d, taut_rows @ b_a, (taut_rhs - apply_each(taut_rows, d))[:, :, None]], axis=2)
     solved = np.linalg.solve(taut_rows @ b_t, rhs)
     f, j, t = -solved[:, :, :nx], -solved[:, :, nx:nx + n_a], solved[:, :, -1]
-    return TautElimination(f, j, t, a_d + b_t @ f, b_a + b_t @ j, d + _apply(b_t, t))
+    return TautElimination(f, j, t, a_d + b_t @ f, b_a + b_t @ j, d + apply_each(b_t, t))
 
 
 def condense(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -118,7 +118,7 @@ def condense(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, x0: np.ndarray) ->
     return augmented[:, :, 1:], augmented[:, :, 0]
 
 
-def _apply(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+def apply_each(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
     """M_k v_k for stacks M (K, r, c) and v (K, c)."""
     return (matrices @ vectors[:, :, None])[:, :, 0]
 

@@ -192,6 +192,27 @@ def convergence(samples: int) -> list[str]:
     return lines
 
 
+def first_compile_time() -> str:
+    """Wall time of building a controller with an empty compile cache (cosim.mpc.codegen)."""
+    import os
+    import tempfile
+
+    previous = os.environ.get("COSIM_JIT_CACHE")
+    with tempfile.TemporaryDirectory() as folder:
+        os.environ["COSIM_JIT_CACHE"] = folder
+        try:
+            started = time.perf_counter()
+            controller = MpcController(PlantParams(), UgvParams(), MpcSettings())
+            elapsed = time.perf_counter() - started
+        finally:
+            if previous is None:
+                os.environ.pop("COSIM_JIT_CACHE")
+            else:
+                os.environ["COSIM_JIT_CACHE"] = previous
+    built = [r.name for r in controller.compile_reports if r.built]
+    return f"first controller with an empty compile cache: {elapsed:.1f} s (compiled: {', '.join(built) or 'nothing'})"
+
+
 def jacobian_operations() -> str:
     """Operations per point of the model's Jacobians: implicit function theorem against differentiating the solve."""
     import casadi as ca
@@ -224,6 +245,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"settings: ltv and nmpc with qp_solver={defaults.qp_solver}, code_generation={defaults.code_generation}, "
           f"blas_threads={defaults.blas_threads}; nmpc max_iterations={defaults.max_iterations}, nmpc-rti 1")
     print(jacobian_operations())
+    print(first_compile_time())
     results = {"ltv": run_ours("ltv", args.samples), "nmpc": run_ours("nmpc", args.samples),
                "nmpc-rti": run_ours("nmpc", args.samples, max_iterations=1)}
     if args.ablation:

@@ -31,8 +31,12 @@ def check_scenario(scenario: Scenario, descriptions: dict[str, Any]) -> CheckRep
     problems += [f"component name {n!r} is used twice" for n in sorted({n for n in names if names.count(n) > 1})]
     problems += _check_steps(scenario)
     problems += _check_parameters(scenario, descriptions)
+    missing = _missing_components(scenario, descriptions)
+    problems += [f"scenario has no component {name!r}; {count} connection(s) name it" for name, count in missing.items()]
     fed: dict[Endpoint, Connection] = {}
     for connection in scenario.connections:
+        if connection.source.component in missing or connection.target.component in missing:
+            continue
         problems += _check_connection(connection, descriptions)
         first = fed.get(connection.target)
         if first is not None:
@@ -49,10 +53,20 @@ def check_scenario(scenario: Scenario, descriptions: dict[str, Any]) -> CheckRep
     return CheckReport(warnings=tuple(algebraic_loops(scenario, descriptions)), gauss_seidel_order=tuple(order))
 
 
+def _missing_components(scenario: Scenario, descriptions: dict[str, Any]) -> dict[str, int]:
+    """Component names that connections use but the scenario lacks, with how many connections name each."""
+    counts: dict[str, int] = {}
+    for connection in scenario.connections:
+        for name in {connection.source.component, connection.target.component}:
+            if name not in descriptions:
+                counts[name] = counts.get(name, 0) + 1
+    return counts
+
+
 def _check_steps(scenario: Scenario) -> list[str]:
     problems = []
     if scenario.base_step_ns <= 0:
-        problems.append(f"base step {scenario.base_step_ns} ns must be > 0")
+        problems.append(f"base step {scenario.base_step_ns / 1e9:g} s must be > 0")
         return problems
     for c in scenario.components:
         if c.step_ns is not None and (c.step_ns <= 0 or c.step_ns % scenario.base_step_ns):
@@ -130,7 +144,25 @@ def _check_parameters(scenario: Scenario, descriptions: dict[str, Any]) -> list[
                 problems.append(f"parameter {c.name}.{name}: is a {variable.causality}; only parameters and inputs can be set")
             if not _value_fits(variable.type, value):
                 problems.append(f"parameter {c.name}.{name} = {value!r}: not a valid {variable.type} value")
+            else:
+                problems += _outside_bounds(f"parameter {c.name}.{name}", variable, value)
     return problems
+
+
+def _outside_bounds(label: str, variable, value: Any) -> list[str]:
+    """A problem if a number lies outside the variable's declared [min, max] (or is not finite)."""
+    if variable.type not in ("Real", "Integer"):
+        return []
+    number = float(value)
+    if number != number or number in (float("inf"), float("-inf")):
+        return [f"{label} = {value!r}: must be a finite number"]
+    low = None if variable.min is None else float(variable.min)
+    high = None if variable.max is None else float(variable.max)
+    if (low is not None and number < low) or (high is not None and number > high):
+        allowed = f"[{'-inf' if low is None else f'{low:g}'}, {'inf' if high is None else f'{high:g}'}]"
+        unit = f" {variable.unit}" if getattr(variable, "unit", None) else ""
+        return [f"{label} = {value!r}{unit}: outside the FMU's declared range {allowed}"]
+    return []
 
 
 def _value_fits(kind: str, value: Any) -> bool:

@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from .errors import OrchestratorError, ScenarioError
+from .interrupts import Interrupted, deferred_interrupts
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_BUILD = REPO / "build"
@@ -41,6 +42,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--base-step", type=float, metavar="SECONDS",
                      help="communication step of every component without its own (default: the scenario's)")
     run.add_argument("--plot", action="store_true", help="draw the figures into the results folder afterwards")
+    run.add_argument("--overwrite", action="store_true", help="replace an earlier run's files in the results folder")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
 
     plot = sub.add_parser("plot", help="draw the paper's figures from a results folder")
@@ -49,7 +51,13 @@ def _parser() -> argparse.ArgumentParser:
 
     validate = sub.add_parser("validate", help="check a scenario (and event file) without running it")
     validate.add_argument("scenario", type=Path)
-    validate.add_argument("--events", type=Path)
+    validate.add_argument("--events", type=Path, help="timed events to check against the scenario")
+    validate.add_argument("--stop-time", type=float, help="end time [s] the run would use (default: the scenario's)")
+    validate.add_argument("--set", dest="assignments", action="append", default=[], metavar="COMPONENT.PARAMETER=VALUE",
+                          help="a parameter override the run would use (repeatable)")
+    validate.add_argument("--base-step", type=float, metavar="SECONDS", help="the base step the run would use")
+    validate.add_argument("--no-init", action="store_true",
+                          help="skip the dry initialisation (instantiate and initialise every FMU, no step)")
 
     sub.add_parser("robot-emulator", add_help=False,
                    help="run the UGV robot emulator (wire protocol on a pty or port); --help for its options")
@@ -60,6 +68,7 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--stop-time", type=float, default=40.0)
     bench.add_argument("--rate", type=float, default=20.0, metavar="HZ",
                        help="command rate of the robot and the plant's step (default 20 Hz, the paper's)")
+    bench.add_argument("--overwrite", action="store_true", help="replace an earlier bench's files in the folder")
 
     campaign = sub.add_parser("campaign", help="many runs with sampled parameters on Dask, into one Parquet table")
     campaign.add_argument("spec", type=Path, help="campaign spec (TOML; see orchestrator/campaign_spec.py)")
@@ -69,6 +78,9 @@ def _parser() -> argparse.ArgumentParser:
     campaign.add_argument("--keep-results", action="store_true", help="keep every run's results.csv in OUT/runs/")
     campaign.add_argument("--plot-against", metavar="COMPONENT.PARAMETER", help="x axis of the summary plot")
     campaign.add_argument("--quiet", action="store_true", help="no progress bar")
+    campaign.add_argument("--keep-failed", action="store_true",
+                          help="on resume, keep the failed runs' rows instead of running them again")
+    campaign.add_argument("--overwrite", action="store_true", help="replace another campaign found in the folder")
 
     check = sub.add_parser("validate-model", help="replay a measured UGV motion into the plant and compare the payload")
     check.add_argument("log", type=Path, help="measured log (CSV; columns in docs/validation.md)")
@@ -81,6 +93,7 @@ def _parser() -> argparse.ArgumentParser:
     check.add_argument("--cutoff", type=float, default=0.5, help="low-pass cutoff of the replayed motion [Hz] (default 0.5)")
     check.add_argument("--replay", choices=("positions", "velocities"), default="positions",
                        help="replay the derivative of the filtered positions (default, no drift) or the filtered velocities")
+    check.add_argument("--overwrite", action="store_true", help="replace an earlier validation's files in the folder")
 
     info = sub.add_parser("info", help="list components, variables and connections of a scenario")
     info.add_argument("scenario", type=Path)
@@ -94,18 +107,20 @@ def main(argv: list[str] | None = None) -> int:
         import os
 
         os.execv(sys.executable, [sys.executable, "-m", "cosim.emulator", *argv[1:]])
-    args = _parser().parse_args(argv)
-    try:
-        return COMMANDS[args.command](args)
-    except ScenarioError as error:
-        print(f"cosim {args.command}: error: {error}", file=sys.stderr)
-        return 2
-    except OrchestratorError as error:
-        print(f"cosim {args.command}: failed: {error}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt as interrupt:
-        print(f"cosim {args.command}: {interrupt or 'interrupted'}", file=sys.stderr)
-        return 130
+    with deferred_interrupts() as interrupt:
+        args = _parser().parse_args(argv)
+        args.interrupt = interrupt
+        try:
+            return COMMANDS[args.command](args)
+        except Interrupted as stop:
+            print(f"cosim {args.command}: {stop}", file=sys.stderr)
+            return stop.exit_code
+        except ScenarioError as error:
+            print(f"cosim {args.command}: error: {error}", file=sys.stderr)
+            return 2
+        except OrchestratorError as error:
+            print(f"cosim {args.command}: failed: {error}", file=sys.stderr)
+            return 1
 
 
 def cmd_build(args) -> int:
@@ -138,6 +153,7 @@ def cmd_run(args) -> int:
         record_every=args.record_every, progress=progress,
         overrides=dict(parse_assignment(a) for a in args.assignments),
         hil=dict(_hil_assignment(a) for a in args.hil), real_time=args.real_time, base_step=args.base_step,
+        overwrite=args.overwrite, interrupt=args.interrupt,
     )
     try:
         result = run(args.scenario, options)
@@ -146,8 +162,9 @@ def cmd_run(args) -> int:
             bar.close()
     rtf = result.metadata.get("real_time_factor")
     if result.status != "completed":
-        print(f"cosim run: failed: {result.error}; results up to t = {result.stopped_at:g} s are in {args.out}",
-              file=sys.stderr)
+        kept = (f"results up to t = {result.stopped_at:g} s are in {args.out}" if result.metadata.get("rows_written")
+                else f"no results were written; {args.out}/metadata.json says why")
+        print(f"cosim run: failed: {result.error}; {kept}", file=sys.stderr)
         return 1
     print(f"completed {result.stopped_at:g} s in {result.wall_time:.2f} s wall (real-time factor {rtf:.2f}); "
           f"results in {args.out}")
@@ -175,46 +192,25 @@ def cmd_plot(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from .checks import check_scenario
-    from .events import load_events
-    from .master import _load_fmus
-    from .run import load_scenario
+    from .preflight import preflight
+    from .run import RunOptions, parse_assignment
 
-    scenario = load_scenario(args.scenario)
-    fmus = _load_fmus(scenario)
-    try:
-        report = check_scenario(scenario, {c.name: fmus[c.name].model_description for c in scenario.components})
-        if args.events:
-            events = load_events(args.events)
-            _check_event_targets(events, fmus)
-    finally:
-        for fmu in {id(f): f for f in fmus.values()}.values():
-            fmu.cleanup()
+    options = RunOptions(out=Path("."), stop_time=args.stop_time, events=args.events, base_step=args.base_step,
+                         overrides=dict(parse_assignment(a) for a in args.assignments), interrupt=args.interrupt)
+    report = preflight(args.scenario, options, initialize=not args.no_init)
     for warning in report.warnings:
         print(f"warning: {warning}")
-    print(f"{args.scenario}: valid ({len(scenario.components)} components, {len(scenario.connections)} connections)")
+    initialised = "" if args.no_init else "; every FMU initialised"
+    print(f"{args.scenario}: valid ({report.components} components, {report.connections} connections){initialised}")
     return 0
 
 
-def _check_event_targets(events, fmus) -> None:
-    problems = []
-    for e in events.events:
-        fmu = fmus.get(e.target.component)
-        variable = None if fmu is None else fmu.variables.get(e.target.variable)
-        if fmu is None:
-            problems.append(f"event at {e.time_ns / 1e9:g} s: unknown model {e.target.component!r}")
-        elif variable is None or variable.causality != "input":
-            problems.append(f"event at {e.time_ns / 1e9:g} s: {e.target} is not an input")
-    if problems:
-        raise ScenarioError("\n".join(problems))
-
-
 def cmd_info(args) -> int:
-    from .master import _load_fmus
+    from .master import load_fmus
     from .run import load_scenario
 
     scenario = load_scenario(args.scenario)
-    fmus = _load_fmus(scenario)
+    fmus = load_fmus(scenario)
     try:
         print(f"scenario {scenario.name}: base step {scenario.base_step_ns / 1e9:g} s, algorithm {scenario.algorithm}, "
               f"stop time {'-' if scenario.stop_ns is None else f'{scenario.stop_ns / 1e9:g} s'}")
@@ -241,7 +237,8 @@ def cmd_info(args) -> int:
 def cmd_hil_bench(args) -> int:
     from .hil_bench import hil_bench
 
-    results = hil_bench(args.scenario, args.out, args.stop_time, rate=args.rate)
+    results = hil_bench(args.scenario, args.out, args.stop_time, rate=args.rate, overwrite=args.overwrite,
+                        interrupt=args.interrupt)
     print(f"ugv2 on the emulator at {results['port']}, {args.stop_time:g} s in real time at {args.rate:g} Hz:")
     print(f"  lateness median {results['lateness_median_s'] * 1e3:.2f} ms, p99 {results['lateness_p99_s'] * 1e3:.2f} ms, "
           f"max {results['lateness_max_s'] * 1e3:.2f} ms (at t = {results['lateness_max_at_s']:g} s), missed deadlines {results['missed_deadlines']} of {results['steps']}")

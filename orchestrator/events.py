@@ -53,15 +53,7 @@ def load_events(path: Path) -> EventFile:
         text = path.read_text()
     except OSError as error:
         raise ScenarioError(f"event file {path}: cannot be read: {error.strerror}") from None
-    try:
-        if path.suffix == ".json":
-            data = json.loads(text)
-        else:
-            import yaml
-
-            data = yaml.safe_load(text)
-    except Exception as error:  # yaml and json raise their own error types
-        raise ScenarioError(f"event file {path}: malformed {path.suffix.lstrip('.').upper() or 'YAML'}: {error}") from None
+    data = _parse(path, text)
     if not isinstance(data, dict) or not isinstance(data.get("events", []), list):
         raise ScenarioError(f"event file {path}: must be a mapping with a list 'events'")
     defaults = data.get("defaults") or {}
@@ -94,6 +86,62 @@ def _event(raw: Any, defaults: dict, where: str) -> Event:
                  fields["action"], raw.get("value"))
 
 
+def check_event_times(events: EventFile, start_ns: int, end_ns: int) -> None:
+    """ScenarioError naming every event before the start time or after the end time."""
+    problems = [f"event at {e.time_ns / 1e9:g} s ({e.target}): outside the run, which goes from "
+                f"{start_ns / 1e9:g} s to {end_ns / 1e9:g} s" for e in events.events if not start_ns <= e.time_ns <= end_ns]
+    if problems:
+        raise ScenarioError("\n".join(problems))
+
+
+def check_event_targets(events: EventFile, variables: dict[str, dict[str, Any]]) -> None:
+    """ScenarioError naming every event on an unknown component or variable, a non-input, or a value of the
+    wrong type; ``variables`` maps component -> variable name -> fmpy ScalarVariable."""
+    problems = []
+    for e in events.events:
+        where = f"event at {e.time_ns / 1e9:g} s"
+        component = variables.get(e.target.component)
+        variable = None if component is None else component.get(e.target.variable)
+        if component is None:
+            problems.append(f"{where}: unknown model {e.target.component!r} (models: {', '.join(sorted(variables))})")
+        elif variable is None:
+            problems.append(f"{where}: {e.target.component} has no variable {e.target.variable!r}")
+        elif variable.causality != "input":
+            problems.append(f"{where}: {e.target} is a {variable.causality}; only inputs can be modified")
+        elif e.action != "reset" and not _fits(variable.type, e.value):
+            problems.append(f"{where}: {e.target} {e.action} value {e.value!r}: not a {variable.type} "
+                            "(events modify Real inputs with numbers)")
+    if problems:
+        raise ScenarioError("\n".join(problems))
+
+
+def _fits(kind: str, value: Any) -> bool:
+    if kind in ("Real", "Integer"):
+        number_ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        return number_ok and (kind == "Real" or float(value).is_integer())
+    return False
+
+
+def _parse(path: Path, text: str) -> Any:
+    """The YAML or JSON document; a syntax error is one line naming the line and column (1-based)."""
+    import yaml
+
+    if path.suffix == ".json":
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError as error:
+            raise ScenarioError(f"event file {path}: malformed JSON at line {error.lineno}, column {error.colno}: "
+                                f"{error.msg}") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.MarkedYAMLError as error:
+        mark = error.problem_mark or error.context_mark
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise ScenarioError(f"event file {path}: malformed YAML{where}: {error.problem or error.context}") from None
+    except yaml.YAMLError as error:
+        raise ScenarioError(f"event file {path}: malformed YAML: {str(error).splitlines()[0]}") from None
+
+
 class EventPlayer:
     """Manipulator applying the events of an EventFile at their times."""
 
@@ -103,19 +151,8 @@ class EventPlayer:
         self.applied: list[Event] = []
 
     def check(self, sim) -> None:
-        """Refuse events on unknown components or variables, or on non-inputs."""
-        problems = []
-        for e in self.events.events:
-            instance = sim.instances.get(e.target.component)
-            variable = None if instance is None else instance.variables.get(e.target.variable)
-            if instance is None:
-                problems.append(f"event at {e.time_ns / 1e9:g} s: unknown model {e.target.component!r}")
-            elif variable is None:
-                problems.append(f"event at {e.time_ns / 1e9:g} s: {e.target.component} has no variable {e.target.variable!r}")
-            elif variable.causality != "input":
-                problems.append(f"event at {e.time_ns / 1e9:g} s: {e.target} is a {variable.causality}; only inputs can be modified")
-        if problems:
-            raise ScenarioError("\n".join(problems))
+        """Refuse events on unknown components or variables, on non-inputs, or with values of the wrong type."""
+        check_event_targets(self.events, {name: instance.variables for name, instance in sim.instances.items()})
 
     def step_commencing(self, sim) -> None:
         while self._next < len(self.events.events) and self.events.events[self._next].time_ns <= sim.time_ns:

@@ -12,14 +12,13 @@ co-simulation FMU.
 
 from __future__ import annotations
 
-import shutil
 import weakref
 from ctypes import byref
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -32,6 +31,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.logging import addLoggerProxy
 
+from .cache import extracted
 from .errors import FmuCallError, FmuStepDiscarded, ScenarioError
 
 STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
@@ -60,15 +60,14 @@ class Fmu:
             raise ScenarioError(f"FMU file {self.path} cannot be read: {error}") from None
         if self.model_description.coSimulation is None:
             raise ScenarioError(f"FMU file {self.path} has no co-simulation interface")
-        self.unzip_dir = Path(extract(str(self.path)))
+        self.unzip_dir = extracted(self.path, "fmu")
         self.variables = {v.name: v for v in self.model_description.modelVariables}
 
     def instantiate(self, name: str, on_message: Callable[[LogMessage], None] | None = None) -> "FmuInstance":
         return FmuInstance(self, name, on_message)
 
     def cleanup(self) -> None:
-        """Delete the extracted folder (call after every instance is freed)."""
-        shutil.rmtree(self.unzip_dir, ignore_errors=True)
+        """Nothing to delete: the unpacked folder is the shared cache's (orchestrator.cache)."""
 
 
 class FmuInstance:
@@ -118,7 +117,8 @@ class FmuInstance:
         try:
             return method(*args)
         except FMICallException as error:
-            status = str(error).rsplit("(", 1)[-1].rstrip(").")
+            code = int(error.status)
+            status = STATUS_NAMES[code] if 0 <= code < len(STATUS_NAMES) else str(code)
             kind = FmuStepDiscarded if function == "fmi2DoStep" and status == "discard" else FmuCallError
             raise kind(self.name, function, status, self.messages) from None
 

@@ -64,7 +64,7 @@ class Simulation:
 
     def __init__(self, scenario: Scenario, fmus: dict[str, Fmu] | None = None):
         self.scenario = scenario
-        self._fmus = fmus if fmus is not None else _load_fmus(scenario)
+        self._fmus = fmus if fmus is not None else load_fmus(scenario)
         descriptions = {c.name: self._fmus[c.name].model_description for c in scenario.components}
         self.report: CheckReport = check_scenario(scenario, descriptions)
         self.instances: dict[str, FmuInstance] = {}
@@ -78,6 +78,10 @@ class Simulation:
         self._inputs_by_target: dict[str, list[_Port]] = {}
         self._reads_by_source: dict[str, dict[str, list[int]]] = {}
         self._initialized = False
+
+    def model_description(self, component: str) -> Any:
+        """The fmpy ModelDescription of a component's FMU."""
+        return self._fmus[component].model_description
 
     # -- configuration ---------------------------------------------------------------------
     def add_observer(self, observer: Observer) -> None:
@@ -223,7 +227,7 @@ class Simulation:
         self.instances[name].do_step(ns_to_seconds(t), ns_to_seconds(self.steps[name]))
 
 
-def _load_fmus(scenario: Scenario) -> dict[str, Fmu]:
+def load_fmus(scenario: Scenario) -> dict[str, Fmu]:
     """One Fmu per distinct file, shared by the components that use it."""
     missing = sorted({str(c.fmu) for c in scenario.components if not c.fmu.exists()})
     if missing:

@@ -7,7 +7,9 @@ every case (completed, failed, interrupted), stating where the run stopped.
 from __future__ import annotations
 
 import hashlib
+import math
 import platform
+import signal
 import sys
 import time
 from dataclasses import dataclass, field, replace
@@ -15,9 +17,12 @@ from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import Callable
 
+from .cache import cache_root
 from .errors import FmuCallError, ScenarioError
-from .events import EventPlayer, load_events
+from .events import EventFile, EventPlayer, check_event_times, load_events
+from .interrupts import InterruptFlag, Interrupted
 from .master import Simulation
+from .outputs import RUN_FILES, prepare_output
 from .pacing import RealTimePacer
 from .recording import CsvRecorder, write_json_atomically
 from .scenario import Endpoint, Scenario
@@ -28,6 +33,8 @@ from .toml_scenario import load_toml_scenario
 
 @dataclass
 class RunOptions:
+    """What ``run`` does besides the scenario itself (``check`` refuses bad values with ScenarioError)."""
+
     out: Path
     stop_time: float | None = None  # [s]; default: the scenario's stop time
     events: Path | None = None
@@ -38,13 +45,29 @@ class RunOptions:
     real_time: float | None = None  # pace at this real-time factor; default 1.0 when hil is given
     base_step: float | None = None  # [s]; default: the scenario's base step (components with their own step keep it)
     progress: Callable[[float, float, float], None] | None = None  # (t, t_end, real-time factor)
+    overwrite: bool = False  # replace an earlier run's files in ``out`` (else: refused)
+    interrupt: InterruptFlag = field(default_factory=InterruptFlag)  # checked between steps
+
+    def check(self) -> None:
+        """ScenarioError naming every bad option at once."""
+        problems = []
+        if not (isinstance(self.record_every, int) and not isinstance(self.record_every, bool) and self.record_every >= 1):
+            problems.append(f"--record-every {self.record_every!r}: must be an integer >= 1 (base steps per row)")
+        if self.real_time is not None and not (math.isfinite(self.real_time) and self.real_time > 0):
+            problems.append(f"--real-time {self.real_time!r}: must be a finite factor > 0 (1: wall-clock speed)")
+        if self.stop_time is not None and not math.isfinite(self.stop_time):
+            problems.append(f"--stop-time {self.stop_time!r} s: must be a finite time")
+        if problems:
+            raise ScenarioError("\n".join(problems))
 
 
 @dataclass
 class RunResult:
-    status: str  # 'completed', 'failed' or 'interrupted'
-    stopped_at: float  # simulated time reached [s]
-    wall_time: float  # [s]
+    """How a run ended: status 'completed' or 'failed', the simulated time reached [s], wall time [s]."""
+
+    status: str
+    stopped_at: float
+    wall_time: float
     metadata: dict = field(default_factory=dict)
     error: str | None = None
 
@@ -54,8 +77,7 @@ def load_scenario(path: Path) -> Scenario:
     path = Path(path)
     if path.suffix == ".toml":
         return load_toml_scenario(path)
-    ssd, _temporary = locate_ssd(path)
-    return read_ssd(ssd)
+    return read_ssd(locate_ssd(path), label=path)
 
 
 def with_parameters(scenario: Scenario, overrides: dict[str, object]) -> Scenario:
@@ -143,71 +165,105 @@ def _versions() -> dict[str, str]:
     return result
 
 
-def run(scenario_path: Path, options: RunOptions) -> RunResult:
-    """Run the scenario; ScenarioError (bad input) propagates before anything runs."""
-    scenario_path = Path(scenario_path)
+def prepare(scenario_path: Path, options: RunOptions) -> tuple[Scenario, EventFile | None, int]:
+    """The scenario as this run will execute it, its events and its end time [ns] (ScenarioError if bad)."""
+    options.check()
     scenario = with_hardware(with_parameters(load_scenario(scenario_path), options.overrides), options.hil)
     if options.base_step is not None:
         scenario = with_base_step(scenario, options.base_step)
-    factor = options.real_time if options.real_time is not None else (1.0 if options.hil else None)
-    pacer = RealTimePacer(factor, ns_to_seconds(scenario.base_step_ns)) if factor else None
     events = load_events(options.events) if options.events else None
     end_ns = _end_time(scenario, options, events)
+    if end_ns <= scenario.start_ns:
+        raise ScenarioError(f"stop time {ns_to_seconds(end_ns):g} s: must be after the start time "
+                            f"{ns_to_seconds(scenario.start_ns):g} s")
+    if events is not None:
+        check_event_times(events, scenario.start_ns, end_ns)
+    return scenario, events, end_ns
+
+
+def run(scenario_path: Path, options: RunOptions) -> RunResult:
+    """Run the scenario into ``options.out``.
+
+    ScenarioError (bad input, an earlier run in the folder) propagates before
+    anything runs; a failing FMU gives a RunResult with status 'failed'; an
+    interrupt raises Interrupted after results and metadata are written.
+    """
+    scenario_path = Path(scenario_path)
+    scenario, events, end_ns = prepare(scenario_path, options)
+    out = prepare_output(options.out, RUN_FILES, options.overwrite)
+    factor = options.real_time if options.real_time is not None else (1.0 if options.hil else None)
+    pacer = RealTimePacer(factor, ns_to_seconds(scenario.base_step_ns)) if factor else None
     sim = Simulation(scenario)
-    recorder = CsvRecorder(options.out / "results.csv", options.record, options.record_every)
+    recorder = CsvRecorder(out / "results.csv", options.record, options.record_every)
     meta = _base_metadata(scenario, scenario_path, options, end_ns, sim)
     started = time.perf_counter()
-    status, error = "failed", None
-    try:
-        sim.add_observer(recorder)
-        if events is not None:
-            player = EventPlayer(events)
-            sim.add_manipulator(player)
-        sim.initialize()
-        if events is not None:
-            player.check(sim)
-        if pacer is not None:
-            pacer.start()
-        while sim.time_ns < end_ns:
-            sim.step()
-            if pacer is not None:
-                pacer.wait_for(ns_to_seconds(sim.time_ns - scenario.start_ns))
-            if options.progress is not None:
-                wall = time.perf_counter() - started
-                simulated = ns_to_seconds(sim.time_ns - scenario.start_ns)
-                options.progress(ns_to_seconds(sim.time_ns), ns_to_seconds(end_ns), simulated / wall if wall > 0 else 0.0)
-        status = "completed"
-    except FmuCallError as failure:
-        error = f"{failure} (at t = {ns_to_seconds(sim.time_ns):g} s)"
-    except KeyboardInterrupt:
-        status, error = "interrupted", f"interrupted by the user at t = {ns_to_seconds(sim.time_ns):g} s"
-    except ScenarioError as failure:
-        error = str(failure)
-    finally:
+    state = {"status": "failed", "error": None}
+
+    def finish() -> dict:
         recorder.close()
-        sim.close()
         wall = time.perf_counter() - started
         simulated = ns_to_seconds(sim.time_ns - scenario.start_ns)
-        meta.update(
-            status=status,
-            error=error,
-            stopped_at=ns_to_seconds(sim.time_ns),
-            rows_written=recorder.rows_written,
-            wall_time=wall,
-            real_time_factor=simulated / wall if wall > 0 else None,
-            units=recorder.units,
-            real_time=None if pacer is None else pacer.summary(),
-            hil=options.hil,
-        )
-        options.out.mkdir(parents=True, exist_ok=True)
-        write_json_atomically(options.out / "metadata.json", meta)
-    result = RunResult(status, ns_to_seconds(sim.time_ns), wall, meta, error)
-    if status == "interrupted":
-        raise KeyboardInterrupt(error)
-    return result
+        meta.update(status=state["status"], error=state["error"], stopped_at=ns_to_seconds(sim.time_ns),
+                    rows_written=recorder.rows_written, wall_time=wall,
+                    real_time_factor=simulated / wall if wall > 0 else None, units=recorder.units,
+                    real_time=None if pacer is None else pacer.summary(), hil=options.hil)
+        write_json_atomically(out / "metadata.json", meta)
+        return meta
+
+    def forced(signum: int) -> None:
+        state.update(status="interrupted", error=f"stopped at once by a second {signal.Signals(signum).name} "
+                                                 f"at t = {ns_to_seconds(sim.time_ns):g} s")
+        finish()
+
+    unregister = options.interrupt.on_force(forced)
+    interrupted: Interrupted | None = None
+    try:
+        _advance(sim, recorder, events, pacer, end_ns, options, started)
+        state["status"] = "completed"
+    except FmuCallError as failure:
+        state["error"] = f"{failure} (at t = {ns_to_seconds(sim.time_ns):g} s)"
+    except Interrupted as stop:
+        state.update(status="interrupted", error=f"{stop} at t = {ns_to_seconds(sim.time_ns):g} s")
+        interrupted = stop
+    except ScenarioError as failure:
+        state["error"] = str(failure)
+    finally:
+        unregister()
+        sim.close()
+        finish()
+    if interrupted is not None:
+        where = f"; results up to then are in {out}" if recorder.rows_written else ""
+        raise Interrupted(interrupted.signum, f"at t = {ns_to_seconds(sim.time_ns):g} s{where}")
+    return RunResult(state["status"], ns_to_seconds(sim.time_ns), meta["wall_time"], meta, state["error"])
 
 
-def _end_time(scenario: Scenario, options: RunOptions, events) -> int:
+def _advance(sim: Simulation, recorder: CsvRecorder, events: EventFile | None, pacer: RealTimePacer | None,
+             end_ns: int, options: RunOptions, started: float) -> None:
+    """Initialise and step ``sim`` to ``end_ns``, checking for an interrupt before each step."""
+    interrupt = options.interrupt
+    interrupt.raise_if_requested()
+    sim.add_observer(recorder)
+    if events is not None:
+        player = EventPlayer(events)
+        sim.add_manipulator(player)
+    sim.initialize()
+    if events is not None:
+        player.check(sim)
+    if pacer is not None:
+        pacer.start()
+    start_ns = sim.scenario.start_ns
+    while sim.time_ns < end_ns:
+        interrupt.raise_if_requested()
+        sim.step()
+        if pacer is not None:
+            pacer.wait_for(ns_to_seconds(sim.time_ns - start_ns))
+        if options.progress is not None:
+            wall = time.perf_counter() - started
+            simulated = ns_to_seconds(sim.time_ns - start_ns)
+            options.progress(ns_to_seconds(sim.time_ns), ns_to_seconds(end_ns), simulated / wall if wall > 0 else 0.0)
+
+
+def _end_time(scenario: Scenario, options: RunOptions, events: EventFile | None) -> int:
     if options.stop_time is not None:
         return seconds_to_ns(options.stop_time, "--stop-time")
     if scenario.stop_ns is not None:
@@ -232,8 +288,17 @@ def _base_metadata(scenario: Scenario, path: Path, options: RunOptions, end_ns: 
         "stop_time": ns_to_seconds(end_ns),
         "base_step": ns_to_seconds(scenario.base_step_ns),
         "component_steps": {name: ns_to_seconds(step) for name, step in sim.steps.items()},
-        "fmus": {c.name: {"file": str(c.fmu), "guid": sim._fmus[c.name].model_description.guid,
-                          "generation_tool": sim._fmus[c.name].model_description.generationTool}
+        "fmus": {c.name: {"file": _fmu_label(c.fmu, path), "guid": sim.model_description(c.name).guid,
+                          "generation_tool": sim.model_description(c.name).generationTool}
                  for c in scenario.components},
         "warnings": list(sim.report.warnings),
     }
+
+
+def _fmu_label(fmu: Path, scenario_path: Path) -> str:
+    """Where the user finds an FMU: its file, or 'ARCHIVE.ssp!/resources/X.fmu' for one unpacked into the cache."""
+    try:
+        inside = Path(fmu).resolve().relative_to(cache_root().resolve() / "ssp")
+    except ValueError:
+        return str(fmu)
+    return f"{scenario_path.resolve()}!/{Path(*inside.parts[1:]).as_posix()}"

@@ -14,10 +14,12 @@ from __future__ import annotations
 import shutil
 import tempfile
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 from xml.etree import ElementTree as ET
 
+from .cache import extracted
 from .errors import ScenarioError
 from .scenario import ALGORITHMS, Component, Connection, Endpoint, Scenario
 from .timebase import ns_to_seconds, seconds_to_ns
@@ -41,8 +43,8 @@ def _tag(prefix: str, name: str) -> str:
 
 
 # -- reading -------------------------------------------------------------------------------
-def locate_ssd(path: Path) -> tuple[Path, Path | None]:
-    """(SystemStructure.ssd path, temporary folder to delete or None) for a .ssp, a folder or a .ssd."""
+def locate_ssd(path: Path) -> Path:
+    """The SystemStructure.ssd of a .ssp (unpacked once into the cache), a folder or a .ssd."""
     path = Path(path)
     if not path.exists():
         raise ScenarioError(f"scenario {path} does not exist")
@@ -50,36 +52,38 @@ def locate_ssd(path: Path) -> tuple[Path, Path | None]:
         ssd = path / SSD_NAME
         if not ssd.exists():
             raise ScenarioError(f"scenario folder {path} has no {SSD_NAME}")
-        return ssd, None
+        return ssd
     if path.suffix == ".ssp":
-        try:
-            archive = zipfile.ZipFile(path)
-        except zipfile.BadZipFile:
-            raise ScenarioError(f"scenario {path} is not a zip archive (.ssp)") from None
-        with archive:
+        if not zipfile.is_zipfile(path):
+            raise ScenarioError(f"scenario {path} is not a zip archive (.ssp)")
+        with zipfile.ZipFile(path) as archive:
             if SSD_NAME not in archive.namelist():
                 raise ScenarioError(f"scenario {path} has no {SSD_NAME} at its root")
-            folder = Path(tempfile.mkdtemp(prefix="cosim-ssp-"))
-            archive.extractall(folder)
-        return folder / SSD_NAME, folder
-    return path, None
+        return extracted(path, "ssp") / SSD_NAME
+    return path
 
 
-def read_ssd(ssd: Path) -> Scenario:
-    """Parse a SystemStructure.ssd into a Scenario (FMU paths made absolute)."""
+def read_ssd(ssd: Path, label: Path | None = None) -> Scenario:
+    """Parse a SystemStructure.ssd into a Scenario (FMU paths made absolute).
+
+    ``label`` is the file the user named (the .ssp an .ssd was unpacked from):
+    messages and ``Scenario.source`` name it.
+    """
+    user_file = Path(label) if label is not None else Path(ssd)
     try:
         root = ET.parse(ssd).getroot()
     except ET.ParseError as error:
-        raise ScenarioError(f"{ssd}: malformed XML: {error}") from None
+        raise ScenarioError(f"{user_file}: malformed XML in {SSD_NAME}: {error}") from None
     if root.tag != _tag("ssd", "SystemStructureDescription"):
-        raise ScenarioError(f"{ssd}: root element must be ssd:SystemStructureDescription")
+        raise ScenarioError(f"{user_file}: root element must be ssd:SystemStructureDescription")
     system = root.find("ssd:System", NS)
     if system is None:
-        raise ScenarioError(f"{ssd}: no ssd:System element")
-    components = tuple(_read_component(c, ssd) for c in system.findall("ssd:Elements/ssd:Component", NS))
-    connections = tuple(_read_connection(c, ssd) for c in system.findall("ssd:Connections/ssd:Connection", NS))
+        raise ScenarioError(f"{user_file}: no ssd:System element")
+    where = _Where(ssd.parent, user_file)
+    components = tuple(_read_component(c, where) for c in system.findall("ssd:Elements/ssd:Component", NS))
+    connections = tuple(_read_connection(c, where) for c in system.findall("ssd:Connections/ssd:Connection", NS))
     experiment = root.find("ssd:DefaultExperiment", NS)
-    base_step, start, stop, algorithm, order = _read_experiment(experiment, ssd)
+    base_step, start, stop, algorithm, order = _read_experiment(experiment, where)
     return Scenario(
         name=root.get("name") or system.get("name") or ssd.parent.name,
         components=components,
@@ -89,19 +93,30 @@ def read_ssd(ssd: Path) -> Scenario:
         stop_ns=stop,
         algorithm=algorithm,
         order=order,
-        source=ssd,
+        source=user_file,
     )
 
 
-def _required(element: ET.Element, attribute: str, ssd: Path) -> str:
+@dataclass(frozen=True)
+class _Where:
+    """Where an SSD is read: its folder (FMU paths are relative to it) and the file the user named."""
+
+    folder: Path
+    user_file: Path
+
+    def __str__(self) -> str:
+        return str(self.user_file)
+
+
+def _required(element: ET.Element, attribute: str, ssd: _Where) -> str:
     value = element.get(attribute)
     if value is None:
         name = element.tag.split("}")[-1]
-        raise ScenarioError(f"{ssd}: <{name}> (line unknown) lacks the attribute {attribute!r}")
+        raise ScenarioError(f"{ssd}: <{name}> lacks the attribute {attribute!r}")
     return value
 
 
-def _read_component(element: ET.Element, ssd: Path) -> Component:
+def _read_component(element: ET.Element, ssd: _Where) -> Component:
     name = _required(element, "name", ssd)
     source = _required(element, "source", ssd)
     step = None
@@ -113,10 +128,10 @@ def _read_component(element: ET.Element, ssd: Path) -> Component:
     parameters: dict[str, Any] = {}
     for parameter in element.findall("ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters/ssv:Parameter", NS):
         parameters[_required(parameter, "name", ssd)] = _parameter_value(parameter, name, ssd)
-    return Component(name=name, fmu=(ssd.parent / source).resolve(), step_ns=step, parameters=parameters)
+    return Component(name=name, fmu=(ssd.folder / source).resolve(), step_ns=step, parameters=parameters)
 
 
-def _parameter_value(parameter: ET.Element, component: str, ssd: Path) -> Any:
+def _parameter_value(parameter: ET.Element, component: str, ssd: _Where) -> Any:
     for kind, convert in (("Real", float), ("Integer", int), ("Boolean", _boolean), ("String", str)):
         node = parameter.find(f"ssv:{kind}", NS)
         if node is not None:
@@ -134,7 +149,7 @@ def _boolean(text: str) -> bool:
     return text in ("true", "1")
 
 
-def _read_connection(element: ET.Element, ssd: Path) -> Connection:
+def _read_connection(element: ET.Element, ssd: _Where) -> Connection:
     if element.find("ssc:LinearTransformation", NS) is not None or element.find("ssd:LinearTransformation", NS) is not None:
         raise ScenarioError(f"{ssd}: connection transformations are not supported (libcosim and fmpy treat them differently)")
     return Connection(
@@ -143,7 +158,7 @@ def _read_connection(element: ET.Element, ssd: Path) -> Connection:
     )
 
 
-def _read_experiment(experiment: ET.Element | None, ssd: Path) -> tuple[int, int, int | None, str, tuple[str, ...]]:
+def _read_experiment(experiment: ET.Element | None, ssd: _Where) -> tuple[int, int, int | None, str, tuple[str, ...]]:
     if experiment is None:
         raise ScenarioError(f"{ssd}: no ssd:DefaultExperiment (it carries the base step)")
     start = seconds_to_ns(experiment.get("startTime", "0"), "startTime")

@@ -4,6 +4,7 @@ and user errors reported in one line with exit code 2."""
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 
 from orchestrator.cli import main
+from orchestrator.interrupts import InterruptFlag, Interrupted
 from orchestrator.plotting import read_results
 from orchestrator.run import RunOptions, run
 
@@ -82,12 +84,15 @@ def test_failed_run_keeps_the_completed_steps_and_names_component_and_time(tmp_p
 def test_interrupted_run_keeps_its_rows_and_says_where_it_stopped(tmp_path, mock_fmus):
     source = write_toml(tmp_path / "simple.toml", mock_fmus, SIMPLE)
 
+    flag = InterruptFlag()
+
     def interrupt(t, t_end, rtf):
         if t >= 0.3:
-            raise KeyboardInterrupt
+            flag.signum = signal.SIGINT  # what the handler does when the signal arrives
 
-    with pytest.raises(KeyboardInterrupt):
-        run(source, RunOptions(out=tmp_path / "out", progress=interrupt))
+    with pytest.raises(Interrupted) as stop:
+        run(source, RunOptions(out=tmp_path / "out", progress=interrupt, interrupt=flag))
+    assert stop.value.exit_code == 130 and "at t = 0.3 s" in str(stop.value)
     meta = json.loads((tmp_path / "out" / "metadata.json").read_text())
     assert meta["status"] == "interrupted" and meta["stopped_at"] == pytest.approx(0.3)
     data = read_results(tmp_path / "out")

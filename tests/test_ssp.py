@@ -24,7 +24,7 @@ def paper_ssp(built_fmus, tmp_path_factory):
 
 def test_packed_archive_reads_back_as_the_same_scenario(paper_ssp):
     source = load_toml_scenario(PAPER)
-    ssd, _ = locate_ssd(paper_ssp)
+    ssd = locate_ssd(paper_ssp)
     packed = read_ssd(ssd)
     assert [c.name for c in packed.components] == [c.name for c in source.components]
     assert [c.fmu.name for c in packed.components] == [c.fmu.name for c in source.components]

@@ -22,27 +22,31 @@ import contextlib
 import hashlib
 import json
 import math
+import re
 import shlex
 import shutil
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .campaign_spec import CampaignSpec, MetricColumns
-from .errors import OrchestratorError, ScenarioError
+from .checks import check_parameters, parameter_name_problem
+from .errors import ScenarioError
+from .interrupts import InterruptFlag, Interrupted
+from .master import load_fmus
+from .outputs import prepare_output, writable_folder
 from .plotting import read_results
 from .recording import write_json_atomically
-from .run import RunOptions, run
+from .run import RunOptions, load_scenario, run, with_parameters
 
 PARAMETER_PREFIX = "param."
-
-
-class CampaignInterrupted(OrchestratorError):
-    """The campaign was interrupted; finished runs are kept and a restart resumes."""
+#: What a campaign writes into its folder (removed by --overwrite when the folder holds another campaign).
+CAMPAIGN_FILES = ("campaign.json", "campaign.parquet", "campaign.parquet.partial", "summary.png", "metadata.json",
+                  "runs", ".dask-scratch")
 
 
 @dataclass(frozen=True)
@@ -146,23 +150,32 @@ class CampaignStore:
         self.runs = self.out / "runs"
         self.table = self.out / "campaign.parquet"
 
-    def open(self) -> None:
-        """Create the folder, or check that it holds this same campaign (else ScenarioError)."""
-        self.runs.mkdir(parents=True, exist_ok=True)
+    def open(self, overwrite: bool = False) -> None:
+        """Create the folder, or check that it holds this same campaign (resumed).
+
+        Another campaign's folder is refused (ScenarioError) unless ``overwrite``,
+        which removes that campaign's files first.
+        """
+        writable_folder(self.out)
         record = self.out / "campaign.json"
         fingerprint = _fingerprint(self.spec)
-        if record.exists():
-            previous = json.loads(record.read_text()).get("spec_sha256")
-            if previous != fingerprint:
-                raise ScenarioError(f"{self.out} holds another campaign (spec sha256 {str(previous)[:12]}..., this one "
-                                    f"{fingerprint[:12]}...): give another --out")
-        else:
+        previous = _recorded_fingerprint(record)
+        if previous is not None and previous != fingerprint:
+            if not overwrite:
+                raise ScenarioError(f"--out {self.out} holds another campaign (spec sha256 {str(previous)[:12]}..., "
+                                    f"this one {fingerprint[:12]}...): give another folder, or --overwrite to replace it")
+            prepare_output(self.out, CAMPAIGN_FILES, overwrite=True)
+        elif previous is None:
+            prepare_output(self.out, CAMPAIGN_FILES, overwrite)
+        self.runs.mkdir(parents=True, exist_ok=True)
+        if previous != fingerprint:
             write_json_atomically(record, {"name": self.spec.name, "spec_sha256": fingerprint, "runs": self.spec.runs,
                                            "seed": self.spec.seed, "scenario": str(self.spec.scenario),
                                            "parameters": {k: asdict(v) for k, v in self.spec.parameters.items()}})
 
-    def finished(self) -> set[int]:
-        return {int(p.stem.split("-")[1]) for p in self.runs.glob("run-*.json")}
+    def finished(self, keep_failed: bool = False) -> set[int]:
+        """Runs whose rows are stored: the completed ones, and the failed ones too with ``keep_failed``."""
+        return {row["run"] for row in self.rows() if keep_failed or row.get("status") == "completed"}
 
     def save(self, row: dict[str, Any]) -> None:
         write_json_atomically(self.runs / f"run-{row['run']:05d}.json", row)
@@ -184,33 +197,112 @@ class CampaignStore:
         return rows
 
 
-def run_campaign(spec: CampaignSpec, out: Path, scheduler: str | None = None, workers: int | None = None,
-                 keep_results: bool = False, progress: Callable[[int, int], None] | None = None,
-                 summary_parameter: str | None = None) -> CampaignResult:
-    """Run every unfinished run of ``spec`` on Dask; KeyboardInterrupt -> CampaignInterrupted (rows kept)."""
-    store = CampaignStore(out, spec)
-    store.open()
-    done = store.finished()
-    tasks = [_task(spec, k, store, keep_results) for k in range(spec.runs) if k not in done]
-    executed = 0
-    try:
-        with _dask_client(scheduler, workers) as client:
-            from distributed import as_completed
+@dataclass
+class CampaignOptions:
+    """How a campaign runs besides its spec."""
 
-            futures = {client.submit(run_one, task, key=f"{spec.name}-run-{task.index}", pure=False): task for task in tasks}
-            for future in as_completed(futures):
-                task = futures[future]
-                store.save(_result_of(future, task))
+    scheduler: str | None = None  # an existing Dask scheduler's address; None: a local cluster
+    workers: int | None = None  # worker processes of the local cluster (None: one per core)
+    keep_results: bool = False  # keep every run's results folder in OUT/runs/
+    keep_failed: bool = False  # on resume, keep failed rows instead of running them again
+    overwrite: bool = False  # replace another campaign found in the folder
+    progress: Callable[[int, int], None] | None = None  # (finished, total)
+    summary_parameter: str | None = None  # x axis of the summary plot
+    interrupt: InterruptFlag = field(default_factory=InterruptFlag)
+
+
+def run_campaign(spec: CampaignSpec, out: Path, options: CampaignOptions | None = None) -> CampaignResult:
+    """Run every unfinished run of ``spec`` on Dask into ``out`` (see the module docstring).
+
+    The spec's parameters are checked against the scenario first (ScenarioError
+    before any run). An interrupt raises Interrupted once the table holds every
+    finished row; OUT/metadata.json records how the campaign ended.
+    """
+    options = options or CampaignOptions()
+    check_spec_against_scenario(spec)
+    store = CampaignStore(out, spec)
+    store.open(options.overwrite)
+    done = store.finished(options.keep_failed)
+    tasks = [_task(spec, k, store, options.keep_results) for k in range(spec.runs) if k not in done]
+    executed = 0
+    started = time.perf_counter()
+    try:
+        with _dask_client(options.scheduler, options.workers, store.out / DASK_SCRATCH) as client:
+            for row in _results(client, spec, tasks, options.interrupt):
+                store.save(row)
                 executed += 1
-                if progress is not None:
-                    progress(len(done) + executed, spec.runs)
-    except KeyboardInterrupt:
-        store.write_table()
-        raise CampaignInterrupted(f"campaign {spec.name!r} interrupted after {len(done) + executed} of {spec.runs} runs; "
-                                  f"the finished ones are in {store.table}; run the same command again to resume") from None
+                if options.progress is not None:
+                    options.progress(len(done) + executed, spec.runs)
+    except Interrupted as stop:
+        rows = store.write_table()
+        _write_metadata(store, rows, "interrupted", str(stop), time.perf_counter() - started)
+        raise Interrupted(stop.signum, f"after {len(done) + executed} of {spec.runs} runs; the finished ones are in "
+                                       f"{store.table}; run the same command again to resume") from None
+    finally:
+        shutil.rmtree(store.out / DASK_SCRATCH, ignore_errors=True)
     rows = store.write_table()
-    plot = summary_plot(rows, spec, store.out / "summary.png", summary_parameter)
+    plot = summary_plot(rows, spec, store.out / "summary.png", options.summary_parameter)
+    _write_metadata(store, rows, "completed", None, time.perf_counter() - started)
     return CampaignResult(rows, executed, len(done), store.table, plot)
+
+
+POLL_INTERVAL_S = 0.2  # how often the wait for runs looks for an interrupt
+
+
+def _results(client: Any, spec: CampaignSpec, tasks: list[RunTask], interrupt: InterruptFlag) -> Iterator[dict[str, Any]]:
+    """The rows of ``tasks`` as they finish; Interrupted (remaining runs cancelled) once a signal arrives."""
+    from distributed import wait
+
+    futures = {client.submit(run_one, task, key=f"{spec.name}-run-{task.index}", pure=False): task for task in tasks}
+    pending = set(futures)
+    try:
+        while pending:
+            interrupt.raise_if_requested()
+            done, pending = wait(pending, timeout=POLL_INTERVAL_S, return_when="FIRST_COMPLETED")
+            for future in done:
+                interrupt.raise_if_requested()
+                yield _result_of(future, futures[future])
+    finally:
+        if pending:
+            client.cancel(list(pending))
+
+
+def check_spec_against_scenario(spec: CampaignSpec) -> None:
+    """ScenarioError (one line) if any run's parameters name an unknown component or parameter,
+    or hold a value the FMU's declared type or range refuses."""
+    scenario = load_scenario(spec.scenario)
+    fmus = load_fmus(scenario)
+    descriptions = {c.name: fmus[c.name].model_description for c in scenario.components}
+    unknown = [f"{name!r}: {problem}" for name in sorted(spec.parameters)
+               for problem in [parameter_name_problem(scenario, descriptions, name)] if problem]
+    if unknown:
+        raise ScenarioError(f"{spec.name}: the scenario refuses parameter {unknown[0]}"
+                            + (f" (and {len(unknown) - 1} more)" if len(unknown) > 1 else ""))
+    refused = [(k, problem) for k in range(spec.runs)
+               for problem in check_parameters(with_parameters(scenario, spec.draw(k)), descriptions)[:1]]
+    if refused:
+        k, problem = refused[0]
+        raise ScenarioError(f"{spec.name}: {len(refused)} of {spec.runs} runs draw values the scenario refuses; "
+                            f"the first, run {k}: {problem}")
+
+
+def failure_summary(rows: list[dict[str, Any]]) -> list[tuple[int, str]]:
+    """(count, error message) of the failed rows, most frequent first; times are taken out of the messages."""
+    counts: dict[str, int] = {}
+    for row in rows:
+        if row.get("status") != "completed":
+            message = re.sub(r"\s*\(?at t = [-+0-9.e]+ s\)?", "", str(row.get("error")))
+            counts[message] = counts.get(message, 0) + 1
+    return sorted(((n, m) for m, n in counts.items()), key=lambda item: (-item[0], item[1]))
+
+
+def _write_metadata(store: "CampaignStore", rows: list[dict[str, Any]], status: str, error: str | None,
+                    wall: float) -> None:
+    failed = [r for r in rows if r.get("status") != "completed"]
+    write_json_atomically(store.out / "metadata.json", {
+        "command": "campaign", "status": status, "error": error, "spec": str(store.spec.scenario),
+        "campaign": store.spec.name, "runs": store.spec.runs, "finished": len(rows), "failed": len(failed),
+        "failures": [{"count": n, "error": m} for n, m in failure_summary(rows)], "wall_time": wall})
 
 
 def _task(spec: CampaignSpec, k: int, store: CampaignStore, keep_results: bool) -> RunTask:
@@ -228,8 +320,11 @@ def _result_of(future, task: RunTask) -> dict[str, Any]:
         return row
 
 
+DASK_SCRATCH = ".dask-scratch"  # the local cluster's spill folder, inside the campaign folder, removed after
+
+
 @contextlib.contextmanager
-def _dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
+def _dask_client(scheduler: str | None, workers: int | None, scratch: Path) -> Iterator[Any]:
     from distributed import Client, LocalCluster
 
     if scheduler:
@@ -242,7 +337,7 @@ def _dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
         return
     # one thread per worker process: each run holds the GIL for most of its time
     with LocalCluster(n_workers=workers or None, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=40) as cluster, Client(cluster) as client:
+                      silence_logs=40, local_directory=str(scratch)) as cluster, Client(cluster) as client:
         yield client
 
 
@@ -298,3 +393,13 @@ def _cell(value: Any) -> Any:
     if isinstance(value, (list, dict)):
         return json.dumps(value)
     return value
+
+
+def _recorded_fingerprint(record: Path) -> str | None:
+    """The spec fingerprint a campaign folder records, or None if it records none."""
+    if not record.exists():
+        return None
+    try:
+        return json.loads(record.read_text()).get("spec_sha256") or ""
+    except (OSError, ValueError):
+        return ""

@@ -30,7 +30,7 @@ def check_scenario(scenario: Scenario, descriptions: dict[str, Any]) -> CheckRep
     names = [c.name for c in scenario.components]
     problems += [f"component name {n!r} is used twice" for n in sorted({n for n in names if names.count(n) > 1})]
     problems += _check_steps(scenario)
-    problems += _check_parameters(scenario, descriptions)
+    problems += check_parameters(scenario, descriptions)
     missing = _missing_components(scenario, descriptions)
     problems += [f"scenario has no component {name!r}; {count} connection(s) name it" for name, count in missing.items()]
     fed: dict[Endpoint, Connection] = {}
@@ -132,7 +132,21 @@ def _unit_mismatch(source, source_md, target, target_md) -> str | None:
     return f"unit {a!r} of {source.name} is not compatible with unit {b!r} of {target.name}"
 
 
-def _check_parameters(scenario: Scenario, descriptions: dict[str, Any]) -> list[str]:
+def parameter_name_problem(scenario: Scenario, descriptions: dict[str, Any], key: str) -> str | None:
+    """Why 'component.parameter' cannot be set in ``scenario``, or None if it can."""
+    component, dot, name = key.partition(".")
+    if not dot or component not in descriptions:
+        return f"no component {component!r} (components: {', '.join(c.name for c in scenario.components)})"
+    variable, problem = _variable(Endpoint(component, name), descriptions)
+    if problem:
+        return problem
+    if variable.causality not in ("parameter", "input"):
+        return f"{key} is a {variable.causality}; only parameters and inputs can be set"
+    return None
+
+
+def check_parameters(scenario: Scenario, descriptions: dict[str, Any]) -> list[str]:
+    """One problem per parameter value of ``scenario`` that its FMU's declared names, types or ranges refuse."""
     problems = []
     for c in scenario.components:
         for name, value in c.parameters.items():

@@ -250,7 +250,7 @@ def cmd_hil_bench(args) -> int:
 
 
 def cmd_campaign(args) -> int:
-    from .campaign import CampaignInterrupted, run_campaign
+    from .campaign import CampaignOptions, failure_summary, run_campaign
     from .campaign_spec import load_spec
 
     spec = load_spec(args.spec)
@@ -267,22 +267,22 @@ def cmd_campaign(args) -> int:
             bar.n = finished
             bar.refresh()
 
+    options = CampaignOptions(args.scheduler, args.workers, args.keep_results, args.keep_failed, args.overwrite,
+                              progress, args.plot_against, args.interrupt)
     try:
-        result = run_campaign(spec, args.out, args.scheduler, args.workers, args.keep_results, progress, args.plot_against)
-    except CampaignInterrupted as stop:
-        print(f"cosim campaign: {stop}", file=sys.stderr)
-        return 130
+        result = run_campaign(spec, args.out, options)
     finally:
         if bar is not None:
             bar.close()
-    failed = [r for r in result.rows if r["status"] != "completed"]
+    failures = failure_summary(result.rows)
+    failed = sum(n for n, _ in failures)
     print(f"campaign {spec.name}: {len(result.rows)} of {spec.runs} runs in {result.table} "
-          f"({result.executed} run now, {result.skipped} already finished), {len(failed)} failed")
-    for row in failed[:5]:
-        print(f"  run {row['run']}: {row['error']}")
+          f"({result.executed} run now, {result.skipped} already finished), {failed} failed")
+    for count, message in failures[:5]:
+        print(f"  {count} run(s): {message}")
     if result.summary_plot is not None:
         print(f"summary plot: {result.summary_plot}")
-    return 0
+    return 1 if failed else 0
 
 
 def _print_errors(errors: dict) -> None:

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from orchestrator.campaign import run_campaign
+from orchestrator.campaign import CampaignOptions, run_campaign
 from orchestrator.campaign_spec import CampaignSpecError, load_spec
 from orchestrator.cli import main
+from orchestrator.errors import ScenarioError
 
 from .test_run_and_cli import write_toml
 
@@ -59,7 +61,7 @@ def _read_table(path: Path) -> list[dict]:
 def test_four_runs_on_a_local_cluster_with_one_failing_then_resume(campaign, tmp_path):
     spec = load_spec(campaign)
     out = tmp_path / "out"
-    result = run_campaign(spec, out, workers=2)
+    result = run_campaign(spec, out, CampaignOptions(workers=2))
     assert result.executed == 4 and result.skipped == 0
     rows = _read_table(out / "campaign.parquet")
     assert [r["run"] for r in rows] == [0, 1, 2, 3]
@@ -70,10 +72,12 @@ def test_four_runs_on_a_local_cluster_with_one_failing_then_resume(campaign, tmp
     assert all(1.0 <= s <= 3.0 for s in slopes) and len(set(slopes)) == 4
     assert slopes == [spec.draw(k)["ramp.slope"] for k in range(4)]  # reproducible from the seed and the run
     assert "--set ramp.slope=" in rows[0]["command"]
-    again = run_campaign(spec, out, workers=2)  # resume: nothing left to do
-    assert again.executed == 0 and again.skipped == 4
+    kept = run_campaign(spec, out, CampaignOptions(workers=2, keep_failed=True))  # resume, failed rows kept
+    assert kept.executed == 0 and kept.skipped == 4
+    again = run_campaign(spec, out, CampaignOptions(workers=2))  # resume: the failed run is run again
+    assert again.executed == 1 and again.skipped == 3
     (out / "runs" / "run-00002.json").unlink()  # as if interrupted before run 2 finished
-    resumed = run_campaign(spec, out, workers=2)
+    resumed = run_campaign(spec, out, CampaignOptions(workers=2, keep_failed=True))
     assert resumed.executed == 1 and resumed.skipped == 3
     assert [r["param.ramp.slope"] for r in _read_table(out / "campaign.parquet")] == slopes
 
@@ -89,10 +93,26 @@ def test_draws_depend_on_seed_and_run_only(campaign):
 
 def test_a_folder_of_another_campaign_is_refused(campaign, tmp_path):
     out = tmp_path / "out"
-    run_campaign(load_spec(campaign), out, workers=1)
+    run_campaign(load_spec(campaign), out, CampaignOptions(workers=1))
     campaign.write_text(SPEC.replace("seed = 11", "seed = 12"))
-    with pytest.raises(Exception, match="holds another campaign"):
-        run_campaign(load_spec(campaign), out, workers=1)
+    with pytest.raises(ScenarioError, match="holds another campaign"):
+        run_campaign(load_spec(campaign), out, CampaignOptions(workers=1))
+    replaced = run_campaign(load_spec(campaign), out, CampaignOptions(workers=1, overwrite=True))
+    assert replaced.executed == 4 and replaced.skipped == 0
+
+
+@pytest.mark.parametrize("parameter, message", [
+    ('"ghost.slope" = { value = 1.0 }', "refuses parameter 'ghost.slope': no component 'ghost'"),
+    ('"ramp.nothing" = { value = 1.0 }', "refuses parameter 'ramp.nothing': component 'ramp' has no variable"),
+    ('"ramp.slope" = { value = "steep" }', "4 of 4 runs draw values the scenario refuses; the first, run 0: "
+                                           "parameter ramp.slope = 'steep': not a valid Real value"),
+])
+def test_a_spec_the_scenario_refuses_fails_before_any_run(campaign, tmp_path, capsys, parameter, message):
+    campaign.write_text(SPEC.replace('"ramp.slope" = { distribution = "uniform", low = 1.0, high = 3.0 }', parameter))
+    assert main(["campaign", str(campaign), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o" / "runs").exists()
 
 
 def test_spec_problems_are_listed_together(tmp_path, mock_fmus, capsys):
@@ -108,10 +128,13 @@ def test_spec_problems_are_listed_together(tmp_path, mock_fmus, capsys):
     assert "runs = 0" in capsys.readouterr().err
 
 
-def test_campaign_command_prints_the_summary(campaign, tmp_path, capsys):
-    assert main(["campaign", str(campaign), "--out", str(tmp_path / "cli"), "--workers", "2", "--quiet"]) == 0
+def test_campaign_command_prints_the_summary_and_fails_when_a_run_failed(campaign, tmp_path, capsys):
+    assert main(["campaign", str(campaign), "--out", str(tmp_path / "cli"), "--workers", "2", "--quiet"]) == 1
     printed = capsys.readouterr().out
-    assert "4 of 4 runs" in printed and "1 failed" in printed and "run 1:" in printed
+    assert "4 of 4 runs" in printed and "1 failed" in printed
+    assert "1 run(s): bad: fmi2DoStep returned discard: mock failure: cannot step past 0.5 s" in printed
+    meta = json.loads((tmp_path / "cli" / "metadata.json").read_text())
+    assert meta["status"] == "completed" and meta["failed"] == 1 and meta["failures"][0]["count"] == 1
     assert (tmp_path / "cli" / "summary.png").stat().st_size > 1000
 
 
@@ -120,11 +143,11 @@ def test_an_existing_scheduler_is_used_when_given(campaign, tmp_path):
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        result = run_campaign(load_spec(campaign), tmp_path / "remote", scheduler=cluster.scheduler_address)
+        result = run_campaign(load_spec(campaign), tmp_path / "remote", CampaignOptions(scheduler=cluster.scheduler_address))
     assert result.executed == 4
     assert [r["status"] for r in _read_table(tmp_path / "remote" / "campaign.parquet")].count("failed") == 1
 
 
 def test_an_unreachable_scheduler_is_a_user_error(campaign, tmp_path):
     with pytest.raises(Exception, match="cannot connect"):
-        run_campaign(load_spec(campaign), tmp_path / "nowhere", scheduler="tcp://127.0.0.1:9")
+        run_campaign(load_spec(campaign), tmp_path / "nowhere", CampaignOptions(scheduler="tcp://127.0.0.1:9"))

@@ -295,7 +295,8 @@ def cmd_validate_model(args) -> int:
     from .validation import validate_model
 
     plant = dict(parse_assignment(a) for a in args.assignments)
-    report = validate_model(args.log, args.out, args.fmu_dir, args.fit, plant, args.cutoff, replay=args.replay)
+    report = validate_model(args.log, args.out, args.fmu_dir, args.fit, plant, args.cutoff, replay=args.replay,
+                            overwrite=args.overwrite, interrupt=args.interrupt)
     label = " (a SYNTHETIC log)" if report["synthetic"] else ""
     print(f"{args.log}{label}: {report['samples']} samples, payload simulated - measured:")
     _print_errors(report["errors"])

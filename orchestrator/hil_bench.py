@@ -7,20 +7,25 @@ and reports the loop lateness and the payload trajectory difference.
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from .errors import OrchestratorError
+from .errors import OrchestratorError, ScenarioError
+from .interrupts import InterruptFlag, Interrupted
+from .outputs import prepare_output
 from .plotting import read_results
+from .recording import write_json_atomically
 from .run import RunOptions, run
 
 
 def start_emulator(duration: float, extra: list[str] = ()) -> tuple[subprocess.Popen, str]:
     process = subprocess.Popen([sys.executable, "-m", "cosim.emulator", "--duration", str(duration), *extra],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)  # a Ctrl-C at the terminal reaches the master, which stops it
     port = process.stdout.readline().strip()
     if not port:
         process.kill()
@@ -28,12 +33,41 @@ def start_emulator(duration: float, extra: list[str] = ()) -> tuple[subprocess.P
     return process, port
 
 
-def hil_bench(scenario: Path, out: Path, stop_time: float, robot: str = "ugv2", rate: float = 20.0) -> dict:
-    """Run both variants at ``rate`` [Hz] communication points; returns the numbers that are printed."""
-    if not (rate > 0):
-        raise OrchestratorError(f"--rate {rate!r}: must be > 0 Hz")
+#: What `cosim hil-bench` writes into its folder.
+BENCH_FILES = ("hil", "simulated", "metadata.json")
+
+
+def hil_bench(scenario: Path, out: Path, stop_time: float, robot: str = "ugv2", rate: float = 20.0,
+              overwrite: bool = False, interrupt: InterruptFlag | None = None) -> dict:
+    """Run both variants at ``rate`` [Hz] communication points; returns the numbers that are printed.
+
+    Writes out/hil, out/simulated (each a `cosim run` folder) and out/metadata.json;
+    an interrupt stops the emulator, keeps what was written and raises Interrupted.
+    """
+    if not (rate > 0 and math.isfinite(rate)):
+        raise ScenarioError(f"--rate {rate!r}: must be a finite number > 0 Hz")
+    interrupt = interrupt or InterruptFlag()
+    out = prepare_output(Path(out), BENCH_FILES, overwrite)
+    record = {"command": "hil-bench", "scenario": str(Path(scenario).resolve()), "robot": robot, "rate_hz": rate,
+              "status": "failed", "error": None}
+    try:
+        results = _bench(scenario, out, stop_time, robot, rate, interrupt)
+        record.update(status="completed", results=results)
+        return results
+    except Interrupted as stop:
+        record.update(status="interrupted", error=str(stop))
+        raise
+    except OrchestratorError as failure:
+        record["error"] = str(failure)
+        raise
+    finally:
+        write_json_atomically(out / "metadata.json", record)
+
+
+def _bench(scenario: Path, out: Path, stop_time: float, robot: str, rate: float, interrupt: InterruptFlag) -> dict:
     step = 1.0 / rate
-    common = dict(stop_time=stop_time, base_step=step, overrides={"plant.solver.expected_step": step})
+    common = dict(stop_time=stop_time, base_step=step, overrides={"plant.solver.expected_step": step},
+                  interrupt=interrupt)
     emulator, port = start_emulator(stop_time + 10.0)
     try:
         hil = run(scenario, RunOptions(out=out / "hil", hil={robot: port}, **common))

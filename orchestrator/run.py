@@ -221,7 +221,11 @@ def run(scenario_path: Path, options: RunOptions) -> RunResult:
         _advance(sim, recorder, events, pacer, end_ns, options, started)
         state["status"] = "completed"
     except FmuCallError as failure:
-        state["error"] = f"{failure} (at t = {ns_to_seconds(sim.time_ns):g} s)"
+        if not options.interrupt.requested:
+            state["error"] = f"{failure} (at t = {ns_to_seconds(sim.time_ns):g} s)"
+        else:  # the signal also reached a robot or helper process, which then failed the step: an interrupt
+            interrupted = Interrupted(options.interrupt.signum)
+            state.update(status="interrupted", error=f"{interrupted} at t = {ns_to_seconds(sim.time_ns):g} s")
     except Interrupted as stop:
         state.update(status="interrupted", error=f"{stop} at t = {ns_to_seconds(sim.time_ns):g} s")
         interrupted = stop

@@ -28,6 +28,8 @@ from typing import Any
 import numpy as np
 
 from .errors import ScenarioError
+from .interrupts import InterruptFlag, Interrupted
+from .outputs import prepare_output
 from .plotting import read_results
 from .recording import write_json_atomically
 from .run import RunOptions, run
@@ -63,10 +65,11 @@ def read_log(path: Path) -> MeasuredLog:
     problems = [f"missing column {name!r}" for name in required if name not in header]
     data = []
     for number, row in enumerate(rows[1:], start=2):
-        try:
-            data.append([float(v) for v in row])
-        except ValueError:
-            problems.append(f"data row {number}: not numbers")
+        values, bad = _numbers(row, header)
+        if bad:
+            problems.append(f"data row {number}: {bad}")
+        else:
+            data.append(values)
         if len(row) != len(header):
             problems.append(f"data row {number}: {len(row)} values for {len(header)} columns")
         if len(problems) > 10:
@@ -87,6 +90,21 @@ def read_log(path: Path) -> MeasuredLog:
         np.stack([column[f"payload.{a}"] for a in AXES], axis=1),
         comments,
     )
+
+
+def _numbers(row: list[str], header: list[str]) -> tuple[list[float], str]:
+    """The row's values, or why not: the first cell that is not a finite number, by column name."""
+    values = []
+    for k, cell in enumerate(row):
+        name = header[k] if k < len(header) else f"column {k + 1}"
+        try:
+            value = float(cell)
+        except ValueError:
+            return [], f"{name} = {cell.strip()!r} is not a number"
+        if not math.isfinite(value):
+            return [], f"{name} = {cell.strip()} is not a finite number"
+        values.append(value)
+    return values, ""
 
 
 def replay_velocities(log: MeasuredLog, cutoff: float, source: str = "positions") -> np.ndarray:
@@ -134,14 +152,15 @@ def replay_scenario(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, pla
 
 
 def simulate_payload(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, plant: dict[str, Any], step: float,
-                     keep: Path | None = None) -> np.ndarray:
+                     keep: Path | None = None, interrupt: InterruptFlag | None = None) -> np.ndarray:
     """Simulated payload positions at the log's times (K, 3)."""
-    with tempfile.TemporaryDirectory() if keep is None else contextlib.nullcontext(keep) as work:
+    with tempfile.TemporaryDirectory(prefix="cosim-replay-") if keep is None else contextlib.nullcontext(keep) as work:
         folder = Path(work)
         folder.mkdir(parents=True, exist_ok=True)
         scenario = folder / "replay.toml"
         scenario.write_text(replay_scenario(log, velocities, fmu_dir, plant, step))
-        result = run(scenario, RunOptions(out=folder / "results", record_every=1))
+        result = run(scenario, RunOptions(out=folder / "results", record_every=1, overwrite=True,
+                                          interrupt=interrupt or InterruptFlag()))
         if result.status != "completed":
             raise ScenarioError(f"the replay failed at t = {result.stopped_at:g} s: {result.error}")
         d = read_results(folder / "results")
@@ -163,7 +182,7 @@ class FitResult:
 
 
 def fit_parameters(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, plant: dict[str, Any], names: list[str],
-                   initial: dict[str, float], step: float) -> FitResult:
+                   initial: dict[str, float], step: float, interrupt: InterruptFlag | None = None) -> FitResult:
     """Least-squares fit of plant parameters ``names`` from ``initial`` (see the module docstring)."""
     from scipy.optimize import least_squares
 
@@ -173,7 +192,7 @@ def fit_parameters(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, plan
     def residual(x: np.ndarray) -> np.ndarray:
         count["n"] += 1
         values = {**plant, **dict(zip(names, x.tolist()))}
-        return (simulate_payload(log, velocities, fmu_dir, values, step) - log.payload).ravel()
+        return (simulate_payload(log, velocities, fmu_dir, values, step, interrupt=interrupt) - log.payload).ravel()
 
     solution = least_squares(residual, x0, x_scale=np.abs(x0) + 1e-12, diff_step=1e-3, bounds=(0.0, np.inf), max_nfev=40)
     m, p = solution.fun.size, len(names)
@@ -208,10 +227,19 @@ def overlay_plot(path: Path, log: MeasuredLog, curves: dict[str, np.ndarray], ti
     return path
 
 
+#: What `cosim validate-model` writes into its folder.
+VALIDATION_FILES = ("validation.json", "validation.png", "metadata.json", "replay")
+
+
 def validate_model(log_path: Path, out: Path, fmu_dir: Path, fit: list[str] | None = None,
                    plant: dict[str, Any] | None = None, cutoff: float = 0.5, step: float = 0.05,
-                   replay: str = "positions") -> dict:
-    """Replay, compare, optionally fit; writes out/validation.json and out/validation.png; returns the report."""
+                   replay: str = "positions", overwrite: bool = False, interrupt: InterruptFlag | None = None) -> dict:
+    """Replay, compare, optionally fit; writes out/validation.json, out/validation.png and out/metadata.json.
+
+    ScenarioError before anything runs (bad log, parameter or folder); an
+    interrupt raises Interrupted after metadata.json records it.
+    """
+    interrupt = interrupt or InterruptFlag()
     log = read_log(log_path)
     plant = dict(plant or {})
     starts = plant_start_values(Path(fmu_dir) / "BalloonPlant.fmu")
@@ -219,17 +247,36 @@ def validate_model(log_path: Path, out: Path, fmu_dir: Path, fit: list[str] | No
         if not isinstance(starts.get(name), float):
             real = sorted(k for k, v in starts.items() if isinstance(v, float))
             raise ScenarioError(f"--fit {name}: not a Real parameter of BalloonPlant.fmu (those are: {', '.join(real)})")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     velocities = replay_velocities(log, cutoff, replay)
-    nominal = simulate_payload(log, velocities, fmu_dir, plant, step, keep=out / "replay")
+    out = prepare_output(Path(out), VALIDATION_FILES, overwrite)
+    record = {"command": "validate-model", "log": str(Path(log_path).resolve()), "status": "failed", "error": None}
+    try:
+        report = _compare(log, log_path, velocities, Path(fmu_dir), plant, fit or [], starts, cutoff, step, replay, out,
+                          interrupt)
+        record["status"] = "completed"
+        return report
+    except Interrupted as stop:
+        record.update(status="interrupted", error=str(stop))
+        raise
+    except ScenarioError as failure:
+        record["error"] = str(failure)
+        raise
+    finally:
+        write_json_atomically(out / "metadata.json", record)
+
+
+def _compare(log: MeasuredLog, log_path: Path, velocities: np.ndarray, fmu_dir: Path, plant: dict[str, Any],
+             fit: list[str], starts: dict[str, Any], cutoff: float, step: float, replay: str, out: Path,
+             interrupt: InterruptFlag) -> dict:
+    nominal = simulate_payload(log, velocities, fmu_dir, plant, step, keep=out / "replay", interrupt=interrupt)
     report: dict[str, Any] = {"log": str(log_path), "synthetic": any("SYNTHETIC" in c for c in log.comments),
                               "samples": len(log.time), "cutoff_hz": cutoff, "replay": replay, "plant_parameters": plant,
                               "errors": error_table(log.payload, nominal)}
     curves = {"simulated": nominal}
     if fit:
-        result = fit_parameters(log, velocities, fmu_dir, plant, fit, {n: float(plant.get(n, starts[n])) for n in fit}, step)
-        fitted = simulate_payload(log, velocities, fmu_dir, {**plant, **result.values}, step)
+        initial = {n: float(plant.get(n, starts[n])) for n in fit}
+        result = fit_parameters(log, velocities, fmu_dir, plant, fit, initial, step, interrupt)
+        fitted = simulate_payload(log, velocities, fmu_dir, {**plant, **result.values}, step, interrupt=interrupt)
         report["fit"] = {"values": result.values, "std": result.std, "evaluations": result.evaluations,
                          "errors": error_table(log.payload, fitted)}
         curves["simulated, fitted"] = fitted

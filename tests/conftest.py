@@ -66,6 +66,18 @@ def built_fmus(tmp_path_factory) -> dict:
     return {Path(p).stem: Path(p) for p in completed.stdout.split()}
 
 
+@pytest.fixture(scope="session")
+def paper_ssp(built_fmus, tmp_path_factory):
+    """The paper's closed-loop scenario packed as an .ssp with the session's FMUs."""
+    from pathlib import Path
+
+    from orchestrator.build import pack_scenario
+
+    source = Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
+    out = tmp_path_factory.mktemp("ssp") / "paper_closed_loop.ssp"
+    return pack_scenario(source, built_fmus["BalloonPlant"].parent, out)
+
+
 @pytest.fixture(scope="session", autouse=True)
 def quiet_libcosim():
     """libcosim logs at debug level by default; keep warnings and errors only."""

@@ -16,12 +16,6 @@ from .test_master import scenario as mock_scenario
 PAPER = __import__("pathlib").Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
 
 
-@pytest.fixture(scope="module")
-def paper_ssp(built_fmus, tmp_path_factory):
-    out = tmp_path_factory.mktemp("ssp") / "paper_closed_loop.ssp"
-    return pack_scenario(PAPER, built_fmus["BalloonPlant"].parent, out)
-
-
 def test_packed_archive_reads_back_as_the_same_scenario(paper_ssp):
     source = load_toml_scenario(PAPER)
     ssd = locate_ssd(paper_ssp)

@@ -1,0 +1,126 @@
+"""Ctrl-C and SIGTERM at any moment: exit 130 / 143, metadata.json marked interrupted, no crash.
+
+The runs are real subprocesses started with SIGINT at its default disposition
+(a background job of a non-interactive shell would ignore it), signalled at
+random moments from start-up to the end of the run.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from orchestrator.interrupts import exit_code
+
+COSIM = [sys.executable, "-m", "orchestrator.cli"]
+SYNTHETIC_LOG = Path(__file__).resolve().parent.parent / "data" / "synthetic" / "case2_slip_drag0.6.csv"
+
+
+def _default_signals() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def interrupted(command: list[str], delay: float, signum: int = signal.SIGINT) -> subprocess.CompletedProcess:
+    """Run ``command``, send ``signum`` after ``delay`` seconds, wait for its end."""
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=_default_signals)
+    time.sleep(delay)
+    process.send_signal(signum)
+    out, err = process.communicate(timeout=120)
+    return subprocess.CompletedProcess(command, process.returncode, out, err)
+
+
+@pytest.fixture(scope="module")
+def warm_paper(paper_ssp, tmp_path_factory):
+    """The paper scenario once to its end, so the MPC's compiled functions are cached before the timed runs."""
+    out = tmp_path_factory.mktemp("warm")
+    done = subprocess.run([*COSIM, "run", str(paper_ssp), "--out", str(out), "--stop-time", "1", "--quiet"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return paper_ssp
+
+
+def _run_and_signal(args: tuple) -> tuple:
+    ssp, out, delay, signum = args
+    command = [*COSIM, "run", str(ssp), "--out", str(out), "--stop-time", "4", "--real-time", "2", "--quiet"]
+    done = interrupted(command, delay, signum)
+    meta = out / "metadata.json"
+    status = json.loads(meta.read_text())["status"] if meta.exists() else None
+    return delay, signum, done.returncode, status, done.stderr
+
+
+def test_signals_at_random_moments_always_exit_with_their_code_and_keep_metadata(warm_paper, tmp_path):
+    """24 runs of the paper scenario (2 s of wall time each), SIGINT or SIGTERM anywhere from start-up on."""
+    rng = random.Random(20261215)
+    jobs = [(warm_paper, tmp_path / f"run{k}", rng.uniform(0.3, 2.6), signal.SIGINT if k % 4 else signal.SIGTERM)
+            for k in range(24)]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        outcomes = list(pool.map(_run_and_signal, jobs))
+    for delay, signum, code, status, err in outcomes:
+        where = f"signal {signal.Signals(signum).name} after {delay:.2f} s: exit {code}, stderr {err[-400:]!r}"
+        assert code == exit_code(signum), where
+        assert status == "interrupted", where
+        assert "Traceback" not in err and "Fatal" not in err, where
+        assert err.strip().splitlines()[-1].startswith(f"cosim run: interrupted by {signal.Signals(signum).name} at t = ")
+    assert sum(signum == signal.SIGINT for _, signum, *_ in outcomes) >= 18
+
+
+def test_an_interrupted_run_keeps_its_rows(warm_paper, tmp_path):
+    done = interrupted([*COSIM, "run", str(warm_paper), "--out", str(tmp_path / "o"), "--stop-time", "6",
+                        "--real-time", "1", "--quiet"], delay=3.5)
+    assert done.returncode == 130, done.stderr
+    meta = json.loads((tmp_path / "o" / "metadata.json").read_text())
+    rows = (tmp_path / "o" / "results.csv").read_text().strip().splitlines()
+    assert meta["status"] == "interrupted" and meta["rows_written"] == len(rows) - 1 > 10
+    assert f"at t = {meta['stopped_at']:g} s" in done.stderr
+
+
+def test_hil_bench_interrupted_stops_the_emulator_and_says_so(warm_paper, tmp_path):
+    out = tmp_path / "bench"
+    done = interrupted([*COSIM, "hil-bench", "--scenario", str(warm_paper), "--out", str(out), "--stop-time", "6"],
+                       delay=3.0)
+    assert done.returncode == 130, done.stderr
+    assert json.loads((out / "metadata.json").read_text())["status"] == "interrupted"
+    assert json.loads((out / "hil" / "metadata.json").read_text())["status"] == "interrupted"
+    assert "Traceback" not in done.stderr
+
+
+def test_validate_model_interrupted_writes_its_metadata(built_fmus, tmp_path):
+    out = tmp_path / "validation"
+    done = interrupted([*COSIM, "validate-model", str(SYNTHETIC_LOG), "--out", str(out), "--fmu-dir",
+                        str(built_fmus["BalloonPlant"].parent), "--fit", "balloon.drag_coefficient"], delay=4.0)
+    assert done.returncode == 130, done.stderr
+    assert json.loads((out / "metadata.json").read_text())["status"] == "interrupted"
+    assert "Traceback" not in done.stderr
+
+
+def test_campaign_interrupted_keeps_finished_runs_and_resumes(mock_fmus, tmp_path):
+    from .test_campaign import SCENARIO, SPEC
+    from .test_run_and_cli import write_toml
+
+    write_toml(tmp_path / "scenario.toml", mock_fmus, SCENARIO.replace("stop_time = 1.0", "stop_time = 5.0"))
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC.replace("runs = 4", "runs = 400"))
+    out = tmp_path / "campaign"
+    process = subprocess.Popen([*COSIM, "campaign", str(spec), "--out", str(out), "--workers", "2", "--quiet"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_signals)
+    deadline = time.monotonic() + 120
+    while not list((out / "runs").glob("run-*.json")) and time.monotonic() < deadline:
+        time.sleep(0.1)  # signalled once some runs have finished and others are under way
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    done = subprocess.CompletedProcess(process.args, process.returncode, "", err)
+    assert done.returncode == 130, done.stderr
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["status"] == "interrupted" and 0 < meta["finished"] < 400
+    assert "run the same command again to resume" in done.stderr.strip().splitlines()[-1]
+    assert (out / "campaign.parquet").exists()

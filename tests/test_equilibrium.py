@@ -108,5 +108,5 @@ def test_steady_wind_pushes_balloon_and_payload_downwind(elastic_solver, hanging
 
 
 def test_ugvs_out_of_reach_are_refused(elastic_solver):
-    with pytest.raises(EquilibriumError, match="too far apart"):
+    with pytest.raises(EquilibriumError, match="too far for tethers of length"):
         elastic_solver.solve(ring_positions(6.0))

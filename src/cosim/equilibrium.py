@@ -9,8 +9,15 @@ for rigid tethers). Two configurations are tried in turn:
    friction holds it there), which replaces its two horizontal force
    equations by x_P = x_anchor, y_P = y_anchor.
 
-The first whose payload really is where it assumes (off the ground, or on it)
-is returned.
+The balloon's yaw is guessed so that each anchor faces its own robot (the
+circular mean of robot azimuth minus anchor azimuth about the formation's
+centre); the other n - 1 yaws a turn of 2 pi / n apart are tried next. A
+solution is accepted only if it is physical (``physical_problems``): every
+tether taut and within the limits, the balloon above the ground and clear of
+the robots, each tether leaving its anchor outwards. Before solving, starts
+that cannot have a taut equilibrium are refused with the reason in numbers
+(``start_problems``): robots on top of each other, a payload heavier than the
+net lift, robots too far apart for the tethers.
 """
 
 from __future__ import annotations
@@ -22,7 +29,8 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .errors import EquilibriumError
-from .parameters import net_buoyancy
+from .bodies import tether_anchors_body
+from .parameters import PlantParams, net_buoyancy
 from .plant import N_Q, PlantModel
 
 #: A solution is accepted when every residual is below this (N, N m or m^2).
@@ -68,8 +76,9 @@ class EquilibriumSolver:
                 name, [unknowns, ugv, wind], [residual, ca.jacobian(residual, unknowns)]
             )
 
-    def initial_guess(self, ugv: np.ndarray) -> np.ndarray:
-        """Balloon centred over the robots, tethers taut and stretched by their estimated load.
+    def initial_guess(self, ugv: np.ndarray, yaw_turns: int = 0) -> np.ndarray:
+        """Balloon centred over the robots at the yaw facing each anchor to its robot (plus ``yaw_turns``
+        turns of 2 pi / n), tethers taut and stretched by their estimated load.
 
         (A guess exactly at the unstretched length would sit on the kink of the
         unilateral tension law, where its derivative is zero.)
@@ -79,11 +88,6 @@ class EquilibriumSolver:
         xy = ugv.reshape(-1, 6)[:, 0:2]
         centre = xy.mean(axis=0)
         reach = np.linalg.norm(xy - centre, axis=1).mean() - radius * np.cos(e)
-        if reach >= p.tethers.length:
-            raise EquilibriumError(
-                f"UGVs stand {reach + radius * np.cos(e):.3f} m from their centre on average: "
-                f"too far apart for tethers of length {p.tethers.length} m"
-            )
         height = np.sqrt(p.tethers.length**2 - reach**2)
         load = max(net_buoyancy(p.balloon, env) - p.payload.mass * env.g, 1e-3) / self.model.n
         stretch = 0.0 if self.model.rigid else load * p.tethers.length / height / p.tethers.stiffness
@@ -91,6 +95,7 @@ class EquilibriumSolver:
         hang = p.payload.tether_length + p.payload.mass * env.g / p.payload.tether_stiffness
         q = np.zeros(N_Q)
         q[0:3] = [centre[0], centre[1], z_b]
+        q[5] = facing_yaw(xy, p) + 2.0 * np.pi * yaw_turns / self.model.n
         q[6:9] = [centre[0], centre[1], z_b - radius - hang]
         return q
 
@@ -114,20 +119,133 @@ class EquilibriumSolver:
         if ugv.size != 6 * self.model.n:
             raise EquilibriumError(f"got {ugv.size // 6} UGV positions, the plant has {self.model.n} tethers")
         wind = np.zeros(3) if wind is None else np.asarray(wind, dtype=float)
-        q0 = self.initial_guess(ugv)
-        guess = np.concatenate([q0, -np.ones(self.model.n)]) if self.model.rigid else q0
-        for name in ("hanging", "resting"):
-            z = self._solve(name, guess, ugv, wind)
-            if z is None:
-                continue
-            x = np.concatenate([z[:N_Q], np.zeros(N_Q)])
-            outputs = self.model.output_dict(x, ugv, wind)
-            on_ground = outputs["ground.normal_force"] > 0.0
-            if on_ground == (name == "resting"):
-                return Equilibrium(x=x, outputs=outputs, payload_on_ground=on_ground)
+        xy = ugv.reshape(-1, 6)[:, :2]
+        refused = start_problems(xy, self.model.params)
+        if refused:
+            raise EquilibriumError("no taut static equilibrium: " + "; ".join(refused))
+        rejected: list[str] = []
+        for turns in range(self.model.n):
+            q0 = self.initial_guess(ugv, turns)
+            guess = np.concatenate([q0, -np.ones(self.model.n)]) if self.model.rigid else q0
+            for name in ("hanging", "resting"):
+                z = self._solve(name, guess, ugv, wind)
+                if z is None:
+                    continue
+                x = np.concatenate([z[:N_Q], np.zeros(N_Q)])
+                outputs = self.model.output_dict(x, ugv, wind)
+                on_ground = outputs["ground.normal_force"] > 0.0
+                if on_ground != (name == "resting"):
+                    continue
+                problems = physical_problems(self.model, x, outputs, xy)
+                if not problems:
+                    return Equilibrium(x=x, outputs=outputs, payload_on_ground=on_ground)
+                rejected += problems
+        found = f"; the rest states found are not physical: {rejected[0]}" if rejected else ""
         raise EquilibriumError(
-            f"no static equilibrium found for UGVs at {np.round(ugv.reshape(-1, 6)[:, :2], 4).tolist()} m"
+            f"no taut static equilibrium found for UGVs at {np.round(xy, 4).tolist()} m{found}"
         )
+
+
+def facing_yaw(ugv_xy: np.ndarray, params: PlantParams) -> float:
+    """Balloon yaw [rad] turning each tether anchor's azimuth onto its robot's, about the robots' centre.
+
+    psi = arg sum_i exp(j (alpha_i - beta_i)): alpha_i the azimuth of robot i seen from
+    the centre, beta_i = a_0 + 2 pi (i - 1)/n that of anchor i in the body frame.
+    """
+    xy = np.asarray(ugv_xy, dtype=float).reshape(-1, 2)
+    offset = xy - xy.mean(axis=0)
+    alpha = np.arctan2(offset[:, 1], offset[:, 0])
+    anchors = tether_anchors_body(params)
+    beta = np.arctan2(anchors[:, 1], anchors[:, 0])
+    return float(np.angle(np.sum(np.exp(1j * (alpha - beta)))))
+
+
+def start_problems(ugv_xy: np.ndarray, params: PlantParams) -> list[str]:
+    """Why robots at ``ugv_xy`` [m] (n x 2) cannot hold the balloon in a taut equilibrium (empty if they may)."""
+    xy = np.asarray(ugv_xy, dtype=float).reshape(-1, 2)
+    p = params
+    problems = []
+    gap = 2.0 * p.limits.robot_radius
+    for i in range(len(xy)):
+        for k in range(i + 1, len(xy)):
+            distance = float(np.linalg.norm(xy[i] - xy[k]))
+            if distance < gap:
+                problems.append(f"ugv{i + 1} and ugv{k + 1} stand {distance:.3f} m apart, closer than two robots "
+                                f"can ({gap:g} m = 2 x limits.robot_radius)")
+    problems += _order_problems(xy, params)
+    lift = net_buoyancy(p.balloon, p.environment)
+    weight = p.payload.mass * p.environment.g
+    if weight >= lift:
+        problems.append(f"the payload's weight {weight:.3g} N is not less than the balloon's net lift {lift:.3g} N: "
+                        "nothing is left to hold the tethers taut")
+    e = p.tethers.attach_elevation
+    reach = np.linalg.norm(xy - xy.mean(axis=0), axis=1) - p.balloon.radius * np.cos(e)
+    far = int(np.argmax(reach))
+    if reach[far] >= p.tethers.length:
+        problems.append(f"ugv{far + 1} stands {reach[far] + p.balloon.radius * np.cos(e):.3f} m from the robots' centre: "
+                        f"too far for tethers of length {p.tethers.length:g} m")
+    return problems
+
+
+def _order_problems(xy: np.ndarray, params: PlantParams) -> list[str]:
+    """A problem if the robots, seen from their centre, do not stand in the anchors' cyclic order.
+
+    The anchors run counter-clockwise (tether i at a_0 + 2 pi (i - 1)/n); robots in
+    another order would need tethers that cross under the balloon or cut through it.
+    """
+    n = len(xy)
+    if n < 3:
+        return []
+    offset = xy - xy.mean(axis=0)
+    by_azimuth = list(np.argsort(np.arctan2(offset[:, 1], offset[:, 0])))
+    first = by_azimuth.index(0)
+    order = by_azimuth[first:] + by_azimuth[:first]
+    if order == list(range(n)):
+        return []
+    seen = ", ".join(f"ugv{k + 1}" for k in order)
+    return [f"counter-clockwise around their centre the robots stand in the order {seen}, but the tether anchors "
+            f"run ugv1..ugv{n}: no yaw of the balloon lets each tether leave its anchor outwards to its robot"]
+
+
+def limit_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], ugv_xy: np.ndarray) -> list[str]:
+    """What makes the state ``x`` non-physical at any time, in words and numbers (empty: within the limits).
+
+    Checked: the balloon's bottom above the ground, the balloon clear of every robot
+    (limits.robot_radius), every tether's tension and stretch within limits.max_tension
+    and limits.max_stretch.
+    """
+    p = model.params
+    radius, limits = p.balloon.radius, p.limits
+    problems = []
+    centre = np.asarray(x[0:3], dtype=float)
+    if centre[2] - radius < 0.0:
+        problems.append(f"balloon below the ground: its bottom at z = {centre[2] - radius:.3f} m")
+    for i, robot in enumerate(np.asarray(ugv_xy, dtype=float).reshape(-1, 2)):
+        gap = float(np.linalg.norm(centre - np.array([robot[0], robot[1], 0.0]))) - radius
+        if gap < limits.robot_radius:
+            problems.append(f"balloon inside ugv{i + 1}: its surface {gap:.3f} m from the robot's centre "
+                            f"(limits.robot_radius {limits.robot_radius:g} m)")
+        tension, stretch = outputs[f"tether{i + 1}.tension"], outputs[f"tether{i + 1}.stretch"]
+        if tension > limits.max_tension:
+            problems.append(f"tether{i + 1}.tension = {tension:.4g} N above limits.max_tension {limits.max_tension:g} N")
+        if stretch > limits.max_stretch:
+            problems.append(f"tether{i + 1}.stretch = {stretch:.4g} m above limits.max_stretch {limits.max_stretch:g} m")
+    return problems
+
+
+def physical_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], ugv_xy: np.ndarray) -> list[str]:
+    """What makes ``x`` unfit as a taut rest state (empty: fit): the limits, and every tether taut and
+    leaving its anchor outwards (the horizontal direction to its robot points away from the balloon's axis)."""
+    problems = limit_problems(model, x, outputs, ugv_xy)
+    centre = np.asarray(x[0:3], dtype=float)
+    anchors = np.asarray(model.tether_anchors(x[:N_Q])).reshape(3, -1).T
+    for i, robot in enumerate(np.asarray(ugv_xy, dtype=float).reshape(-1, 2)):
+        tension = outputs[f"tether{i + 1}.tension"]
+        if not tension > 0.0:
+            problems.append(f"tether{i + 1} slack ({tension:.3g} N)")
+        if (anchors[i, :2] - centre[:2]) @ (robot - anchors[i, :2]) < 0.0:
+            problems.append(f"tether{i + 1} runs from its anchor inwards, under the balloon, to ugv{i + 1}")
+    return problems
 
 
 def static_equilibrium(model: PlantModel, ugv_xy: np.ndarray, wind: np.ndarray | None = None) -> Equilibrium:

@@ -221,6 +221,18 @@ class UgvParams:
 
 
 @dataclass(frozen=True)
+class PhysicalLimits:
+    """Bounds beyond which a plant state is taken as non-physical: the run stops there, naming the quantity."""
+
+    max_tension: float = quantity(200.0, "N", "largest robot tether tension a run accepts (nominal: ~10 N)")
+    max_stretch: float = quantity(0.05, "m", "largest tether stretch beyond its length a run accepts")
+    robot_radius: float = quantity(0.25, "m", "radius of the sphere a robot occupies around its centre")
+
+    def __post_init__(self) -> None:
+        _raise_if(_problems_positive(self, ("max_tension", "max_stretch", "robot_radius")))
+
+
+@dataclass(frozen=True)
 class PlantParams:
     """Everything the balloon-payload-tether plant needs."""
 
@@ -228,6 +240,7 @@ class PlantParams:
     balloon: BalloonParams = field(default_factory=BalloonParams)
     payload: PayloadParams = field(default_factory=PayloadParams)
     tethers: TetherParams = field(default_factory=TetherParams)
+    limits: PhysicalLimits = field(default_factory=PhysicalLimits)
 
     def __post_init__(self) -> None:
         lift = net_buoyancy(self.balloon, self.environment)

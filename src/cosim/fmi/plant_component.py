@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from ..equilibrium import EquilibriumSolver
+from ..equilibrium import EquilibriumSolver, limit_problems
 from ..errors import EquilibriumError, ParameterError
 from ..integrators import DEFAULT_MAX_SUBSTEP, Stepper, extrapolate_ugv
-from ..parameters import EARTH_LAB, BalloonParams, PayloadParams, PlantParams, TetherParams
+from ..parameters import EARTH_LAB, BalloonParams, PayloadParams, PhysicalLimits, PlantParams, TetherParams
 from ..plant import STATE_NAMES, UGV_FIELDS, WIND_NAMES, PlantModel, signal_info, ugv_input_names
 from ..simulate import ring_positions
 from .component import Component, StepError, build_parameters
@@ -53,6 +53,7 @@ def plant_variables() -> list[Variable]:
     variables += parameter_variables("balloon", BalloonParams())
     variables += parameter_variables("payload", PayloadParams())
     variables += [v for v in parameter_variables("tether", TetherParams()) if v.name != "tether.count"]
+    variables += parameter_variables("limits", PhysicalLimits())
     variables += [
         Variable("solver.max_substep", "parameter", "longest internal RK4 sub-step", "s", DEFAULT_MAX_SUBSTEP),
         Variable("solver.expected_step", "parameter", "communication step the integrator is built for at "
@@ -99,17 +100,18 @@ class PlantComponent(Component):
                 if var.causality == "parameter" and var.name.startswith(prefix + ".")
             }
 
-        env, balloon, payload, tethers, max_substep, expected_step = build_parameters(
+        env, balloon, payload, tethers, limits, max_substep, expected_step = build_parameters(
             [
                 ("Environment", "env", lambda: replace(EARTH_LAB, name="fmu", **group("env"))),
                 ("BalloonParams", "balloon", lambda: BalloonParams(**group("balloon"))),
                 ("PayloadParams", "payload", lambda: PayloadParams(**group("payload"))),
                 ("TetherParams", "tether", lambda: TetherParams(**group("tether"))),
+                ("PhysicalLimits", "limits", lambda: PhysicalLimits(**group("limits"))),
                 ("solver", "solver", lambda: _positive("solver.max_substep", v)),
                 ("solver", "solver", lambda: _positive("solver.expected_step", v)),
             ]
         )
-        (params,) = build_parameters([("BalloonParams", "balloon", lambda: PlantParams(env, balloon, payload, tethers))])
+        (params,) = build_parameters([("BalloonParams", "balloon", lambda: PlantParams(env, balloon, payload, tethers, limits))])
         return params, max_substep, expected_step
 
     def setup(self) -> None:
@@ -121,14 +123,19 @@ class PlantComponent(Component):
         self._x = None
         try:
             self._start_at_equilibrium()
-        except (StepError, EquilibriumError):
-            self._x = None  # inputs not usable yet: the first step starts from equilibrium
+        except StepError as error:  # a non-finite UGV input: no start can be made from it
+            raise ParameterError([f"the start: {error}"]) from None
+        except EquilibriumError as error:
+            raise ParameterError([f"the start at the UGV positions {self._start_xy().tolist()} m: {error}"]) from None
 
     def _ugv_vector(self) -> np.ndarray:
         return np.array(self.inputs(self._ugv_names))
 
     def _wind(self) -> np.ndarray:
         return np.array(self.inputs(list(WIND_NAMES)))
+
+    def _start_xy(self) -> np.ndarray:
+        return np.round(self._raw_ugv().reshape(-1, len(UGV_FIELDS))[:, 0:2], 4)
 
     def _start_at_equilibrium(self) -> None:
         xy = self._ugv_vector().reshape(-1, len(UGV_FIELDS))[:, 0:2]
@@ -144,9 +151,18 @@ class PlantComponent(Component):
             return
         x_next = self._stepper.advance(self._x, ugv, wind, dt)
         self._check_diverged(x_next, t, dt)
+        ugv_end = np.asarray(extrapolate_ugv(ugv, dt)).ravel()
+        self._check_physical(x_next, ugv_end, wind, t + dt)
         self._x = x_next
-        self._output_ugv = np.asarray(extrapolate_ugv(ugv, dt)).ravel()
+        self._output_ugv = ugv_end
         self._steps_taken += 1
+
+    def _check_physical(self, x: np.ndarray, ugv: np.ndarray, wind: np.ndarray, t_end: float) -> None:
+        """StepError naming the first quantity beyond the physical limits (cosim.equilibrium.limit_problems)."""
+        outputs = dict(zip(self.model.output_names, np.asarray(self.model.outputs(x, ugv, wind)).ravel().tolist()))
+        problems = limit_problems(self.model, x, outputs, ugv.reshape(-1, len(UGV_FIELDS))[:, 0:2])
+        if problems:
+            raise StepError(f"non-physical state at t = {t_end:.6g} s: {'; '.join(problems)}")
 
     def _start_from(self, ugv: np.ndarray, t: float) -> bool:
         """Before the first step: restart from the equilibrium of the UGV positions now received.
@@ -167,8 +183,8 @@ class PlantComponent(Component):
             self._start_at_equilibrium()
             return True
         except EquilibriumError as error:
-            self.warnings.append(f"t = {t:.6g} s: holding the start state: the UGV inputs admit no equilibrium ({error})")
-            return False
+            raise StepError(f"t = {t:.6g} s: the UGV positions first received, {np.round(xy, 4).tolist()} m, "
+                            f"admit no start: {error}") from None
 
     def _check_diverged(self, x: np.ndarray, t: float, dt: float) -> None:
         bounds = np.r_[np.full(9, POSITION_BOUND), np.full(9, SPEED_BOUND)]

@@ -63,7 +63,7 @@ def initialize(slave: Any, component: Component) -> None:
     try:
         component.initialize()
     except CosimError as error:
-        _fail(slave, component, f"invalid parameters: {error}")
+        _fail(slave, component, f"cannot initialise: {error}")
     except Exception as error:  # a bug must not crash the host either
         _fail(slave, component, f"internal error during initialisation: {type(error).__name__}: {error}")
 

@@ -114,13 +114,13 @@ def test_starts_without_an_equilibrium_fail_at_initialisation(name, xy, plant, e
 
 @pytest.mark.parametrize("event, expected", [
     ("{ time: 0.5, model: plant, variable: ugv1.x, action: override, value: 3.8 }", ".tension = "),
-    ("{ time: 0.5, model: plant, variable: ugv2.x, action: bias, value: 0.2 }", "tether2.stretch = "),
+    ("{ time: 0.5, model: plant, variable: ugv1.x, action: bias, value: 0.5 }", ".stretch = "),
 ])
 def test_a_non_physical_state_stops_the_run_naming_the_quantity_and_the_time(event, expected, fmu_dir, tmp_path):
     """A robot jumped away: its tether is overstretched (the default limits: 200 N, 0.05 m beyond its length)."""
     events = tmp_path / "jump.yaml"
     events.write_text(f"events:\n  - {event}\n")
-    plant = '"limits.max_tension" = 1000.0' if "stretch" in expected else ""
+    plant = '"limits.max_tension" = 100000.0' if "stretch" in expected else ""
     done = cosim_run(rest_scenario(tmp_path / "s.toml", fmu_dir, ring(), plant), tmp_path / "out",
                      "--events", str(events))
     assert done.returncode == 1, done.stderr

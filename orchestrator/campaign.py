@@ -36,7 +36,7 @@ import numpy as np
 from .campaign_spec import CampaignSpec, MetricColumns
 from .checks import check_parameters, parameter_name_problem
 from .errors import ScenarioError
-from .interrupts import InterruptFlag, Interrupted
+from .interrupts import Interrupted, InterruptFlag
 from .master import load_fmus
 from .outputs import prepare_output, writable_folder
 from .plotting import read_results
@@ -258,7 +258,10 @@ def _results(client: Any, spec: CampaignSpec, tasks: list[RunTask], interrupt: I
     try:
         while pending:
             interrupt.raise_if_requested()
-            done, pending = wait(pending, timeout=POLL_INTERVAL_S, return_when="FIRST_COMPLETED")
+            try:
+                done, pending = wait(pending, timeout=POLL_INTERVAL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:  # none finished within the poll interval (distributed raises, not returns)
+                continue
             for future in done:
                 interrupt.raise_if_requested()
                 yield _result_of(future, futures[future])
@@ -296,7 +299,7 @@ def failure_summary(rows: list[dict[str, Any]]) -> list[tuple[int, str]]:
     return sorted(((n, m) for m, n in counts.items()), key=lambda item: (-item[0], item[1]))
 
 
-def _write_metadata(store: "CampaignStore", rows: list[dict[str, Any]], status: str, error: str | None,
+def _write_metadata(store: CampaignStore, rows: list[dict[str, Any]], status: str, error: str | None,
                     wall: float) -> None:
     failed = [r for r in rows if r.get("status") != "completed"]
     write_json_atomically(store.out / "metadata.json", {

@@ -87,6 +87,8 @@ def deferred_interrupts() -> Iterator[InterruptFlag]:
     flag = InterruptFlag()
     previous = {}
     for signum in HANDLED_SIGNALS:
+        if signal.getsignal(signum) is signal.SIG_IGN:
+            continue  # started ignoring it (nohup, a background job): keep ignoring it
         try:
             previous[signum] = signal.signal(signum, flag.handle)
         except ValueError:  # not the main thread: signals cannot be handled here

@@ -12,15 +12,15 @@ import platform
 import signal
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from importlib import metadata as importlib_metadata
 from pathlib import Path
-from typing import Callable
 
 from .cache import cache_root
 from .errors import FmuCallError, ScenarioError
 from .events import EventFile, EventPlayer, check_event_times, load_events
-from .interrupts import InterruptFlag, Interrupted
+from .interrupts import Interrupted, InterruptFlag
 from .master import Simulation
 from .outputs import RUN_FILES, prepare_output
 from .pacing import RealTimePacer

@@ -13,7 +13,6 @@ import signal
 import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -49,22 +48,32 @@ def warm_paper(paper_ssp, tmp_path_factory):
     return paper_ssp
 
 
-def _run_and_signal(args: tuple) -> tuple:
-    ssp, out, delay, signum = args
-    command = [*COSIM, "run", str(ssp), "--out", str(out), "--stop-time", "4", "--real-time", "2", "--quiet"]
-    done = interrupted(command, delay, signum)
-    meta = out / "metadata.json"
-    status = json.loads(meta.read_text())["status"] if meta.exists() else None
-    return delay, signum, done.returncode, status, done.stderr
+def _signalled_pair(ssp: Path, jobs: list[tuple[Path, float, int]]) -> list[tuple]:
+    """Start the runs of ``jobs`` (out, delay, signal) together, signal each at its delay, collect the outcomes."""
+    started = time.monotonic()
+    processes = []
+    for out, _delay, _signum in jobs:
+        command = [*COSIM, "run", str(ssp), "--out", str(out), "--stop-time", "4", "--real-time", "2", "--quiet"]
+        processes.append(subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                          preexec_fn=_default_signals))
+    for process, (_out, delay, signum) in sorted(zip(processes, jobs), key=lambda pair: pair[1][1]):
+        time.sleep(max(0.0, started + delay - time.monotonic()))
+        process.send_signal(signum)
+    outcomes = []
+    for process, (out, delay, signum) in zip(processes, jobs):
+        _, err = process.communicate(timeout=120)
+        meta = out / "metadata.json"
+        status = json.loads(meta.read_text())["status"] if meta.exists() else None
+        outcomes.append((delay, signum, process.returncode, status, err))
+    return outcomes
 
 
 def test_signals_at_random_moments_always_exit_with_their_code_and_keep_metadata(warm_paper, tmp_path):
     """24 runs of the paper scenario (2 s of wall time each), SIGINT or SIGTERM anywhere from start-up on."""
     rng = random.Random(20261215)
-    jobs = [(warm_paper, tmp_path / f"run{k}", rng.uniform(0.3, 2.6), signal.SIGINT if k % 4 else signal.SIGTERM)
+    jobs = [(tmp_path / f"run{k}", rng.uniform(0.3, 2.6), signal.SIGINT if k % 4 else signal.SIGTERM)
             for k in range(24)]
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        outcomes = list(pool.map(_run_and_signal, jobs))
+    outcomes = [o for k in range(0, len(jobs), 2) for o in _signalled_pair(warm_paper, jobs[k:k + 2])]
     for delay, signum, code, status, err in outcomes:
         where = f"signal {signal.Signals(signum).name} after {delay:.2f} s: exit {code}, stderr {err[-400:]!r}"
         assert code == exit_code(signum), where

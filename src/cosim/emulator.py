@@ -31,7 +31,7 @@ from typing import TextIO
 
 import numpy as np
 
-from .parameters import UgvParams, _problems_positive, _raise_if
+from .parameters import NON_NEGATIVE, UgvParams, raise_if_problems
 from .wheels import GroundRobot, WheelParams
 from .wire import FLAG_WATCHDOG, Command, Feedback, FrameDecoder, encode
 
@@ -48,9 +48,10 @@ class Faults:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        problems = _problems_positive(self, ("drop", "corrupt", "delay"), allow_zero=True)
+        problems = [f"Faults.{n} = {getattr(self, n)!r}: must be a finite number {NON_NEGATIVE.describe()}"
+                    for n in ("drop", "corrupt", "delay") if not NON_NEGATIVE.admits(float(getattr(self, n)))]
         problems += [f"Faults.{n} = {getattr(self, n)!r}: must be <= 1" for n in ("drop", "corrupt") if getattr(self, n) > 1]
-        _raise_if(problems)
+        raise_if_problems(problems)
 
 
 @dataclass

@@ -28,8 +28,8 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import least_squares
 
-from .errors import EquilibriumError
 from .bodies import tether_anchors_body
+from .errors import EquilibriumError
 from .parameters import PlantParams, net_buoyancy
 from .plant import N_Q, PlantModel
 
@@ -203,8 +203,8 @@ def _order_problems(xy: np.ndarray, params: PlantParams) -> list[str]:
     if order == list(range(n)):
         return []
     seen = ", ".join(f"ugv{k + 1}" for k in order)
-    return [f"counter-clockwise around their centre the robots stand in the order {seen}, but the tether anchors "
-            f"run ugv1..ugv{n}: no yaw of the balloon lets each tether leave its anchor outwards to its robot"]
+    return [(f"counter-clockwise around their centre the robots stand in the order {seen}, but the tether anchors "
+             f"run ugv1..ugv{n}: no yaw of the balloon lets each tether leave its anchor outwards to its robot")]
 
 
 def limit_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], ugv_xy: np.ndarray) -> list[str]:

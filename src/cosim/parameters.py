@@ -10,7 +10,7 @@ every bad field, its value and the allowed range.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Literal
 
 from .errors import ParameterError
@@ -19,34 +19,67 @@ TetherModel = Literal["rigid", "elastic"]
 TETHER_MODELS: tuple[str, ...] = ("rigid", "elastic")
 
 
-def quantity(default: object, unit: str, doc: str) -> object:
-    """A dataclass field with its SI unit and meaning in the metadata (the one statement of its unit)."""
-    return field(default=default, metadata={"unit": unit, "doc": doc})
+@dataclass(frozen=True)
+class Bounds:
+    """The values a number may take: low < value (``low_open``) or low <= value, likewise for high."""
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+
+    def describe(self) -> str:
+        """'> 0', '>= 0', 'in [0, 1)', ..."""
+        if self.high is None:
+            return f"{'>' if self.low_open else '>='} {self.low:g}"
+        if self.low is None:
+            return f"{'<' if self.high_open else '<='} {self.high:g}"
+        return f"in {'(' if self.low_open else '['}{self.low:g}, {self.high:g}{')' if self.high_open else ']'}"
+
+    def admits(self, value: float) -> bool:
+        """True if the finite number ``value`` lies within the bounds."""
+        if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
+            return False
+        return not (self.high is not None and (value > self.high or (self.high_open and value == self.high)))
 
 
-def required(unit: str, doc: str) -> object:
-    """A dataclass field without default, with its SI unit and meaning in the metadata."""
-    return field(metadata={"unit": unit, "doc": doc})
+POSITIVE = Bounds(0.0, low_open=True)
+NON_NEGATIVE = Bounds(0.0)
+AT_LEAST_ONE = Bounds(1.0)
 
 
-def _problems_positive(obj: object, names: tuple[str, ...], allow_zero: bool = False) -> list[str]:
-    """Return one message per field of ``obj`` that is not a finite positive number."""
+def quantity(default: object, unit: str, doc: str, bounds: Bounds | None = None) -> object:
+    """A dataclass field with its SI unit, meaning and allowed range in the metadata (the one statement of each).
+
+    The range is checked by ``bound_problems`` and declared as min/max on the FMU variable.
+    """
+    return field(default=default, metadata={"unit": unit, "doc": doc, "bounds": bounds})
+
+
+def required(unit: str, doc: str, bounds: Bounds | None = None) -> object:
+    """A dataclass field without default, with its SI unit, meaning and allowed range in the metadata."""
+    return field(metadata={"unit": unit, "doc": doc, "bounds": bounds})
+
+
+def bound_problems(obj: object) -> list[str]:
+    """One message per field of the dataclass ``obj`` whose value is not a finite number within its bounds."""
     problems = []
-    for name in names:
-        value = getattr(obj, name)
-        kind = "a finite number >= 0" if allow_zero else "a finite number > 0"
+    for f in fields(obj):
+        bounds = f.metadata.get("bounds")
+        if bounds is None:
+            continue
+        value = getattr(obj, f.name)
         try:
             number = float(value)
         except (TypeError, ValueError):
-            problems.append(f"{type(obj).__name__}.{name} = {value!r}: must be {kind}")
-            continue
-        bad = not math.isfinite(number) or number < 0 or (number == 0 and not allow_zero)
-        if bad:
-            problems.append(f"{type(obj).__name__}.{name} = {value!r}: must be {kind}")
+            number = math.nan
+        if isinstance(value, bool) or not math.isfinite(number) or not bounds.admits(number):
+            problems.append(f"{type(obj).__name__}.{f.name} = {value!r}: must be a finite number {bounds.describe()}")
     return problems
 
 
-def _raise_if(problems: list[str]) -> None:
+def raise_if_problems(problems: list[str]) -> None:
+    """Raise ParameterError listing ``problems`` if there are any."""
     if problems:
         raise ParameterError(problems)
 
@@ -56,20 +89,20 @@ class Environment:
     """Atmosphere and gravity at the operating site."""
 
     name: str
-    rho_air: float = required("kg/m3", "density of the atmosphere")
-    rho_gas: float = required("kg/m3", "density of the lifting gas inside the envelope")
-    g: float = required("m/s2", "gravitational acceleration")
-    temperature: float = required("K", "ambient (and gas) temperature")
-    pressure: float = required("Pa", "ambient pressure")
+    rho_air: float = required("kg/m3", "density of the atmosphere", POSITIVE)
+    rho_gas: float = required("kg/m3", "density of the lifting gas inside the envelope", POSITIVE)
+    g: float = required("m/s2", "gravitational acceleration", POSITIVE)
+    temperature: float = required("K", "ambient (and gas) temperature", POSITIVE)
+    pressure: float = required("Pa", "ambient pressure", POSITIVE)
 
     def __post_init__(self) -> None:
-        problems = _problems_positive(self, ("rho_air", "rho_gas", "g", "temperature", "pressure"))
+        problems = bound_problems(self)
         if not problems and self.rho_gas >= self.rho_air:
             problems.append(
                 f"Environment.rho_gas = {self.rho_gas!r}: must be < rho_air = {self.rho_air!r} "
                 "(the gas must be lighter than the atmosphere)"
             )
-        _raise_if(problems)
+        raise_if_problems(problems)
 
 
 def helium_density(pressure: float, temperature: float) -> float:
@@ -117,18 +150,15 @@ def environment(name: str) -> Environment:
 class BalloonParams:
     """The envelope: a sphere whose centre of volume is its centre of mass."""
 
-    mass: float = quantity(3.6, "kg", "structural (empty) mass m_B (paper)")
-    diameter: float = quantity(2.2, "m", "envelope diameter (paper)")
-    drag_coefficient: float = quantity(0.47, "1", "sphere drag coefficient, Re 1e3..2e5")
-    added_mass_coefficient: float = quantity(0.5, "1", "added mass / displaced air mass (potential-flow sphere)")
-    rotational_damping: float = quantity(0.1, "N.m.s/rad", "aerodynamic torque per body rate (chosen)")
+    mass: float = quantity(3.6, "kg", "structural (empty) mass m_B (paper)", POSITIVE)
+    diameter: float = quantity(2.2, "m", "envelope diameter (paper)", POSITIVE)
+    drag_coefficient: float = quantity(0.47, "1", "sphere drag coefficient, Re 1e3..2e5", NON_NEGATIVE)
+    added_mass_coefficient: float = quantity(0.5, "1", "added mass / displaced air mass (potential-flow sphere)", NON_NEGATIVE)
+    rotational_damping: float = quantity(0.1, "N.m.s/rad", "aerodynamic torque per body rate (chosen)", NON_NEGATIVE)
 
     def __post_init__(self) -> None:
-        problems = _problems_positive(self, ("mass", "diameter"))
-        problems += _problems_positive(
-            self, ("drag_coefficient", "added_mass_coefficient", "rotational_damping"), allow_zero=True
-        )
-        _raise_if(problems)
+        problems = bound_problems(self)
+        raise_if_problems(problems)
 
     @property
     def radius(self) -> float:
@@ -150,26 +180,19 @@ class BalloonParams:
 class PayloadParams:
     """The hanging payload and its tether (the 'payload tether')."""
 
-    mass: float = quantity(1.0, "kg", "payload mass m_P (paper)")
-    tether_length: float = quantity(1.0, "m", "unstretched payload tether length l_P (chosen)")
-    diameter: float = quantity(0.15, "m", "drag reference diameter of the payload (chosen)")
-    drag_coefficient: float = quantity(1.05, "1", "bluff body (cube face-on)")
-    tether_stiffness: float = quantity(2.0e4, "N/m", "axial stiffness EA / l_P of the payload tether")
-    tether_damping: float = quantity(20.0, "N.s/m", "axial damping of the payload tether")
-    ground_stiffness: float = quantity(2.0e4, "N/m", "penalty stiffness of the ground contact")
-    ground_damping: float = quantity(200.0, "N.s/m", "damping of the ground contact")
-    ground_friction: float = quantity(0.5, "1", "Coulomb friction coefficient payload/ground")
-    friction_slip_speed: float = quantity(0.02, "m/s", "regularisation speed of Coulomb friction")
+    mass: float = quantity(1.0, "kg", "payload mass m_P (paper)", POSITIVE)
+    tether_length: float = quantity(1.0, "m", "unstretched payload tether length l_P (chosen)", POSITIVE)
+    diameter: float = quantity(0.15, "m", "drag reference diameter of the payload (chosen)", POSITIVE)
+    drag_coefficient: float = quantity(1.05, "1", "bluff body (cube face-on)", NON_NEGATIVE)
+    tether_stiffness: float = quantity(2.0e4, "N/m", "axial stiffness EA / l_P of the payload tether", POSITIVE)
+    tether_damping: float = quantity(20.0, "N.s/m", "axial damping of the payload tether", NON_NEGATIVE)
+    ground_stiffness: float = quantity(2.0e4, "N/m", "penalty stiffness of the ground contact", POSITIVE)
+    ground_damping: float = quantity(200.0, "N.s/m", "damping of the ground contact", NON_NEGATIVE)
+    ground_friction: float = quantity(0.5, "1", "Coulomb friction coefficient payload/ground", NON_NEGATIVE)
+    friction_slip_speed: float = quantity(0.02, "m/s", "regularisation speed of Coulomb friction", POSITIVE)
 
     def __post_init__(self) -> None:
-        problems = _problems_positive(
-            self,
-            ("mass", "tether_length", "diameter", "tether_stiffness", "ground_stiffness", "friction_slip_speed"),
-        )
-        problems += _problems_positive(
-            self, ("drag_coefficient", "tether_damping", "ground_damping", "ground_friction"), allow_zero=True
-        )
-        _raise_if(problems)
+        raise_if_problems(bound_problems(self))
 
     @property
     def frontal_area(self) -> float:
@@ -182,54 +205,51 @@ class TetherParams:
     """The n robot tethers from the balloon surface to the UGV centres."""
 
     count: int = quantity(3, "1", "number of UGVs and tethers n (paper)")
-    length: float = quantity(4.0, "m", "unstretched tether length l_R (chosen)")
+    length: float = quantity(4.0, "m", "unstretched tether length l_R (chosen)", POSITIVE)
     model: TetherModel = quantity("elastic", "", "'rigid' (paper, bilateral constraint) or 'elastic' (unilateral)")
-    stiffness: float = quantity(5.0e3, "N/m", "axial stiffness EA / l_R of each tether (elastic model)")
-    damping: float = quantity(20.0, "N.s/m", "axial damping of each tether (elastic model)")
-    attach_elevation: float = quantity(math.radians(30.0), "rad", "attachment latitude above the equator (paper)")
+    stiffness: float = quantity(5.0e3, "N/m", "axial stiffness EA / l_R of each tether (elastic model)", POSITIVE)
+    damping: float = quantity(20.0, "N.s/m", "axial damping of each tether (elastic model)", NON_NEGATIVE)
+    attach_elevation: float = quantity(math.radians(30.0), "rad", "attachment latitude above the equator (paper)",
+                                       Bounds(-math.pi / 2, math.pi / 2, low_open=True, high_open=True))
     azimuth_offset: float = quantity(0.0, "rad", "body-frame azimuth of tether 1; tether i at +2 pi (i-1)/n")
-    baumgarte_rate: float = quantity(20.0, "1/s", "drift-stabilisation rate of the rigid constraint")
+    baumgarte_rate: float = quantity(20.0, "1/s", "drift-stabilisation rate of the rigid constraint", POSITIVE)
 
     def __post_init__(self) -> None:
         problems = []
         if not isinstance(self.count, int) or isinstance(self.count, bool) or self.count < 1:
             problems.append(f"TetherParams.count = {self.count!r}: must be an integer >= 1")
-        problems += _problems_positive(self, ("length", "stiffness", "baumgarte_rate"))
-        problems += _problems_positive(self, ("damping",), allow_zero=True)
+        problems += bound_problems(self)
         if self.model not in TETHER_MODELS:
             problems.append(f"TetherParams.model = {self.model!r}: allowed: {', '.join(TETHER_MODELS)}")
-        elevation = float(self.attach_elevation)
-        if not (math.isfinite(elevation) and -math.pi / 2 < elevation < math.pi / 2):
-            problems.append(f"TetherParams.attach_elevation = {self.attach_elevation!r}: must be in (-pi/2, pi/2) rad")
         if not math.isfinite(float(self.azimuth_offset)):
             problems.append(f"TetherParams.azimuth_offset = {self.azimuth_offset!r}: must be finite")
-        _raise_if(problems)
+        raise_if_problems(problems)
 
 
 @dataclass(frozen=True)
 class UgvParams:
     """One mecanum-wheel UGV (configuration kinematic model)."""
 
-    a_max: float = quantity(0.1, "m/s2", "limit of |ax| and |ay| each (paper)")
-    alpha_max: float = quantity(0.5, "rad/s2", "limit of |d omega/dt| (chosen)")
-    wheel_radius: float = quantity(0.05, "m", "mecanum wheel radius r (chosen)")
-    lx: float = quantity(0.15, "m", "half wheelbase, centre to axle (chosen)")
-    ly: float = quantity(0.15, "m", "half track, centre to wheel plane (chosen)")
+    a_max: float = quantity(0.1, "m/s2", "limit of |ax| and |ay| each (paper)", POSITIVE)
+    alpha_max: float = quantity(0.5, "rad/s2", "limit of |d omega/dt| (chosen)", POSITIVE)
+    wheel_radius: float = quantity(0.05, "m", "mecanum wheel radius r (chosen)", POSITIVE)
+    lx: float = quantity(0.15, "m", "half wheelbase, centre to axle (chosen)", POSITIVE)
+    ly: float = quantity(0.15, "m", "half track, centre to wheel plane (chosen)", POSITIVE)
 
     def __post_init__(self) -> None:
-        _raise_if(_problems_positive(self, ("a_max", "alpha_max", "wheel_radius", "lx", "ly")))
+        raise_if_problems(bound_problems(self))
 
 
 @dataclass(frozen=True)
 class PhysicalLimits:
     """Bounds beyond which a plant state is taken as non-physical: the run stops there, naming the quantity."""
 
-    max_tension: float = quantity(200.0, "N", "largest robot tether tension a run accepts (nominal: ~10 N)")
-    max_stretch: float = quantity(0.05, "m", "largest tether stretch beyond its length a run accepts")
-    robot_radius: float = quantity(0.25, "m", "radius of the sphere a robot occupies around its centre")
+    max_tension: float = quantity(200.0, "N", "largest robot tether tension a run accepts (nominal: ~10 N)", POSITIVE)
+    max_stretch: float = quantity(0.05, "m", "largest tether stretch beyond its length a run accepts", POSITIVE)
+    robot_radius: float = quantity(0.25, "m", "radius of the sphere a robot occupies around its centre", POSITIVE)
 
     def __post_init__(self) -> None:
-        _raise_if(_problems_positive(self, ("max_tension", "max_stretch", "robot_radius")))
+        raise_if_problems(bound_problems(self))
 
 
 @dataclass(frozen=True)

@@ -18,28 +18,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .parameters import UgvParams, _problems_positive, _raise_if, quantity
+from .parameters import NON_NEGATIVE, POSITIVE, Bounds, UgvParams, bound_problems, quantity, raise_if_problems
 from .ugv import forward_matrix
 
 
 @dataclass(frozen=True)
 class WheelParams:
-    kp: float = quantity(5.0, "1", "proportional gain of the wheel-speed loop [V per rad/s]")
-    ki: float = quantity(100.0, "1/s", "integral gain of the wheel-speed loop [V per rad]")
-    motor_gain: float = quantity(1.0, "1", "motor steady-state speed per volt [rad/s per V]")
-    motor_time_constant: float = quantity(0.05, "s", "motor time constant tau")
-    max_voltage: float = quantity(24.0, "1", "supply limit of the loop output [V]")
-    counts_per_revolution: int = quantity(1024, "1", "encoder counts per wheel revolution")
-    slip: float = quantity(0.0, "1", "fraction of wheel speed lost to slip at the ground")
-    watchdog_timeout: float = quantity(0.25, "s", "time without a valid command before the wheels stop")
+    kp: float = quantity(5.0, "1", "proportional gain of the wheel-speed loop [V per rad/s]", POSITIVE)
+    ki: float = quantity(100.0, "1/s", "integral gain of the wheel-speed loop [V per rad]", NON_NEGATIVE)
+    motor_gain: float = quantity(1.0, "1", "motor steady-state speed per volt [rad/s per V]", POSITIVE)
+    motor_time_constant: float = quantity(0.05, "s", "motor time constant tau", POSITIVE)
+    max_voltage: float = quantity(24.0, "1", "supply limit of the loop output [V]", POSITIVE)
+    counts_per_revolution: int = quantity(1024, "1", "encoder counts per wheel revolution", POSITIVE)
+    slip: float = quantity(0.0, "1", "fraction of wheel speed lost to slip at the ground", Bounds(0.0, 1.0, high_open=True))
+    watchdog_timeout: float = quantity(0.25, "s", "time without a valid command before the wheels stop", POSITIVE)
 
     def __post_init__(self) -> None:
-        problems = _problems_positive(self, ("kp", "motor_gain", "motor_time_constant", "max_voltage",
-                                             "counts_per_revolution", "watchdog_timeout"))
-        problems += _problems_positive(self, ("ki", "slip"), allow_zero=True)
-        if not problems and not self.slip < 1.0:
-            problems.append(f"WheelParams.slip = {self.slip!r}: must be in [0, 1)")
-        _raise_if(problems)
+        problems = bound_problems(self)
+        raise_if_problems(problems)
 
 
 @dataclass

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .parameters import _problems_positive, _raise_if, quantity
+from .parameters import NON_NEGATIVE, POSITIVE, bound_problems, quantity, raise_if_problems
 
 
 @dataclass(frozen=True)
@@ -29,21 +29,20 @@ class WindParams:
     mean_x: float = quantity(0.0, "m/s", "steady wind, inertial x")
     mean_y: float = quantity(0.0, "m/s", "steady wind, inertial y")
     mean_z: float = quantity(0.0, "m/s", "steady wind, inertial z")
-    intensity: float = quantity(0.0, "m/s", "gust intensity sigma (standard deviation) of each horizontal axis")
-    vertical_ratio: float = quantity(0.5, "1", "vertical gust intensity / horizontal")
-    time_constant: float = quantity(5.0, "s", "gust correlation time tau")
+    intensity: float = quantity(0.0, "m/s", "gust intensity sigma (standard deviation) of each horizontal axis", NON_NEGATIVE)
+    vertical_ratio: float = quantity(0.5, "1", "vertical gust intensity / horizontal", NON_NEGATIVE)
+    time_constant: float = quantity(5.0, "s", "gust correlation time tau", POSITIVE)
     seed: int = quantity(0, "1", "seed of the gust generator (same seed, same gusts)")
 
     def __post_init__(self) -> None:
-        problems = _problems_positive(self, ("intensity", "vertical_ratio"), allow_zero=True)
-        problems += _problems_positive(self, ("time_constant",))
+        problems = bound_problems(self)
         for name in ("mean_x", "mean_y", "mean_z"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 problems.append(f"WindParams.{name} = {value!r}: must be a finite number")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             problems.append(f"WindParams.seed = {self.seed!r}: must be an integer >= 0")
-        _raise_if(problems)
+        raise_if_problems(problems)
 
     @property
     def sigma(self) -> np.ndarray:

@@ -17,20 +17,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..parameters import _problems_positive, _raise_if, quantity
+from ..parameters import NON_NEGATIVE, bound_problems, quantity, raise_if_problems
 
 
 @dataclass(frozen=True)
 class BaselineGains:
-    kp: float = quantity(0.05, "1/s2", "horizontal position gain")
-    kd: float = quantity(0.3, "1/s", "horizontal payload velocity gain")
-    kz: float = quantity(0.1, "1/s2", "height gain (radial formation acceleration per m)")
-    kdz: float = quantity(0.3, "1/s", "vertical payload velocity gain")
-    kv: float = quantity(0.5, "1/s", "damping of the UGVs' velocities relative to the formation")
-    a_max: float = quantity(0.1, "m/s2", "acceleration limit per axis")
+    kp: float = quantity(0.05, "1/s2", "horizontal position gain", NON_NEGATIVE)
+    kd: float = quantity(0.3, "1/s", "horizontal payload velocity gain", NON_NEGATIVE)
+    kz: float = quantity(0.1, "1/s2", "height gain (radial formation acceleration per m)", NON_NEGATIVE)
+    kdz: float = quantity(0.3, "1/s", "vertical payload velocity gain", NON_NEGATIVE)
+    kv: float = quantity(0.5, "1/s", "damping of the UGVs' velocities relative to the formation", NON_NEGATIVE)
+    a_max: float = quantity(0.1, "m/s2", "acceleration limit per axis", NON_NEGATIVE)
 
     def __post_init__(self) -> None:
-        _raise_if(_problems_positive(self, ("kp", "kd", "kz", "kdz", "kv", "a_max"), allow_zero=True))
+        raise_if_problems(bound_problems(self))
 
 
 def baseline_command(

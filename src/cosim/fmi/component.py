@@ -19,6 +19,10 @@ from ..errors import CosimError, ParameterError
 from .variables import Variable
 
 
+#: A doStep must start within this fraction of the FMU's time (at least 1 s x this) of where the last one ended.
+TIME_TOLERANCE = 1e-9
+
+
 class StepError(CosimError):
     """A step could not be computed (bad input, divergence); the state is left at the step start."""
 
@@ -85,9 +89,20 @@ class Component:
         self._outputs_stale = True
 
     def step(self, t: float, dt: float) -> None:
-        """Advance from t to t + dt; on StepError nothing changes."""
+        """Advance from t to t + dt; on StepError nothing changes.
+
+        Refused: a step size that is not finite and > 0, one longer than
+        ``longest_step()``, and a step that does not start at the FMU's time.
+        """
         if not (math.isfinite(dt) and dt > 0):
             raise StepError(f"communication step size = {dt!r} s at t = {t:.6g} s: must be a finite number > 0")
+        if not math.isfinite(t) or abs(t - self.time) > TIME_TOLERANCE * max(1.0, abs(self.time)):
+            raise StepError(f"doStep from t = {t!r} s, but the FMU is at t = {self.time!r} s: a step must start "
+                            "where the previous one ended (or at the experiment's start time)")
+        longest = self.longest_step()
+        if dt > longest:
+            raise StepError(f"communication step size = {dt:g} s at t = {t:.6g} s: longer than this FMU "
+                            f"integrates in one doStep ({longest:g} s); use shorter communication steps")
         self.time = t
         self.advance(t, dt)
         self.time = t + dt
@@ -125,6 +140,10 @@ class Component:
 
     def restore_internal(self, internal: Any) -> None:
         raise NotImplementedError
+
+    def longest_step(self) -> float:
+        """The longest communication step [s] one doStep accepts (default: no limit)."""
+        return math.inf
 
     def on_input_set(self, name: str) -> None:
         """Called after an input was set (default: nothing)."""

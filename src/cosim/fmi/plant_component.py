@@ -15,6 +15,7 @@ equilibrium of those.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any
 
@@ -37,6 +38,8 @@ DEFAULT_RING_RADIUS = 3.5
 #: A state beyond these bounds is taken as a diverged integration [m], [m/s].
 POSITION_BOUND, SPEED_BOUND = 1e3, 1e2
 ENV_FIELDS = ("rho_air", "rho_gas", "g")
+#: The most RK4 sub-steps one doStep takes (about a second of computing).
+MAX_SUBSTEPS = 10_000
 
 
 def _output_names() -> list[str]:
@@ -133,6 +136,10 @@ class PlantComponent(Component):
 
     def _wind(self) -> np.ndarray:
         return np.array(self.inputs(list(WIND_NAMES)))
+
+    def longest_step(self) -> float:
+        """MAX_SUBSTEPS RK4 sub-steps of solver.max_substep [s] (a longer doStep would hold the host for minutes)."""
+        return MAX_SUBSTEPS * self._stepper.max_substep if self.initialized else math.inf
 
     def _start_xy(self) -> np.ndarray:
         return np.round(self._raw_ugv().reshape(-1, len(UGV_FIELDS))[:, 0:2], 4)

@@ -21,6 +21,12 @@ every Python exception into fmi2Fatal. This module:
 
 from __future__ import annotations
 
+import atexit
+import ctypes
+import math
+import os
+import sys
+from pathlib import Path
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
@@ -35,7 +41,12 @@ _TYPES = {"Real": Real, "Integer": Integer, "String": String, "Boolean": Boolean
 
 
 def bind(slave: Any, component: Component) -> Component:
-    """Register every variable of ``component`` on the pythonfmu ``slave``; returns the component."""
+    """Register every variable of ``component`` on the pythonfmu ``slave``; returns the component.
+
+    Also arranges the release of pythonfmu's interpreter state at interpreter exit
+    (``release_at_exit``), whatever the host.
+    """
+    release_at_exit(slave)
     for variable in component.variables:
         kind = _TYPES[variable.type]
         scalar = kind(
@@ -50,6 +61,39 @@ def bind(slave: Any, component: Component) -> Component:
     return component
 
 
+#: The FMU libraries whose release is registered with atexit (one registration per library in the process).
+_RELEASE_REGISTERED: set[str] = set()
+
+
+def release_at_exit(slave: Any) -> None:
+    """Reset pythonfmu 0.7's global interpreter state when the host's interpreter exits.
+
+    The library's destructor (run by the C runtime after the C++ static destructors
+    have already destroyed that global shared_ptr) assigns to it: a use-after-free
+    that aborts the host process at exit in a few per cent of runs (seen under plain
+    fmpy.simulate_fmu). Resetting it earlier, from Python's atexit, while it is still
+    valid, makes the destructor's assignment a no-op. Instances still alive keep
+    their own reference to the state. Linux only (Windows uses DllMain, no such race).
+    """
+    if slave.resources is None or not sys.platform.startswith("linux"):
+        return  # building the model description: no library is loaded
+    library = str(Path(slave.resources).parent / "binaries" / "linux64" / f"{type(slave).__name__}.so")
+    if library not in _RELEASE_REGISTERED:
+        _RELEASE_REGISTERED.add(library)
+        atexit.register(_release_interpreter_state, library)
+
+
+def _release_interpreter_state(library: str) -> None:
+    try:
+        loaded = ctypes.CDLL(library, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+    except OSError:
+        return  # already unloaded: its destructor has run
+    release = getattr(loaded, "finalizePythonInterpreter", None)
+    if release is not None:
+        release.restype = None
+        release()
+
+
 def _getter(component: Component, name: str):
     return lambda: component.get_safely(name)
 
@@ -58,8 +102,22 @@ def _setter(component: Component, name: str):
     return lambda value: component.set(name, value)
 
 
+class InitialisationRefused(RuntimeError):
+    """Raised out of the doStep after a refused initialisation, so that every host sees the refusal.
+
+    pythonfmu returns it as fmi2Fatal (the only failing status other than fmi2Discard
+    it can give, and fmpy.simulate_fmu ends silently on fmi2Discard). Before it is
+    raised, ``_balance_pythonfmu_release`` makes the later fmi2FreeInstance safe.
+    """
+
+
 def initialize(slave: Any, component: Component) -> None:
-    """fmi2ExitInitializationMode: validate and set up; a problem is logged and remembered."""
+    """fmi2ExitInitializationMode: validate and set up; a problem is logged (status error) and remembered.
+
+    The call itself returns fmi2OK: pythonfmu can fail it only with fmi2Fatal, which
+    libcosim turns into std::terminate of the whole host process. The refusal is
+    raised by the next fmi2DoStep instead (see ``step``).
+    """
     try:
         component.initialize()
     except CosimError as error:
@@ -68,11 +126,25 @@ def initialize(slave: Any, component: Component) -> None:
         _fail(slave, component, f"internal error during initialisation: {type(error).__name__}: {error}")
 
 
+def _balance_pythonfmu_release(slave: Any) -> None:
+    """Give the instance, its class and its log queue the reference pythonfmu 0.7 will drop too many.
+
+    pythonfmu's C++ exception handler (PySlaveInstance::handle_py_exception) calls
+    cleanPyObject(), which Py_XDECREFs pInstance_, pClass_ and pMessages_ without
+    clearing them; the destructor run by fmi2FreeInstance calls it again. Without one
+    extra reference each, the second release frees objects that are still in use
+    (a segmentation fault at fmi2FreeInstance, seen under fmpy and libcosim).
+    """
+    for obj in (slave, type(slave), slave.log_queue):
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
+
+
 def step(slave: Any, component: Component, t: float, dt: float) -> bool:
     """fmi2DoStep: True on success; False (fmi2Discard) with an error log otherwise."""
     if component.failure is not None:
         slave.log(f"{slave.instance_name}: cannot step: {component.failure}", Fmi2Status.error)
-        return False
+        _balance_pythonfmu_release(slave)
+        raise InitialisationRefused(component.failure)
     try:
         component.step(t, dt)
     except StepError as error:
@@ -112,9 +184,20 @@ def complete_model_description(root: Element, component: Component) -> Element:
         if variable.type == "Real" and variable.unit is not None:
             scalar.find("Real").set("unit", variable.unit)
             used_units.add(variable.unit)
+        _declare_range(scalar.find(variable.type), variable)
     _insert_unit_definitions(root, sorted(used_units))
     _rewrite_model_structure(root, component.variables, index)
     return root
+
+
+def _declare_range(element: Element, variable: Variable) -> None:
+    """min/max attributes from the variable's bounds (Integer bounds rounded inwards)."""
+    for attribute, bound in (("min", variable.minimum), ("max", variable.maximum)):
+        if bound is None:
+            continue
+        if variable.type == "Integer":
+            bound = math.ceil(bound) if attribute == "min" else math.floor(bound)
+        element.set(attribute, repr(float(bound)) if variable.type == "Real" else str(int(bound)))
 
 
 def _insert_unit_definitions(root: Element, units: list[str]) -> None:

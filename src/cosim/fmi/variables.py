@@ -46,6 +46,8 @@ class Variable:
     start: float | int | str | bool | None = None
     type: VariableType = "Real"
     depends_on: tuple[str, ...] = ()
+    minimum: float | None = None  # declared min (FMI: inclusive; an open bound is refused by the FMU itself)
+    maximum: float | None = None  # declared max
 
     def __post_init__(self) -> None:
         if self.unit is not None and self.unit not in UNIT_BASES:
@@ -82,5 +84,7 @@ def parameter_variables(prefix: str, defaults: object, names: tuple[str, ...] | 
         kind = _variable_type(start)
         unit = (f.metadata["unit"] or None) if kind == "Real" else None
         name = f"{prefix}.{f.name}" if prefix else f.name
-        result.append(Variable(name, "parameter", f.metadata["doc"], unit, start, kind))
+        bounds = f.metadata.get("bounds") if kind in ("Real", "Integer") else None
+        low, high = (None, None) if bounds is None else (bounds.low, bounds.high)
+        result.append(Variable(name, "parameter", f.metadata["doc"], unit, start, kind, minimum=low, maximum=high))
     return result

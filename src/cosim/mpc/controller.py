@@ -48,7 +48,7 @@ import casadi as ca
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
-from ..parameters import PlantParams, UgvParams, _problems_positive, _raise_if, quantity
+from ..parameters import NON_NEGATIVE, POSITIVE, PlantParams, UgvParams, bound_problems, quantity, raise_if_problems
 from .codegen import CompileReport, DenseCall, compiled, densified
 from .discretise import ZeroOrderHold
 from .prediction import N_BP, PredictionModel
@@ -64,28 +64,28 @@ class MpcSettings:
     """Horizon, weights, scales and bounds of the controller."""
 
     solver: SolverKind = "ltv"
-    sample_time: float = quantity(1.0, "s", "control sample time T_s (paper)")
+    sample_time: float = quantity(1.0, "s", "control sample time T_s (paper)", POSITIVE)
     horizon: int = quantity(15, "1", "prediction and control horizon N, in samples (paper: 15 s)")
     substeps: int = quantity(5, "1", "RK4 sub-steps per sample of the nonlinear prediction")
-    position_scale: float = quantity(0.1, "m", "output scale c_y of the payload position")
-    swing_rate_scale: float = quantity(0.02, "rad/s", "output scale c_y of the swing rates")
-    tension_scale: float = quantity(1.0, "N", "input scale c_u of the tensions")
-    accel_scale: float = quantity(0.1, "m/s2", "input scale c_u of the accelerations")
-    weight_position: float = quantity(1.0, "1", "w_y of the payload position")
-    weight_swing_rate: float = quantity(1.0, "1", "w_y of the swing rates (the paper biases towards them)")
-    weight_tension_change: float = quantity(1.0, "1", "w_du of tension changes (the paper biases towards them)")
-    weight_accel_change: float = quantity(0.3, "1", "w_du of acceleration changes")
-    min_tension: float = quantity(1.0, "N", "lower bound of every tether tension (keeps them taut)")
-    max_speed: float = quantity(0.5, "m/s", "bound of each UGV velocity component")
-    max_ugv_position: float = quantity(10.0, "m", "bound of each UGV position coordinate |x|, |y| (the workspace)")
-    max_payload_horizontal: float = quantity(10.0, "m", "bound of the payload's |x_P|, |y_P| (soft)")
+    position_scale: float = quantity(0.1, "m", "output scale c_y of the payload position", POSITIVE)
+    swing_rate_scale: float = quantity(0.02, "rad/s", "output scale c_y of the swing rates", POSITIVE)
+    tension_scale: float = quantity(1.0, "N", "input scale c_u of the tensions", POSITIVE)
+    accel_scale: float = quantity(0.1, "m/s2", "input scale c_u of the accelerations", POSITIVE)
+    weight_position: float = quantity(1.0, "1", "w_y of the payload position", NON_NEGATIVE)
+    weight_swing_rate: float = quantity(1.0, "1", "w_y of the swing rates (the paper biases towards them)", NON_NEGATIVE)
+    weight_tension_change: float = quantity(1.0, "1", "w_du of tension changes (the paper biases towards them)", NON_NEGATIVE)
+    weight_accel_change: float = quantity(0.3, "1", "w_du of acceleration changes", NON_NEGATIVE)
+    min_tension: float = quantity(1.0, "N", "lower bound of every tether tension (keeps them taut)", NON_NEGATIVE)
+    max_speed: float = quantity(0.5, "m/s", "bound of each UGV velocity component", POSITIVE)
+    max_ugv_position: float = quantity(10.0, "m", "bound of each UGV position coordinate |x|, |y| (the workspace)", POSITIVE)
+    max_payload_horizontal: float = quantity(10.0, "m", "bound of the payload's |x_P|, |y_P| (soft)", POSITIVE)
     payload_min_z: float = quantity(0.0, "m", "lowest payload height z_P, the ground (soft)")
     payload_max_z: float = quantity(10.0, "m", "highest payload height z_P (soft)")
     max_iterations: int = quantity(3, "1", "SQP iteration limit per sample (nmpc); 1 is a real-time iteration")
-    defect_tolerance: float = quantity(1e-6, "1", "largest shooting gap of a converged nmpc solution")
+    defect_tolerance: float = quantity(1e-6, "1", "largest shooting gap of a converged nmpc solution", POSITIVE)
     step_damping: float = quantity(0.01, "1", "nmpc: weight of |w - w_nom|^2 on an SQP step after one that widened "
                                              "the gaps, relative to the QP Hessian's largest entry (Levenberg-Marquardt; "
-                                             "0: full Gauss-Newton steps always)")
+                                             "0: full Gauss-Newton steps always)", NON_NEGATIVE)
     qp_solver: str = quantity("daqp", "", "QP solver: daqp (dual active set) or osqp (ADMM)")
     code_generation: bool = quantity(True, "", "compile the model functions to C (cached; needs a C compiler)")
     blas_threads: int = quantity(1, "1", "BLAS threads during a solve (its matrices are small: more gain nothing)")
@@ -100,15 +100,11 @@ class MpcSettings:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 problems.append(f"MpcSettings.{name} = {value!r}: must be an integer >= 1")
-        problems += _problems_positive(self, ("sample_time", "position_scale", "swing_rate_scale", "tension_scale",
-                                              "accel_scale", "max_speed", "defect_tolerance", "max_ugv_position",
-                                              "max_payload_horizontal"))
+        problems += bound_problems(self)
         if not self.payload_min_z < self.payload_max_z:
             problems.append(f"MpcSettings.payload_min_z = {self.payload_min_z!r}, payload_max_z = "
                             f"{self.payload_max_z!r}: the lowest height must be below the highest")
-        problems += _problems_positive(self, ("weight_position", "weight_swing_rate", "weight_tension_change",
-                                              "weight_accel_change", "min_tension", "step_damping"), allow_zero=True)
-        _raise_if(problems)
+        raise_if_problems(problems)
 
 
 @dataclass

@@ -14,6 +14,7 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from .errors import OrchestratorError, ScenarioError
+from .outputs import writable_folder
 from .scenario import Endpoint, Scenario
 from .ssp import pack_ssp
 from .toml_scenario import load_toml_scenario
@@ -59,7 +60,8 @@ def pack_scenario(source: Path, fmu_dir: Path, out: Path) -> Path:
 
 def build_all(out: Path) -> list[Path]:
     """FMUs into out/fmus, every scenarios/*.toml into out/scenarios/NAME.ssp."""
-    fmu_dir = Path(out) / "fmus"
+    writable_folder(Path(out))
+    fmu_dir = writable_folder(Path(out) / "fmus")
     built = build_fmus(fmu_dir)
     for source in sorted(SCENARIO_SOURCES.glob("*.toml")):
         built.append(pack_scenario(source, fmu_dir, Path(out) / "scenarios" / f"{source.stem}.ssp"))

@@ -338,8 +338,10 @@ def _dask_client(scheduler: str | None, workers: int | None, scratch: Path) -> I
         with client:
             yield client
         return
+    import dask
+
     # one thread per worker process: each run holds the GIL for most of its time
-    with LocalCluster(n_workers=workers or None, threads_per_worker=1, processes=True, dashboard_address=None,
+    with dask.config.set({"temporary-directory": str(scratch)}), LocalCluster(n_workers=workers or None, threads_per_worker=1, processes=True, dashboard_address=None,
                       silence_logs=40, local_directory=str(scratch)) as cluster, Client(cluster) as client:
         yield client
 

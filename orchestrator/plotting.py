@@ -17,21 +17,31 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ScenarioError
+from .outputs import writable_folder
 
 
 def read_results(folder: Path) -> dict[str, np.ndarray]:
     """results.csv of a run folder as {column: values} (empty cells become NaN)."""
-    path = Path(folder) / "results.csv"
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ScenarioError(f"{folder}: not a folder (give the results folder of `cosim run`, which holds results.csv)")
+    path = folder / "results.csv"
     if not path.exists():
         raise ScenarioError(f"{folder}: no results.csv (is it a results folder of `cosim run`?)")
-    with open(path, newline="") as handle:
-        reader = csv.reader(handle)
-        try:
-            header = next(reader)
-        except StopIteration:
-            raise ScenarioError(f"{path}: empty file") from None
-        rows = [row for row in reader if len(row) == len(header)]
-    table = np.array([[float(v) if v not in ("", "None") else np.nan for v in row] for row in rows]).reshape(-1, len(header))
+    try:
+        with open(path, newline="") as handle:
+            reader = csv.reader(handle)
+            header = next(reader, None)
+            rows = [row for row in reader if len(row) == len(header or ())]
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise ScenarioError(f"{path}: not a results file ({error})") from None
+    if not header or header[0] != "time":
+        raise ScenarioError(f"{path}: not a results file of `cosim run` (its first column must be 'time')")
+    try:
+        table = np.array([[float(v) if v not in ("", "None") else np.nan for v in row] for row in rows])
+    except ValueError as error:
+        raise ScenarioError(f"{path}: not a results file of `cosim run` (a cell is not a number: {error})") from None
+    table = table.reshape(-1, len(header))
     return {name: table[:, k] for k, name in enumerate(header)}
 
 
@@ -67,9 +77,8 @@ def _save(fig, path: Path) -> Path:
 def plot_results(folder: Path, out: Path | None = None, title: str | None = None) -> list[Path]:
     """Draw every figure whose columns exist; returns the PNG paths."""
     folder = Path(folder)
-    out = folder if out is None else Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     data = read_results(folder)
+    out = writable_folder(folder if out is None else Path(out))
     t = data["time"]
     label = title or folder.name
     written = []

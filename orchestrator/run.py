@@ -19,7 +19,7 @@ from pathlib import Path
 
 from .cache import cache_root
 from .errors import FmuCallError, ScenarioError
-from .events import EventFile, EventPlayer, check_event_times, load_events
+from .events import EventFile, EventPlayer, check_event_targets, check_event_times, load_events
 from .interrupts import Interrupted, InterruptFlag
 from .master import Simulation
 from .outputs import RUN_FILES, prepare_output
@@ -96,6 +96,8 @@ def with_parameters(scenario: Scenario, overrides: dict[str, object]) -> Scenari
 
 
 BRIDGE_FMU = "UgvSerialBridge.fmu"
+#: FMUs whose components --hil may replace by the bridge (it has the same variables).
+HIL_REPLACEABLE = ("Ugv.fmu",)
 
 
 def with_base_step(scenario: Scenario, step: float) -> Scenario:
@@ -115,6 +117,15 @@ def with_hardware(scenario: Scenario, hil: dict[str, str]) -> Scenario:
     if not hil:
         return scenario
     names = {c.name: c for c in scenario.components}
+    unknown = sorted(set(hil) - set(names))
+    if unknown:
+        raise ScenarioError(f"--hil {unknown[0]}=...: no component {unknown[0]!r} (components: {sorted(names)})")
+    robots = sorted(n for n, c in names.items() if c.fmu.name in HIL_REPLACEABLE)
+    refused = sorted(n for n in hil if names[n].fmu.name not in HIL_REPLACEABLE)
+    if refused:
+        c = names[refused[0]]
+        raise ScenarioError(f"--hil {c.name}=...: {c.name} runs {c.fmu.name}, not a robot that a serial link can "
+                            f"replace ({', '.join(HIL_REPLACEABLE)}; robots here: {', '.join(robots) or 'none'})")
     components = []
     for c in scenario.components:
         if c.name in hil:
@@ -126,9 +137,6 @@ def with_hardware(scenario: Scenario, hil: dict[str, str]) -> Scenario:
                                     "(run `cosim build`)")
             c = replace(c, fmu=bridge, parameters={**c.parameters, "port": hil[c.name]})
         components.append(c)
-    unknown = sorted(set(hil) - set(names))
-    if unknown:
-        raise ScenarioError(f"--hil {unknown[0]}=...: no component {unknown[0]!r} (components: {sorted(names)})")
     return replace(scenario, components=tuple(components))
 
 
@@ -190,10 +198,13 @@ def run(scenario_path: Path, options: RunOptions) -> RunResult:
     """
     scenario_path = Path(scenario_path)
     scenario, events, end_ns = prepare(scenario_path, options)
+    sim = Simulation(scenario)  # loads and checks the FMUs: a refused scenario leaves the folder as it was
+    if events is not None:
+        check_event_targets(events, {c.name: {v.name: v for v in sim.model_description(c.name).modelVariables}
+                                     for c in scenario.components})
     out = prepare_output(options.out, RUN_FILES, options.overwrite)
     factor = options.real_time if options.real_time is not None else (1.0 if options.hil else None)
     pacer = RealTimePacer(factor, ns_to_seconds(scenario.base_step_ns)) if factor else None
-    sim = Simulation(scenario)
     recorder = CsvRecorder(out / "results.csv", options.record, options.record_every)
     meta = _base_metadata(scenario, scenario_path, options, end_ns, sim)
     started = time.perf_counter()
@@ -251,8 +262,6 @@ def _advance(sim: Simulation, recorder: CsvRecorder, events: EventFile | None, p
         player = EventPlayer(events)
         sim.add_manipulator(player)
     sim.initialize()
-    if events is not None:
-        player.check(sim)
     if pacer is not None:
         pacer.start()
     start_ns = sim.scenario.start_ns

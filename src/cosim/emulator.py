@@ -203,6 +203,12 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as error:
         print(f"cosim robot-emulator: error: {error}", file=sys.stderr)
         return 2
+    try:
+        truth = open(args.truth_log, "w", buffering=1) if args.truth_log else None  # noqa: SIM115 (closed below)
+    except OSError as error:
+        print(f"cosim robot-emulator: error: --truth-log {args.truth_log}: cannot be written: {error.strerror}",
+              file=sys.stderr)
+        return 2
     if args.port:
         try:
             fd = os.open(args.port, os.O_RDWR | os.O_NOCTTY)
@@ -214,7 +220,6 @@ def main(argv: list[str] | None = None) -> int:
     else:
         fd, _keep_open, path = open_pty()
     print(path, flush=True)
-    truth = open(args.truth_log, "w", buffering=1) if args.truth_log else None  # noqa: SIM115 (closed below)
     try:
         stats = RobotEmulator(fd, wheels, faults, start_pose=tuple(args.start), truth_log=truth).run(args.duration)
     finally:

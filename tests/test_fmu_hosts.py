@@ -31,9 +31,11 @@ import sys
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+import atexit, shutil, tempfile
 path, name, value = sys.argv[1], sys.argv[2], float(sys.argv[3])
 md = read_model_description(path)
-unzipped = extract(path)
+unzipped = extract(path, unzipdir=tempfile.mkdtemp(prefix="fmu-host-test-"))
+atexit.register(shutil.rmtree, unzipped, True)
 refs = {v.name: v.valueReference for v in md.modelVariables}
 messages = []
 

@@ -69,10 +69,10 @@ def _signalled_pair(ssp: Path, jobs: list[tuple[Path, float, int]]) -> list[tupl
 
 
 def test_signals_at_random_moments_always_exit_with_their_code_and_keep_metadata(warm_paper, tmp_path):
-    """24 runs of the paper scenario (2 s of wall time each), SIGINT or SIGTERM anywhere from start-up on."""
+    """30 runs of the paper scenario (2 s of wall time each): 24 SIGINT, 6 SIGTERM, anywhere from start-up on."""
     rng = random.Random(20261215)
-    jobs = [(tmp_path / f"run{k}", rng.uniform(0.3, 2.6), signal.SIGINT if k % 4 else signal.SIGTERM)
-            for k in range(24)]
+    jobs = [(tmp_path / f"run{k}", rng.uniform(0.3, 2.6), signal.SIGINT if k % 5 else signal.SIGTERM)
+            for k in range(30)]
     outcomes = [o for k in range(0, len(jobs), 2) for o in _signalled_pair(warm_paper, jobs[k:k + 2])]
     for delay, signum, code, status, err in outcomes:
         where = f"signal {signal.Signals(signum).name} after {delay:.2f} s: exit {code}, stderr {err[-400:]!r}"
@@ -80,7 +80,7 @@ def test_signals_at_random_moments_always_exit_with_their_code_and_keep_metadata
         assert status == "interrupted", where
         assert "Traceback" not in err and "Fatal" not in err, where
         assert err.strip().splitlines()[-1].startswith(f"cosim run: interrupted by {signal.Signals(signum).name} at t = ")
-    assert sum(signum == signal.SIGINT for _, signum, *_ in outcomes) >= 18
+    assert sum(signum == signal.SIGINT for _, signum, *_ in outcomes) == 24
 
 
 def test_an_interrupted_run_keeps_its_rows(warm_paper, tmp_path):

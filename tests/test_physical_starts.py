@@ -126,3 +126,21 @@ def test_a_non_physical_state_stops_the_run_naming_the_quantity_and_the_time(eve
     assert done.returncode == 1, done.stderr
     assert "non-physical state at t = 0.55 s" in done.stderr and expected in done.stderr
     assert "results up to t = 0.5 s" in done.stderr
+
+
+def test_the_limits_name_a_balloon_below_the_ground_and_inside_a_robot(elastic_model):
+    """Hand-made states: the balloon's bottom 0.1 m under the ground; its surface 0.1 m from a robot's centre."""
+    from cosim.equilibrium import limit_problems
+
+    radius = elastic_model.params.balloon.radius
+    x = np.zeros(18)
+    x[2] = radius - 0.1
+    calm = {f"tether{i}.{q}": 0.0 for i in (1, 2, 3) for q in ("tension", "stretch")}
+    far = np.array([[10.0, 0.0], [-10.0, 0.0], [0.0, 10.0]])
+    assert limit_problems(elastic_model, x, calm, far) == ["balloon below the ground: its bottom at z = -0.100 m"]
+    x[2] = 5.0
+    near = far.copy()
+    near[1] = [0.0, 0.0]
+    x[2] = radius + 0.1
+    problems = limit_problems(elastic_model, x, calm, near)
+    assert problems == ["balloon inside ugv2: its surface 0.100 m from the robot's centre (limits.robot_radius 0.25 m)"]

@@ -160,6 +160,26 @@ def test_missing_components_are_one_line_each_not_one_per_connection(tmp_path, m
     assert err.count("component 'ghost'") == 1 and len(err.strip().splitlines()) == 2
 
 
+def test_a_broken_archive_is_named_not_its_unpacked_description(tmp_path, capsys):
+    import zipfile
+
+    archive = tmp_path / "broken.ssp"
+    with zipfile.ZipFile(archive, "w") as zipped:
+        zipped.writestr("SystemStructure.ssd", "<ssd:SystemStructureDescription")
+    err = one_line_error(capsys, main(["validate", str(archive)]), f"{archive}: malformed XML in SystemStructure.ssd")
+    assert "cache" not in err
+
+
+def test_validate_model_refuses_a_folder_holding_an_earlier_validation(tmp_path, built_fmus, capsys):
+    out = tmp_path / "v"
+    argv = ["validate-model", str(SYNTHETIC_LOG), "--out", str(out), "--fmu-dir", str(built_fmus["BalloonPlant"].parent)]
+    assert main(argv) == 0
+    assert json.loads((out / "metadata.json").read_text())["status"] == "completed"
+    capsys.readouterr()
+    one_line_error(capsys, main(argv), f"--out {out} holds an earlier run (metadata.json, replay, validation.json")
+    assert main([*argv, "--overwrite"]) == 0
+
+
 # -- validate catches what run refuses before time 0 ---------------------------------------
 @pytest.mark.parametrize("options, expected", [
     (["--set", "ramp.nothing=1"], "component 'ramp' has no variable 'nothing'"),

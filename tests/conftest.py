@@ -1,6 +1,19 @@
-"""Shared fixtures: models are built once per test session (building takes ~0.2 s)."""
+"""Shared fixtures: models are built once per test session (building takes ~0.2 s).
+
+The session's temporary files (pytest's own tmp_path folders, the FMU builds,
+what fmpy, libcosim and Dask unpack or spill, and every subprocess's) go to one
+folder of this run, $TMPDIR set at import; it is removed when the tests pass
+and kept, with its path printed, when they fail.
+"""
 
 from __future__ import annotations
+
+import os as _os
+import tempfile as _tempfile
+
+SESSION_TMP = _tempfile.mkdtemp(prefix="balloon-cosim-tests-")
+_os.environ["TMPDIR"] = SESSION_TMP
+_tempfile.tempdir = SESSION_TMP
 
 import numpy as np
 import pytest
@@ -108,6 +121,12 @@ def pytest_unconfigure(config):
     import os
     import sys
 
+    import shutil
+
+    if _exit_status == 0:
+        shutil.rmtree(SESSION_TMP, ignore_errors=True)
+    else:
+        print(f"temporary files of this test run: {SESSION_TMP}", file=sys.stderr)
     if _exit_status is not None:
         sys.stdout.flush()
         sys.stderr.flush()

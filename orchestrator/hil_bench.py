@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from .errors import OrchestratorError, ScenarioError
-from .interrupts import InterruptFlag, Interrupted
+from .interrupts import InterruptFlag
 from .outputs import prepare_output
 from .plotting import read_results
-from .recording import write_json_atomically
+from .recording import recorded_command
 from .run import RunOptions, run
 
 
@@ -48,20 +48,10 @@ def hil_bench(scenario: Path, out: Path, stop_time: float, robot: str = "ugv2", 
         raise ScenarioError(f"--rate {rate!r}: must be a finite number > 0 Hz")
     interrupt = interrupt or InterruptFlag()
     out = prepare_output(Path(out), BENCH_FILES, overwrite)
-    record = {"command": "hil-bench", "scenario": str(Path(scenario).resolve()), "robot": robot, "rate_hz": rate,
-              "status": "failed", "error": None}
-    try:
-        results = _bench(scenario, out, stop_time, robot, rate, interrupt)
-        record.update(status="completed", results=results)
-        return results
-    except Interrupted as stop:
-        record.update(status="interrupted", error=str(stop))
-        raise
-    except OrchestratorError as failure:
-        record["error"] = str(failure)
-        raise
-    finally:
-        write_json_atomically(out / "metadata.json", record)
+    record = {"command": "hil-bench", "scenario": str(Path(scenario).resolve()), "robot": robot, "rate_hz": rate}
+    with recorded_command(out / "metadata.json", record):
+        record["results"] = _bench(scenario, out, stop_time, robot, rate, interrupt)
+    return record["results"]
 
 
 def _bench(scenario: Path, out: Path, stop_time: float, robot: str, rate: float, interrupt: InterruptFlag) -> dict:

@@ -12,10 +12,13 @@ import csv
 import json
 import os
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from .errors import ScenarioError
+from .errors import OrchestratorError, ScenarioError
+from .interrupts import Interrupted
 from .scenario import Endpoint
 from .timebase import ns_to_seconds
 
@@ -129,6 +132,27 @@ class CsvRecorder:
             self._file.flush()
             os.fsync(self._file.fileno())
             self._file.close()
+
+
+@contextmanager
+def recorded_command(path: Path, record: dict[str, Any]) -> Iterator[dict[str, Any]]:
+    """Write ``record`` to ``path`` (metadata.json) when the block ends, with how it ended.
+
+    status 'completed', 'interrupted' (Interrupted) or 'failed' (OrchestratorError, with its
+    message as error); the exception is raised again. The block may add results to the record.
+    """
+    record.update(status="failed", error=None)
+    try:
+        yield record
+        record["status"] = "completed"
+    except Interrupted as stop:
+        record.update(status="interrupted", error=str(stop))
+        raise
+    except OrchestratorError as failure:
+        record["error"] = str(failure)
+        raise
+    finally:
+        write_json_atomically(path, record)
 
 
 def write_json_atomically(path: Path, data: dict) -> None:

@@ -28,10 +28,10 @@ from typing import Any
 import numpy as np
 
 from .errors import ScenarioError
-from .interrupts import InterruptFlag, Interrupted
+from .interrupts import InterruptFlag
 from .outputs import prepare_output
 from .plotting import read_results
-from .recording import write_json_atomically
+from .recording import recorded_command, write_json_atomically
 from .run import RunOptions, run
 
 N_UGV = 3
@@ -249,20 +249,11 @@ def validate_model(log_path: Path, out: Path, fmu_dir: Path, fit: list[str] | No
             raise ScenarioError(f"--fit {name}: not a Real parameter of BalloonPlant.fmu (those are: {', '.join(real)})")
     velocities = replay_velocities(log, cutoff, replay)
     out = prepare_output(Path(out), VALIDATION_FILES, overwrite)
-    record = {"command": "validate-model", "log": str(Path(log_path).resolve()), "status": "failed", "error": None}
-    try:
+    record = {"command": "validate-model", "log": str(Path(log_path).resolve())}
+    with recorded_command(out / "metadata.json", record):
         report = _compare(log, log_path, velocities, Path(fmu_dir), plant, fit or [], starts, cutoff, step, replay, out,
                           interrupt)
-        record["status"] = "completed"
-        return report
-    except Interrupted as stop:
-        record.update(status="interrupted", error=str(stop))
-        raise
-    except ScenarioError as failure:
-        record["error"] = str(failure)
-        raise
-    finally:
-        write_json_atomically(out / "metadata.json", record)
+    return report
 
 
 def _compare(log: MeasuredLog, log_path: Path, velocities: np.ndarray, fmu_dir: Path, plant: dict[str, Any],

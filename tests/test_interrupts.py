@@ -28,10 +28,11 @@ def _default_signals() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
-def interrupted(command: list[str], delay: float, signum: int = signal.SIGINT) -> subprocess.CompletedProcess:
-    """Run ``command``, send ``signum`` after ``delay`` seconds, wait for its end."""
+def interrupted(command: list[str], delay: float, signum: int = signal.SIGINT,
+                cwd: Path | None = None) -> subprocess.CompletedProcess:
+    """Run ``command`` (in ``cwd``), send ``signum`` after ``delay`` seconds, wait for its end."""
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                               preexec_fn=_default_signals)
+                               preexec_fn=_default_signals, cwd=cwd)
     time.sleep(delay)
     process.send_signal(signum)
     out, err = process.communicate(timeout=120)
@@ -93,10 +94,12 @@ def test_an_interrupted_run_keeps_its_rows(warm_paper, tmp_path):
     assert f"at t = {meta['stopped_at']:g} s" in done.stderr
 
 
-def test_hil_bench_interrupted_stops_the_emulator_and_says_so(warm_paper, tmp_path):
+def test_hil_bench_interrupted_stops_the_emulator_and_says_so(warm_paper, built_fmus, tmp_path):
     out = tmp_path / "bench"
+    (tmp_path / "build").mkdir()
+    (tmp_path / "build" / "fmus").symlink_to(built_fmus["UgvSerialBridge"].parent)  # where --hil finds the bridge
     done = interrupted([*COSIM, "hil-bench", "--scenario", str(warm_paper), "--out", str(out), "--stop-time", "6"],
-                       delay=3.0)
+                       delay=3.0, cwd=tmp_path)
     assert done.returncode == 130, done.stderr
     assert json.loads((out / "metadata.json").read_text())["status"] == "interrupted"
     assert json.loads((out / "hil" / "metadata.json").read_text())["status"] == "interrupted"

@@ -11,28 +11,31 @@ import casadi as ca
 import numpy as np
 
 from . import forces
-from .parameters import PlantParams
+from .parameters import PlantParams, net_buoyancy
 from .rotations import euler_rate_matrix, rotation_body_to_inertial
 
 
-def tether_anchors_body(params: PlantParams) -> np.ndarray:
-    """Tether attachment points r_Bi^b on the envelope, body frame, shape (n, 3) [m].
+def tether_anchor_body(params: PlantParams, i: int) -> ca.SX | ca.DM:
+    """Attachment point r_Bi^b of tether i (0-based) on the envelope, body frame [m].
 
-    r_Bi^b = R [cos e cos a_i, cos e sin a_i, sin e], a_i = a_0 + 2 pi (i - 1)/n,
-    e the elevation above the equator (positive: upper hemisphere).
+    r_Bi^b = R [cos e cos a_i, cos e sin a_i, sin e], a_i = a_0 + 2 pi i/n,
+    e the elevation above the equator (positive: upper hemisphere). Numbers or
+    CasADi symbols as parameters.
     """
     t = params.tethers
-    radius = params.balloon.radius
-    azimuths = t.azimuth_offset + 2.0 * np.pi * np.arange(t.count) / t.count
+    azimuth = t.azimuth_offset + 2.0 * np.pi * i / t.count
     e = t.attach_elevation
-    return radius * np.column_stack(
-        [np.cos(e) * np.cos(azimuths), np.cos(e) * np.sin(azimuths), np.full(t.count, np.sin(e))]
-    )
+    return params.balloon.radius * ca.vertcat(ca.cos(e) * ca.cos(azimuth), ca.cos(e) * ca.sin(azimuth), ca.sin(e))
 
 
-def payload_anchor_body(params: PlantParams) -> np.ndarray:
+def tether_anchors_body(params: PlantParams) -> np.ndarray:
+    """All tether attachment points r_Bi^b for numeric parameters, shape (n, 3) [m]."""
+    return np.array([np.asarray(ca.DM(tether_anchor_body(params, i))).ravel() for i in range(params.tethers.count)])
+
+
+def payload_anchor_body(params: PlantParams) -> ca.SX | ca.DM:
     """Payload tether attachment r_BP^b = [0, 0, -R]: the bottom of the envelope [m]."""
-    return np.array([0.0, 0.0, -params.balloon.radius])
+    return ca.vertcat(0.0, 0.0, -params.balloon.radius)
 
 
 def balloon_points(params: PlantParams, r_b: ca.SX, euler: ca.SX) -> dict[str, object]:
@@ -40,8 +43,8 @@ def balloon_points(params: PlantParams, r_b: ca.SX, euler: ca.SX) -> dict[str, o
     rotation = rotation_body_to_inertial(euler)
     return {
         "r_B": r_b,
-        "payload_anchor": r_b + rotation @ ca.DM(payload_anchor_body(params)),
-        "anchors": [r_b + rotation @ ca.DM(a) for a in tether_anchors_body(params)],
+        "payload_anchor": r_b + rotation @ payload_anchor_body(params),
+        "anchors": [r_b + rotation @ tether_anchor_body(params, i) for i in range(params.tethers.count)],
     }
 
 
@@ -73,7 +76,7 @@ def kinetic_energy(params: PlantParams, v_b: ca.SX, omega_b: ca.SX, v_p: ca.SX) 
 def balloon_load(params: PlantParams, v_b: ca.SX, wind: ca.SX) -> ca.SX:
     """Force at the balloon centre: net buoyancy [0, 0, F_Bz] (paper eq. 1) plus drag [N]."""
     b, env = params.balloon, params.environment
-    lift = (env.rho_air - env.rho_gas) * b.volume * env.g - b.mass * env.g
+    lift = net_buoyancy(b, env)
     return ca.vertcat(0, 0, lift) + forces.quadratic_drag(v_b - wind, env.rho_air, b.drag_coefficient, b.frontal_area)
 
 

@@ -137,8 +137,13 @@ class PlantModel:
             used by the equilibrium solver; ``lam`` is used only by the rigid model.
     """
 
-    def __init__(self, params: PlantParams):
+    def __init__(self, params: PlantParams, parameters: ca.SX | None = None):
+        """``parameters``: the vector of CasADi symbols that ``params`` holds in its fields, for a model
+        whose parameters are inputs (the generated C of the native FMU): every Function then takes
+        them as its last input ``p``. None: ``params`` holds numbers, built into the expressions."""
         self.params = params
+        self._p = [] if parameters is None else [parameters]
+        self._p_names = [] if parameters is None else ["p"]
         self.n = params.tethers.count
         self.rigid = params.tethers.model == "rigid"
         s = _Symbols(
@@ -236,7 +241,8 @@ class PlantModel:
             static_force = base_force + tether_force
 
         xdot = ca.vertcat(s.dq, ddq)
-        self.rhs = ca.Function("plant_rhs", [s.x, s.ugv, s.wind], [xdot], ["x", "ugv", "wind"], ["xdot"])
+        inputs, names = [s.x, s.ugv, s.wind, *self._p], ["x", "ugv", "wind", *self._p_names]
+        self.rhs = ca.Function("plant_rhs", inputs, [xdot], names, ["xdot"])
 
         direction = named["payload_direction"]
         phi_p = ca.atan2(direction[1], -direction[2])
@@ -255,15 +261,14 @@ class PlantModel:
             outputs[f"tether{i + 1}.tension"] = tensions[i]
             outputs[f"tether{i + 1}.stretch"] = stretch[i]
         self.output_names: list[str] = list(outputs)
-        self.outputs = ca.Function(
-            "plant_outputs", [s.x, s.ugv, s.wind], [ca.vertcat(*outputs.values())], ["x", "ugv", "wind"], ["y"]
-        )
+        self.outputs = ca.Function("plant_outputs", inputs, [ca.vertcat(*outputs.values())], names, ["y"])
         static_residual = ca.substitute(static_force + rhs_free, s.dq, ca.DM.zeros(N_Q))
         self.static_residual = ca.Function(
-            "plant_static", [s.q, s.ugv, s.wind, lam], [static_residual, k], ["q", "ugv", "wind", "lam"], ["force", "K"]
+            "plant_static", [s.q, s.ugv, s.wind, lam, *self._p], [static_residual, k],
+            ["q", "ugv", "wind", "lam", *self._p_names], ["force", "K"]
         )
-        self.payload_anchor = ca.Function("payload_anchor", [s.q], [geo["payload_anchor"]])
-        self.tether_anchors = ca.Function("tether_anchors", [s.q], [ca.horzcat(*geo["anchors"])])
+        self.payload_anchor = ca.Function("payload_anchor", [s.q, *self._p], [geo["payload_anchor"]])
+        self.tether_anchors = ca.Function("tether_anchors", [s.q, *self._p], [ca.horzcat(*geo["anchors"])])
 
     # -- numeric conveniences -------------------------------------------------------------
     def output_dict(self, x: np.ndarray, ugv: np.ndarray, wind: np.ndarray | None = None) -> dict[str, float]:

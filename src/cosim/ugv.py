@@ -23,39 +23,36 @@ import casadi as ca
 import numpy as np
 
 from .parameters import UgvParams
+from .symbolic import symbolic_copy
 
 UGV_STATE_NAMES: tuple[str, ...] = ("x", "y", "theta", "vx", "vy", "omega")
 UGV_INPUT_NAMES: tuple[str, ...] = ("ax", "ay", "alpha")
 WHEEL_NAMES: tuple[str, ...] = ("wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")
 
 
-def wheel_matrix(params: UgvParams) -> np.ndarray:
-    """T_kin (4 x 3): wheel speeds [rad/s] from body velocity [vx, vy, wz] [m/s, m/s, rad/s]."""
+def wheel_matrix_expression(params: UgvParams) -> ca.SX | ca.DM:
+    """T_kin (4 x 3): wheel speeds [rad/s] from body velocity [vx, vy, wz] [m/s, m/s, rad/s]; numbers or symbols."""
     k = params.lx + params.ly
-    return (
-        np.array(
-            [
-                [1.0, -1.0, -k],
-                [1.0, 1.0, k],
-                [1.0, 1.0, -k],
-                [1.0, -1.0, k],
-            ]
-        )
-        / params.wheel_radius
-    )
+    rows = [ca.horzcat(1.0, -1.0, -k), ca.horzcat(1.0, 1.0, k), ca.horzcat(1.0, 1.0, -k), ca.horzcat(1.0, -1.0, k)]
+    return ca.vertcat(*rows) / params.wheel_radius
+
+
+def forward_matrix_expression(params: UgvParams) -> ca.SX | ca.DM:
+    """Forward kinematics (3 x 4): body velocity from the four wheel speeds; numbers or symbols."""
+    k = params.lx + params.ly
+    rows = [ca.horzcat(1.0, 1.0, 1.0, 1.0), ca.horzcat(-1.0, 1.0, 1.0, -1.0),
+            ca.horzcat(-1.0 / k, 1.0 / k, -1.0 / k, 1.0 / k)]
+    return (params.wheel_radius / 4.0) * ca.vertcat(*rows)
+
+
+def wheel_matrix(params: UgvParams) -> np.ndarray:
+    """T_kin (4 x 3) for numeric parameters (see wheel_matrix_expression)."""
+    return np.array(ca.DM(wheel_matrix_expression(params)))
 
 
 def forward_matrix(params: UgvParams) -> np.ndarray:
-    """Forward kinematics (3 x 4): body velocity from the four wheel speeds."""
-    k = params.lx + params.ly
-    r = params.wheel_radius
-    return (r / 4.0) * np.array(
-        [
-            [1.0, 1.0, 1.0, 1.0],
-            [-1.0, 1.0, 1.0, -1.0],
-            [-1.0 / k, 1.0 / k, -1.0 / k, 1.0 / k],
-        ]
-    )
+    """Forward kinematics (3 x 4) for numeric parameters (see forward_matrix_expression)."""
+    return np.array(ca.DM(forward_matrix_expression(params)))
 
 
 def body_rotation(theta: ca.SX) -> ca.SX:
@@ -75,26 +72,65 @@ class UgvModel:
         odometry(theta, wheels) -> inertial [vx, vy, omega] from wheel speeds
     """
 
-    def __init__(self, params: UgvParams):
+    def __init__(self, params: UgvParams, parameters: ca.SX | None = None):
+        """``parameters``: the symbols ``params`` holds, for Functions that take them as a last input p."""
         self.params = params
+        extra, names = ([], []) if parameters is None else ([parameters], ["p"])
         x = ca.SX.sym("x", 6)
         u = ca.SX.sym("u", 3)
         dt = ca.SX.sym("dt")
-        limits = ca.DM([params.a_max, params.a_max, params.alpha_max])
+        limits = ca.vertcat(params.a_max, params.a_max, params.alpha_max)
         u_sat = ca.fmin(ca.fmax(u, -limits), limits)
-        self.saturate = ca.Function("ugv_saturate", [u], [u_sat], ["u"], ["u_sat"])
-        self.rhs = ca.Function("ugv_rhs", [x, u], [ca.vertcat(x[3:6], u_sat)], ["x", "u"], ["xdot"])
+        self.saturate = ca.Function("ugv_saturate", [u, *extra], [u_sat], ["u", *names], ["u_sat"])
+        self.rhs = ca.Function("ugv_rhs", [x, u, *extra], [ca.vertcat(x[3:6], u_sat)], ["x", "u", *names], ["xdot"])
         position = x[0:3] + x[3:6] * dt + 0.5 * u_sat * dt**2
-        self.step = ca.Function(
-            "ugv_step", [x, u, dt], [ca.vertcat(position, x[3:6] + u_sat * dt)], ["x", "u", "dt"], ["x_next"]
-        )
+        self.step = ca.Function("ugv_step", [x, u, dt, *extra], [ca.vertcat(position, x[3:6] + u_sat * dt)],
+                                ["x", "u", "dt", *names], ["x_next"])
         body = body_rotation(x[2]) @ x[3:5]
-        wheels = ca.DM(wheel_matrix(params)) @ ca.vertcat(body, x[5])
-        self.wheel_speeds = ca.Function("ugv_wheel_speeds", [x], [wheels], ["x"], ["wheels"])
+        wheels = wheel_matrix_expression(params) @ ca.vertcat(body, x[5])
+        self.wheel_speeds = ca.Function("ugv_wheel_speeds", [x, *extra], [wheels], ["x", *names], ["wheels"])
         theta = ca.SX.sym("theta")
         w = ca.SX.sym("w", 4)
-        v_body = ca.DM(forward_matrix(params)) @ w
+        v_body = forward_matrix_expression(params) @ w
         v_inertial = body_rotation(theta).T @ v_body[0:2]
-        self.odometry = ca.Function(
-            "ugv_odometry", [theta, w], [ca.vertcat(v_inertial, v_body[2])], ["theta", "wheels"], ["v"]
-        )
+        self.odometry = ca.Function("ugv_odometry", [theta, w, *extra], [ca.vertcat(v_inertial, v_body[2])],
+                                    ["theta", "wheels", *names], ["v"])
+
+
+#: The parameters of Ugv.fmu, in the order of the generated functions' input ``p``.
+UGV_FMU_PARAMETERS: tuple[str, ...] = ("x0", "y0", "theta0", "slip", "a_max", "alpha_max", "wheel_radius", "lx", "ly")
+#: The outputs of Ugv.fmu, in the order of ``ugv_outputs``.
+UGV_FMU_OUTPUTS: tuple[str, ...] = (*UGV_STATE_NAMES, *WHEEL_NAMES, *(f"applied_{n}" for n in UGV_INPUT_NAMES))
+
+
+def ugv_fmu_functions(params: UgvParams | None = None) -> dict[str, ca.Function]:
+    """What Ugv.fmu computes, as Functions of the commanded motion s (6), the command u (3) and p (9).
+
+    ugv_start(p) -> s0: at rest at the start pose (x0, y0, theta0);
+    ugv_step(s, u, dt, p) -> s after dt (UgvModel.step: the double integrator, u saturated);
+    ugv_outputs(s, u, p) -> UGV_FMU_OUTPUTS: the ground motion (1 - slip) times the commanded
+    motion about the start pose, the wheel speed references of the commanded motion, and the
+    applied (saturated, slipped) accelerations. With ``params`` the UGV parameters are those
+    numbers (pose and slip stay in p); without, every entry of p is a symbol.
+    """
+    pose_slip = [ca.SX.sym(name) for name in UGV_FMU_PARAMETERS[:4]]
+    geometry = UGV_FMU_PARAMETERS[4:]
+    symbols: list[ca.SX] = []
+    symbolic = symbolic_copy(UgvParams(), geometry, "", symbols)
+    p = ca.vertcat(*pose_slip, *symbols)
+    if params is None:
+        model, extra = UgvModel(symbolic, ca.vertcat(*symbols)), [ca.vertcat(*symbols)]
+    else:
+        model, extra = UgvModel(params), []
+    x0, y0, theta0, slip = pose_slip
+    s, u, dt = ca.SX.sym("s", 6), ca.SX.sym("u", 3), ca.SX.sym("dt")
+    start = ca.vertcat(x0, y0, theta0)
+    ground = 1.0 - slip
+    outputs = ca.vertcat(start + ground * (s[0:3] - start), ground * s[3:6], model.wheel_speeds(s, *extra),
+                         ground * model.saturate(u, *extra))
+    return {
+        "ugv_start": ca.Function("ugv_start", [p], [ca.vertcat(start, 0.0, 0.0, 0.0)], ["p"], ["s0"]),
+        "ugv_step": ca.Function("ugv_step", [s, u, dt, p], [model.step(s, u, dt, *extra)], ["s", "u", "dt", "p"],
+                                ["s_next"]),
+        "ugv_outputs": ca.Function("ugv_outputs", [s, u, p], [outputs], ["s", "u", "p"], ["y"]),
+    }

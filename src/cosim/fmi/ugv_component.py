@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..parameters import UgvParams
-from ..ugv import UGV_INPUT_NAMES, UGV_STATE_NAMES, WHEEL_NAMES, UgvModel
+from ..ugv import UGV_FMU_OUTPUTS, UGV_FMU_PARAMETERS, UGV_INPUT_NAMES, UGV_STATE_NAMES, WHEEL_NAMES, ugv_fmu_functions
 from .component import Component, build_parameters
 from .variables import Variable, parameter_variables
 
@@ -64,34 +64,32 @@ def reversed_info(info: tuple[str, str]) -> tuple[str, str]:
 
 
 class UgvComponent(Component):
-    """The UGV behind Ugv.fmu."""
+    """The UGV behind Ugv.fmu: cosim.ugv.ugv_fmu_functions, the same functions the native Ugv.fmu compiles."""
 
     def __init__(self) -> None:
         super().__init__(ugv_variables())
-        self.model: UgvModel | None = None
-        self._x = np.zeros(6)
-        self._start = np.zeros(3)
-        self._ground = 1.0  # 1 - slip
+        self._functions: dict | None = None
+        self._p = np.zeros(len(UGV_FMU_PARAMETERS))
+        self._s = np.zeros(6)  # the commanded (wheel) motion
 
     def setup(self) -> None:
         names = ("a_max", "alpha_max", "wheel_radius", "lx", "ly")
-        params, start, slip = build_parameters(
+        params, _start, _slip = build_parameters(
             [
                 ("UgvParams", "", lambda: UgvParams(**{n: self.values[n] for n in names})),
                 ("pose", "", lambda: _finite_pose(self.values)),
                 ("slip", "", self._slip),
             ]
         )
-        self.model = UgvModel(params)
-        self._x = np.array([*start, 0.0, 0.0, 0.0])  # the commanded (wheel) motion
-        self._start = np.array(start, dtype=float)
-        self._ground = 1.0 - slip
+        self._functions = ugv_fmu_functions(params)
+        self._p = np.array([float(self.values[n]) for n in UGV_FMU_PARAMETERS])
+        self._s = np.asarray(self._functions["ugv_start"](self._p)).ravel()
 
     def _command(self) -> np.ndarray:
         return np.array(self.inputs(list(UGV_INPUT_NAMES)))
 
     def advance(self, t: float, dt: float) -> None:
-        self._x = np.asarray(self.model.step(self._x, self._command(), dt)).ravel()
+        self._s = np.asarray(self._functions["ugv_step"](self._s, self._command(), dt, self._p)).ravel()
 
     def _slip(self) -> float:
         slip = self.values["slip"]
@@ -100,13 +98,9 @@ class UgvComponent(Component):
         return float(slip)
 
     def compute_outputs(self) -> dict[str, float]:
-        ground = np.concatenate([self._start + self._ground * (self._x[0:3] - self._start), self._ground * self._x[3:6]])
-        outputs = dict(zip(UGV_STATE_NAMES, ground.tolist()))
-        outputs.update(zip(WHEEL_NAMES, np.asarray(self.model.wheel_speeds(self._x)).ravel().tolist()))
         raw = np.nan_to_num([float(self.values[n]) for n in UGV_INPUT_NAMES])
-        applied = self._ground * np.asarray(self.model.saturate(raw)).ravel()
-        outputs.update({f"applied_{n}": float(a) for n, a in zip(UGV_INPUT_NAMES, applied)})
-        return outputs
+        values = np.asarray(self._functions["ugv_outputs"](self._s, raw, self._p)).ravel()
+        return dict(zip(UGV_FMU_OUTPUTS, values.tolist()))
 
     def initial_outputs(self) -> dict[str, float]:
         """In initialisation mode: at rest at the start pose (x0, y0, theta0)."""
@@ -119,10 +113,10 @@ class UgvComponent(Component):
         return outputs
 
     def internal_state(self) -> Any:
-        return self._x.tolist()
+        return self._s.tolist()
 
     def restore_internal(self, internal: Any) -> None:
-        self._x = np.array(internal)  # the start pose and slip are parameters, set again by setup
+        self._s = np.array(internal)  # the parameters are set again by setup
 
 
 def _finite_pose(values: dict) -> tuple[float, float, float]:

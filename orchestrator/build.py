@@ -24,11 +24,12 @@ FMU_BUILD_SCRIPT = REPO / "fmus" / "build.py"
 SCENARIO_SOURCES = REPO / "scenarios"
 
 
-def build_fmus(out: Path) -> list[Path]:
-    """Build every FMU into ``out``; returns their paths."""
+def build_fmus(out: Path, python_fmus: bool = False) -> list[Path]:
+    """Build every FMU into ``out`` (``python_fmus``: the native ones with pythonfmu too); returns their paths."""
     if not FMU_BUILD_SCRIPT.exists():
         raise ScenarioError(f"{FMU_BUILD_SCRIPT} not found: `cosim build` runs from a source checkout")
-    completed = subprocess.run([sys.executable, str(FMU_BUILD_SCRIPT), "--out", str(out)], capture_output=True, text=True)
+    command = [sys.executable, str(FMU_BUILD_SCRIPT), "--out", str(out), *(["--python"] if python_fmus else [])]
+    completed = subprocess.run(command, capture_output=True, text=True, check=False)
     if completed.returncode != 0:
         raise OrchestratorError(f"FMU build failed:\n{completed.stderr.strip()[-3000:]}")
     return [Path(line) for line in completed.stdout.split()]
@@ -58,11 +59,11 @@ def pack_scenario(source: Path, fmu_dir: Path, out: Path) -> Path:
     return pack_ssp(scenario, out, variable_types(scenario))
 
 
-def build_all(out: Path) -> list[Path]:
+def build_all(out: Path, python_fmus: bool = False) -> list[Path]:
     """FMUs into out/fmus, every scenarios/*.toml into out/scenarios/NAME.ssp."""
     writable_folder(Path(out))
     fmu_dir = writable_folder(Path(out) / "fmus")
-    built = build_fmus(fmu_dir)
+    built = build_fmus(fmu_dir, python_fmus)
     for source in sorted(SCENARIO_SOURCES.glob("*.toml")):
         built.append(pack_scenario(source, fmu_dir, Path(out) / "scenarios" / f"{source.stem}.ssp"))
     return built

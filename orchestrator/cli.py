@@ -24,6 +24,8 @@ def _parser() -> argparse.ArgumentParser:
 
     build = sub.add_parser("build", help="build the FMUs and pack every scenarios/*.toml into an .ssp archive")
     build.add_argument("--out", type=Path, default=DEFAULT_BUILD, help="build folder (default: build/)")
+    build.add_argument("--python-fmus", action="store_true",
+                       help="build BalloonPlant and Ugv with pythonfmu instead of as native C (to compare the two)")
 
     run = sub.add_parser("run", help="run a scenario (.toml, .ssp, folder or .ssd)")
     run.add_argument("scenario", type=Path)
@@ -126,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
 def cmd_build(args) -> int:
     from .build import build_all
 
-    for path in build_all(args.out):
+    for path in build_all(args.out, args.python_fmus):
         print(path)
     return 0
 

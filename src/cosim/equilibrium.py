@@ -28,7 +28,6 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import least_squares
 
-from .bodies import tether_anchors_body
 from .errors import EquilibriumError
 from .parameters import PlantParams, net_buoyancy
 from .plant import N_Q, PlantModel
@@ -55,52 +54,65 @@ def ugv_inputs_at_rest(positions_xy: np.ndarray) -> np.ndarray:
 
 
 class EquilibriumSolver:
-    """Finds rest states of one PlantModel; builds its residual functions once."""
+    """Finds rest states of one PlantModel; builds its residual and guess functions once.
+
+    The Functions (``residuals``, ``guess``) take the model's parameter input last when
+    the model's parameters are symbols: the native BalloonPlant.fmu compiles these same
+    Functions and runs the same search in C (fmus/native/c/plant.c).
+    """
 
     def __init__(self, model: PlantModel):
         self.model = model
         n = model.n
+        extra = model.parameter_inputs()
+        names = ["p"] if extra else []
         q = ca.SX.sym("q", N_Q)
         lam = ca.SX.sym("lam", n)
         ugv = ca.SX.sym("ugv", 6 * n)
         wind = ca.SX.sym("wind", 3)
-        force, k = model.static_residual(q, ugv, wind, lam)
-        anchor = model.payload_anchor(q)
+        turns = ca.SX.sym("turns")
+        force, k = model.static_residual(q, ugv, wind, lam, *extra)
+        anchor = model.payload_anchor(q, *extra)
         resting = ca.vertcat(force[:6], q[6] - anchor[0], q[7] - anchor[1], force[8])
         unknowns = ca.vertcat(q, lam) if model.rigid else q
-        extra = [k] if model.rigid else []
-        self._residuals = {}
+        constraints = [k] if model.rigid else []
+        self.residuals: dict[str, ca.Function] = {}
         for name, equations in (("hanging", force), ("resting", resting)):
-            residual = ca.vertcat(equations, *extra)
-            self._residuals[name] = ca.Function(
-                name, [unknowns, ugv, wind], [residual, ca.jacobian(residual, unknowns)]
-            )
+            residual = ca.vertcat(equations, *constraints)
+            self.residuals[name] = ca.Function(f"plant_{name}", [unknowns, ugv, wind, *extra],
+                                               [residual, ca.jacobian(residual, unknowns)],
+                                               ["z", "ugv", "wind", *names], ["r", "J"])
+        guess = self._guess_expression(ugv, turns)
+        if model.rigid:
+            guess = ca.vertcat(guess, -ca.DM.ones(n))
+        self.guess = ca.Function("plant_guess", [ugv, turns, *extra], [guess], ["ugv", "turns", *names], ["z0"])
 
-    def initial_guess(self, ugv: np.ndarray, yaw_turns: int = 0) -> np.ndarray:
-        """Balloon centred over the robots at the yaw facing each anchor to its robot (plus ``yaw_turns``
+    def _guess_expression(self, ugv: ca.SX, turns: ca.SX) -> ca.SX:
+        """Balloon centred over the robots at the yaw facing each anchor to its robot (plus ``turns``
         turns of 2 pi / n), tethers taut and stretched by their estimated load.
 
         (A guess exactly at the unstretched length would sit on the kink of the
         unilateral tension law, where its derivative is zero.)
         """
-        p = self.model.params
+        p, n = self.model.params, self.model.n
         env, radius, e = p.environment, p.balloon.radius, p.tethers.attach_elevation
-        xy = ugv.reshape(-1, 6)[:, 0:2]
-        centre = xy.mean(axis=0)
-        reach = np.linalg.norm(xy - centre, axis=1).mean() - radius * np.cos(e)
-        height = np.sqrt(p.tethers.length**2 - reach**2)
-        load = max(net_buoyancy(p.balloon, env) - p.payload.mass * env.g, 1e-3) / self.model.n
+        xy = [ugv[6 * i: 6 * i + 2] for i in range(n)]
+        centre = sum(xy[1:], xy[0]) / n
+        reach = sum(ca.norm_2(c - centre) for c in xy) / n - radius * ca.cos(e)
+        height = ca.sqrt(p.tethers.length**2 - reach**2)
+        load = ca.fmax(net_buoyancy(p.balloon, env) - p.payload.mass * env.g, 1e-3) / n
         stretch = 0.0 if self.model.rigid else load * p.tethers.length / height / p.tethers.stiffness
-        z_b = np.sqrt((p.tethers.length + stretch) ** 2 - reach**2) - radius * np.sin(e)
+        z_b = ca.sqrt((p.tethers.length + stretch) ** 2 - reach**2) - radius * ca.sin(e)
         hang = p.payload.tether_length + p.payload.mass * env.g / p.payload.tether_stiffness
-        q = np.zeros(N_Q)
-        q[0:3] = [centre[0], centre[1], z_b]
-        q[5] = facing_yaw(xy, p) + 2.0 * np.pi * yaw_turns / self.model.n
-        q[6:9] = [centre[0], centre[1], z_b - radius - hang]
-        return q
+        yaw = facing_yaw_expression(xy, p) + 2.0 * np.pi * turns / n
+        return ca.vertcat(centre[0], centre[1], z_b, 0.0, 0.0, yaw, centre[0], centre[1], z_b - radius - hang)
+
+    def initial_guess(self, ugv: np.ndarray, yaw_turns: int = 0) -> np.ndarray:
+        """The start of the search (numeric model): q, and for rigid tethers the multipliers."""
+        return np.asarray(self.guess(ugv, yaw_turns)).ravel()
 
     def _solve(self, name: str, guess: np.ndarray, ugv: np.ndarray, wind: np.ndarray) -> np.ndarray | None:
-        function = self._residuals[name]
+        function = self.residuals[name]
 
         def residual(z):
             return np.asarray(function(z, ugv, wind)[0]).ravel()
@@ -120,13 +132,12 @@ class EquilibriumSolver:
             raise EquilibriumError(f"got {ugv.size // 6} UGV positions, the plant has {self.model.n} tethers")
         wind = np.zeros(3) if wind is None else np.asarray(wind, dtype=float)
         xy = ugv.reshape(-1, 6)[:, :2]
-        refused = start_problems(xy, self.model.params)
+        refused = start_problems(self.model, xy)
         if refused:
             raise EquilibriumError("no taut static equilibrium: " + "; ".join(refused))
         rejected: list[str] = []
         for turns in range(self.model.n):
-            q0 = self.initial_guess(ugv, turns)
-            guess = np.concatenate([q0, -np.ones(self.model.n)]) if self.model.rigid else q0
+            guess = self.initial_guess(ugv, turns)
             for name in ("hanging", "resting"):
                 z = self._solve(name, guess, ugv, wind)
                 if z is None:
@@ -146,84 +157,89 @@ class EquilibriumSolver:
         )
 
 
-def facing_yaw(ugv_xy: np.ndarray, params: PlantParams) -> float:
+def facing_yaw_expression(xy: list, params: PlantParams) -> ca.SX:
     """Balloon yaw [rad] turning each tether anchor's azimuth onto its robot's, about the robots' centre.
 
     psi = arg sum_i exp(j (alpha_i - beta_i)): alpha_i the azimuth of robot i seen from
     the centre, beta_i = a_0 + 2 pi (i - 1)/n that of anchor i in the body frame.
+    ``xy``: the robots' positions, one 2-vector each (numbers or symbols).
     """
-    xy = np.asarray(ugv_xy, dtype=float).reshape(-1, 2)
-    offset = xy - xy.mean(axis=0)
-    alpha = np.arctan2(offset[:, 1], offset[:, 0])
-    anchors = tether_anchors_body(params)
-    beta = np.arctan2(anchors[:, 1], anchors[:, 0])
-    return float(np.angle(np.sum(np.exp(1j * (alpha - beta)))))
+    n = len(xy)
+    centre = sum(xy[1:], xy[0]) / n
+    sines, cosines = 0, 0
+    for i, c in enumerate(xy):
+        alpha = ca.atan2(c[1] - centre[1], c[0] - centre[0])
+        beta = params.tethers.azimuth_offset + 2.0 * np.pi * i / params.tethers.count
+        sines += ca.sin(alpha - beta)
+        cosines += ca.cos(alpha - beta)
+    return ca.atan2(sines, cosines)
 
 
-def start_problems(ugv_xy: np.ndarray, params: PlantParams) -> list[str]:
-    """Why robots at ``ugv_xy`` [m] (n x 2) cannot hold the balloon in a taut equilibrium (empty if they may)."""
+def facing_yaw(ugv_xy: np.ndarray, params: PlantParams) -> float:
+    """facing_yaw_expression for numeric positions (n x 2) [m] and parameters [rad]."""
+    xy = [ca.DM(row) for row in np.asarray(ugv_xy, dtype=float).reshape(-1, 2)]
+    return float(facing_yaw_expression(xy, params))
+
+
+def start_problems(model: PlantModel, ugv_xy: np.ndarray) -> list[str]:
+    """Why robots at ``ugv_xy`` [m] (n x 2) cannot hold the balloon in a taut equilibrium (empty if they may).
+
+    From model.start_geometry (the same Function the native FMU compiles): robots closer than
+    2 x limits.robot_radius, robots not in the anchors' counter-clockwise order (winding number
+    not 1), a payload weight not below the net lift, a robot beyond a tether's reach.
+    """
+    p, n = model.params, model.n
     xy = np.asarray(ugv_xy, dtype=float).reshape(-1, 2)
-    p = params
+    g = np.asarray(model.start_geometry(ugv_inputs_at_rest(xy))).ravel()
+    lift, weight, winding, reach, pairs = g[0], g[1], g[2], g[3:3 + n], g[3 + n:]
     problems = []
     gap = 2.0 * p.limits.robot_radius
-    for i in range(len(xy)):
-        for k in range(i + 1, len(xy)):
-            distance = float(np.linalg.norm(xy[i] - xy[k]))
-            if distance < gap:
-                problems.append(f"ugv{i + 1} and ugv{k + 1} stand {distance:.3f} m apart, closer than two robots "
+    pair = 0
+    for i in range(n):
+        for k in range(i + 1, n):
+            if pairs[pair] < gap:
+                problems.append(f"ugv{i + 1} and ugv{k + 1} stand {pairs[pair]:.3f} m apart, closer than two robots "
                                 f"can ({gap:g} m = 2 x limits.robot_radius)")
-    problems += _order_problems(xy, params)
-    lift = net_buoyancy(p.balloon, p.environment)
-    weight = p.payload.mass * p.environment.g
+            pair += 1
+    if n >= 3 and abs(winding - 1.0) > 1e-6:
+        problems.append(_order_problem(xy))
     if weight >= lift:
         problems.append(f"the payload's weight {weight:.3g} N is not less than the balloon's net lift {lift:.3g} N: "
                         "nothing is left to hold the tethers taut")
-    e = p.tethers.attach_elevation
-    reach = np.linalg.norm(xy - xy.mean(axis=0), axis=1) - p.balloon.radius * np.cos(e)
     far = int(np.argmax(reach))
     if reach[far] >= p.tethers.length:
-        problems.append(f"ugv{far + 1} stands {reach[far] + p.balloon.radius * np.cos(e):.3f} m from the robots' centre: "
+        radius_cos_e = p.balloon.radius * np.cos(p.tethers.attach_elevation)
+        problems.append(f"ugv{far + 1} stands {reach[far] + radius_cos_e:.3f} m from the robots' centre: "
                         f"too far for tethers of length {p.tethers.length:g} m")
     return problems
 
 
-def _order_problems(xy: np.ndarray, params: PlantParams) -> list[str]:
-    """A problem if the robots, seen from their centre, do not stand in the anchors' cyclic order.
-
-    The anchors run counter-clockwise (tether i at a_0 + 2 pi (i - 1)/n); robots in
-    another order would need tethers that cross under the balloon or cut through it.
-    """
+def _order_problem(xy: np.ndarray) -> str:
+    """The robots' counter-clockwise order about their centre, in words."""
     n = len(xy)
-    if n < 3:
-        return []
     offset = xy - xy.mean(axis=0)
     by_azimuth = list(np.argsort(np.arctan2(offset[:, 1], offset[:, 0])))
     first = by_azimuth.index(0)
-    order = by_azimuth[first:] + by_azimuth[:first]
-    if order == list(range(n)):
-        return []
-    seen = ", ".join(f"ugv{k + 1}" for k in order)
-    return [(f"counter-clockwise around their centre the robots stand in the order {seen}, but the tether anchors "
-             f"run ugv1..ugv{n}: no yaw of the balloon lets each tether leave its anchor outwards to its robot")]
+    seen = ", ".join(f"ugv{k + 1}" for k in by_azimuth[first:] + by_azimuth[:first])
+    return (f"counter-clockwise around their centre the robots stand in the order {seen}, but the tether anchors "
+            f"run ugv1..ugv{n}: no yaw of the balloon lets each tether leave its anchor outwards to its robot")
 
 
 def limit_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], ugv_xy: np.ndarray) -> list[str]:
     """What makes the state ``x`` non-physical at any time, in words and numbers (empty: within the limits).
 
-    Checked: the balloon's bottom above the ground, the balloon clear of every robot
-    (limits.robot_radius), every tether's tension and stretch within limits.max_tension
-    and limits.max_stretch.
+    Checked (model.clearances and the outputs): the balloon's bottom above the ground, the
+    balloon's surface at least limits.robot_radius from every robot's centre, every tether's
+    tension and stretch within limits.max_tension and limits.max_stretch.
     """
-    p = model.params
-    radius, limits = p.balloon.radius, p.limits
+    limits, n = model.params.limits, model.n
+    c = np.asarray(model.clearances(x[:N_Q], ugv_inputs_at_rest(ugv_xy))).ravel()
     problems = []
-    centre = np.asarray(x[0:3], dtype=float)
-    if centre[2] - radius < 0.0:
-        problems.append(f"balloon below the ground: its bottom at z = {centre[2] - radius:.3f} m")
-    for i, robot in enumerate(np.asarray(ugv_xy, dtype=float).reshape(-1, 2)):
-        gap = float(np.linalg.norm(centre - np.array([robot[0], robot[1], 0.0]))) - radius
-        if gap < limits.robot_radius:
-            problems.append(f"balloon inside ugv{i + 1}: its surface {gap:.3f} m from the robot's centre "
+    if c[0] < 0.0:
+        problems.append(f"balloon below the ground: its bottom at z = {c[0]:.3f} m")
+    for i in range(n):
+        if c[1 + i] < limits.robot_radius:
+            problems.append(f"balloon inside ugv{i + 1}: its surface {c[1 + i]:.3f} m from the robot's centre "
                             f"(limits.robot_radius {limits.robot_radius:g} m)")
         tension, stretch = outputs[f"tether{i + 1}.tension"], outputs[f"tether{i + 1}.stretch"]
         if tension > limits.max_tension:
@@ -236,14 +252,14 @@ def limit_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], 
 def physical_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], ugv_xy: np.ndarray) -> list[str]:
     """What makes ``x`` unfit as a taut rest state (empty: fit): the limits, and every tether taut and
     leaving its anchor outwards (the horizontal direction to its robot points away from the balloon's axis)."""
+    n = model.n
     problems = limit_problems(model, x, outputs, ugv_xy)
-    centre = np.asarray(x[0:3], dtype=float)
-    anchors = np.asarray(model.tether_anchors(x[:N_Q])).reshape(3, -1).T
-    for i, robot in enumerate(np.asarray(ugv_xy, dtype=float).reshape(-1, 2)):
+    c = np.asarray(model.clearances(x[:N_Q], ugv_inputs_at_rest(ugv_xy))).ravel()
+    for i in range(n):
         tension = outputs[f"tether{i + 1}.tension"]
         if not tension > 0.0:
             problems.append(f"tether{i + 1} slack ({tension:.3g} N)")
-        if (anchors[i, :2] - centre[:2]) @ (robot - anchors[i, :2]) < 0.0:
+        if c[1 + n + i] < 0.0:
             problems.append(f"tether{i + 1} runs from its anchor inwards, under the balloon, to ugv{i + 1}")
     return problems
 

@@ -30,33 +30,46 @@ def extrapolate_ugv(ugv0: ca.SX, tau: ca.SX) -> ca.SX:
     return ca.vertcat(*rows)
 
 
+def _extra_inputs(rhs: ca.Function) -> list[ca.SX]:
+    """Symbols for the inputs of ``rhs`` after (x, ugv, wind): a parametric model's p."""
+    return [ca.SX.sym(rhs.name_in(k), rhs.size1_in(k)) for k in range(3, rhs.n_in())]
+
+
 def rk4_substep(rhs: ca.Function) -> ca.Function:
-    """One RK4 step: (x, ugv0, wind, tau, h) -> x after h, with UGVs extrapolated from time tau."""
+    """One RK4 step: (x, ugv0, wind, tau, h[, p]) -> x after h, with UGVs extrapolated from time tau."""
     x = ca.SX.sym("x", rhs.size1_in(0))
     ugv0 = ca.SX.sym("ugv0", rhs.size1_in(1))
     wind = ca.SX.sym("wind", 3)
     tau = ca.SX.sym("tau")
     h = ca.SX.sym("h")
+    extra = _extra_inputs(rhs)
 
     def f(state: ca.SX, t: ca.SX) -> ca.SX:
-        return rhs(state, extrapolate_ugv(ugv0, t), wind)
+        return rhs(state, extrapolate_ugv(ugv0, t), wind, *extra)
 
     k1 = f(x, tau)
     k2 = f(x + 0.5 * h * k1, tau + 0.5 * h)
     k3 = f(x + 0.5 * h * k2, tau + 0.5 * h)
     k4 = f(x + h * k3, tau + h)
     x_next = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("rk4_substep", [x, ugv0, wind, tau, h], [x_next])
+    return ca.Function("rk4_substep", [x, ugv0, wind, tau, h, *extra], [x_next])
 
 
-def _accumulating_substep(substep: ca.Function) -> ca.Function:
-    """(acc = [x; tau], ugv0, wind, h) -> [x after h; tau + h], for mapaccum."""
+def accumulating_substep(rhs: ca.Function, name: str = "acc_substep") -> ca.Function:
+    """(acc = [x; tau], ugv0, wind, h[, p]) -> [x after h; tau + h]: n calls are one communication step.
+
+    The Stepper folds it with mapaccum; the native BalloonPlant.fmu calls the same Function in a C loop.
+    """
+    substep = rk4_substep(rhs)
     acc = ca.SX.sym("acc", substep.size1_in(0) + 1)
     ugv0 = ca.SX.sym("ugv0", substep.size1_in(1))
     wind = ca.SX.sym("wind", 3)
     h = ca.SX.sym("h")
+    extra = _extra_inputs(rhs)
     x, tau = acc[:-1], acc[-1]
-    return ca.Function("acc_substep", [acc, ugv0, wind, h], [ca.vertcat(substep(x, ugv0, wind, tau, h), tau + h)])
+    names = ["acc", "ugv0", "wind", "h", *(rhs.name_in(k) for k in range(3, rhs.n_in()))]
+    return ca.Function(name, [acc, ugv0, wind, h, *extra], [ca.vertcat(substep(x, ugv0, wind, tau, h, *extra), tau + h)],
+                       names, ["acc_next"])
 
 
 class Stepper:
@@ -70,7 +83,7 @@ class Stepper:
         if not (math.isfinite(max_substep) and max_substep > 0):
             raise ValueError(f"max_substep = {max_substep!r}: must be a finite number > 0 s")
         self.max_substep = max_substep
-        self._step = _accumulating_substep(rk4_substep(rhs))
+        self._step = accumulating_substep(rhs)
         self._n_x = rhs.size1_in(0)
         self._n_ugv = rhs.size1_in(1)
         self._cache: dict[int, ca.Function] = {}

@@ -29,7 +29,7 @@ import numpy as np
 from . import bodies, forces
 from .bodies import payload_anchor_body, tether_anchors_body  # noqa: F401 - part of this module's interface
 from .mechanics import constrained_accelerations, generalized_force, lagrange_equations
-from .parameters import PlantParams
+from .parameters import PlantParams, net_buoyancy
 from .rotations import euler_rate_matrix
 
 UGV_FIELDS: tuple[str, ...] = ("x", "y", "vx", "vy", "ax", "ay")
@@ -269,6 +269,41 @@ class PlantModel:
         )
         self.payload_anchor = ca.Function("payload_anchor", [s.q, *self._p], [geo["payload_anchor"]])
         self.tether_anchors = ca.Function("tether_anchors", [s.q, *self._p], [ca.horzcat(*geo["anchors"])])
+        self.clearances = ca.Function("plant_clearances", [s.q, s.ugv, *self._p], [self._clearances(s, geo)],
+                                      ["q", "ugv", *self._p_names], ["c"])
+        self.start_geometry = ca.Function("plant_start_geometry", [s.ugv, *self._p], [self._start_geometry(s)],
+                                          ["ugv", *self._p_names], ["g"])
+
+    def parameter_inputs(self) -> list[ca.SX]:
+        """The extra last input of every Function: [p] for a model of symbolic parameters, else []."""
+        return list(self._p)
+
+    def _clearances(self, s: _Symbols, geo: dict) -> ca.SX:
+        """[height of the balloon's bottom [m]; per robot: distance from the balloon's surface to its centre [m];
+        per tether: the horizontal outwardness (anchor - centre) . (robot - anchor) [m^2], > 0 outwards]."""
+        radius = self.params.balloon.radius
+        centre = s.q[0:3]
+        gaps = [ca.norm_2(centre - s.ugv_position(i)) - radius for i in range(self.n)]
+        outward = [ca.dot(a[0:2] - centre[0:2], s.ugv_position(i)[0:2] - a[0:2]) for i, a in enumerate(geo["anchors"])]
+        return ca.vertcat(centre[2] - radius, *gaps, *outward)
+
+    def _start_geometry(self, s: _Symbols) -> ca.SX:
+        """[net lift of the empty balloon [N]; payload weight [N]; winding number of the robots' order about their
+        centre (1: the anchors' counter-clockwise order); per robot: its reach, distance from the centre minus the
+        anchors' horizontal radius R cos e [m]; per pair i < k: their distance [m]]."""
+        p = self.params
+        xy = [s.ugv[6 * i: 6 * i + 2] for i in range(self.n)]
+        centre = sum(xy[1:], xy[0]) / self.n
+        offsets = [c - centre for c in xy]
+        turns = 0
+        for i in range(self.n):
+            a, b = offsets[i], offsets[(i + 1) % self.n]
+            angle = ca.atan2(a[0] * b[1] - a[1] * b[0], ca.dot(a, b))
+            turns += ca.if_else(angle < 0, angle + 2 * np.pi, angle)
+        reach = [ca.norm_2(o) - p.balloon.radius * ca.cos(p.tethers.attach_elevation) for o in offsets]
+        pairs = [ca.norm_2(xy[i] - xy[k]) for i in range(self.n) for k in range(i + 1, self.n)]
+        lift = net_buoyancy(p.balloon, p.environment)
+        return ca.vertcat(lift, p.payload.mass * p.environment.g, turns / (2 * np.pi), *reach, *pairs)
 
     # -- numeric conveniences -------------------------------------------------------------
     def output_dict(self, x: np.ndarray, ugv: np.ndarray, wind: np.ndarray | None = None) -> dict[str, float]:

@@ -89,6 +89,18 @@ static void set_start_values(Instance *instance) {
     instance->data.outputs_valid = 0;
 }
 
+static void *allocate(const Instance *instance, size_t size) {
+    return instance->callbacks.allocateMemory != NULL ? instance->callbacks.allocateMemory(1, size) : calloc(1, size);
+}
+
+static void release(const Instance *instance, void *pointer) {
+    if (instance->callbacks.freeMemory != NULL && instance->callbacks.allocateMemory != NULL) {
+        instance->callbacks.freeMemory(pointer);
+    } else {
+        free(pointer);
+    }
+}
+
 /* -- inquiry --------------------------------------------------------------------------------- */
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -146,11 +158,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 void fmi2FreeInstance(fmi2Component c) {
     Instance *instance = (Instance *)c;
     if (instance == NULL) return;
-    if (instance->callbacks.freeMemory != NULL && instance->callbacks.allocateMemory != NULL) {
-        instance->callbacks.freeMemory(instance);
-    } else {
-        free(instance);
-    }
+    release(instance, instance);
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
@@ -197,9 +205,10 @@ static int parameter_problems(Instance *instance) {
             } else if (v->has_max) {
                 snprintf(range, sizeof range, "%s %g", v->max_open ? "<" : "<=", v->max);
             } else {
-                snprintf(range, sizeof range, "finite");
+                range[0] = '\0';
             }
-            cosim_log(instance, fmi2Error, "%s = %.17g: must be a finite number %s", v->name, value, range);
+            cosim_log(instance, fmi2Error, "%s = %.17g: must be a finite number%s%s", v->name, value,
+                      range[0] ? " " : "", range);
             problems++;
         }
     }
@@ -397,7 +406,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     Instance *instance = (Instance *)c;
     double t = currentCommunicationPoint, h = communicationStepSize;
-    Snapshot *before;
+    double before[N_STATE > 0 ? N_STATE : 1];
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!allowed(instance, "fmi2DoStep", ALLOW(PHASE_STEP_COMPLETE))) return fmi2Error;
     if (!(isfinite(h) && h > 0.0)) {
@@ -411,19 +420,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         return fmi2Error;
     }
     if (!inputs_finite(instance)) return fmi2Error;
-    /* the model may fail half-way: keep the state at the step start */
-    before = (Snapshot *)instance->callbacks.allocateMemory(1, sizeof(Snapshot));
-    if (before == NULL) {
-        cosim_log(instance, fmi2Error, "fmi2DoStep: out of memory");
-        return fmi2Error;
-    }
-    memcpy(before, &instance->data, sizeof(Snapshot));
+    memcpy(before, instance->data.state, sizeof before); /* a failed step leaves the state at its start */
     if (MODEL.step(instance, t, h) != 0) {
-        memcpy(&instance->data, before, sizeof(Snapshot));
-        instance->callbacks.freeMemory(before);
+        memcpy(instance->data.state, before, sizeof before);
+        instance->data.outputs_valid = 0;
         return fmi2Error;
     }
-    instance->callbacks.freeMemory(before);
     instance->data.time = t + h;
     instance->data.outputs_valid = 0;
     return fmi2OK;
@@ -501,7 +503,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     if (!allowed(instance, "fmi2GetFMUstate", GETTER_PHASES)) return fmi2Error;
     if (FMUstate == NULL) return fmi2Error;
     copy = *FMUstate != NULL ? (Snapshot *)*FMUstate
-                             : (Snapshot *)instance->callbacks.allocateMemory(1, sizeof(Snapshot));
+                             : (Snapshot *)allocate(instance, sizeof(Snapshot));
     if (copy == NULL) {
         cosim_log(instance, fmi2Error, "fmi2GetFMUstate: out of memory");
         return fmi2Error;
@@ -521,7 +523,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     Instance *instance = (Instance *)c;
     if (instance == NULL || FMUstate == NULL) return fmi2Error;
-    if (*FMUstate != NULL) instance->callbacks.freeMemory(*FMUstate);
+    if (*FMUstate != NULL) release(instance, *FMUstate);
     *FMUstate = NULL;
     return fmi2OK;
 }
@@ -570,12 +572,12 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
         return fmi2Error;
     }
     copy = *FMUstate != NULL ? (Snapshot *)*FMUstate
-                             : (Snapshot *)instance->callbacks.allocateMemory(1, sizeof(Snapshot));
+                             : (Snapshot *)allocate(instance, sizeof(Snapshot));
     if (copy == NULL) return fmi2Error;
     memcpy(copy, serializedState + sizeof header, sizeof(Snapshot));
     if (copy->phase < PHASE_INSTANTIATED || copy->phase > PHASE_ERROR) {
         cosim_log(instance, fmi2Error, "fmi2DeSerializeFMUstate: corrupt state (phase %d)", copy->phase);
-        if (*FMUstate == NULL) instance->callbacks.freeMemory(copy);
+        if (*FMUstate == NULL) release(instance, copy);
         return fmi2Error;
     }
     *FMUstate = copy;

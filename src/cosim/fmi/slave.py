@@ -23,19 +23,18 @@ from __future__ import annotations
 
 import atexit
 import ctypes
-import math
 import os
 import sys
 from pathlib import Path
 from typing import Any
-from xml.etree.ElementTree import Element, SubElement
+from xml.etree.ElementTree import Element
 
 from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, String
 
 from ..errors import CosimError
 from .component import Component, StepError
-from .variables import UNIT_BASES, Variable
+from .description import declare_range, write_model_structure, write_unit_definitions
 
 _TYPES = {"Real": Real, "Integer": Integer, "String": String, "Boolean": Boolean}
 
@@ -174,7 +173,7 @@ def _fail(slave: Any, component: Component, reason: str) -> None:
 
 
 def complete_model_description(root: Element, component: Component) -> Element:
-    """Add units, UnitDefinitions, output dependencies and InitialUnknowns to pythonfmu's XML."""
+    """Add units, ranges, UnitDefinitions, output dependencies and InitialUnknowns to pythonfmu's XML."""
     variables = {v.name: v for v in component.variables}
     model_variables = root.find("ModelVariables")
     index = {sv.get("name"): k + 1 for k, sv in enumerate(model_variables)}
@@ -184,41 +183,11 @@ def complete_model_description(root: Element, component: Component) -> Element:
         if variable.type == "Real" and variable.unit is not None:
             scalar.find("Real").set("unit", variable.unit)
             used_units.add(variable.unit)
-        _declare_range(scalar.find(variable.type), variable)
-    _insert_unit_definitions(root, sorted(used_units))
-    _rewrite_model_structure(root, component.variables, index)
-    return root
-
-
-def _declare_range(element: Element, variable: Variable) -> None:
-    """min/max attributes from the variable's bounds (Integer bounds rounded inwards)."""
-    for attribute, bound in (("min", variable.minimum), ("max", variable.maximum)):
-        if bound is None:
-            continue
-        if variable.type == "Integer":
-            bound = math.ceil(bound) if attribute == "min" else math.floor(bound)
-        element.set(attribute, repr(float(bound)) if variable.type == "Real" else str(int(bound)))
-
-
-def _insert_unit_definitions(root: Element, units: list[str]) -> None:
-    definitions = Element("UnitDefinitions")
-    for name in units:
-        unit = SubElement(definitions, "Unit", {"name": name})
-        SubElement(unit, "BaseUnit", {k: str(v) for k, v in UNIT_BASES[name].items()})
+        declare_range(scalar.find(variable.type), variable)
     position = list(root).index(root.find("CoSimulation")) + 1
-    root.insert(position, definitions)
-
-
-def _rewrite_model_structure(root: Element, variables: tuple[Variable, ...], index: dict[str, int]) -> None:
+    write_unit_definitions(root, sorted(used_units), position)
     structure = root.find("ModelStructure")
     for child in list(structure):
         structure.remove(child)
-    outputs = [v for v in variables if v.causality == "output"]
-    if not outputs:
-        return
-    outputs_node = SubElement(structure, "Outputs")
-    initial_node = SubElement(structure, "InitialUnknowns")
-    for v in outputs:
-        dependencies = " ".join(str(index[name]) for name in v.depends_on)
-        SubElement(outputs_node, "Unknown", {"index": str(index[v.name]), "dependencies": dependencies})
-        SubElement(initial_node, "Unknown", {"index": str(index[v.name])})
+    write_model_structure(structure, component.variables, index)
+    return root

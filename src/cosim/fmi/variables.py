@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Literal
 
+from ..parameters import Bounds
+
 Causality = Literal["parameter", "input", "output"]
 VariableType = Literal["Real", "Integer", "String", "Boolean"]
 
@@ -46,8 +48,7 @@ class Variable:
     start: float | int | str | bool | None = None
     type: VariableType = "Real"
     depends_on: tuple[str, ...] = ()
-    minimum: float | None = None  # declared min (FMI: inclusive; an open bound is refused by the FMU itself)
-    maximum: float | None = None  # declared max
+    bounds: Bounds | None = None  # the allowed range (declared as min/max; open ends are checked by the FMU)
 
     def __post_init__(self) -> None:
         if self.unit is not None and self.unit not in UNIT_BASES:
@@ -85,6 +86,5 @@ def parameter_variables(prefix: str, defaults: object, names: tuple[str, ...] | 
         unit = (f.metadata["unit"] or None) if kind == "Real" else None
         name = f"{prefix}.{f.name}" if prefix else f.name
         bounds = f.metadata.get("bounds") if kind in ("Real", "Integer") else None
-        low, high = (None, None) if bounds is None else (bounds.low, bounds.high)
-        result.append(Variable(name, "parameter", f.metadata["doc"], unit, start, kind, minimum=low, maximum=high))
+        result.append(Variable(name, "parameter", f.metadata["doc"], unit, start, kind, bounds=bounds))
     return result

@@ -1,0 +1,438 @@
+/* BalloonPlant.fmu's model: the generated functions of cosim.fmi.plant_functions over the FMI layer.
+ *
+ * The same decisions as the Python core (cosim.fmi.plant_component, cosim.equilibrium), over the
+ * same Functions compiled to C: the rest-state search at initialisation (refusals in words and
+ * numbers), RK4 sub-steps of at most solver.max_substep with the UGVs extrapolated at their
+ * reported accelerations, and the physical limits after every step.
+ *
+ * State (N_STATE doubles): x [18], the UGV positions of the rest state [2 n], the UGV inputs
+ * extrapolated to the step end [6 n], flags.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "balloonplant_generated.h"
+#include "cosim_fmu.h"
+
+#define NQ 9
+#define NX 18
+#define NU (6 * N_ROBOTS)
+#define NZ_MAX (NQ + N_ROBOTS)
+#define MAX_SUBSTEPS 10000
+#define RESIDUAL_TOLERANCE 1e-8
+#define POSITION_BOUND 1e3
+#define SPEED_BOUND 1e2
+
+enum { S_X = 0, S_REST_XY = NX, S_OUT_UGV = NX + 2 * N_ROBOTS, S_HAS_OUT_UGV = NX + 8 * N_ROBOTS, S_STEPS,
+       S_HAS_X, S_RIGID };
+
+typedef int (*Call)(const double **arg, double **res);
+
+typedef struct {
+    Call substep, outputs, hanging, resting, guess, clearances;
+    int nz; /* unknowns of the rest-state search: q, and the multipliers for rigid tethers */
+} Variant;
+
+static const Variant ELASTIC = {call_plant_elastic_substep, call_plant_elastic_outputs, call_plant_elastic_hanging,
+                                call_plant_elastic_resting, call_plant_elastic_guess, call_plant_elastic_clearances, NQ};
+static const Variant RIGID = {call_plant_rigid_substep, call_plant_rigid_outputs, call_plant_rigid_hanging,
+                              call_plant_rigid_resting, call_plant_rigid_guess, call_plant_rigid_clearances,
+                              NQ + N_ROBOTS};
+
+static const Variant *variant(const Instance *instance) { return instance->data.state[S_RIGID] ? &RIGID : &ELASTIC; }
+
+static void gather(const Instance *instance, const unsigned int *index, int n, double *out, int finite_only) {
+    int k;
+    for (k = 0; k < n; k++) {
+        double value = instance->data.reals[index[k]];
+        out[k] = finite_only && !isfinite(value) ? 0.0 : value;
+    }
+}
+
+static double real(const Instance *instance, unsigned int index) { return instance->data.reals[index]; }
+
+/* -- small dense linear algebra ------------------------------------------------------------- */
+/* Solve A x = b (n x n, column-major, overwritten) by Gaussian elimination with partial pivoting. */
+static int solve(int n, double *A, double *b) {
+    int i, j, k;
+    for (k = 0; k < n; k++) {
+        int pivot = k;
+        for (i = k + 1; i < n; i++)
+            if (fabs(A[i + k * n]) > fabs(A[pivot + k * n])) pivot = i;
+        if (A[pivot + k * n] == 0.0) return 1;
+        if (pivot != k) {
+            for (j = 0; j < n; j++) {
+                double t = A[k + j * n]; A[k + j * n] = A[pivot + j * n]; A[pivot + j * n] = t;
+            }
+            { double t = b[k]; b[k] = b[pivot]; b[pivot] = t; }
+        }
+        for (i = k + 1; i < n; i++) {
+            double f = A[i + k * n] / A[k + k * n];
+            for (j = k; j < n; j++) A[i + j * n] -= f * A[k + j * n];
+            b[i] -= f * b[k];
+        }
+    }
+    for (k = n - 1; k >= 0; k--) {
+        double s = b[k];
+        for (j = k + 1; j < n; j++) s -= A[k + j * n] * b[j];
+        b[k] = s / A[k + k * n];
+    }
+    return 0;
+}
+
+static double norm2(int n, const double *v) {
+    double s = 0.0;
+    int k;
+    for (k = 0; k < n; k++) s += v[k] * v[k];
+    return sqrt(s);
+}
+
+static double norm_inf(int n, const double *v) {
+    double s = 0.0;
+    int k;
+    for (k = 0; k < n; k++) s = fmax(s, fabs(v[k]));
+    return s;
+}
+
+/* Levenberg-Marquardt (Marquardt's scaling, Nielsen's damping update) on the square system r(z) = 0 with its
+ * generated Jacobian; returns 0 if it ends with max|r| <= RESIDUAL_TOLERANCE. */
+static int find_root(Call residual, int nz, double *z, const double *ugv, const double *wind, const double *p) {
+    double r[NZ_MAX], J[NZ_MAX * NZ_MAX], trial[NZ_MAX], r_trial[NZ_MAX], J_trial[NZ_MAX * NZ_MAX];
+    double A[NZ_MAX * NZ_MAX], g[NZ_MAX], step[NZ_MAX], mu = -1.0;
+    const double *arg[4];
+    double *res[2];
+    int iteration, i, j, k;
+    arg[1] = ugv; arg[2] = wind; arg[3] = p;
+    arg[0] = z; res[0] = r; res[1] = J;
+    if (residual(arg, res) != 0) return 1;
+    for (iteration = 0; iteration < 400 && norm_inf(nz, r) >= 1e-13; iteration++) {
+        double current = norm2(nz, r), largest = 0.0, predicted, actual, rho;
+        if (!isfinite(current)) return 1;
+        for (i = 0; i < nz; i++) {
+            for (j = 0; j < nz; j++) {
+                double sum = 0.0;
+                for (k = 0; k < nz; k++) sum += J[k + i * nz] * J[k + j * nz];
+                A[i + j * nz] = sum;
+            }
+            g[i] = 0.0;
+            for (k = 0; k < nz; k++) g[i] += J[k + i * nz] * r[k];
+            largest = fmax(largest, A[i + i * nz]);
+        }
+        if (mu < 0.0) mu = 1e-3 * largest;
+        for (i = 0; i < nz; i++) step[i] = -g[i];
+        {
+            double M[NZ_MAX * NZ_MAX];
+            memcpy(M, A, sizeof(double) * nz * nz);
+            for (i = 0; i < nz; i++) M[i + i * nz] += mu * fmax(A[i + i * nz], 1e-9 * largest);
+            if (solve(nz, M, step) != 0) return 1;
+        }
+        for (i = 0; i < nz; i++) trial[i] = z[i] + step[i];
+        arg[0] = trial; res[0] = r_trial; res[1] = J_trial;
+        if (residual(arg, res) != 0) return 1;
+        predicted = 0.0;
+        for (i = 0; i < nz; i++) {
+            double Astep = 0.0;
+            for (j = 0; j < nz; j++) Astep += A[i + j * nz] * step[j];
+            predicted -= 2.0 * step[i] * g[i] + step[i] * Astep;
+        }
+        actual = current * current - norm2(nz, r_trial) * norm2(nz, r_trial);
+        if (isfinite(actual) && norm2(nz, r_trial) < current) {
+            rho = actual / fmax(predicted, 1e-300);
+            memcpy(z, trial, sizeof(double) * nz);
+            memcpy(r, r_trial, sizeof(double) * nz);
+            memcpy(J, J_trial, sizeof(double) * nz * nz);
+            mu *= fmax(1.0 / 3.0, 1.0 - pow(2.0 * rho - 1.0, 3));
+            if (norm2(nz, step) <= 1e-15 * (1.0 + norm2(nz, z))) break;
+        } else {
+            mu *= 4.0;
+            if (mu > 1e30) break;
+        }
+    }
+    return norm_inf(nz, r) <= RESIDUAL_TOLERANCE ? 0 : 1;
+}
+
+/* -- the start -------------------------------------------------------------------------------- */
+static void at_rest(const double *xy, double *ugv) {
+    int i;
+    memset(ugv, 0, sizeof(double) * NU);
+    for (i = 0; i < N_ROBOTS; i++) {
+        ugv[6 * i] = xy[2 * i];
+        ugv[6 * i + 1] = xy[2 * i + 1];
+    }
+}
+
+static void order_text(const double *xy, char *text, size_t size) {
+    double centre[2] = {0.0, 0.0}, angle[N_ROBOTS];
+    int order[N_ROBOTS], i, j, first = 0;
+    size_t used = 0;
+    for (i = 0; i < N_ROBOTS; i++) { centre[0] += xy[2 * i] / N_ROBOTS; centre[1] += xy[2 * i + 1] / N_ROBOTS; }
+    for (i = 0; i < N_ROBOTS; i++) {
+        angle[i] = atan2(xy[2 * i + 1] - centre[1], xy[2 * i] - centre[0]);
+        order[i] = i;
+    }
+    for (i = 1; i < N_ROBOTS; i++)
+        for (j = i; j > 0 && angle[order[j]] < angle[order[j - 1]]; j--) {
+            int t = order[j]; order[j] = order[j - 1]; order[j - 1] = t;
+        }
+    for (i = 0; i < N_ROBOTS; i++) if (order[i] == 0) first = i;
+    text[0] = '\0';
+    for (i = 0; i < N_ROBOTS && used < size; i++)
+        used += (size_t)snprintf(text + used, size - used, "%sugv%d", i ? ", " : "", order[(first + i) % N_ROBOTS] + 1);
+}
+
+/* Why robots at xy cannot hold a taut rest state (cosim.equilibrium.start_problems); 0 if they may. */
+static int start_problems(const Instance *instance, const double *xy, const double *p, const char *where) {
+    double ugv[NU], g[3 + N_ROBOTS + N_ROBOTS * (N_ROBOTS - 1) / 2];
+    const double *arg[2];
+    double *res[1];
+    double gap = 2.0 * real(instance, R_LIMITS_ROBOT_RADIUS), length = real(instance, R_TETHER_LENGTH);
+    int problems = 0, i, k, pair = 0, far = 0;
+    at_rest(xy, ugv);
+    arg[0] = ugv; arg[1] = p; res[0] = g;
+    if (call_plant_start_geometry(arg, res) != 0) return 1;
+    for (i = 0; i < N_ROBOTS; i++)
+        for (k = i + 1; k < N_ROBOTS; k++, pair++)
+            if (g[3 + N_ROBOTS + pair] < gap) {
+                cosim_log(instance, fmi2Error, "%sno taut static equilibrium: ugv%d and ugv%d stand %.3f m apart, closer "
+                          "than two robots can (%g m = 2 x limits.robot_radius)", where, i + 1, k + 1,
+                          g[3 + N_ROBOTS + pair], gap);
+                problems++;
+            }
+    if (fabs(g[2] - 1.0) > 1e-6) {
+        char order[128];
+        order_text(xy, order, sizeof order);
+        cosim_log(instance, fmi2Error, "%sno taut static equilibrium: counter-clockwise around their centre the "
+                  "robots stand in the order %s, but the tether anchors run ugv1..ugv%d: no yaw of the balloon lets "
+                  "each tether leave its anchor outwards to its robot", where, order, N_ROBOTS);
+        problems++;
+    }
+    if (g[1] >= g[0]) {
+        cosim_log(instance, fmi2Error, "%sno taut static equilibrium: the payload's weight %.3g N is not less than the "
+                  "balloon's net lift %.3g N: nothing is left to hold the tethers taut", where, g[1], g[0]);
+        problems++;
+    }
+    for (i = 1; i < N_ROBOTS; i++) if (g[3 + i] > g[3 + far]) far = i;
+    if (g[3 + far] >= length) {
+        double radius_cos_e = 0.5 * real(instance, R_BALLOON_DIAMETER) * cos(real(instance, R_TETHER_ATTACH_ELEVATION));
+        cosim_log(instance, fmi2Error, "%sno taut static equilibrium: ugv%d stands %.3f m from the robots' centre: too "
+                  "far for tethers of length %g m", where, far + 1, g[3 + far] + radius_cos_e, length);
+        problems++;
+    }
+    return problems;
+}
+
+/* Is the state within the limits (and, at rest, taut and outwards)? Logs the first problem found when asked. */
+static int limit_problems(const Instance *instance, const double *x, const double *ugv, const double *y,
+                          const double *p, int at_rest_checks, const char *where, int log) {
+    double c[1 + 2 * N_ROBOTS];
+    const double *arg[3];
+    double *res[1];
+    double robot = real(instance, R_LIMITS_ROBOT_RADIUS), max_tension = real(instance, R_LIMITS_MAX_TENSION);
+    double max_stretch = real(instance, R_LIMITS_MAX_STRETCH);
+    int i;
+    arg[0] = x; arg[1] = ugv; arg[2] = p; res[0] = c;
+    if (variant(instance)->clearances(arg, res) != 0) return 1;
+#define PROBLEM(...) do { if (log) cosim_log(instance, fmi2Error, __VA_ARGS__); return 1; } while (0)
+    if (c[0] < 0.0) PROBLEM("%sballoon below the ground: its bottom at z = %.3f m", where, c[0]);
+    for (i = 0; i < N_ROBOTS; i++) {
+        double tension = y[Y_TETHER_TENSION + 2 * i], stretch = y[Y_TETHER_TENSION + 2 * i + 1];
+        if (c[1 + i] < robot)
+            PROBLEM("%sballoon inside ugv%d: its surface %.3f m from the robot's centre (limits.robot_radius %g m)",
+                    where, i + 1, c[1 + i], robot);
+        if (tension > max_tension)
+            PROBLEM("%stether%d.tension = %.4g N above limits.max_tension %g N", where, i + 1, tension, max_tension);
+        if (stretch > max_stretch)
+            PROBLEM("%stether%d.stretch = %.4g m above limits.max_stretch %g m", where, i + 1, stretch, max_stretch);
+        if (at_rest_checks && !(tension > 0.0)) PROBLEM("%stether%d slack (%.3g N)", where, i + 1, tension);
+        if (at_rest_checks && c[1 + N_ROBOTS + i] < 0.0)
+            PROBLEM("%stether%d runs from its anchor inwards, under the balloon, to ugv%d", where, i + 1, i + 1);
+    }
+#undef PROBLEM
+    return 0;
+}
+
+/* The rest state for robots at xy in the wind (cosim.equilibrium.EquilibriumSolver.solve) into the state. */
+static int start_at_rest(Instance *instance, const double *xy, const double *wind, const char *where) {
+    const Variant *v = variant(instance);
+    double ugv[NU], p[N_P], z[NZ_MAX], x[NX], y[N_Y];
+    const double *arg[4];
+    double *res[1];
+    int turns, mode, k;
+    gather(instance, P_INDEX, N_P, p, 0);
+    if (start_problems(instance, xy, p, where) > 0) return 1;
+    at_rest(xy, ugv);
+    for (turns = 0; turns < N_ROBOTS; turns++) {
+        for (mode = 0; mode < 2; mode++) {
+            double t = turns;
+            arg[0] = ugv; arg[1] = &t; arg[2] = p; res[0] = z;
+            if (v->guess(arg, res) != 0) return 1;
+            if (find_root(mode == 0 ? v->hanging : v->resting, v->nz, z, ugv, wind, p) != 0) continue;
+            memset(x, 0, sizeof x);
+            memcpy(x, z, sizeof(double) * NQ);
+            arg[0] = x; arg[1] = ugv; arg[2] = wind; arg[3] = p; res[0] = y;
+            if (v->outputs(arg, res) != 0) return 1;
+            if ((y[Y_GROUND_NORMAL_FORCE] > 0.0) != (mode == 1)) continue;
+            if (limit_problems(instance, x, ugv, y, p, 1, "", 0) != 0) continue;
+            memcpy(instance->data.state + S_X, x, sizeof x);
+            for (k = 0; k < 2 * N_ROBOTS; k++) instance->data.state[S_REST_XY + k] = xy[k];
+            instance->data.state[S_HAS_X] = 1.0;
+            return 0;
+        }
+    }
+    cosim_log(instance, fmi2Error, "%sno taut static equilibrium found for UGVs at [[%g, %g], [%g, %g], [%g, %g]] m",
+              where, xy[0], xy[1], xy[2], xy[3], xy[4], xy[5]);
+    return 1;
+}
+
+static void input_xy(const Instance *instance, double *xy) {
+    double ugv[NU];
+    int i;
+    gather(instance, UGV_INDEX, NU, ugv, 0);
+    for (i = 0; i < N_ROBOTS; i++) { xy[2 * i] = ugv[6 * i]; xy[2 * i + 1] = ugv[6 * i + 1]; }
+}
+
+/* -- the model functions -------------------------------------------------------------------- */
+static int model_initial_outputs(Instance *instance) { (void)instance; return 0; }
+
+static int model_setup(Instance *instance) {
+    const char *tethers = instance->data.strings[S_TETHER_MODEL];
+    double rho_air = real(instance, R_ENV_RHO_AIR), rho_gas = real(instance, R_ENV_RHO_GAS);
+    double diameter = real(instance, R_BALLOON_DIAMETER), mass = real(instance, R_BALLOON_MASS);
+    double g = real(instance, R_ENV_G), xy[2 * N_ROBOTS], wind[3], ugv[NU], p[N_P], lift;
+    double geometry[3 + N_ROBOTS + N_ROBOTS * (N_ROBOTS - 1) / 2];
+    const double *arg[2];
+    double *res[1];
+    char where[320];
+    int k;
+    if (strcmp(tethers, "elastic") != 0 && strcmp(tethers, "rigid") != 0) {
+        cosim_log(instance, fmi2Error, "tether.model = '%s': allowed: rigid, elastic", tethers);
+        return 1;
+    }
+    instance->data.state[S_RIGID] = strcmp(tethers, "rigid") == 0;
+    if (!(rho_gas < rho_air)) {
+        cosim_log(instance, fmi2Error, "env.rho_gas = %g: must be < rho_air = %g (the gas must be lighter than the "
+                  "atmosphere)", rho_gas, rho_air);
+        return 1;
+    }
+    gather(instance, UGV_INDEX, NU, ugv, 1);
+    gather(instance, P_INDEX, N_P, p, 0);
+    arg[0] = ugv; arg[1] = p; res[0] = geometry;
+    if (call_plant_start_geometry(arg, res) != 0) return 1;
+    lift = geometry[0];
+    if (!(lift > 0.0)) {
+        cosim_log(instance, fmi2Error, "balloon.mass = %g kg: the balloon cannot lift its own structure (net buoyancy "
+                  "%.3g N must be > 0); at diameter %g m the mass must be < %.4g kg", mass, lift, diameter,
+                  lift / g + mass);
+        return 1;
+    }
+    for (k = 0; k < NU; k++)
+        if (!isfinite(instance->data.reals[UGV_INDEX[k]])) {
+            cosim_log(instance, fmi2Error, "the start: input %s = %g: must be a finite number",
+                      VARIABLES[VR_UGV1_X + k].name, instance->data.reals[UGV_INDEX[k]]);
+            return 1;
+        }
+    input_xy(instance, xy);
+    gather(instance, WIND_INDEX, 3, wind, 1);
+    snprintf(where, sizeof where, "the start at the UGV positions [[%.4g, %.4g], [%.4g, %.4g], [%.4g, %.4g]] m: ",
+             xy[0], xy[1], xy[2], xy[3], xy[4], xy[5]);
+    instance->data.state[S_STEPS] = 0.0;
+    instance->data.state[S_HAS_OUT_UGV] = 0.0;
+    return start_at_rest(instance, xy, wind, where);
+}
+
+static int model_outputs(Instance *instance) {
+    double ugv[NU], wind[3], p[N_P], y[N_Y];
+    const double *arg[4];
+    double *res[1];
+    int k;
+    if (!instance->data.state[S_HAS_X]) return 0;
+    if (instance->data.state[S_HAS_OUT_UGV]) memcpy(ugv, instance->data.state + S_OUT_UGV, sizeof ugv);
+    else gather(instance, UGV_INDEX, NU, ugv, 1);
+    gather(instance, WIND_INDEX, 3, wind, 1);
+    gather(instance, P_INDEX, N_P, p, 0);
+    arg[0] = instance->data.state + S_X; arg[1] = ugv; arg[2] = wind; arg[3] = p; res[0] = y;
+    if (variant(instance)->outputs(arg, res) != 0) return 1;
+    for (k = 0; k < N_Y; k++) instance->data.reals[Y_INDEX[k]] = y[k];
+    return 0;
+}
+
+/* Before the first step: restart from the rest state of the UGV positions now received (a master that
+ * sets inputs only after initialisation); hold (a warning) while they all stand on one point. */
+static int start_from_inputs(Instance *instance, double t, int *hold) {
+    double xy[2 * N_ROBOTS], wind[3], spread = 0.0;
+    char where[320];
+    int k, same = instance->data.state[S_HAS_X] != 0.0;
+    input_xy(instance, xy);
+    for (k = 0; k < 2 * N_ROBOTS; k++) {
+        same = same && fabs(xy[k] - instance->data.state[S_REST_XY + k]) <= 1e-12;
+        spread = fmax(spread, fabs(xy[k] - xy[k % 2]));
+    }
+    *hold = 0;
+    if (same) return 0;
+    if (spread == 0.0) {
+        cosim_log(instance, fmi2Warning, "t = %.6g s: holding the start state: all UGV inputs stand on one point "
+                  "[%g, %g]", t, xy[0], xy[1]);
+        *hold = 1;
+        return 0;
+    }
+    gather(instance, WIND_INDEX, 3, wind, 1);
+    snprintf(where, sizeof where, "t = %.6g s: the UGV positions first received admit no start: ", t);
+    return start_at_rest(instance, xy, wind, where);
+}
+
+static int model_step(Instance *instance, double t, double h) {
+    const Variant *v = variant(instance);
+    double max_substep = real(instance, R_SOLVER_MAX_SUBSTEP), acc[NX + 1], ugv[NU], ugv_end[NU], wind[3];
+    double p[N_P], y[N_Y], step;
+    const double *arg[5];
+    double *res[1];
+    char where[320];
+    int n, k, hold;
+    if (h > MAX_SUBSTEPS * max_substep) {
+        cosim_log(instance, fmi2Error, "communication step size = %g s at t = %.6g s: longer than this FMU integrates "
+                  "in one doStep (%g s); use shorter communication steps", h, t, MAX_SUBSTEPS * max_substep);
+        return 1;
+    }
+    if (instance->data.state[S_STEPS] == 0.0) {
+        if (start_from_inputs(instance, t, &hold) != 0) return 1;
+        if (hold) return 0;
+    }
+    gather(instance, UGV_INDEX, NU, ugv, 0);
+    gather(instance, WIND_INDEX, 3, wind, 0);
+    gather(instance, P_INDEX, N_P, p, 0);
+    n = (int)ceil(h / max_substep - 1e-9);
+    if (n < 1) n = 1;
+    step = h / n;
+    memcpy(acc, instance->data.state + S_X, sizeof(double) * NX);
+    acc[NX] = 0.0;
+    arg[1] = ugv; arg[2] = wind; arg[3] = &step; arg[4] = p;
+    for (k = 0; k < n; k++) {
+        double next[NX + 1];
+        arg[0] = acc; res[0] = next;
+        if (v->substep(arg, res) != 0) return 1;
+        memcpy(acc, next, sizeof acc);
+    }
+    for (k = 0; k < NX; k++) {
+        double bound = k < NQ ? POSITION_BOUND : SPEED_BOUND;
+        if (!isfinite(acc[k]) || fabs(acc[k]) > bound) {
+            cosim_log(instance, fmi2Error, "%s: integration diverged from t = %.6g s to %.6g s: %s = %g (finite and "
+                      "|value| <= %g required); reduce solver.max_substep or check the inputs", instance->name, t, t + h,
+                      VARIABLES[VR_BALLOON_X + k].name, acc[k], bound);
+            return 1;
+        }
+    }
+    arg[0] = ugv; arg[1] = &h; res[0] = ugv_end;
+    if (call_plant_extrapolate(arg, res) != 0) return 1;
+    arg[0] = acc; arg[1] = ugv_end; arg[2] = wind; arg[3] = p; res[0] = y;
+    if (v->outputs(arg, res) != 0) return 1;
+    snprintf(where, sizeof where, "%s: non-physical state at t = %.6g s: ", instance->name, t + h);
+    if (limit_problems(instance, acc, ugv_end, y, p, 0, where, 1) != 0) return 1;
+    memcpy(instance->data.state + S_X, acc, sizeof(double) * NX);
+    memcpy(instance->data.state + S_OUT_UGV, ugv_end, sizeof ugv_end);
+    instance->data.state[S_HAS_OUT_UGV] = 1.0;
+    instance->data.state[S_STEPS] += 1.0;
+    return 0;
+}
+
+const ModelDefinition MODEL = {model_initial_outputs, model_setup, model_outputs, model_step};

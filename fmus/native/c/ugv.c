@@ -1,0 +1,83 @@
+/* Ugv.fmu's model: the generated functions of cosim.ugv.ugv_fmu_functions over the FMI layer.
+ *
+ * State: the commanded (wheel) motion s = [x, y, theta, vx, vy, omega] (6 doubles).
+ * Vectors (model_variables.h): P = UGV_FMU_PARAMETERS, U = ax, ay, alpha, Y = UGV_FMU_OUTPUTS.
+ */
+#include <math.h>
+
+#include "cosim_fmu.h"
+#include "ugv_generated.h"
+
+static void gather(const Instance *instance, const unsigned int *index, int n, double *out, int finite_only) {
+    int k;
+    for (k = 0; k < n; k++) {
+        double value = instance->data.reals[index[k]];
+        out[k] = finite_only && !isfinite(value) ? 0.0 : value;
+    }
+}
+
+static void scatter(Instance *instance, const unsigned int *index, int n, const double *values) {
+    int k;
+    for (k = 0; k < n; k++) instance->data.reals[index[k]] = values[k];
+}
+
+/* Outputs of the motion s under the command u (non-finite commands read as 0, as the Python Ugv.fmu). */
+static int write_outputs(Instance *instance, const double *s) {
+    double p[N_P], u[N_U], y[N_Y];
+    const double *arg[3];
+    double *res[1];
+    gather(instance, P_INDEX, N_P, p, 0);
+    gather(instance, U_INDEX, N_U, u, 1);
+    arg[0] = s; arg[1] = u; arg[2] = p;
+    res[0] = y;
+    if (call_ugv_outputs(arg, res) != 0) return 1;
+    scatter(instance, Y_INDEX, N_Y, y);
+    return 0;
+}
+
+static int start(Instance *instance, double *s) {
+    double p[N_P];
+    const double *arg[1];
+    double *res[1];
+    gather(instance, P_INDEX, N_P, p, 0);
+    arg[0] = p;
+    res[0] = s;
+    return call_ugv_start(arg, res);
+}
+
+/* In initialisation mode: at rest at the start pose, the command not yet applied (as the Python Ugv.fmu). */
+static int model_initial_outputs(Instance *instance) {
+    double s0[6], u0[N_U] = {0.0, 0.0, 0.0}, p[N_P], y[N_Y];
+    const double *arg[3];
+    double *res[1];
+    if (start(instance, s0) != 0) return 1;
+    gather(instance, P_INDEX, N_P, p, 0);
+    arg[0] = s0; arg[1] = u0; arg[2] = p;
+    res[0] = y;
+    if (call_ugv_outputs(arg, res) != 0) return 1;
+    scatter(instance, Y_INDEX, N_Y, y);
+    return 0;
+}
+
+static int model_setup(Instance *instance) { return start(instance, instance->data.state); }
+
+static int model_outputs(Instance *instance) { return write_outputs(instance, instance->data.state); }
+
+static int model_step(Instance *instance, double t, double h) {
+    double p[N_P], u[N_U], next[6];
+    const double *arg[4];
+    double *res[1];
+    (void)t;
+    gather(instance, P_INDEX, N_P, p, 0);
+    gather(instance, U_INDEX, N_U, u, 0);
+    arg[0] = instance->data.state; arg[1] = u; arg[2] = &h; arg[3] = p;
+    res[0] = next;
+    if (call_ugv_step(arg, res) != 0) {
+        cosim_log(instance, fmi2Error, "%s: the step from t = %.9g s failed", instance->name, t);
+        return 1;
+    }
+    for (int k = 0; k < 6; k++) instance->data.state[k] = next[k];
+    return 0;
+}
+
+const ModelDefinition MODEL = {model_initial_outputs, model_setup, model_outputs, model_step};

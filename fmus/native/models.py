@@ -1,0 +1,48 @@
+"""The native FMUs: which variables, which generated functions, which C model file each has."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from cosim.fmi.plant_component import N_UGV, plant_variables
+from cosim.fmi.plant_functions import plant_fmu_functions, plant_fmu_parameters
+from cosim.fmi.ugv_component import ugv_variables
+from cosim.parameters import PlantParams
+from cosim.plant import WIND_NAMES, PlantModel, ugv_input_names
+from cosim.ugv import UGV_FMU_OUTPUTS, UGV_FMU_PARAMETERS, UGV_INPUT_NAMES, ugv_fmu_functions
+from generate import NativeModel
+
+
+def ugv_native() -> NativeModel:
+    """Ugv.fmu: cosim.ugv.ugv_fmu_functions compiled, over fmus/native/c/ugv.c."""
+    functions = ugv_fmu_functions()
+    return NativeModel(
+        identifier="Ugv",
+        description="Mecanum-wheel UGV: accelerations in, pose, velocity and wheel speed references out "
+                    "(native: generated C)",
+        variables=tuple(ugv_variables()),
+        functions=tuple(functions[name] for name in ("ugv_start", "ugv_step", "ugv_outputs")),
+        c_file="ugv.c",
+        state_size=6,
+        vectors={"P": UGV_FMU_PARAMETERS, "U": UGV_INPUT_NAMES, "Y": UGV_FMU_OUTPUTS},
+    )
+
+
+def plant_native() -> NativeModel:
+    """BalloonPlant.fmu: cosim.fmi.plant_functions compiled, over fmus/native/c/plant.c."""
+    outputs = tuple(PlantModel(PlantParams()).output_names)
+    return NativeModel(
+        identifier="BalloonPlant",
+        description="Helium balloon with suspended payload held by three UGV tethers (native: generated C, "
+                    "RK4 sub-steps)",
+        variables=tuple(plant_variables()),
+        functions=tuple(plant_fmu_functions()),
+        c_file="plant.c",
+        state_size=18 + 8 * N_UGV + 4,
+        constants={"N_ROBOTS": N_UGV, "Y_TETHER_TENSION": outputs.index("tether1.tension"),
+                   "Y_GROUND_NORMAL_FORCE": outputs.index("ground.normal_force")},
+        vectors={"P": plant_fmu_parameters(), "UGV": tuple(ugv_input_names(N_UGV)), "WIND": WIND_NAMES, "Y": outputs},
+    )
+
+
+NATIVE_MODELS: dict[str, Callable[[], NativeModel]] = {"Ugv": ugv_native, "BalloonPlant": plant_native}

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from orchestrator.errors import FmuCallError, FmuStepDiscarded
+from orchestrator.errors import FmuCallError
 from orchestrator.fmu import Fmu
 
 BAD_PARAMETERS = [
@@ -31,7 +31,7 @@ def initialise(fmu: Fmu, values: dict):
 
 
 @pytest.mark.parametrize("name, variable, value, message", BAD_PARAMETERS)
-def test_invalid_parameter_fails_initialisation_under_fmpy(built_fmus, name, variable, value, message):
+def test_invalid_parameter_fails_initialisation_under_the_orchestrator(built_fmus, name, variable, value, message):
     fmu = Fmu(built_fmus[name])
     with pytest.raises(FmuCallError, match="fmi2ExitInitializationMode") as info:
         initialise(fmu, {variable: value})
@@ -41,19 +41,31 @@ def test_invalid_parameter_fails_initialisation_under_fmpy(built_fmus, name, var
     fmu.cleanup()
 
 
-@pytest.mark.parametrize("name, variable, value, message", BAD_PARAMETERS[:1] + BAD_PARAMETERS[4:5])
-def test_invalid_parameter_stops_libcosim_with_the_message(built_fmus, capfd, name, variable, value, message):
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimSlave import CosimLocalSlave
+LIBCOSIM_RUN = """
+import sys
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimSlave import CosimLocalSlave
+execution = CosimExecution.from_step_size(int(0.05e9))
+index = execution.add_local_slave(CosimLocalSlave(fmu_path=sys.argv[1], instance_name="component"))
+refs = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+execution.real_initial_value(index, refs[sys.argv[2]], float(sys.argv[3]))
+print("simulate_until:", execution.simulate_until(int(1e9)), execution.status().state, flush=True)
+"""
 
-    execution = CosimExecution.from_step_size(int(0.05e9))
-    index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(built_fmus[name]), instance_name="component"))
-    refs = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
-    execution.real_initial_value(index, refs[variable], value)
-    assert execution.simulate_until(int(1e9)) is False
-    assert "ERROR" in str(execution.status())
-    captured = capfd.readouterr()
-    assert message in captured.out + captured.err
+
+@pytest.mark.parametrize("name, variable, value, message", BAD_PARAMETERS[:1] + BAD_PARAMETERS[4:5])
+def test_invalid_parameter_is_reported_by_libcosim_which_then_terminates(built_fmus, name, variable, value, message):
+    """A native FMU answers fmi2ExitInitializationMode with fmi2Error, as FMI 2.0 says; libcosim 0.11 (libcosimpy
+    0.0.6) logs the FMU's message and then ends the process with std::terminate (a cosim::error thrown on its
+    worker thread). This test pins that behaviour: when libcosim handles the error, it fails, and the README's
+    known limit can go."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", LIBCOSIM_RUN, str(built_fmus[name]), variable, str(value)],
+                          capture_output=True, text=True, timeout=120, check=False)
+    assert message in done.stdout + done.stderr
+    assert done.returncode == -6 and "terminate called after throwing an instance of 'cosim::error'" in done.stderr
 
 
 def test_nan_input_discards_the_step_and_keeps_the_state(built_fmus):
@@ -61,7 +73,8 @@ def test_nan_input_discards_the_step_and_keeps_the_state(built_fmus):
     plant = initialise(fmu, {})
     before = plant.get_values(["balloon.z"])
     plant.set_values({"ugv2.x": math.nan})
-    with pytest.raises(FmuStepDiscarded, match=r"input ugv2.x = nan at t = 0 s: must be a finite number"):
+    with pytest.raises(FmuCallError, match=r"fmi2DoStep returned error: input ugv2.x = nan at t = 0 s: must be a "
+                                           r"finite number"):
         plant.do_step(0.0, 0.05)
     plant.set_values({"ugv2.x": -1.75})
     assert plant.get_values(["balloon.z"]) == before  # nothing moved
@@ -88,7 +101,8 @@ def test_diverging_integration_is_discarded_with_the_diverging_state_named(built
     fmu = Fmu(built_fmus["BalloonPlant"])
     plant = initialise(fmu, {"solver.max_substep": 0.05})  # RK4 at 50 ms is unstable for the stiff payload string
     plant.set_values({"ugv1.vx": 0.1})
-    with pytest.raises(FmuStepDiscarded, match="integration diverged .* reduce solver.max_substep"):
+    with pytest.raises(FmuCallError, match="fmi2DoStep returned error: .* integration diverged .* reduce "
+                                           "solver.max_substep"):
         for k in range(400):
             plant.do_step(k * 0.05, 0.05)
     values = plant.get_values(["balloon.z", "payload.z"])

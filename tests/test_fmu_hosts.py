@@ -16,6 +16,9 @@ import pytest
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 
+#: The FMUs built as native C (fmus/build.py NATIVE): they refuse at fmi2ExitInitializationMode with fmi2Error.
+NATIVE = ("BalloonPlant", "Ugv")
+
 #: One parameter per FMU and a value its FMU refuses (each > 0 by declaration).
 REFUSED = {
     "BalloonPlant": ("balloon.mass", -1.0),
@@ -54,8 +57,9 @@ def python(code: str, *args: str, timeout: float = 120) -> subprocess.CompletedP
 
 @pytest.mark.parametrize("fmu", sorted(REFUSED))
 def test_an_invalid_parameter_raises_under_plain_fmpy(fmu, built_fmus):
-    """pythonfmu can fail a call only with fmi2Fatal, which libcosim turns into std::terminate at
-    fmi2ExitInitializationMode: the refusal is logged there and raised by the first doStep."""
+    """Native FMUs fail fmi2ExitInitializationMode with fmi2Error. pythonfmu can fail a call only with
+    fmi2Fatal, which libcosim turns into std::terminate at fmi2ExitInitializationMode: those log the refusal
+    there and raise it from the first doStep."""
     name, value = REFUSED[fmu]
     code = ("import sys\nfrom fmpy import simulate_fmu\n"
             "try:\n"
@@ -66,7 +70,11 @@ def test_an_invalid_parameter_raises_under_plain_fmpy(fmu, built_fmus):
             "    print('no error')\n")
     done = python(code, str(built_fmus[fmu]), name, str(value))
     assert done.returncode == 0, done.stderr[-2000:]
-    assert "raised: fmi2DoStep failed with status 4 (fatal)" in done.stdout, done.stdout
+    expected = "fmi2ExitInitializationMode failed with status 3 (error)" if fmu in NATIVE else \
+        "fmi2DoStep failed with status 4 (fatal)"
+    assert f"raised: {expected}" in done.stdout, done.stdout
+    if fmu in NATIVE:  # fmpy prints the errors an FMU logs (pythonfmu ones log only with debug_logging)
+        assert f"{name} = {value}: must be a finite number > 0" in done.stdout
 
 
 @pytest.mark.parametrize("fmu", sorted(REFUSED))
@@ -80,12 +88,13 @@ for k in range(10):
         fmu.setReal([refs[name]], [value])
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
     try:
+        fmu.exitInitializationMode()
         fmu.doStep(0.0, 0.05)
         fmu.terminate()
     except Exception as error:
-        assert (k % 2 == 0 or sys.argv[4] == "needs-a-robot") and "fatal" in str(error), (k, error)
+        assert (k % 2 == 0 or sys.argv[4] == "needs-a-robot") and ("fatal" in str(error) or "error" in str(error)), \
+            (k, error)
     fmu.freeInstance()
 print("freed 10")
 """
@@ -116,7 +125,7 @@ except Exception as error:
     print("refused:", error)
 """)
     assert done.returncode == 0, done.stderr[-2000:]
-    assert "refused: fmi2DoStep failed with status 2 (discard)" in done.stdout
+    assert "refused: fmi2DoStep failed with status 3 (error)" in done.stdout  # the native plant
     assert "communication step size = 1e+06 s at t = 0 s: longer than this FMU integrates in one doStep (20 s)" \
         in done.stdout + done.stderr
 
@@ -132,8 +141,9 @@ except Exception as error:
     print("refused:", error)
 """)
     assert done.returncode == 0, done.stderr[-2000:]
-    assert "refused: fmi2DoStep failed with status 2 (discard)" in done.stdout
-    assert "doStep from t = 0.5 s, but the FMU is at t = 0.05 s" in done.stdout + done.stderr
+    status = "3 (error)" if fmu in NATIVE else "2 (discard)"
+    assert f"refused: fmi2DoStep failed with status {status}" in done.stdout
+    assert "Step from t = 0.5 s, but the FMU is at t = 0.05 s" in done.stdout + done.stderr  # fmi2DoStep or doStep
 
 
 def readme_fmpy_example(fmu_dir: Path) -> str:

@@ -1,4 +1,5 @@
-"""An FMU runs without this repository: it brings the cosim library in its resources."""
+"""An FMU runs without this repository: a pythonfmu FMU brings the cosim library in its resources,
+a native one is compiled C with its sources."""
 
 from __future__ import annotations
 
@@ -18,28 +19,44 @@ try:
 except ImportError:
     pass
 from fmpy import simulate_fmu
-result = simulate_fmu(sys.argv[1], stop_time=1.0, step_size=0.05, output=["payload.z", "tether1.tension"])
+result = simulate_fmu(sys.argv[1], stop_time=1.0, step_size=0.05, output=["wind.vx"],
+                      start_values={"mean_x": 1.5})
 import cosim
-print(json.dumps({"cosim": cosim.__file__, "z": float(result["payload.z"][-1]), "t": float(result["tether1.tension"][-1])}))
+print(json.dumps({"cosim": cosim.__file__, "vx": float(result["wind.vx"][-1])}))
 sys.stdout.flush()
 import os
 os._exit(0)  # skip pythonfmu 0.7's exit-time use-after-free (see orchestrator.fmu.release_pythonfmu_state)
 """
 
 
-def test_plant_fmu_runs_with_the_library_it_carries(built_fmus, tmp_path):
+NATIVE = ("BalloonPlant", "Ugv")
+
+
+def test_a_python_fmu_runs_with_the_library_it_carries(built_fmus, tmp_path):
     completed = subprocess.run(
-        [sys.executable, "-c", SCRIPT, str(built_fmus["BalloonPlant"])],
-        capture_output=True, text=True, cwd=tmp_path, timeout=300,
+        [sys.executable, "-c", SCRIPT, str(built_fmus["Wind"])],
+        capture_output=True, text=True, cwd=tmp_path, timeout=300, check=False,
     )
     assert completed.returncode == 0, completed.stderr[-2000:] + completed.stdout[-2000:]
     report = json.loads(completed.stdout.strip().splitlines()[-1])
     assert "/resources/cosim/" in report["cosim"]  # loaded from the FMU's own extracted resources
-    assert 0.3 < report["z"] < 0.6 and report["t"] > 1.0
+    assert report["vx"] == 1.5  # the steady wind, no gusts at intensity 0
 
 
-def test_fmus_declare_their_requirements(built_fmus):
-    for path in built_fmus.values():
+def test_native_fmus_hold_a_binary_without_python_and_their_sources(built_fmus):
+    for name in NATIVE:
+        with zipfile.ZipFile(built_fmus[name]) as archive:
+            names = set(archive.namelist())
+            binary = archive.read(f"binaries/linux64/{name}.so")
+        assert {"sources/buildDescription.xml", "sources/fmi2_cs.c", "sources/fmi2Functions.h"} <= names
+        assert not any(n.startswith("resources/cosim") for n in names)
+        assert b"Py_" not in binary and b"libpython" not in binary
+
+
+def test_python_fmus_declare_their_requirements(built_fmus):
+    for name, path in built_fmus.items():
+        if name in NATIVE:
+            continue
         with zipfile.ZipFile(path) as archive:
             requirements = archive.read("resources/requirements.txt").decode().split()
             names = {archive_name for archive_name in archive.namelist()}

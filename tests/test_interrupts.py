@@ -106,10 +106,24 @@ def test_hil_bench_interrupted_stops_the_emulator_and_says_so(warm_paper, built_
     assert "Traceback" not in done.stderr
 
 
+def signalled_when(command: list[str], ready: Path, signum: int = signal.SIGINT, timeout: float = 120.0):
+    """Run ``command``; once the file ``ready`` exists (the command is under way), send ``signum``."""
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=_default_signals)
+    deadline = time.monotonic() + timeout
+    while not ready.exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    process.send_signal(signum)
+    _, err = process.communicate(timeout=120)
+    return subprocess.CompletedProcess(command, process.returncode, "", err)
+
+
 def test_validate_model_interrupted_writes_its_metadata(built_fmus, tmp_path):
+    """Signalled once the nominal replay is written, while the fit replays the log again and again."""
     out = tmp_path / "validation"
-    done = interrupted([*COSIM, "validate-model", str(SYNTHETIC_LOG), "--out", str(out), "--fmu-dir",
-                        str(built_fmus["BalloonPlant"].parent), "--fit", "balloon.drag_coefficient"], delay=4.0)
+    done = signalled_when([*COSIM, "validate-model", str(SYNTHETIC_LOG), "--out", str(out), "--fmu-dir",
+                           str(built_fmus["BalloonPlant"].parent), "--fit", "balloon.drag_coefficient",
+                           "--fit", "payload.mass"], ready=out / "replay" / "results" / "metadata.json")
     assert done.returncode == 130, done.stderr
     assert json.loads((out / "metadata.json").read_text())["status"] == "interrupted"
     assert "Traceback" not in done.stderr

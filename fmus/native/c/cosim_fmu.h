@@ -70,6 +70,9 @@ typedef struct {
 
 extern const ModelDefinition MODEL;
 
+/* The shortest decimal text that reads back as the value, as Python's repr (1.0, 0.1, nan); returns text. */
+const char *cosim_real_text(double value, char *text, size_t size);
+
 /* Log a message with status error (fmi2Error), warning or ok through the host's logger. */
 void cosim_log(const Instance *instance, fmi2Status status, const char *format, ...);
 

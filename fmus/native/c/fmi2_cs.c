@@ -30,6 +30,18 @@ typedef struct {
     char guid[64];
 } SnapshotHeader;
 
+const char *cosim_real_text(double value, char *text, size_t size) {
+    int precision;
+    if (isnan(value)) return strncpy(text, "nan", size);
+    if (isinf(value)) return strncpy(text, value > 0 ? "inf" : "-inf", size);
+    for (precision = 1; precision <= 17; precision++) { /* the shortest text that reads back as the value */
+        snprintf(text, size, "%.*g", precision, value);
+        if (strtod(text, NULL) == value) break;
+    }
+    if (strpbrk(text, ".en") == NULL && strlen(text) + 2 < size) strcat(text, ".0");
+    return text;
+}
+
 void cosim_log(const Instance *instance, fmi2Status status, const char *format, ...) {
     char message[2048];
     va_list args;
@@ -183,9 +195,10 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     return fmi2OK;
 }
 
-/* Every parameter against its declared range; logs each one outside it. Returns the number of problems. */
+/* Every parameter against its declared range: one error message listing each one outside it. Returns their count. */
 static int parameter_problems(Instance *instance) {
-    size_t k;
+    char message[4096] = "cannot initialise: ";
+    size_t k, used = strlen(message);
     int problems = 0;
     for (k = 0; k < N_VARIABLES; k++) {
         const VariableInfo *v = &VARIABLES[k];
@@ -196,32 +209,33 @@ static int parameter_problems(Instance *instance) {
         below = v->has_min && (v->min_open ? !(value > v->min) : !(value >= v->min));
         above = v->has_max && (v->max_open ? !(value < v->max) : !(value <= v->max));
         if (!isfinite(value) || below || above) {
-            char range[128];
+            char range[128], text[40];
             if (v->has_min && v->has_max) {
-                snprintf(range, sizeof range, "in %s%g, %g%s", v->min_open ? "(" : "[", v->min, v->max,
+                snprintf(range, sizeof range, " in %s%g, %g%s", v->min_open ? "(" : "[", v->min, v->max,
                          v->max_open ? ")" : "]");
             } else if (v->has_min) {
-                snprintf(range, sizeof range, "%s %g", v->min_open ? ">" : ">=", v->min);
+                snprintf(range, sizeof range, " %s %g", v->min_open ? ">" : ">=", v->min);
             } else if (v->has_max) {
-                snprintf(range, sizeof range, "%s %g", v->max_open ? "<" : "<=", v->max);
+                snprintf(range, sizeof range, " %s %g", v->max_open ? "<" : "<=", v->max);
             } else {
                 range[0] = '\0';
             }
-            cosim_log(instance, fmi2Error, "%s = %.17g: must be a finite number%s%s", v->name, value,
-                      range[0] ? " " : "", range);
+            if (v->type == TYPE_REAL) cosim_real_text(value, text, sizeof text);
+            else snprintf(text, sizeof text, "%d", (int)value);
+            if (used < sizeof message)
+                used += (size_t)snprintf(message + used, sizeof message - used, "%s%s = %s: must be a finite number%s",
+                                         problems ? "; " : "", v->name, text, range);
             problems++;
         }
     }
+    if (problems) cosim_log(instance, fmi2Error, "%s", message);
     return problems;
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     Instance *instance = (Instance *)c;
     if (!allowed(instance, "fmi2ExitInitializationMode", ALLOW(PHASE_INITIALIZATION))) return fmi2Error;
-    if (parameter_problems(instance) > 0 || MODEL.setup(instance) != 0) {
-        cosim_log(instance, fmi2Error, "%s: cannot initialise (see the messages above)", instance->name);
-        return fail(instance, 1);
-    }
+    if (parameter_problems(instance) > 0 || MODEL.setup(instance) != 0) return fail(instance, 1);
     instance->data.outputs_valid = 0;
     instance->data.phase = PHASE_STEP_COMPLETE;
     return fmi2OK;
@@ -394,8 +408,9 @@ static int inputs_finite(Instance *instance) {
     for (k = 0; k < N_VARIABLES; k++) {
         const VariableInfo *v = &VARIABLES[k];
         if (v->causality == CAUSALITY_INPUT && v->type == TYPE_REAL && !isfinite(instance->data.reals[v->index])) {
-            cosim_log(instance, fmi2Error, "input %s = %g at t = %.9g s: must be a finite number", v->name,
-                      instance->data.reals[v->index], instance->data.time);
+            char text[40];
+            cosim_log(instance, fmi2Error, "input %s = %s at t = %.6g s: must be a finite number", v->name,
+                      cosim_real_text(instance->data.reals[v->index], text, sizeof text), instance->data.time);
             return 0;
         }
     }
@@ -415,8 +430,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         return fmi2Error;
     }
     if (!isfinite(t) || fabs(t - instance->data.time) > TIME_TOLERANCE * fmax(1.0, fabs(instance->data.time))) {
-        cosim_log(instance, fmi2Error, "fmi2DoStep from t = %.17g s, but the FMU is at t = %.17g s: a step must "
-                  "start where the previous one ended (or at the experiment's start time)", t, instance->data.time);
+        char asked[40], at[40];
+        cosim_log(instance, fmi2Error, "fmi2DoStep from t = %s s, but the FMU is at t = %s s: a step must start where "
+                  "the previous one ended (or at the experiment's start time)", cosim_real_text(t, asked, sizeof asked),
+                  cosim_real_text(instance->data.time, at, sizeof at));
         return fmi2Error;
     }
     if (!inputs_finite(instance)) return fmi2Error;

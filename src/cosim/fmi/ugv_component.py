@@ -18,7 +18,15 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..parameters import UgvParams
-from ..ugv import UGV_FMU_OUTPUTS, UGV_FMU_PARAMETERS, UGV_INPUT_NAMES, UGV_STATE_NAMES, WHEEL_NAMES, ugv_fmu_functions
+from ..ugv import (
+    UGV_FMU_OUTPUTS,
+    UGV_FMU_PARAMETERS,
+    UGV_INPUT_NAMES,
+    UGV_STATE_NAMES,
+    WHEEL_NAMES,
+    UgvModel,
+    ugv_fmu_functions,
+)
 from .component import Component, build_parameters
 from .variables import Variable, parameter_variables
 
@@ -69,8 +77,9 @@ class UgvComponent(Component):
     def __init__(self) -> None:
         super().__init__(ugv_variables())
         self._functions: dict | None = None
+        self.model: UgvModel | None = None  # the same kinematics as numbers, for the serial bridge
         self._p = np.zeros(len(UGV_FMU_PARAMETERS))
-        self._s = np.zeros(6)  # the commanded (wheel) motion
+        self._x = np.zeros(6)  # the commanded (wheel) motion
 
     def setup(self) -> None:
         names = ("a_max", "alpha_max", "wheel_radius", "lx", "ly")
@@ -82,14 +91,15 @@ class UgvComponent(Component):
             ]
         )
         self._functions = ugv_fmu_functions(params)
+        self.model = UgvModel(params)
         self._p = np.array([float(self.values[n]) for n in UGV_FMU_PARAMETERS])
-        self._s = np.asarray(self._functions["ugv_start"](self._p)).ravel()
+        self._x = np.asarray(self._functions["ugv_start"](self._p)).ravel()
 
     def _command(self) -> np.ndarray:
         return np.array(self.inputs(list(UGV_INPUT_NAMES)))
 
     def advance(self, t: float, dt: float) -> None:
-        self._s = np.asarray(self._functions["ugv_step"](self._s, self._command(), dt, self._p)).ravel()
+        self._x = np.asarray(self._functions["ugv_step"](self._x, self._command(), dt, self._p)).ravel()
 
     def _slip(self) -> float:
         slip = self.values["slip"]
@@ -99,7 +109,7 @@ class UgvComponent(Component):
 
     def compute_outputs(self) -> dict[str, float]:
         raw = np.nan_to_num([float(self.values[n]) for n in UGV_INPUT_NAMES])
-        values = np.asarray(self._functions["ugv_outputs"](self._s, raw, self._p)).ravel()
+        values = np.asarray(self._functions["ugv_outputs"](self._x, raw, self._p)).ravel()
         return dict(zip(UGV_FMU_OUTPUTS, values.tolist()))
 
     def initial_outputs(self) -> dict[str, float]:
@@ -113,10 +123,10 @@ class UgvComponent(Component):
         return outputs
 
     def internal_state(self) -> Any:
-        return self._s.tolist()
+        return self._x.tolist()
 
     def restore_internal(self, internal: Any) -> None:
-        self._s = np.array(internal)  # the parameters are set again by setup
+        self._x = np.array(internal)  # the parameters are set again by setup
 
 
 def _finite_pose(values: dict) -> tuple[float, float, float]:

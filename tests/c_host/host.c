@@ -1,0 +1,80 @@
+/* A minimal FMI 2.0 co-simulation host: dlopen, fmi2* calls, no Python.
+ *
+ * host LIBRARY.so GUID STEPS STEP_SIZE [name=value ...] -- [output ...]
+ * Sets the Real parameters/inputs given, initialises, takes STEPS doSteps of
+ * STEP_SIZE seconds and prints "t name=value ..." after initialisation and after
+ * the last step. Exit code 0 when every call returned fmi2OK, 1 otherwise (the
+ * FMU's log messages go to stderr).
+ */
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                   fmi2String message, ...) {
+    va_list args;
+    (void)env;
+    fprintf(stderr, "[%s %d %s] ", name, (int)status, category);
+    va_start(args, message);
+    vfprintf(stderr, message, args);
+    va_end(args);
+    fputc('\n', stderr);
+}
+
+#define LOAD(name) name##TYPE *name = (name##TYPE *)dlsym(library, #name); \
+    if (name == NULL) { fprintf(stderr, "missing %s\n", #name); return 2; }
+
+/* Value references come as "vr:value" pairs on the command line (the test reads them from the description). */
+int main(int argc, char **argv) {
+    void *library;
+    fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    fmi2Component c;
+    int steps, k, separator = argc, failed = 0;
+    double h, t = 0.0;
+    if (argc < 5) { fprintf(stderr, "usage: host LIB GUID STEPS STEP [vr=value ...] -- [vr ...]\n"); return 2; }
+    library = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    if (library == NULL) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 2; }
+    LOAD(fmi2Instantiate) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)
+    LOAD(fmi2ExitInitializationMode) LOAD(fmi2SetReal) LOAD(fmi2GetReal) LOAD(fmi2DoStep) LOAD(fmi2Terminate)
+    LOAD(fmi2FreeInstance)
+    steps = atoi(argv[3]);
+    h = atof(argv[4]);
+    c = fmi2Instantiate("host", fmi2CoSimulation, argv[2], "file:///nowhere", &callbacks, fmi2False, fmi2False);
+    if (c == NULL) { fprintf(stderr, "fmi2Instantiate failed\n"); return 1; }
+    for (k = 5; k < argc; k++) {
+        if (strcmp(argv[k], "--") == 0) { separator = k; break; }
+        {
+            fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[k], NULL, 10);
+            fmi2Real value = atof(strchr(argv[k], '=') + 1);
+            failed |= fmi2SetReal(c, &vr, 1, &value) != fmi2OK;
+        }
+    }
+    failed |= fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK;
+    failed |= fmi2EnterInitializationMode(c) != fmi2OK;
+    failed |= fmi2ExitInitializationMode(c) != fmi2OK;
+    for (k = 0; k <= steps && !failed; k++) {
+        if (k == 0 || k == steps) {
+            int j;
+            printf("%.9g", t);
+            for (j = separator + 1; j < argc; j++) {
+                fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[j], NULL, 10);
+                fmi2Real value;
+                failed |= fmi2GetReal(c, &vr, 1, &value) != fmi2OK;
+                printf(" %u=%.17g", vr, value);
+            }
+            printf("\n");
+        }
+        if (k < steps) {
+            failed |= fmi2DoStep(c, t, h, fmi2True) != fmi2OK;
+            t += h;
+        }
+    }
+    if (!failed) failed |= fmi2Terminate(c) != fmi2OK;
+    fmi2FreeInstance(c);
+    dlclose(library);
+    return failed ? 1 : 0;
+}

@@ -48,7 +48,7 @@ def test_orchestrator_and_libcosim_agree_on_the_paper_scenario(paper_ssp):
     sim = Simulation(load_scenario(paper_ssp))
     sim.initialize()
     theirs, ours = [], []
-    for _ in range(200):  # 10 s: past two reference changes and ten controller samples
+    for _ in range(800):  # the paper's 40 s: every reference change, 40 controller samples
         assert execution.step()
         theirs.append(observer.last_real_values(index["plant"], [refs[n] for n in names]))
         sim.step()
@@ -60,6 +60,7 @@ def test_orchestrator_and_libcosim_agree_on_the_paper_scenario(paper_ssp):
     # Not bit-identical: the MPC's iterative QP solver (OSQP, tolerance 1e-5) turns round-off differences
     # of the BLAS kernels (libcosim calls the FMUs from its worker threads) into ~1e-9 relative differences.
     assert (np.abs(theirs - ours).max(axis=0) / scale).max() < 1e-7
+    assert np.abs(theirs[:, :3] - ours[:, :3]).max() < 1e-9  # the payload trajectory [m] (measured: ~5e-14)
 
 
 def test_fmpy_ssp_runs_the_archive_unchanged(paper_ssp):

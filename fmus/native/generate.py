@@ -162,17 +162,20 @@ def generated_functions(model: NativeModel, folder: Path) -> tuple[str, str]:
     return f"{base}.c", f"{base}.h"
 
 
-def model_description(model: NativeModel, guid: str) -> Element:
-    """modelDescription.xml (FMI 2.0 co-simulation) of the model."""
+def model_description(model: NativeModel, guid: str, sources: list[str]) -> Element:
+    """modelDescription.xml (FMI 2.0 co-simulation) of the model; ``sources``: the C files in sources/."""
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": model.identifier, "guid": guid, "description": model.description,
         "generationTool": "balloon-cosim native (fmus/native/generate.py, CasADi " + ca.__version__ + ")",
         "variableNamingConvention": "structured", "numberOfEventIndicators": "0",
     })
-    SubElement(root, "CoSimulation", {
+    co_simulation = SubElement(root, "CoSimulation", {
         "modelIdentifier": model.identifier, "canHandleVariableCommunicationStepSize": "true",
         "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true", "canBeInstantiatedOnlyOncePerProcess": "false",
     })
+    files = SubElement(co_simulation, "SourceFiles")  # FMI 2.0's list of the sources (fmpy's builder reads it)
+    for name in sources:
+        SubElement(files, "File", {"name": name})
     write_unit_definitions(root, sorted({v.unit for v in model.variables if v.type == "Real" and v.unit}))
     variables = SubElement(root, "ModelVariables")
     index = {}
@@ -250,8 +253,8 @@ def build_native(model: NativeModel, out: Path) -> Path:
         c_sources = ["fmi2_cs.c", model.c_file, generated_c]
         ElementTree(build_description(model, c_sources)).write(sources_dir / "buildDescription.xml",
                                                                encoding="UTF-8", xml_declaration=True)
-        ElementTree(model_description(model, guid)).write(root / "modelDescription.xml", encoding="UTF-8",
-                                                          xml_declaration=True)
+        ElementTree(model_description(model, guid, c_sources)).write(root / "modelDescription.xml",
+                                                                     encoding="UTF-8", xml_declaration=True)
         compile_library(sources_dir, c_sources, root / "binaries" / "linux64" / f"{model.identifier}.so")
         out.mkdir(parents=True, exist_ok=True)
         target = out / f"{model.identifier}.fmu"

@@ -1,0 +1,174 @@
+"""Native FMUs in any host: a C program with an empty environment, fmpy without this project, a rebuild
+from the shipped sources, valgrind, and agreement with the pythonfmu build of the same model."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import venv
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from orchestrator.build import pack_scenario
+from orchestrator.plotting import read_results
+
+HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "host.c"
+PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
+FMUS_BUILD = Path(__file__).resolve().parent.parent / "fmus" / "build.py"
+NATIVE = ("BalloonPlant", "Ugv")
+
+
+def unpacked(fmu: Path, folder: Path) -> Path:
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(folder)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def host(tmp_path_factory) -> Path:
+    """tests/c_host/host.c compiled against the FMI headers the FMU ships."""
+    import fmpy
+
+    out = tmp_path_factory.mktemp("host") / "host"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-I", str(headers), "-o", str(out), str(HOST_SOURCE), "-ldl"],
+                   check=True, capture_output=True, text=True)
+    return out
+
+
+def host_run(host: Path, fmu: Path, folder: Path, steps: int, step: float, values: dict[str, float],
+             outputs: list[str], wrapper: tuple[str, ...] = ()) -> tuple[subprocess.CompletedProcess, list[dict]]:
+    """Run the C host on the FMU's binary with an empty environment; returns (process, [first row, last row])."""
+    md = read_model_description(str(fmu))
+    refs = {v.name: v.valueReference for v in md.modelVariables}
+    library = unpacked(fmu, folder) / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    command = [*wrapper, str(host), str(library), md.guid, str(steps), repr(step),
+               *(f"{refs[n]}={v!r}" for n, v in values.items()), "--", *(str(refs[n]) for n in outputs)]
+    done = subprocess.run(["env", "-i", *command], capture_output=True, text=True, timeout=300, check=False)
+    names = {str(refs[n]): n for n in outputs}
+    rows = []
+    for line in done.stdout.splitlines():
+        time, *pairs = line.split()
+        rows.append({"time": float(time), **{names[k]: float(v) for k, v in (p.split("=") for p in pairs)}})
+    return done, rows
+
+
+def test_a_c_host_with_an_empty_environment_runs_the_ugv(host, built_fmus, tmp_path):
+    """From rest at x0 = 1 m with ax = 0.05 m/s^2 for 4 s: x = 1 + a t^2 / 2 = 1.4 m, vx = a t = 0.2 m/s;
+    the wheels turn at vx / r = 4 rad/s (r = 0.05 m)."""
+    done, rows = host_run(host, built_fmus["Ugv"], tmp_path, 80, 0.05, {"x0": 1.0, "ax": 0.05},
+                          ["x", "vx", "wheel_fl", "applied_ax"])
+    assert done.returncode == 0, done.stderr
+    first, last = rows
+    assert first["x"] == 1.0 and first["vx"] == 0.0
+    assert last["x"] == pytest.approx(1.4, abs=1e-12) and last["vx"] == pytest.approx(0.2, abs=1e-12)
+    assert last["wheel_fl"] == pytest.approx(4.0, abs=1e-9) and last["applied_ax"] == 0.05
+
+
+def test_a_c_host_with_an_empty_environment_starts_the_plant_at_rest(host, built_fmus, tmp_path):
+    """The default 3.5 m ring: a symmetric rest state (three equal tensions) that stays put over 2 s."""
+    from cosim.equilibrium import static_equilibrium
+    from cosim.parameters import PlantParams
+    from cosim.plant import PlantModel
+    from cosim.simulate import ring_positions
+
+    names = ["balloon.z", "payload.z", "tether1.tension", "tether2.tension", "tether3.tension"]
+    done, rows = host_run(host, built_fmus["BalloonPlant"], tmp_path, 40, 0.05, {}, names)
+    assert done.returncode == 0, done.stderr
+    first, last = rows
+    rest = static_equilibrium(PlantModel(PlantParams()), ring_positions(3.5))  # the Python library's own search
+    assert first["balloon.z"] == pytest.approx(rest.x[2], abs=1e-9)
+    assert first["tether1.tension"] == pytest.approx(rest.outputs["tether1.tension"], abs=1e-9)
+    assert first["tether1.tension"] == pytest.approx(first["tether2.tension"], abs=1e-9) == first["tether3.tension"]
+    assert abs(last["balloon.z"] - first["balloon.z"]) < 1e-9 and abs(last["payload.z"] - first["payload.z"]) < 1e-9
+
+
+def test_the_c_host_sees_an_invalid_parameter_refused_with_its_reason(host, built_fmus, tmp_path):
+    done, _ = host_run(host, built_fmus["BalloonPlant"], tmp_path, 1, 0.05, {"payload.mass": -2.0}, [])
+    assert done.returncode == 1
+    assert "[host 3 logError] cannot initialise: payload.mass = -2.0: must be a finite number > 0" in done.stderr
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed (.ci/run installs it)")
+@pytest.mark.parametrize("name", NATIVE)
+def test_valgrind_finds_no_leak_or_invalid_access(host, built_fmus, tmp_path, name):
+    """Instantiate, initialise (the rest-state search for the plant), 20 steps, terminate, free, under memcheck."""
+    values = {"ax": 0.05} if name == "Ugv" else {"ugv1.vx": 0.05}
+    done, rows = host_run(host, built_fmus[name], tmp_path, 20, 0.05, values, [],
+                          wrapper=("valgrind", "--error-exitcode=3", "--leak-check=full", "--errors-for-leak-kinds=all",
+                                   "-q"))
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert len(rows) == 2
+
+
+def test_fmpy_without_this_project_simulates_the_native_fmus(built_fmus, tmp_path):
+    """A fresh virtual environment with only fmpy (and what it needs): no casadi, no numpy of ours, no cosim."""
+    environment = tmp_path / "bare"
+    venv.EnvBuilder(with_pip=True).create(environment)
+    python = environment / "bin" / "python"
+    installed = subprocess.run([str(python), "-m", "pip", "install", "--quiet", "fmpy"], capture_output=True, text=True,
+                               timeout=600, check=False)
+    assert installed.returncode == 0, installed.stderr[-2000:]
+    script = (
+        "import sys, importlib.util\n"
+        "assert importlib.util.find_spec('casadi') is None and importlib.util.find_spec('cosim') is None\n"
+        "from fmpy import simulate_fmu\n"
+        "u = simulate_fmu(sys.argv[1], stop_time=4.0, step_size=0.05, start_values={'ax': 0.05})\n"
+        "p = simulate_fmu(sys.argv[2], stop_time=2.0, step_size=0.05, output_interval=0.05)\n"
+        "print(u['x'][-1], u['vx'][-1], p['balloon.z'][0], p['balloon.z'][-1])\n"
+    )
+    done = subprocess.run([str(python), "-c", script, str(built_fmus["Ugv"]), str(built_fmus["BalloonPlant"])],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    x, vx, z0, z1 = map(float, done.stdout.split())
+    assert x == pytest.approx(0.4, abs=1e-12) and vx == pytest.approx(0.2, abs=1e-12)
+    assert z0 > 2.0 and abs(z1 - z0) < 1e-9
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake is not installed (.ci/run installs it)")
+@pytest.mark.parametrize("name", NATIVE)
+def test_fmpy_rebuilds_the_binary_from_the_shipped_sources(built_fmus, tmp_path, name):
+    """fmpy.build.build_platform_binary (CMake) from sources/buildDescription.xml; the rebuilt FMU gives the
+    same results as the one `cosim build` compiled."""
+    from fmpy import simulate_fmu
+    from fmpy.build import build_platform_binary
+
+    folder = unpacked(built_fmus[name], tmp_path / "unpacked")
+    shutil.rmtree(folder / "binaries")
+    (tmp_path / "cmake").mkdir()
+    build_platform_binary(folder, build_dir=tmp_path / "cmake")
+    assert (folder / "binaries" / "linux64" / f"{name}.so").exists()
+    values = {"ax": 0.05} if name == "Ugv" else {"ugv1.x": 3.6}
+    rebuilt = simulate_fmu(str(folder), stop_time=2.0, step_size=0.05, output_interval=0.05, start_values=values)
+    original = simulate_fmu(str(built_fmus[name]), stop_time=2.0, step_size=0.05, output_interval=0.05,
+                            start_values=values)
+    for column in original.dtype.names:
+        assert np.abs(rebuilt[column] - original[column]).max() <= 1e-12, column
+
+
+@pytest.fixture(scope="module")
+def python_fmus(tmp_path_factory) -> Path:
+    """BalloonPlant and Ugv built with pythonfmu (`cosim build --python-fmus`), beside the other FMUs."""
+    out = tmp_path_factory.mktemp("python_fmus")
+    subprocess.run([sys.executable, str(FMUS_BUILD), "--out", str(out), "--python"], check=True, capture_output=True,
+                   text=True, timeout=600)
+    return out
+
+
+def test_native_and_pythonfmu_builds_agree_on_the_paper_scenario(built_fmus, python_fmus, tmp_path):
+    """The same Functions, compiled or run in CasADi's virtual machine: the payload within 1e-9 m over 40 s."""
+    from orchestrator.run import RunOptions, run
+
+    for label, folder in (("native", built_fmus["BalloonPlant"].parent), ("python", python_fmus)):
+        archive = pack_scenario(PAPER, folder, tmp_path / f"{label}.ssp")
+        result = run(archive, RunOptions(out=tmp_path / label))
+        assert result.status == "completed", result.error
+    native, python = read_results(tmp_path / "native"), read_results(tmp_path / "python")
+    assert len(native["time"]) == len(python["time"]) == 801
+    for axis in "xyz":
+        assert np.abs(native[f"plant.payload.{axis}"] - python[f"plant.payload.{axis}"]).max() < 1e-9

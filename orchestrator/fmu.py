@@ -23,6 +23,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
     calloc,
+    fmi2Real,
+    fmi2ValueReference,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
@@ -117,10 +119,17 @@ class FmuInstance:
         try:
             return method(*args)
         except FMICallException as error:
-            code = int(error.status)
-            status = STATUS_NAMES[code] if 0 <= code < len(STATUS_NAMES) else str(code)
-            kind = FmuStepDiscarded if function == "fmi2DoStep" and status == "discard" else FmuCallError
-            raise kind(self.name, function, status, self.messages) from None
+            self._fail(function, int(error.status))
+
+    def _fail(self, function: str, code: int) -> None:
+        """Raise FmuCallError (FmuStepDiscarded for a discarded doStep) for a failing status code."""
+        status = STATUS_NAMES[code] if 0 <= code < len(STATUS_NAMES) else str(code)
+        kind = FmuStepDiscarded if function == "fmi2DoStep" and status == "discard" else FmuCallError
+        raise kind(self.name, function, status, self.messages) from None
+
+    def real_block(self, refs: list[int]) -> "RealBlock":
+        """Fast repeated get/set of one fixed list of Real value references (the master's hot path)."""
+        return RealBlock(self, refs)
 
     # -- variables -------------------------------------------------------------------------
     def value_reference(self, name: str) -> int:
@@ -223,6 +232,35 @@ class FmuInstance:
             self._slave.fmi2FreeInstance(self._slave.component)
             release_pythonfmu_state(self._slave.dll)
             self._slave.freeLibrary()
+
+
+class RealBlock:
+    """One fixed list of Real variables of an instance, read or written through preallocated arrays.
+
+    The same FMI functions as get_real/set_real, without building ctypes arrays per call;
+    every status is checked by FmuInstance._fail like any other call.
+    """
+
+    def __init__(self, instance: FmuInstance, refs: list[int]):
+        self._instance = instance
+        self._count = len(refs)
+        self._refs = (fmi2ValueReference * self._count)(*refs)
+        self._values = (fmi2Real * self._count)()
+        self._component = instance._slave.component
+        self._get = instance._slave.dll.fmi2GetReal
+        self._set = instance._slave.dll.fmi2SetReal
+
+    def get(self) -> list[float]:
+        status = self._get(self._component, self._refs, self._count, self._values)
+        if status > 1:
+            self._instance._fail("fmi2GetReal", status)
+        return self._values[:]
+
+    def set(self, values: list[float]) -> None:
+        self._values[:] = values
+        status = self._set(self._component, self._refs, self._count, self._values)
+        if status > 1:
+            self._instance._fail("fmi2SetReal", status)
 
 
 # fmpy's native logger proxy keeps one Python logger for the whole process (the last one

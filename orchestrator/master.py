@@ -51,12 +51,13 @@ class Modifier:
 class _Port:
     """A compiled connection: where a value is read and where it is written."""
 
-    __slots__ = ("source", "source_ref", "target", "target_ref", "kind", "target_name")
+    __slots__ = ("source", "source_ref", "target", "target_ref", "kind", "target_name", "endpoint")
 
     def __init__(self, source: str, source_ref: int, target: str, target_ref: int, kind: str, target_name: str):
         self.source, self.source_ref = source, source_ref
         self.target, self.target_ref = target, target_ref
         self.kind, self.target_name = kind, target_name
+        self.endpoint = Endpoint(target, target_name)
 
 
 class Simulation:
@@ -77,6 +78,8 @@ class Simulation:
         self._values: dict[tuple[str, int], Any] = {}
         self._inputs_by_target: dict[str, list[_Port]] = {}
         self._reads_by_source: dict[str, dict[str, list[int]]] = {}
+        self._real_readers: dict[str, Any] = {}
+        self._real_writers: dict[str, Any] = {}
         self._initialized = False
 
     def model_description(self, component: str) -> Any:
@@ -182,14 +185,19 @@ class Simulation:
                          c.target.component, target.value_reference(c.target.variable), kind, c.target.variable)
             self._inputs_by_target.setdefault(c.target.component, []).append(port)
             reads = self._reads_by_source.setdefault(c.source.component, {})
-            reads.setdefault(kind, []).append(port.source_ref)
+            if port.source_ref not in reads.setdefault(kind, []):
+                reads[kind].append(port.source_ref)
+        self._real_readers = {name: self.instances[name].real_block(kinds["Real"])
+                              for name, kinds in self._reads_by_source.items() if "Real" in kinds}
+        self._real_writers = {name: self.instances[name].real_block([p.target_ref for p in ports if p.kind == "Real"])
+                              for name, ports in self._inputs_by_target.items()}
 
     def _read_outputs(self, names) -> None:
         for name in names:
             instance = self.instances[name]
             for kind, refs in self._reads_by_source.get(name, {}).items():
                 if kind == "Real":
-                    values = instance.get_real(refs)
+                    values = self._real_readers[name].get()
                 elif kind == "Integer":
                     values = instance.get_integer(refs)
                 else:
@@ -204,22 +212,26 @@ class Simulation:
         if not ports:
             return
         instance = self.instances[name]
-        reals_refs, reals = [], []
+        reals: list[Any] = []
         others: dict[str, Any] = {}
+        complete = True
         for port in ports:
             value = self._values.get((port.source, port.source_ref))
-            if value is None:
-                continue
-            modifier = self.modifiers.get(Endpoint(name, port.target_name))
-            if modifier is not None:
-                value = modifier.value if modifier.action == "override" else value + modifier.value
+            if value is not None and self.modifiers:
+                modifier = self.modifiers.get(port.endpoint)
+                if modifier is not None:
+                    value = modifier.value if modifier.action == "override" else value + modifier.value
             if port.kind == "Real":
-                reals_refs.append(port.target_ref)
                 reals.append(value)
-            else:
+                complete = complete and value is not None
+            elif value is not None:
                 others[port.target_name] = value
-        if reals_refs:
-            instance.set_real(reals_refs, reals)
+        if reals and complete:
+            self._real_writers[name].set(reals)
+        elif reals:  # before every source has published: the values known so far
+            known = [(p.target_ref, v) for p, v in zip((p for p in ports if p.kind == "Real"), reals) if v is not None]
+            if known:
+                instance.set_real([r for r, _ in known], [v for _, v in known])
         if others:
             instance.set_values(others)
 

@@ -59,7 +59,7 @@ class CsvRecorder:
         self.last_time: float | None = None
         self._file = None
         self._writer = None
-        self._plan: list[tuple[str, list[int], list[int]]] = []
+        self._plan: list[tuple[str, list[int], Any, list[tuple[int, str]]]] = []
         self._last_flush = time.monotonic()
         self._steps = 0
 
@@ -94,7 +94,8 @@ class CsvRecorder:
             reals = [(k, instance.variables[e.variable].valueReference) for k, e in entries
                      if instance.variables[e.variable].type == "Real"]
             others = [(k, e.variable) for k, e in entries if instance.variables[e.variable].type != "Real"]
-            self._plan.append((component, reals, others))
+            block = instance.real_block([ref for _, ref in reals]) if reals else None
+            self._plan.append((component, [k for k, _ in reals], block, others))
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "w", newline="")
         self._writer = csv.writer(self._file)
@@ -108,12 +109,11 @@ class CsvRecorder:
 
     def _write_row(self, sim) -> None:
         row: list[Any] = [None] * len(self.columns)
-        for component, reals, others in self._plan:
+        for component, columns, block, others in self._plan:
             instance = sim.instances[component]
-            if reals:
-                values = instance.get_real([ref for _, ref in reals])
-                for (k, _), value in zip(reals, values):
-                    row[k] = repr(float(value))
+            if block is not None:
+                for k, value in zip(columns, block.get()):
+                    row[k] = repr(value)
             if others:
                 values = instance.get_values([name for _, name in others])
                 for k, name in others:

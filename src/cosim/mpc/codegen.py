@@ -65,13 +65,13 @@ def generate_c(fn: ca.Function) -> str:
 
 def compiled(fn: ca.Function, folder: Path | None = None) -> tuple[ca.Function, CompileReport]:
     """``fn`` compiled to machine code (cached), or ``fn`` itself with the reason it is not."""
-    source = generate_c(fn)
-    digest = hashlib.sha256((source + " ".join(COMPILE_FLAGS) + ca.__version__).encode()).hexdigest()[:20]
+    # The cache key: the Function's serialisation (deterministic, and faster to make than its C source).
+    digest = hashlib.sha256((fn.serialize() + " ".join(COMPILE_FLAGS) + ca.__version__).encode()).hexdigest()[:20]
     folder = cache_dir() if folder is None else folder
     library = folder / f"{fn.name()}_{digest}.so"
     built = False
     if not library.exists():
-        reason = _build(source, library)
+        reason = _build(generate_c(fn), library)
         if reason:
             return fn, CompileReport(fn.name(), None, False, reason)
         built = True

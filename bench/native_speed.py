@@ -1,0 +1,118 @@
+"""Native FMUs (compiled C) against their pythonfmu builds, measured in the same run:
+
+1. the doStep cost of BalloonPlant and Ugv at a 0.05 s communication step (set inputs, doStep, get outputs);
+2. the paper's 40 s closed loop (LTV-MPC) end to end through `cosim run` (loading, initialisation, steps),
+   as a real-time factor, with libcosim on the same native .ssp for comparison;
+3. runs of the wind campaign's scenario per core-hour (one process, runs one after another).
+
+    python bench/native_speed.py [--runs N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from common import REPO, ensure_built, median, quiet_libcosim, timed  # noqa: E402
+
+DT = 0.05
+STEPS = 200
+PAPER = REPO / "scenarios" / "paper_closed_loop.toml"
+WIND = REPO / "scenarios" / "paper_wind.toml"
+
+
+def step_cost(path: Path, inputs: dict) -> float:
+    """Median microseconds per set-inputs + doStep + get-outputs cycle under fmpy."""
+    from orchestrator.fmu import Fmu
+
+    fmu = Fmu(path)
+    instance = fmu.instantiate("bench")
+    instance.setup_experiment(0.0)
+    instance.enter_initialization_mode()
+    instance.exit_initialization_mode()
+    outputs = [v.valueReference for v in fmu.model_description.modelVariables
+               if v.causality == "output" and v.type == "Real"]
+    refs = [instance.value_reference(n) for n in inputs]
+    values = list(inputs.values())
+    t = [0.0]
+
+    def cycle():
+        for _ in range(STEPS):
+            instance.set_real(refs, values)
+            instance.do_step(t[0], DT)
+            instance.get_real(outputs)
+            t[0] += DT
+
+    cost = median(timed(cycle, 3)) / STEPS * 1e6
+    instance.terminate()
+    instance.free()
+    return cost
+
+
+def end_to_end(archive: Path, out: Path, stop: float = 40.0) -> float:
+    """Wall seconds of `cosim run` in-process, loading and initialisation included."""
+    from orchestrator.run import RunOptions, run
+
+    started = time.perf_counter()
+    result = run(archive, RunOptions(out=out, stop_time=stop, overwrite=True))
+    wall = time.perf_counter() - started
+    if result.status != "completed":
+        raise SystemExit(f"{archive}: {result.error}")
+    return wall
+
+
+def libcosim_end_to_end(archive: Path, stop: float = 40.0) -> float:
+    from libcosimpy.CosimExecution import CosimExecution
+
+    quiet_libcosim()
+    started = time.perf_counter()
+    execution = CosimExecution.from_ssp_file(str(archive), step_size=int(DT * 1e9))
+    execution.simulate_until(int(stop * 1e9))
+    return time.perf_counter() - started
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=4, help="wind-scenario runs per build (default 4)")
+    args = parser.parse_args()
+    from orchestrator.build import pack_scenario
+
+    native = ensure_built() / "fmus"
+    with tempfile.TemporaryDirectory(prefix="cosim-bench-") as scratch:
+        work = Path(scratch)
+        python = work / "python_fmus"
+        subprocess.run([sys.executable, str(REPO / "fmus" / "build.py"), "--out", str(python), "--python"],
+                       check=True, capture_output=True)
+        builds = {"native": native, "pythonfmu": python}
+        print(f"doStep cost at a {DT} s communication step (set inputs + doStep + get every Real output), median us:")
+        print(f"{'FMU':14s} {'native':>10s} {'pythonfmu':>10s} {'speed-up':>9s}")
+        for name, inputs in (("BalloonPlant", {"ugv1.vx": 0.01}), ("Ugv", {"ax": 0.01})):
+            costs = {label: step_cost(folder / f"{name}.fmu", inputs) for label, folder in builds.items()}
+            print(f"{name:14s} {costs['native']:10.1f} {costs['pythonfmu']:10.1f} "
+                  f"{costs['pythonfmu'] / costs['native']:9.1f}")
+        archives = {label: pack_scenario(PAPER, folder, work / f"paper_{label}.ssp") for label, folder in builds.items()}
+        print("the paper's 40 s closed loop (LTV-MPC) end to end, loading and initialisation included:")
+        walls = {label: end_to_end(archive, work / f"run_{label}") for label, archive in archives.items()}
+        walls["libcosim (native .ssp)"] = libcosim_end_to_end(archives["native"])
+        for label, wall in walls.items():
+            print(f"  {label:24s} {wall:6.2f} s wall, {40.0 / wall:6.1f} x real time")
+        print(f"  ours / libcosim on the native .ssp: {walls['native'] / walls['libcosim (native .ssp)']:.2f}")
+        print(f"wind scenario ({WIND.name}, 40 s) runs per core-hour, {args.runs} runs each:")
+        rates = {}
+        for label, folder in builds.items():
+            archive = pack_scenario(WIND, folder, work / f"wind_{label}.ssp")
+            per_run = median([end_to_end(archive, work / f"wind_{label}_{k}") for k in range(args.runs)])
+            rates[label] = 3600.0 / per_run
+            print(f"  {label:10s} {per_run:6.2f} s per run, {rates[label]:7.0f} runs per core-hour")
+        print(f"  native / pythonfmu: {rates['native'] / rates['pythonfmu']:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

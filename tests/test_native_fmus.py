@@ -42,14 +42,17 @@ def host(tmp_path_factory) -> Path:
 
 
 def host_run(host: Path, fmu: Path, folder: Path, steps: int, step: float, values: dict[str, float],
-             outputs: list[str], wrapper: tuple[str, ...] = ()) -> tuple[subprocess.CompletedProcess, list[dict]]:
-    """Run the C host on the FMU's binary with an empty environment; returns (process, [first row, last row])."""
+             outputs: list[str], wrapper: tuple[str, ...] = (), cycles: int = 1
+             ) -> tuple[subprocess.CompletedProcess, list[dict]]:
+    """Run the C host on the FMU's binary with an empty environment (but CYCLES); returns (process, the first and
+    last rows of the last cycle)."""
     md = read_model_description(str(fmu))
     refs = {v.name: v.valueReference for v in md.modelVariables}
     library = unpacked(fmu, folder) / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
     command = [*wrapper, str(host), str(library), md.guid, str(steps), repr(step),
                *(f"{refs[n]}={v!r}" for n, v in values.items()), "--", *(str(refs[n]) for n in outputs)]
-    done = subprocess.run(["env", "-i", *command], capture_output=True, text=True, timeout=300, check=False)
+    done = subprocess.run(["env", "-i", f"CYCLES={cycles}", *command], capture_output=True, text=True, timeout=300,
+                          check=False)
     names = {str(refs[n]): n for n in outputs}
     rows = []
     for line in done.stdout.splitlines():
@@ -97,9 +100,10 @@ def test_the_c_host_sees_an_invalid_parameter_refused_with_its_reason(host, buil
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed (.ci/run installs it)")
 @pytest.mark.parametrize("name", NATIVE)
 def test_valgrind_finds_no_leak_or_invalid_access(host, built_fmus, tmp_path, name):
-    """Instantiate, initialise (the rest-state search for the plant), 20 steps, terminate, free, under memcheck."""
+    """Three cycles of instantiate, initialise (the rest-state search for the plant), 20 steps, terminate, free,
+    under memcheck."""
     values = {"ax": 0.05} if name == "Ugv" else {"ugv1.vx": 0.05}
-    done, rows = host_run(host, built_fmus[name], tmp_path, 20, 0.05, values, [],
+    done, rows = host_run(host, built_fmus[name], tmp_path, 20, 0.05, values, [], cycles=3,
                           wrapper=("valgrind", "--error-exitcode=3", "--leak-check=full", "--errors-for-leak-kinds=all",
                                    "-q"))
     assert done.returncode == 0, done.stderr[-3000:]

@@ -1,10 +1,11 @@
 /* A minimal FMI 2.0 co-simulation host: dlopen, fmi2* calls, no Python.
  *
- * host LIBRARY.so GUID STEPS STEP_SIZE [name=value ...] -- [output ...]
+ * host LIBRARY.so GUID STEPS STEP_SIZE [vr=value ...] -- [vr ...]
  * Sets the Real parameters/inputs given, initialises, takes STEPS doSteps of
- * STEP_SIZE seconds and prints "t name=value ..." after initialisation and after
- * the last step. Exit code 0 when every call returned fmi2OK, 1 otherwise (the
- * FMU's log messages go to stderr).
+ * STEP_SIZE seconds and prints "t vr=value ..." after initialisation and after
+ * the last step. $CYCLES (default 1) repeats instantiate-run-free that many
+ * times in the one process. Exit code 0 when every call returned fmi2OK, 1
+ * otherwise (the FMU's log messages go to stderr).
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -33,7 +34,7 @@ int main(int argc, char **argv) {
     void *library;
     fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
     fmi2Component c;
-    int steps, k, separator = argc, failed = 0;
+    int steps, k, separator = argc, failed = 0, cycles, cycle;
     double h, t = 0.0;
     if (argc < 5) { fprintf(stderr, "usage: host LIB GUID STEPS STEP [vr=value ...] -- [vr ...]\n"); return 2; }
     library = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
@@ -43,38 +44,42 @@ int main(int argc, char **argv) {
     LOAD(fmi2FreeInstance)
     steps = atoi(argv[3]);
     h = atof(argv[4]);
-    c = fmi2Instantiate("host", fmi2CoSimulation, argv[2], "file:///nowhere", &callbacks, fmi2False, fmi2False);
-    if (c == NULL) { fprintf(stderr, "fmi2Instantiate failed\n"); return 1; }
-    for (k = 5; k < argc; k++) {
-        if (strcmp(argv[k], "--") == 0) { separator = k; break; }
-        {
-            fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[k], NULL, 10);
-            fmi2Real value = atof(strchr(argv[k], '=') + 1);
-            failed |= fmi2SetReal(c, &vr, 1, &value) != fmi2OK;
-        }
-    }
-    failed |= fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK;
-    failed |= fmi2EnterInitializationMode(c) != fmi2OK;
-    failed |= fmi2ExitInitializationMode(c) != fmi2OK;
-    for (k = 0; k <= steps && !failed; k++) {
-        if (k == 0 || k == steps) {
-            int j;
-            printf("%.9g", t);
-            for (j = separator + 1; j < argc; j++) {
-                fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[j], NULL, 10);
-                fmi2Real value;
-                failed |= fmi2GetReal(c, &vr, 1, &value) != fmi2OK;
-                printf(" %u=%.17g", vr, value);
+    cycles = getenv("CYCLES") != NULL ? atoi(getenv("CYCLES")) : 1;
+    for (cycle = 0; cycle < cycles && !failed; cycle++) {
+        t = 0.0;
+        c = fmi2Instantiate("host", fmi2CoSimulation, argv[2], "file:///nowhere", &callbacks, fmi2False, fmi2False);
+        if (c == NULL) { fprintf(stderr, "fmi2Instantiate failed\n"); return 1; }
+        for (k = 5; k < argc; k++) {
+            if (strcmp(argv[k], "--") == 0) { separator = k; break; }
+            {
+                fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[k], NULL, 10);
+                fmi2Real value = atof(strchr(argv[k], '=') + 1);
+                failed |= fmi2SetReal(c, &vr, 1, &value) != fmi2OK;
             }
-            printf("\n");
         }
-        if (k < steps) {
-            failed |= fmi2DoStep(c, t, h, fmi2True) != fmi2OK;
-            t += h;
+        failed |= fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK;
+        failed |= fmi2EnterInitializationMode(c) != fmi2OK;
+        failed |= fmi2ExitInitializationMode(c) != fmi2OK;
+        for (k = 0; k <= steps && !failed; k++) {
+            if (cycle == cycles - 1 && (k == 0 || k == steps)) {
+                int j;
+                printf("%.9g", t);
+                for (j = separator + 1; j < argc; j++) {
+                    fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[j], NULL, 10);
+                    fmi2Real value;
+                    failed |= fmi2GetReal(c, &vr, 1, &value) != fmi2OK;
+                    printf(" %u=%.17g", vr, value);
+                }
+                printf("\n");
+            }
+            if (k < steps) {
+                failed |= fmi2DoStep(c, t, h, fmi2True) != fmi2OK;
+                t += h;
+            }
         }
+        if (!failed) failed |= fmi2Terminate(c) != fmi2OK;
+        fmi2FreeInstance(c);
     }
-    if (!failed) failed |= fmi2Terminate(c) != fmi2OK;
-    fmi2FreeInstance(c);
     dlclose(library);
     return failed ? 1 : 0;
 }

@@ -71,3 +71,19 @@ def run_libcosim(fmu_path, instance: str, start_values: dict, outputs: list[str]
             raise RuntimeError(f"libcosim step {k} failed: {execution.status()}")
         rows.append(observer.last_real_values(index, [refs[n] for n in outputs]))
     return np.array(rows)
+
+
+def _fmu_build_module():
+    """fmus/build.py as a module (it is a script, not a package)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "fmus" / "build.py"
+    spec = importlib.util.spec_from_file_location("fmu_build", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+#: The FMUs `cosim build` makes as native C (fmus/build.py NATIVE), the one statement of that list.
+NATIVE_FMUS: tuple[str, ...] = tuple(_fmu_build_module().NATIVE)

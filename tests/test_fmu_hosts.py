@@ -14,10 +14,11 @@ from pathlib import Path
 
 import pytest
 
+from .support import NATIVE_FMUS
+
 README = Path(__file__).resolve().parent.parent / "README.md"
 
-#: The FMUs built as native C (fmus/build.py NATIVE): they refuse at fmi2ExitInitializationMode with fmi2Error.
-NATIVE = ("BalloonPlant", "Ugv")
+NATIVE = NATIVE_FMUS  # they refuse at fmi2ExitInitializationMode with fmi2Error
 
 #: One parameter per FMU and a value its FMU refuses (each > 0 by declaration).
 REFUSED = {

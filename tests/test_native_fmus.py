@@ -17,10 +17,15 @@ from fmpy import read_model_description
 from orchestrator.build import pack_scenario
 from orchestrator.plotting import read_results
 
+from .support import NATIVE_FMUS
+
+
 HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "host.c"
 PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
 FMUS_BUILD = Path(__file__).resolve().parent.parent / "fmus" / "build.py"
-NATIVE = ("BalloonPlant", "Ugv")
+NATIVE = NATIVE_FMUS
+#: Real inputs or parameters that make each native FMU move (the rest would leave it still).
+MOVING = {"Ugv": {"ax": 0.05}, "BalloonPlant": {"ugv1.vx": 0.05}, "Wind": {"intensity": 0.3, "mean_x": 1.0}}
 
 
 def unpacked(fmu: Path, folder: Path) -> Path:
@@ -102,8 +107,7 @@ def test_the_c_host_sees_an_invalid_parameter_refused_with_its_reason(host, buil
 def test_valgrind_finds_no_leak_or_invalid_access(host, built_fmus, tmp_path, name):
     """Three cycles of instantiate, initialise (the rest-state search for the plant), 20 steps, terminate, free,
     under memcheck."""
-    values = {"ax": 0.05} if name == "Ugv" else {"ugv1.vx": 0.05}
-    done, rows = host_run(host, built_fmus[name], tmp_path, 20, 0.05, values, [], cycles=3,
+    done, rows = host_run(host, built_fmus[name], tmp_path, 20, 0.05, MOVING[name], [], cycles=3,
                           wrapper=("valgrind", "--error-exitcode=3", "--leak-check=full", "--errors-for-leak-kinds=all",
                                    "-q"))
     assert done.returncode == 0, done.stderr[-3000:]
@@ -147,7 +151,7 @@ def test_fmpy_rebuilds_the_binary_from_the_shipped_sources(built_fmus, tmp_path,
     (tmp_path / "cmake").mkdir()
     build_platform_binary(folder, build_dir=tmp_path / "cmake")
     assert (folder / "binaries" / "linux64" / f"{name}.so").exists()
-    values = {"ax": 0.05} if name == "Ugv" else {"ugv1.x": 3.6}
+    values = MOVING[name]
     rebuilt = simulate_fmu(str(folder), stop_time=2.0, step_size=0.05, output_interval=0.05, start_values=values)
     original = simulate_fmu(str(built_fmus[name]), stop_time=2.0, step_size=0.05, output_interval=0.05,
                             start_values=values)
@@ -162,6 +166,18 @@ def python_fmus(tmp_path_factory) -> Path:
     subprocess.run([sys.executable, str(FMUS_BUILD), "--out", str(out), "--python"], check=True, capture_output=True,
                    text=True, timeout=600)
     return out
+
+
+def test_native_and_pythonfmu_wind_give_the_same_gusts(built_fmus, python_fmus):
+    """The same seed, the same normal numbers (cosim.wind.NormalStream in Python and in C): equal to the bit."""
+    from fmpy import simulate_fmu
+
+    values = {"intensity": 0.3, "seed": 7, "mean_x": 1.0, "time_constant": 3.0}
+    native = simulate_fmu(str(built_fmus["Wind"]), stop_time=60.0, output_interval=0.05, start_values=values)
+    python = simulate_fmu(str(python_fmus / "Wind.fmu"), stop_time=60.0, output_interval=0.05, start_values=values)
+    for column in ("wind.vx", "wind.vy", "wind.vz"):
+        assert np.array_equal(native[column], python[column]), column
+    assert 0.15 < np.std(native["wind.vx"]) < 0.45  # gusts of intensity 0.3 m/s, not a constant
 
 
 def test_native_and_pythonfmu_builds_agree_on_the_paper_scenario(built_fmus, python_fmus, tmp_path):

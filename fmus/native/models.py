@@ -7,9 +7,11 @@ from collections.abc import Callable
 from cosim.fmi.plant_component import N_UGV, plant_variables
 from cosim.fmi.plant_functions import plant_fmu_functions, plant_fmu_parameters
 from cosim.fmi.ugv_component import ugv_variables
+from cosim.fmi.wind_component import wind_variables
 from cosim.parameters import PlantParams
 from cosim.plant import WIND_NAMES, PlantModel, ugv_input_names
 from cosim.ugv import UGV_FMU_OUTPUTS, UGV_FMU_PARAMETERS, UGV_INPUT_NAMES, ugv_fmu_functions
+from cosim.wind import WIND_FMU_PARAMETERS, wind_fmu_functions
 from generate import NativeModel
 
 
@@ -45,4 +47,19 @@ def plant_native() -> NativeModel:
     )
 
 
-NATIVE_MODELS: dict[str, Callable[[], NativeModel]] = {"Ugv": ugv_native, "BalloonPlant": plant_native}
+def wind_native() -> NativeModel:
+    """Wind.fmu: cosim.wind.wind_fmu_functions compiled, over fmus/native/c/wind.c (its normal numbers too)."""
+    functions = wind_fmu_functions()
+    return NativeModel(
+        identifier="Wind",
+        description="Steady wind plus seeded first-order (Dryden-type) gusts (native: generated C)",
+        variables=tuple(wind_variables()),
+        functions=tuple(functions[name] for name in ("wind_start", "wind_step", "wind_outputs")),
+        c_file="wind.c",
+        state_size=5,
+        vectors={"P": WIND_FMU_PARAMETERS, "Y": WIND_NAMES},
+    )
+
+
+NATIVE_MODELS: dict[str, Callable[[], NativeModel]] = {"Ugv": ugv_native, "BalloonPlant": plant_native,
+                                                       "Wind": wind_native}

@@ -8,7 +8,8 @@ parameter of its own):
     dg/dt = -g / tau + sigma sqrt(2 / tau) xi(t),   xi white, unit intensity
 
 sampled exactly over a step dt: g+ = a g + sigma sqrt(1 - a^2) n, a = exp(-dt / tau),
-n ~ N(0, 1) from a numpy Generator seeded with ``seed``; g starts from its
+n ~ N(0, 1) from ``NormalStream`` seeded with ``seed`` (SplitMix64 and Box-Muller: the
+same numbers in the native Wind.fmu, fmus/native/c/wind.c); g starts from its
 stationary law N(0, sigma^2). Stationary: E g = 0, std g = sigma, corr(g(t), g(t + s))
 = exp(-|s| / tau). Wind = mean + g. The vertical intensity is ``vertical_ratio``
 times the horizontal one.
@@ -19,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
 from .parameters import NON_NEGATIVE, POSITIVE, bound_problems, quantity, raise_if_problems
@@ -32,7 +34,7 @@ class WindParams:
     intensity: float = quantity(0.0, "m/s", "gust intensity sigma (standard deviation) of each horizontal axis", NON_NEGATIVE)
     vertical_ratio: float = quantity(0.5, "1", "vertical gust intensity / horizontal", NON_NEGATIVE)
     time_constant: float = quantity(5.0, "s", "gust correlation time tau", POSITIVE)
-    seed: int = quantity(0, "1", "seed of the gust generator (same seed, same gusts)")
+    seed: int = quantity(0, "1", "seed of the gust generator (same seed, same gusts)", NON_NEGATIVE)
 
     def __post_init__(self) -> None:
         problems = bound_problems(self)
@@ -53,28 +55,82 @@ class WindParams:
         return np.array([self.mean_x, self.mean_y, self.mean_z])
 
 
+MASK64 = (1 << 64) - 1
+
+
+class NormalStream:
+    """Standard normal numbers from a 64-bit SplitMix64 state, one Box-Muller pair member at a time.
+
+    u = ((z >> 11) + 1/2) 2^-53 in (0, 1) for each 64-bit output z; n = sqrt(-2 ln u1) cos(2 pi u2).
+    Written so that C (fmus/native/c/wind.c) reproduces it bit for bit with the same libm.
+    """
+
+    def __init__(self, seed: int):
+        self.state = int(seed) & MASK64
+
+    def _uniform(self) -> float:
+        self.state = (self.state + 0x9E3779B97F4A7C15) & MASK64
+        z = self.state
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
+        z ^= z >> 31
+        return ((z >> 11) + 0.5) * 2.0**-53
+
+    def normal(self) -> float:
+        u1 = self._uniform()
+        u2 = self._uniform()
+        return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+    def normals(self, count: int) -> np.ndarray:
+        return np.array([self.normal() for _ in range(count)])
+
+
+#: Wind.fmu's Real parameters, in the order of the input p of wind_fmu_functions.
+WIND_FMU_PARAMETERS: tuple[str, ...] = ("mean_x", "mean_y", "mean_z", "intensity", "vertical_ratio", "time_constant")
+
+
+def wind_fmu_functions() -> dict[str, ca.Function]:
+    """What Wind.fmu computes, as Functions of the gust g (3), three standard normals n and p:
+
+    wind_start(n, p) -> g0 = sigma n; wind_step(g, n, dt, p) -> a g + sigma sqrt(1 - a^2) n, a = exp(-dt / tau);
+    wind_outputs(g, p) -> mean + g. sigma = intensity [1, 1, vertical_ratio].
+    """
+    p = ca.SX.sym("p", len(WIND_FMU_PARAMETERS))
+    mean, intensity, ratio, tau = p[0:3], p[3], p[4], p[5]
+    sigma = intensity * ca.vertcat(1.0, 1.0, ratio)
+    g, n, dt = ca.SX.sym("g", 3), ca.SX.sym("n", 3), ca.SX.sym("dt")
+    a = ca.exp(-dt / tau)
+    return {
+        "wind_start": ca.Function("wind_start", [n, p], [sigma * n], ["n", "p"], ["g0"]),
+        "wind_step": ca.Function("wind_step", [g, n, dt, p], [a * g + sigma * ca.sqrt(1.0 - a * a) * n],
+                                 ["g", "n", "dt", "p"], ["g_next"]),
+        "wind_outputs": ca.Function("wind_outputs", [g, p], [mean + g], ["g", "p"], ["wind"]),
+    }
+
+
 class GustGenerator:
     """The wind of ``WindParams`` at the times it is stepped to (see the module docstring)."""
 
     def __init__(self, params: WindParams):
         self.params = params
-        self._random = np.random.default_rng(params.seed)
-        self.gust = params.sigma * self._random.standard_normal(3)
+        self._p = np.array([float(getattr(params, name)) for name in WIND_FMU_PARAMETERS])
+        self._functions = wind_fmu_functions()
+        self._random = NormalStream(params.seed)
+        self.gust = np.asarray(self._functions["wind_start"](self._random.normals(3), self._p)).ravel()
 
     @property
     def wind(self) -> np.ndarray:
         """Current wind [m/s], inertial (mean + gust)."""
-        return self.params.mean + self.gust
+        return np.asarray(self._functions["wind_outputs"](self.gust, self._p)).ravel()
 
     def step(self, dt: float) -> np.ndarray:
         """Advance by dt [s] (exact sampling of the process) and return the wind."""
-        a = math.exp(-dt / self.params.time_constant)
-        self.gust = a * self.gust + self.params.sigma * math.sqrt(1.0 - a * a) * self._random.standard_normal(3)
+        self.gust = np.asarray(self._functions["wind_step"](self.gust, self._random.normals(3), dt, self._p)).ravel()
         return self.wind
 
     def state(self) -> dict:
-        return {"gust": self.gust.tolist(), "random": self._random.bit_generator.state}
+        return {"gust": self.gust.tolist(), "random": self._random.state}
 
     def restore(self, state: dict) -> None:
         self.gust = np.array(state["gust"])
-        self._random.bit_generator.state = state["random"]
+        self._random.state = int(state["random"])

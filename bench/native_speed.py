@@ -19,40 +19,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import REPO, ensure_built, median, quiet_libcosim, timed  # noqa: E402
+from common import REPO, ensure_built, median, quiet_libcosim  # noqa: E402
+from fmu_step_cost import DT, fmi_step_cost as step_cost  # noqa: E402
 
-DT = 0.05
-STEPS = 200
 PAPER = REPO / "scenarios" / "paper_closed_loop.toml"
 WIND = REPO / "scenarios" / "paper_wind.toml"
-
-
-def step_cost(path: Path, inputs: dict) -> float:
-    """Median microseconds per set-inputs + doStep + get-outputs cycle under fmpy."""
-    from orchestrator.fmu import Fmu
-
-    fmu = Fmu(path)
-    instance = fmu.instantiate("bench")
-    instance.setup_experiment(0.0)
-    instance.enter_initialization_mode()
-    instance.exit_initialization_mode()
-    outputs = [v.valueReference for v in fmu.model_description.modelVariables
-               if v.causality == "output" and v.type == "Real"]
-    refs = [instance.value_reference(n) for n in inputs]
-    values = list(inputs.values())
-    t = [0.0]
-
-    def cycle():
-        for _ in range(STEPS):
-            instance.set_real(refs, values)
-            instance.do_step(t[0], DT)
-            instance.get_real(outputs)
-            t[0] += DT
-
-    cost = median(timed(cycle, 3)) / STEPS * 1e6
-    instance.terminate()
-    instance.free()
-    return cost
 
 
 def end_to_end(archive: Path, out: Path, stop: float = 40.0) -> float:

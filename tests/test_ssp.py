@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orchestrator.build import pack_scenario
 from orchestrator.master import Simulation
 from orchestrator.run import load_scenario
 from orchestrator.ssp import locate_ssd, read_ssd

@@ -21,13 +21,14 @@ static void scatter(Instance *instance, const unsigned int *index, int n, const 
     for (k = 0; k < n; k++) instance->data.reals[index[k]] = values[k];
 }
 
-/* Outputs of the motion s under the command u (non-finite commands read as 0, as the Python Ugv.fmu). */
-static int write_outputs(Instance *instance, const double *s) {
-    double p[N_P], u[N_U], y[N_Y];
+/* Outputs of the motion s under the command (non-finite commands read as 0, as the Python Ugv.fmu); with
+ * commanded = 0 under no command, as in initialisation mode: at rest, the command not yet applied. */
+static int write_outputs(Instance *instance, const double *s, int commanded) {
+    double p[N_P], u[N_U] = {0.0, 0.0, 0.0}, y[N_Y];
     const double *arg[3];
     double *res[1];
     gather(instance, P_INDEX, N_P, p, 0);
-    gather(instance, U_INDEX, N_U, u, 1);
+    if (commanded) gather(instance, U_INDEX, N_U, u, 1);
     arg[0] = s; arg[1] = u; arg[2] = p;
     res[0] = y;
     if (call_ugv_outputs(arg, res) != 0) return 1;
@@ -45,23 +46,14 @@ static int start(Instance *instance, double *s) {
     return call_ugv_start(arg, res);
 }
 
-/* In initialisation mode: at rest at the start pose, the command not yet applied (as the Python Ugv.fmu). */
 static int model_initial_outputs(Instance *instance) {
-    double s0[6], u0[N_U] = {0.0, 0.0, 0.0}, p[N_P], y[N_Y];
-    const double *arg[3];
-    double *res[1];
-    if (start(instance, s0) != 0) return 1;
-    gather(instance, P_INDEX, N_P, p, 0);
-    arg[0] = s0; arg[1] = u0; arg[2] = p;
-    res[0] = y;
-    if (call_ugv_outputs(arg, res) != 0) return 1;
-    scatter(instance, Y_INDEX, N_Y, y);
-    return 0;
+    double s0[6];
+    return start(instance, s0) != 0 || write_outputs(instance, s0, 0) != 0;
 }
 
 static int model_setup(Instance *instance) { return start(instance, instance->data.state); }
 
-static int model_outputs(Instance *instance) { return write_outputs(instance, instance->data.state); }
+static int model_outputs(Instance *instance) { return write_outputs(instance, instance->data.state, 1); }
 
 static int model_step(Instance *instance, double t, double h) {
     double p[N_P], u[N_U], next[6];

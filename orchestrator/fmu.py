@@ -95,6 +95,7 @@ class FmuInstance:
         )
         _INSTANCES[name] = self
         self._callbacks = _shared_callbacks()
+        self._do_step = self._slave.dll.fmi2DoStep  # argument types set by fmpy
         try:
             self._slave.instantiate(callbacks=self._callbacks, loggingOn=True)
         except Exception:
@@ -206,7 +207,10 @@ class FmuInstance:
             raise FmuCallError(self.name, "fmi2ExitInitializationMode", "ok with an error logged", self.messages)
 
     def do_step(self, time: float, step: float) -> None:
-        self._call("fmi2DoStep", self._slave.doStep, time, step)
+        """fmi2DoStep from ``time`` [s] over ``step`` [s] (called directly: the master's hot path)."""
+        status = self._do_step(self._slave.component, time, step, 1)
+        if status > 1:
+            self._fail("fmi2DoStep", status)
 
     def get_state(self) -> Any:
         return self._call("fmi2GetFMUstate", self._slave.getFMUstate)

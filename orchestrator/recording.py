@@ -62,6 +62,7 @@ class CsvRecorder:
         self._plan: list[tuple[str, list[int], Any, list[tuple[int, str]]]] = []
         self._last_flush = time.monotonic()
         self._steps = 0
+        self._plain = True  # no String column: rows are written without the csv module
 
     def _resolve(self, sim) -> list[Endpoint]:
         if self._requested is None:
@@ -96,6 +97,7 @@ class CsvRecorder:
             others = [(k, e.variable) for k, e in entries if instance.variables[e.variable].type != "Real"]
             block = instance.real_block([ref for _, ref in reals]) if reals else None
             self._plan.append((component, [k for k, _ in reals], block, others))
+        self._plain = all(sim.instances[e.component].variables[e.variable].type != "String" for e in self.columns)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "w", newline="")
         self._writer = csv.writer(self._file)
@@ -108,18 +110,23 @@ class CsvRecorder:
             self._write_row(sim)
 
     def _write_row(self, sim) -> None:
-        row: list[Any] = [None] * len(self.columns)
+        self.last_time = ns_to_seconds(sim.time_ns)
+        row: list[str] = [""] * len(self.columns)
         for component, columns, block, others in self._plan:
-            instance = sim.instances[component]
             if block is not None:
                 for k, value in zip(columns, block.get()):
                     row[k] = repr(value)
             if others:
-                values = instance.get_values([name for _, name in others])
+                values = sim.instances[component].get_values([name for _, name in others])
                 for k, name in others:
                     row[k] = str(int(values[name])) if isinstance(values[name], bool) else str(values[name])
-        self.last_time = ns_to_seconds(sim.time_ns)
-        self._writer.writerow([repr(self.last_time)] + row)
+        if self._plain:  # numbers only: no cell needs CSV quoting
+            self._file.write(repr(self.last_time) + "," + ",".join(row) + "\n")
+        else:
+            self._writer.writerow([repr(self.last_time)] + row)
+        self._after_row()
+
+    def _after_row(self) -> None:
         self.rows_written += 1
         now = time.monotonic()
         if now - self._last_flush >= self.flush_interval:

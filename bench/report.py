@@ -32,7 +32,8 @@ def paper_run(solver: str, out: Path, scenario: str = "paper_closed_loop", overr
     from orchestrator.run import RunOptions, run
 
     archive = REPO / "build" / "scenarios" / f"{scenario}.ssp"
-    result = run(archive, RunOptions(out=out, overrides={"mpc.controller.kind": solver, **(overrides or {})}))
+    result = run(archive, RunOptions(out=out, overrides={"mpc.controller.kind": solver, **(overrides or {})},
+                                     overwrite=True))
     if result.status != "completed":
         raise SystemExit(f"{solver}: run {result.status}: {result.error}")
     d = read_results(out)
@@ -65,7 +66,8 @@ def bench(script: str, *args: str) -> str:
 
 def hil_bench_output(rate: float) -> str:
     out = REPO / "out" / f"hil_bench_{rate:g}hz"
-    completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "hil-bench", "--out", str(out), "--rate", str(rate)],
+    completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "hil-bench", "--out", str(out), "--rate", str(rate),
+                                "--overwrite"],
                                capture_output=True, text=True, cwd=REPO)
     return completed.stdout.strip() if completed.returncode == 0 else f"(failed: {completed.stderr.strip()[-500:]})"
 
@@ -130,7 +132,7 @@ def campaign_section() -> list[str]:
     completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "campaign", str(spec), "--out", str(out), "--quiet"],
                                capture_output=True, text=True, cwd=REPO)
     wall = (datetime.datetime.now() - started).total_seconds()
-    if completed.returncode != 0:
+    if completed.returncode not in (0, 1):  # 1: some runs failed, which the table reports
         return [f"(campaign failed: {completed.stderr.strip()[-500:]})", ""]
     rows = pq.read_table(out / "campaign.parquet").to_pylist()
     lines = ["## Campaign: robustness under wind", "",
@@ -161,7 +163,8 @@ def validation_section() -> list[str]:
     log = REPO / "data" / "synthetic" / "case2_slip_drag0.6.csv"
     out = REPO / "out" / "validation_case2"
     completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "validate-model", str(log), "--out", str(out),
-                                "--fit", "balloon.drag_coefficient"], capture_output=True, text=True, cwd=REPO)
+                                "--fit", "balloon.drag_coefficient", "--overwrite"], capture_output=True, text=True,
+                               cwd=REPO)
     if completed.returncode != 0:
         return [f"(validate-model failed: {completed.stderr.strip()[-500:]})", ""]
     target = FIGURES / "validation"

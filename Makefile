@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/cosim build
-	$(BIN)/cosim run build/scenarios/paper_closed_loop.ssp --out out/paper_ltv --plot
+	$(BIN)/cosim run build/scenarios/paper_closed_loop.ssp --out out/paper_ltv --plot --overwrite
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

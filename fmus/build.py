@@ -19,7 +19,7 @@ REPO = HERE.parent
 LIBRARY = REPO / "src" / "cosim"
 FMU_NAMES = ("BalloonPlant", "Ugv", "Mpc", "UgvSerialBridge", "Wind", "Profile")
 #: FMUs built as native C (fmus/native) unless --python asks for their pythonfmu build.
-NATIVE = ("BalloonPlant", "Ugv", "Wind")
+NATIVE = ("BalloonPlant", "Ugv", "Wind", "Profile")
 #: Python packages every FMU imports (installed by `pythonfmu deploy` from resources/requirements.txt).
 REQUIREMENTS = ("numpy>=1.26", "scipy>=1.11", "casadi>=3.6", "osqp>=1.0", "daqp>=0.7", "threadpoolctl>=3.1", "cobs>=1.2", "pyserial>=3.5")
 DEFAULT_OUT = REPO / "build" / "fmus"

@@ -21,9 +21,10 @@ try:
 except ImportError:
     pass
 from fmpy import simulate_fmu
-result = simulate_fmu(sys.argv[1], stop_time=1.5, step_size=0.05, output=["ugv1.ax"], start_values={"amplitude": 0.04})
+result = simulate_fmu(sys.argv[1], stop_time=6.0, step_size=1.0, output=["ref.z"],
+                      start_values={"controller.kind": "baseline"})
 import cosim
-print(json.dumps({"cosim": cosim.__file__, "ax": float(result["ugv1.ax"][-1])}))
+print(json.dumps({"cosim": cosim.__file__, "z": float(result["ref.z"][-1])}))
 sys.stdout.flush()
 import os
 os._exit(0)  # skip pythonfmu 0.7's exit-time use-after-free (see orchestrator.fmu.release_pythonfmu_state)
@@ -35,13 +36,13 @@ NATIVE = NATIVE_FMUS  # they refuse at fmi2ExitInitializationMode with fmi2Error
 
 def test_a_python_fmu_runs_with_the_library_it_carries(built_fmus, tmp_path):
     completed = subprocess.run(
-        [sys.executable, "-c", SCRIPT, str(built_fmus["Profile"])],
+        [sys.executable, "-c", SCRIPT, str(built_fmus["Mpc"])],
         capture_output=True, text=True, cwd=tmp_path, timeout=300, check=False,
     )
     assert completed.returncode == 0, completed.stderr[-2000:] + completed.stdout[-2000:]
     report = json.loads(completed.stdout.strip().splitlines()[-1])
     assert "/resources/cosim/" in report["cosim"]  # loaded from the FMU's own extracted resources
-    assert report["ax"] == 0.04  # the first move's acceleration, from t = 1 s
+    assert report["z"] == 0.4  # the paper's second waypoint, from t = 5 s
 
 
 def test_native_fmus_hold_a_binary_without_python_and_their_sources(built_fmus):

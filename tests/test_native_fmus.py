@@ -25,7 +25,8 @@ PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loo
 FMUS_BUILD = Path(__file__).resolve().parent.parent / "fmus" / "build.py"
 NATIVE = NATIVE_FMUS
 #: Real inputs or parameters that make each native FMU move (the rest would leave it still).
-MOVING = {"Ugv": {"ax": 0.05}, "BalloonPlant": {"ugv1.vx": 0.05}, "Wind": {"intensity": 0.3, "mean_x": 1.0}}
+MOVING = {"Ugv": {"ax": 0.05}, "BalloonPlant": {"ugv1.vx": 0.05}, "Wind": {"intensity": 0.3, "mean_x": 1.0},
+          "Profile": {"amplitude": 0.04, "start": 0.2}}
 
 
 def unpacked(fmu: Path, folder: Path) -> Path:
@@ -178,6 +179,22 @@ def test_native_and_pythonfmu_wind_give_the_same_gusts(built_fmus, python_fmus):
     for column in ("wind.vx", "wind.vy", "wind.vz"):
         assert np.array_equal(native[column], python[column]), column
     assert 0.15 < np.std(native["wind.vx"]) < 0.45  # gusts of intensity 0.3 m/s, not a constant
+
+
+@pytest.mark.parametrize("values", [
+    {"amplitude": 0.04, "t_coast": 1.0, "ugv2.direction_x": 0.0, "ugv2.direction_y": 1.0},
+    {"mode": "table", "table": "0 0.1 0 0 0 0 0; 2 0 0.2 0 0 0 0; 3.5 -0.1 0 0.05 0.05 0 0"},
+    {"mode": "table", "table.quantity": "velocity", "table": "0 0 0 0 0 0 0\n1 0.1 0 0 0 0 0\n# c\n3, 0.3, 0.2, 0, 0, 0, 0"},
+])
+def test_native_and_pythonfmu_profiles_are_equal(built_fmus, python_fmus, values):
+    """Moves through the same generated function; tables read by the same rules in C and in Python."""
+    from fmpy import simulate_fmu
+
+    native = simulate_fmu(str(built_fmus["Profile"]), stop_time=8.0, output_interval=0.05, start_values=values)
+    python = simulate_fmu(str(python_fmus / "Profile.fmu"), stop_time=8.0, output_interval=0.05, start_values=values)
+    for column in native.dtype.names:
+        assert np.array_equal(native[column], python[column]), column
+    assert np.abs(native["ugv1.ax"]).max() > 0.01  # something moved
 
 
 def test_native_and_pythonfmu_builds_agree_on_the_paper_scenario(built_fmus, python_fmus, tmp_path):

@@ -6,11 +6,13 @@ from collections.abc import Callable
 
 from cosim.fmi.plant_component import N_UGV, plant_variables
 from cosim.fmi.plant_functions import plant_fmu_functions, plant_fmu_parameters
+from cosim.fmi.profile_component import profile_variables
 from cosim.fmi.ugv_component import ugv_variables
 from cosim.fmi.wind_component import wind_variables
 from cosim.parameters import PlantParams
 from cosim.plant import WIND_NAMES, PlantModel, ugv_input_names
 from cosim.ugv import UGV_FMU_OUTPUTS, UGV_FMU_PARAMETERS, UGV_INPUT_NAMES, ugv_fmu_functions
+from cosim.profiles import MOVE_PARAMETERS, profile_fmu_functions
 from cosim.wind import WIND_FMU_PARAMETERS, wind_fmu_functions
 from generate import NativeModel
 
@@ -61,5 +63,20 @@ def wind_native() -> NativeModel:
     )
 
 
+def profile_native() -> NativeModel:
+    """Profile.fmu: cosim.profiles.profile_fmu_functions compiled, and its table read, by fmus/native/c/profile.c."""
+    variables = tuple(profile_variables())
+    return NativeModel(
+        identifier="Profile",
+        description="Feed-forward UGV accelerations: the paper's rest-to-rest moves or a table (native: generated C)",
+        variables=variables,
+        functions=(profile_fmu_functions()["profile_moves"],),
+        c_file="profile.c",
+        state_size=2,
+        constants={"COSIM_MAX_STRING": 1 << 20},  # the table is a whole log: up to 1 MiB of text
+        vectors={"P": MOVE_PARAMETERS, "Y": tuple(v.name for v in variables if v.causality == "output")},
+    )
+
+
 NATIVE_MODELS: dict[str, Callable[[], NativeModel]] = {"Ugv": ugv_native, "BalloonPlant": plant_native,
-                                                       "Wind": wind_native}
+                                                       "Wind": wind_native, "Profile": profile_native}

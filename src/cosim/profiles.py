@@ -9,9 +9,41 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
 from .errors import ParameterError
+
+
+def move_sign(t, start, t_accel, t_coast):
+    """+1 while a rest-to-rest move accelerates, -1 while it decelerates, 0 otherwise.
+
+    tau = t - start: +1 for 0 <= tau < t_accel, -1 for t_accel + t_coast <= tau < 2 t_accel + t_coast.
+    Numbers or CasADi symbols (the native Profile.fmu compiles it).
+    """
+    tau = t - start
+    accelerating = ca.logic_and(tau >= 0.0, tau < t_accel)
+    decelerating = ca.logic_and(tau >= t_accel + t_coast, tau < 2 * t_accel + t_coast)
+    return ca.if_else(accelerating, 1.0, ca.if_else(decelerating, -1.0, 0.0))
+
+
+#: Profile.fmu's Real parameters of the moves, in the order of the input p of profile_fmu_functions.
+MOVE_PARAMETERS: tuple[str, ...] = ("amplitude", "start", "t_accel", "t_coast", "ugv1.direction_x",
+                                    "ugv1.direction_y", "ugv2.direction_x", "ugv2.direction_y", "ugv3.direction_x",
+                                    "ugv3.direction_y")
+
+
+def profile_fmu_functions() -> dict[str, ca.Function]:
+    """profile_moves(t, p) -> [ax, ay, alpha] per UGV (alpha = 0): every UGV's move of the shared timing
+    along its direction (0, 0: it stays). The table mode is read by the C model (fmus/native/c/profile.c)
+    as ProfileTable reads it."""
+    t, p = ca.SX.sym("t"), ca.SX.sym("p", len(MOVE_PARAMETERS))
+    amplitude, start, t_accel, t_coast = p[0], p[1], p[2], p[3]
+    sign = move_sign(t, start, t_accel, t_coast)
+    outputs = []
+    for i in range(3):
+        outputs += [sign * amplitude * p[4 + 2 * i], sign * amplitude * p[5 + 2 * i], 0.0]
+    return {"profile_moves": ca.Function("profile_moves", [t, p], [ca.vertcat(*outputs)], ["t", "p"], ["a"])}
 
 
 @dataclass(frozen=True)
@@ -37,14 +69,8 @@ class RestToRestMove:
             raise ParameterError(problems)
 
     def acceleration(self, t: float) -> np.ndarray:
-        """Inertial acceleration [ax, ay] at time t [m/s^2] (piecewise constant)."""
-        tau = t - self.start
-        if 0.0 <= tau < self.t_accel:
-            sign = 1.0
-        elif self.t_accel + self.t_coast <= tau < 2 * self.t_accel + self.t_coast:
-            sign = -1.0
-        else:
-            sign = 0.0
+        """Inertial acceleration [ax, ay] at time t [m/s^2] (piecewise constant; move_acceleration)."""
+        sign = float(move_sign(t, self.start, self.t_accel, self.t_coast))
         return sign * self.amplitude * np.asarray(self.direction, dtype=float)
 
     @property

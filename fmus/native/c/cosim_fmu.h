@@ -40,7 +40,9 @@ typedef struct {
 
 #include "model_variables.h"
 
+#ifndef COSIM_MAX_STRING /* a model may set it in model_variables.h (Profile.fmu: its table is a whole log) */
 #define COSIM_MAX_STRING 65536
+#endif
 
 /* Everything that makes up the FMU state: copied by fmi2GetFMUstate, serialised as bytes. */
 typedef struct {

@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
-from ..profiles import ProfileTable, RestToRestMove
+from ..parameters import NON_NEGATIVE, POSITIVE
+from ..profiles import MOVE_PARAMETERS, ProfileTable, RestToRestMove, profile_fmu_functions
 from .component import Component, build_parameters
 from .variables import Variable
 
@@ -35,10 +36,12 @@ def profile_variables() -> list[Variable]:
     """Every variable of Profile.fmu (the names are a contract)."""
     variables = [
         Variable("mode", "parameter", "'moves' (rest-to-rest moves) or 'table'", None, "moves", "String"),
-        Variable("amplitude", "parameter", "acceleration magnitude of every move", "m/s2", 0.05),
-        Variable("start", "parameter", "time the moves begin", "s", 1.0),
-        Variable("t_accel", "parameter", "duration of the acceleration and of the deceleration phase", "s", 2.0),
-        Variable("t_coast", "parameter", "duration of the constant-velocity phase between them", "s", 0.0),
+        Variable("amplitude", "parameter", "acceleration magnitude of every move", "m/s2", 0.05, bounds=POSITIVE),
+        Variable("start", "parameter", "time the moves begin", "s", 1.0, bounds=NON_NEGATIVE),
+        Variable("t_accel", "parameter", "duration of the acceleration and of the deceleration phase", "s", 2.0,
+                 bounds=POSITIVE),
+        Variable("t_coast", "parameter", "duration of the constant-velocity phase between them", "s", 0.0,
+                 bounds=NON_NEGATIVE),
         Variable("table", "parameter", "rows 't a1x a1y a2x a2y a3x a3y' (mode table)", None, "0 0 0 0 0 0 0", "String"),
         Variable("table.quantity", "parameter", "'acceleration' (held) or 'velocity' (linear)", None, "acceleration", "String"),
     ]
@@ -70,8 +73,10 @@ class ProfileComponent(Component):
             (table,) = build_parameters([("table", "table", lambda: ProfileTable.parse(v["table"], N_UGV, v["table.quantity"]))])
             self._accelerations = table.acceleration
             return
-        moves = self._moves()
-        self._accelerations = lambda t: np.array([np.zeros(2) if m is None else m.acceleration(t) for m in moves])
+        self._moves()  # every problem of the moves named at once
+        moves = profile_fmu_functions()["profile_moves"]
+        p = np.array([float(v[name]) for name in MOVE_PARAMETERS])
+        self._accelerations = lambda t: np.asarray(moves(t, p)).reshape(N_UGV, 3)[:, 0:2]
 
     def _moves(self) -> list[RestToRestMove | None]:
         """One move per UGV (None: it stays); every problem named at once."""

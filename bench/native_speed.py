@@ -26,12 +26,13 @@ PAPER = REPO / "scenarios" / "paper_closed_loop.toml"
 WIND = REPO / "scenarios" / "paper_wind.toml"
 
 
-def end_to_end(archive: Path, out: Path, stop: float = 40.0) -> float:
-    """Wall seconds of `cosim run` in-process, loading and initialisation included."""
+def end_to_end(archive: Path, out: Path, stop: float = 40.0, record: list | None = None) -> float:
+    """Wall seconds of `cosim run` in-process, loading and initialisation included (``record``: the recorded
+    variables, default every output at every step)."""
     from orchestrator.run import RunOptions, run
 
     started = time.perf_counter()
-    result = run(archive, RunOptions(out=out, stop_time=stop, overwrite=True))
+    result = run(archive, RunOptions(out=out, stop_time=stop, overwrite=True, record=record))
     wall = time.perf_counter() - started
     if result.status != "completed":
         raise SystemExit(f"{archive}: {result.error}")
@@ -69,11 +70,17 @@ def main() -> int:
                   f"{costs['pythonfmu'] / costs['native']:9.1f}")
         archives = {label: pack_scenario(PAPER, folder, work / f"paper_{label}.ssp") for label, folder in builds.items()}
         print("the paper's 40 s closed loop (LTV-MPC) end to end, loading and initialisation included:")
+        from orchestrator.scenario import Endpoint
+
         walls = {label: end_to_end(archive, work / f"run_{label}") for label, archive in archives.items()}
+        walls["native, 1 column"] = end_to_end(archives["native"], work / "run_one_column",
+                                              record=[Endpoint("plant", "payload.x")])
         walls["libcosim (native .ssp)"] = libcosim_end_to_end(archives["native"])
         for label, wall in walls.items():
             print(f"  {label:24s} {wall:6.2f} s wall, {40.0 / wall:6.1f} x real time")
-        print(f"  ours / libcosim on the native .ssp: {walls['native'] / walls['libcosim (native .ssp)']:.2f}")
+        libcosim = walls["libcosim (native .ssp)"]
+        print(f"  ours / libcosim on the native .ssp: {walls['native'] / libcosim:.2f} recording every output "
+              f"(libcosim records nothing), {walls['native, 1 column'] / libcosim:.2f} recording one column")
         print(f"wind scenario ({WIND.name}, 40 s) runs per core-hour, {args.runs} runs each:")
         rates = {}
         for label, folder in builds.items():

@@ -270,7 +270,7 @@ def main() -> int:
               "Functions (`cosim build --python-fmus`), in one run; libcosim on the native archive for comparison.",
               "`python bench/native_speed.py`:", "", "```", bench("native_speed.py"), "```", "",
               "## FMU step cost", "",
-              "Each FMU as built (BalloonPlant and Ugv native) against its Python core called directly.",
+              "Each FMU as built (all but Mpc native) against its Python core called directly.",
               "`python bench/fmu_step_cost.py`:", "", "```", bench("fmu_step_cost.py"), "```", "",
               "## Our master against libcosim", "", "`python bench/master_vs_libcosim.py`:", "", "```",
               bench("master_vs_libcosim.py"), "```", "",

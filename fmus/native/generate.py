@@ -39,8 +39,8 @@ C_SOURCES = HERE / "c"
 COMMON_SOURCES = ("fmi2_cs.c", "cosim_fmu.h")
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 #: Compiler flags: no fused multiply-add, so the C evaluates as CasADi's virtual machine does.
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Werror", "-Wno-unused-function",
-          "-Wno-unused-variable", "-Wno-unused-but-set-variable")
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Werror",
+          "-Wno-unused-function", "-Wno-unused-variable")  # the generated code has unused helpers and sizes
 TYPE_PREFIX = {"Real": "R", "Integer": "I", "Boolean": "B", "String": "S"}
 TYPE_CODE = {"Real": "TYPE_REAL", "Integer": "TYPE_INTEGER", "Boolean": "TYPE_BOOLEAN", "String": "TYPE_STRING"}
 CAUSALITY_CODE = {"parameter": "CAUSALITY_PARAMETER", "input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT"}

@@ -72,6 +72,12 @@ typedef struct {
 
 extern const ModelDefinition MODEL;
 
+/* out[k] = the Real at index[k] (k < n); with finite_only, a non-finite value reads as 0. */
+void cosim_gather(const Instance *instance, const unsigned int *index, int n, double *out, int finite_only);
+
+/* The Real at index[k] = values[k] (k < n). */
+void cosim_scatter(Instance *instance, const unsigned int *index, int n, const double *values);
+
 /* The shortest decimal text that reads back as the value, as Python's repr (1.0, 0.1, nan); returns text. */
 const char *cosim_real_text(double value, char *text, size_t size);
 

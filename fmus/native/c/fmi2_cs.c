@@ -42,6 +42,19 @@ const char *cosim_real_text(double value, char *text, size_t size) {
     return text;
 }
 
+void cosim_gather(const Instance *instance, const unsigned int *index, int n, double *out, int finite_only) {
+    int k;
+    for (k = 0; k < n; k++) {
+        double value = instance->data.reals[index[k]];
+        out[k] = finite_only && !isfinite(value) ? 0.0 : value;
+    }
+}
+
+void cosim_scatter(Instance *instance, const unsigned int *index, int n, const double *values) {
+    int k;
+    for (k = 0; k < n; k++) instance->data.reals[index[k]] = values[k];
+}
+
 void cosim_log(const Instance *instance, fmi2Status status, const char *format, ...) {
     char message[2048];
     va_list args;

@@ -42,14 +42,6 @@ static const Variant RIGID = {call_plant_rigid_substep, call_plant_rigid_outputs
 
 static const Variant *variant(const Instance *instance) { return instance->data.state[S_RIGID] ? &RIGID : &ELASTIC; }
 
-static void gather(const Instance *instance, const unsigned int *index, int n, double *out, int finite_only) {
-    int k;
-    for (k = 0; k < n; k++) {
-        double value = instance->data.reals[index[k]];
-        out[k] = finite_only && !isfinite(value) ? 0.0 : value;
-    }
-}
-
 static double real(const Instance *instance, unsigned int index) { return instance->data.reals[index]; }
 
 /* -- small dense linear algebra ------------------------------------------------------------- */
@@ -259,7 +251,7 @@ static int start_at_rest(Instance *instance, const double *xy, const double *win
     const double *arg[4];
     double *res[1];
     int turns, mode, k;
-    gather(instance, P_INDEX, N_P, p, 0);
+    cosim_gather(instance, P_INDEX, N_P, p, 0);
     if (start_problems(instance, xy, p, where) > 0) return 1;
     at_rest(xy, ugv);
     for (turns = 0; turns < N_ROBOTS; turns++) {
@@ -288,7 +280,7 @@ static int start_at_rest(Instance *instance, const double *xy, const double *win
 static void input_xy(const Instance *instance, double *xy) {
     double ugv[NU];
     int i;
-    gather(instance, UGV_INDEX, NU, ugv, 0);
+    cosim_gather(instance, UGV_INDEX, NU, ugv, 0);
     for (i = 0; i < N_ROBOTS; i++) { xy[2 * i] = ugv[6 * i]; xy[2 * i + 1] = ugv[6 * i + 1]; }
 }
 
@@ -315,8 +307,8 @@ static int model_setup(Instance *instance) {
                   "atmosphere)", rho_gas, rho_air);
         return 1;
     }
-    gather(instance, UGV_INDEX, NU, ugv, 1);
-    gather(instance, P_INDEX, N_P, p, 0);
+    cosim_gather(instance, UGV_INDEX, NU, ugv, 1);
+    cosim_gather(instance, P_INDEX, N_P, p, 0);
     arg[0] = ugv; arg[1] = p; res[0] = geometry;
     if (call_plant_start_geometry(arg, res) != 0) return 1;
     lift = geometry[0];
@@ -333,7 +325,7 @@ static int model_setup(Instance *instance) {
             return 1;
         }
     input_xy(instance, xy);
-    gather(instance, WIND_INDEX, 3, wind, 1);
+    cosim_gather(instance, WIND_INDEX, 3, wind, 1);
     snprintf(where, sizeof where, "the start at the UGV positions [[%.4g, %.4g], [%.4g, %.4g], [%.4g, %.4g]] m: ",
              xy[0], xy[1], xy[2], xy[3], xy[4], xy[5]);
     instance->data.state[S_STEPS] = 0.0;
@@ -348,12 +340,12 @@ static int model_outputs(Instance *instance) {
     int k;
     if (!instance->data.state[S_HAS_X]) return 0;
     if (instance->data.state[S_HAS_OUT_UGV]) memcpy(ugv, instance->data.state + S_OUT_UGV, sizeof ugv);
-    else gather(instance, UGV_INDEX, NU, ugv, 1);
-    gather(instance, WIND_INDEX, 3, wind, 1);
-    gather(instance, P_INDEX, N_P, p, 0);
+    else cosim_gather(instance, UGV_INDEX, NU, ugv, 1);
+    cosim_gather(instance, WIND_INDEX, 3, wind, 1);
+    cosim_gather(instance, P_INDEX, N_P, p, 0);
     arg[0] = instance->data.state + S_X; arg[1] = ugv; arg[2] = wind; arg[3] = p; res[0] = y;
     if (variant(instance)->outputs(arg, res) != 0) return 1;
-    for (k = 0; k < N_Y; k++) instance->data.reals[Y_INDEX[k]] = y[k];
+    cosim_scatter(instance, Y_INDEX, N_Y, y);
     return 0;
 }
 
@@ -376,7 +368,7 @@ static int start_from_inputs(Instance *instance, double t, int *hold) {
         *hold = 1;
         return 0;
     }
-    gather(instance, WIND_INDEX, 3, wind, 1);
+    cosim_gather(instance, WIND_INDEX, 3, wind, 1);
     snprintf(where, sizeof where, "t = %.6g s: the UGV positions first received admit no start: ", t);
     return start_at_rest(instance, xy, wind, where);
 }
@@ -398,9 +390,9 @@ static int model_step(Instance *instance, double t, double h) {
         if (start_from_inputs(instance, t, &hold) != 0) return 1;
         if (hold) return 0;
     }
-    gather(instance, UGV_INDEX, NU, ugv, 0);
-    gather(instance, WIND_INDEX, 3, wind, 0);
-    gather(instance, P_INDEX, N_P, p, 0);
+    cosim_gather(instance, UGV_INDEX, NU, ugv, 0);
+    cosim_gather(instance, WIND_INDEX, 3, wind, 0);
+    cosim_gather(instance, P_INDEX, N_P, p, 0);
     n = (int)ceil(h / max_substep - 1e-9);
     if (n < 1) n = 1;
     step = h / n;

@@ -141,8 +141,8 @@ static void table_accelerations(const Instance *instance, double t, double *a) {
 }
 
 static int model_initial_outputs(Instance *instance) {
-    int k;
-    for (k = 0; k < N_Y; k++) instance->data.reals[Y_INDEX[k]] = 0.0;
+    static const double zeros[N_Y];
+    cosim_scatter(instance, Y_INDEX, N_Y, zeros);
     return 0;
 }
 
@@ -162,17 +162,16 @@ static int model_setup(Instance *instance) {
 
 static int model_outputs(Instance *instance) {
     double a[N_Y], p[N_P], t = instance->data.time;
-    int k;
     if (instance->data.state[STATE_TABLE_MODE] != 0.0) {
         table_accelerations(instance, t, a);
     } else {
         const double *arg[2];
         double *res[1];
-        for (k = 0; k < N_P; k++) p[k] = instance->data.reals[P_INDEX[k]];
+        cosim_gather(instance, P_INDEX, N_P, p, 0);
         arg[0] = &t; arg[1] = p; res[0] = a;
         if (call_profile_moves(arg, res) != 0) return 1;
     }
-    for (k = 0; k < N_Y; k++) instance->data.reals[Y_INDEX[k]] = a[k];
+    cosim_scatter(instance, Y_INDEX, N_Y, a);
     return 0;
 }
 

@@ -8,31 +8,18 @@
 #include "cosim_fmu.h"
 #include "ugv_generated.h"
 
-static void gather(const Instance *instance, const unsigned int *index, int n, double *out, int finite_only) {
-    int k;
-    for (k = 0; k < n; k++) {
-        double value = instance->data.reals[index[k]];
-        out[k] = finite_only && !isfinite(value) ? 0.0 : value;
-    }
-}
-
-static void scatter(Instance *instance, const unsigned int *index, int n, const double *values) {
-    int k;
-    for (k = 0; k < n; k++) instance->data.reals[index[k]] = values[k];
-}
-
 /* Outputs of the motion s under the command (non-finite commands read as 0, as the Python Ugv.fmu); with
  * commanded = 0 under no command, as in initialisation mode: at rest, the command not yet applied. */
 static int write_outputs(Instance *instance, const double *s, int commanded) {
     double p[N_P], u[N_U] = {0.0, 0.0, 0.0}, y[N_Y];
     const double *arg[3];
     double *res[1];
-    gather(instance, P_INDEX, N_P, p, 0);
-    if (commanded) gather(instance, U_INDEX, N_U, u, 1);
+    cosim_gather(instance, P_INDEX, N_P, p, 0);
+    if (commanded) cosim_gather(instance, U_INDEX, N_U, u, 1);
     arg[0] = s; arg[1] = u; arg[2] = p;
     res[0] = y;
     if (call_ugv_outputs(arg, res) != 0) return 1;
-    scatter(instance, Y_INDEX, N_Y, y);
+    cosim_scatter(instance, Y_INDEX, N_Y, y);
     return 0;
 }
 
@@ -40,7 +27,7 @@ static int start(Instance *instance, double *s) {
     double p[N_P];
     const double *arg[1];
     double *res[1];
-    gather(instance, P_INDEX, N_P, p, 0);
+    cosim_gather(instance, P_INDEX, N_P, p, 0);
     arg[0] = p;
     res[0] = s;
     return call_ugv_start(arg, res);
@@ -60,8 +47,8 @@ static int model_step(Instance *instance, double t, double h) {
     const double *arg[4];
     double *res[1];
     (void)t;
-    gather(instance, P_INDEX, N_P, p, 0);
-    gather(instance, U_INDEX, N_U, u, 0);
+    cosim_gather(instance, P_INDEX, N_P, p, 0);
+    cosim_gather(instance, U_INDEX, N_U, u, 0);
     arg[0] = instance->data.state; arg[1] = u; arg[2] = &h; arg[3] = p;
     res[0] = next;
     if (call_ugv_step(arg, res) != 0) {

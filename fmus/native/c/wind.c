@@ -40,14 +40,9 @@ static void normals(Instance *instance, double *n) {
     store_random_state(instance, state);
 }
 
-static void parameters(const Instance *instance, double *p) {
-    int k;
-    for (k = 0; k < N_P; k++) p[k] = instance->data.reals[P_INDEX[k]];
-}
-
 static int model_initial_outputs(Instance *instance) {
-    int k;
-    for (k = 0; k < N_Y; k++) instance->data.reals[Y_INDEX[k]] = 0.0;
+    static const double zeros[N_Y];
+    cosim_scatter(instance, Y_INDEX, N_Y, zeros);
     return 0;
 }
 
@@ -57,7 +52,7 @@ static int model_setup(Instance *instance) {
     double *res[1];
     store_random_state(instance, (uint64_t)instance->data.integers[I_SEED]);
     normals(instance, n);
-    parameters(instance, p);
+    cosim_gather(instance, P_INDEX, N_P, p, 0);
     arg[0] = n; arg[1] = p; res[0] = instance->data.state + S_GUST;
     return call_wind_start(arg, res);
 }
@@ -66,11 +61,10 @@ static int model_outputs(Instance *instance) {
     double p[N_P], y[N_Y];
     const double *arg[2];
     double *res[1];
-    int k;
-    parameters(instance, p);
+    cosim_gather(instance, P_INDEX, N_P, p, 0);
     arg[0] = instance->data.state + S_GUST; arg[1] = p; res[0] = y;
     if (call_wind_outputs(arg, res) != 0) return 1;
-    for (k = 0; k < N_Y; k++) instance->data.reals[Y_INDEX[k]] = y[k];
+    cosim_scatter(instance, Y_INDEX, N_Y, y);
     return 0;
 }
 
@@ -81,7 +75,7 @@ static int model_step(Instance *instance, double t, double h) {
     int k;
     (void)t;
     normals(instance, n);
-    parameters(instance, p);
+    cosim_gather(instance, P_INDEX, N_P, p, 0);
     arg[0] = instance->data.state + S_GUST; arg[1] = n; arg[2] = &h; arg[3] = p; res[0] = next;
     if (call_wind_step(arg, res) != 0) return 1;
     for (k = 0; k < 3; k++) instance->data.state[S_GUST + k] = next[k];

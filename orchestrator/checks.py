@@ -9,6 +9,7 @@ feedthrough through connections) are returned as warnings.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -168,7 +169,7 @@ def _outside_bounds(label: str, variable, value: Any) -> list[str]:
     if variable.type not in ("Real", "Integer"):
         return []
     number = float(value)
-    if number != number or number in (float("inf"), float("-inf")):
+    if not math.isfinite(number):
         return [f"{label} = {value!r}: must be a finite number"]
     low = None if variable.min is None else float(variable.min)
     high = None if variable.max is None else float(variable.max)

@@ -80,6 +80,7 @@ class Simulation:
         self._reads_by_source: dict[str, dict[str, list[int]]] = {}
         self._real_readers: dict[str, Any] = {}
         self._real_writers: dict[str, Any] = {}
+        self._real_ports: dict[str, list[_Port]] = {}
         self._initialized = False
 
     def model_description(self, component: str) -> Any:
@@ -189,8 +190,9 @@ class Simulation:
                 reads[kind].append(port.source_ref)
         self._real_readers = {name: self.instances[name].real_block(kinds["Real"])
                               for name, kinds in self._reads_by_source.items() if "Real" in kinds}
-        self._real_writers = {name: self.instances[name].real_block([p.target_ref for p in ports if p.kind == "Real"])
-                              for name, ports in self._inputs_by_target.items()}
+        self._real_ports = {name: [p for p in ports if p.kind == "Real"] for name, ports in self._inputs_by_target.items()}
+        self._real_writers = {name: self.instances[name].real_block([p.target_ref for p in ports])
+                              for name, ports in self._real_ports.items()}
 
     def _read_outputs(self, names) -> None:
         for name in names:
@@ -229,7 +231,7 @@ class Simulation:
         if reals and complete:
             self._real_writers[name].set(reals)
         elif reals:  # before every source has published: the values known so far
-            known = [(p.target_ref, v) for p, v in zip((p for p in ports if p.kind == "Real"), reals) if v is not None]
+            known = [(port.target_ref, v) for port, v in zip(self._real_ports[name], reals) if v is not None]
             if known:
                 instance.set_real([r for r, _ in known], [v for _, v in known])
         if others:

@@ -108,39 +108,39 @@ class _Where:
         return str(self.user_file)
 
 
-def _required(element: ET.Element, attribute: str, ssd: _Where) -> str:
+def _required(element: ET.Element, attribute: str, where: _Where) -> str:
     value = element.get(attribute)
     if value is None:
         name = element.tag.split("}")[-1]
-        raise ScenarioError(f"{ssd}: <{name}> lacks the attribute {attribute!r}")
+        raise ScenarioError(f"{where}: <{name}> lacks the attribute {attribute!r}")
     return value
 
 
-def _read_component(element: ET.Element, ssd: _Where) -> Component:
-    name = _required(element, "name", ssd)
-    source = _required(element, "source", ssd)
+def _read_component(element: ET.Element, where: _Where) -> Component:
+    name = _required(element, "name", where)
+    source = _required(element, "source", where)
     step = None
     for annotation in element.findall("ssd:Annotations/ssc:Annotation", NS):
         if annotation.get("type") == OSP_ANNOTATION:
             hint = annotation.find("osp:StepSizeHint", NS)
             if hint is not None:
-                step = seconds_to_ns(_required(hint, "value", ssd), f"{name}: osp:StepSizeHint")
+                step = seconds_to_ns(_required(hint, "value", where), f"{name}: osp:StepSizeHint")
     parameters: dict[str, Any] = {}
     for parameter in element.findall("ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters/ssv:Parameter", NS):
-        parameters[_required(parameter, "name", ssd)] = _parameter_value(parameter, name, ssd)
-    return Component(name=name, fmu=(ssd.folder / source).resolve(), step_ns=step, parameters=parameters)
+        parameters[_required(parameter, "name", where)] = _parameter_value(parameter, name, where)
+    return Component(name=name, fmu=(where.folder / source).resolve(), step_ns=step, parameters=parameters)
 
 
-def _parameter_value(parameter: ET.Element, component: str, ssd: _Where) -> Any:
+def _parameter_value(parameter: ET.Element, component: str, where: _Where) -> Any:
     for kind, convert in (("Real", float), ("Integer", int), ("Boolean", _boolean), ("String", str)):
         node = parameter.find(f"ssv:{kind}", NS)
         if node is not None:
-            text = _required(node, "value", ssd)
+            text = _required(node, "value", where)
             try:
                 return convert(text)
             except ValueError:
-                raise ScenarioError(f"{ssd}: {component}.{parameter.get('name')} = {text!r}: not a valid {kind}") from None
-    raise ScenarioError(f"{ssd}: parameter {component}.{parameter.get('name')} has no ssv:Real/Integer/Boolean/String value")
+                raise ScenarioError(f"{where}: {component}.{parameter.get('name')} = {text!r}: not a valid {kind}") from None
+    raise ScenarioError(f"{where}: parameter {component}.{parameter.get('name')} has no ssv:Real/Integer/Boolean/String value")
 
 
 def _boolean(text: str) -> bool:
@@ -149,18 +149,18 @@ def _boolean(text: str) -> bool:
     return text in ("true", "1")
 
 
-def _read_connection(element: ET.Element, ssd: _Where) -> Connection:
+def _read_connection(element: ET.Element, where: _Where) -> Connection:
     if element.find("ssc:LinearTransformation", NS) is not None or element.find("ssd:LinearTransformation", NS) is not None:
-        raise ScenarioError(f"{ssd}: connection transformations are not supported (libcosim and fmpy treat them differently)")
+        raise ScenarioError(f"{where}: connection transformations are not supported (libcosim and fmpy treat them differently)")
     return Connection(
-        Endpoint(_required(element, "startElement", ssd), _required(element, "startConnector", ssd)),
-        Endpoint(_required(element, "endElement", ssd), _required(element, "endConnector", ssd)),
+        Endpoint(_required(element, "startElement", where), _required(element, "startConnector", where)),
+        Endpoint(_required(element, "endElement", where), _required(element, "endConnector", where)),
     )
 
 
-def _read_experiment(experiment: ET.Element | None, ssd: _Where) -> tuple[int, int, int | None, str, tuple[str, ...]]:
+def _read_experiment(experiment: ET.Element | None, where: _Where) -> tuple[int, int, int | None, str, tuple[str, ...]]:
     if experiment is None:
-        raise ScenarioError(f"{ssd}: no ssd:DefaultExperiment (it carries the base step)")
+        raise ScenarioError(f"{where}: no ssd:DefaultExperiment (it carries the base step)")
     start = seconds_to_ns(experiment.get("startTime", "0"), "startTime")
     stop_text = experiment.get("stopTime")
     stop = seconds_to_ns(stop_text, "stopTime") if stop_text is not None else None
@@ -169,16 +169,16 @@ def _read_experiment(experiment: ET.Element | None, ssd: _Where) -> tuple[int, i
         if annotation.get("type") == OSP_ANNOTATION:
             fixed = annotation.find("osp:Algorithm/osp:FixedStepAlgorithm", NS)
             if fixed is not None:
-                base_step = seconds_to_ns(_required(fixed, "baseStepSize", ssd), "baseStepSize")
+                base_step = seconds_to_ns(_required(fixed, "baseStepSize", where), "baseStepSize")
         elif annotation.get("type") == OWN_ANNOTATION:
             node = annotation.find("bc:MasterAlgorithm", NS)
             if node is not None:
                 algorithm = node.get("kind", "jacobi")
                 order = tuple(node.get("order", "").split())
     if base_step is None:
-        raise ScenarioError(f"{ssd}: no osp:FixedStepAlgorithm baseStepSize in ssd:DefaultExperiment")
+        raise ScenarioError(f"{where}: no osp:FixedStepAlgorithm baseStepSize in ssd:DefaultExperiment")
     if algorithm not in ALGORITHMS:
-        raise ScenarioError(f"{ssd}: master algorithm {algorithm!r}: allowed: {', '.join(ALGORITHMS)}")
+        raise ScenarioError(f"{where}: master algorithm {algorithm!r}: allowed: {', '.join(ALGORITHMS)}")
     return base_step, start, stop, algorithm, order
 
 

@@ -56,7 +56,8 @@ def test_a_failed_run_leaves_only_its_own_files(simple, tmp_path, mock_fmus, cap
     meta = json.loads((out / "metadata.json").read_text())
     assert meta["status"] == "failed" and meta["scenario"] == str(failing.resolve())
     rows = (out / "results.csv").read_text().splitlines()
-    assert len(rows) == 2 and "bad." not in rows[0] or len(rows) <= 2  # its own header and first row only
+    assert len(rows) == 2 and "bad." in rows[0]  # its own header (with the failing component) and the t = 0 row
+    assert rows[1].startswith("0.0,")
     err = capsys.readouterr().err
     assert "results up to t = 0 s" in err
 

@@ -225,7 +225,13 @@ def _order_problem(xy: np.ndarray) -> str:
             f"run ugv1..ugv{n}: no yaw of the balloon lets each tether leave its anchor outwards to its robot")
 
 
-def limit_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], ugv_xy: np.ndarray) -> list[str]:
+def clearances(model: PlantModel, x: np.ndarray, ugv_xy: np.ndarray) -> np.ndarray:
+    """model.clearances of the state x for robots at ugv_xy (see PlantModel._clearances)."""
+    return np.asarray(model.clearances(x[:N_Q], ugv_inputs_at_rest(ugv_xy))).ravel()
+
+
+def limit_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], ugv_xy: np.ndarray,
+                   c: np.ndarray | None = None) -> list[str]:
     """What makes the state ``x`` non-physical at any time, in words and numbers (empty: within the limits).
 
     Checked (model.clearances and the outputs): the balloon's bottom above the ground, the
@@ -233,7 +239,7 @@ def limit_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], 
     tension and stretch within limits.max_tension and limits.max_stretch.
     """
     limits, n = model.params.limits, model.n
-    c = np.asarray(model.clearances(x[:N_Q], ugv_inputs_at_rest(ugv_xy))).ravel()
+    c = clearances(model, x, ugv_xy) if c is None else c
     problems = []
     if c[0] < 0.0:
         problems.append(f"balloon below the ground: its bottom at z = {c[0]:.3f} m")
@@ -253,8 +259,8 @@ def physical_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float
     """What makes ``x`` unfit as a taut rest state (empty: fit): the limits, and every tether taut and
     leaving its anchor outwards (the horizontal direction to its robot points away from the balloon's axis)."""
     n = model.n
-    problems = limit_problems(model, x, outputs, ugv_xy)
-    c = np.asarray(model.clearances(x[:N_Q], ugv_inputs_at_rest(ugv_xy))).ravel()
+    c = clearances(model, x, ugv_xy)
+    problems = limit_problems(model, x, outputs, ugv_xy, c)
     for i in range(n):
         tension = outputs[f"tether{i + 1}.tension"]
         if not tension > 0.0:

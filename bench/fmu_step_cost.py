@@ -34,9 +34,9 @@ def fmi_step_cost(path: Path, inputs: dict) -> float:
 
     def cycle():
         for _ in range(STEPS):
-            instance.set_real(refs, values)
+            instance.set_typed("Real", refs, values)
             instance.do_step(t[0], DT)
-            instance.get_real(outputs)
+            instance.get_typed("Real", outputs)
             t[0] += DT
 
     cost = median(timed(cycle, 3)) / STEPS * 1e6

@@ -25,11 +25,11 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ScenarioError
-from .master import Modifier
+from .observation import MODIFIER_ACTIONS, Manipulable, Modifier
 from .scenario import Endpoint
 from .timebase import seconds_to_ns
 
-ACTIONS = ("override", "bias", "reset")
+ACTIONS = (*MODIFIER_ACTIONS, "reset")
 
 
 @dataclass(frozen=True)
@@ -150,14 +150,15 @@ class EventPlayer:
         self._next = 0
         self.applied: list[Event] = []
 
-    def check(self, sim) -> None:
+    def check(self, manipulable: Manipulable) -> None:
         """Refuse events on unknown components or variables, on non-inputs, or with values of the wrong type."""
-        check_event_targets(self.events, {name: instance.variables for name, instance in sim.instances.items()})
+        check_event_targets(self.events, {name: manipulable.variables(name) for name in manipulable.components()})
 
-    def step_commencing(self, sim) -> None:
-        while self._next < len(self.events.events) and self.events.events[self._next].time_ns <= sim.time_ns:
+    def step_commencing(self, manipulable: Manipulable) -> None:
+        """Apply every event due at the current time."""
+        while self._next < len(self.events.events) and self.events.events[self._next].time_ns <= manipulable.time_ns:
             event = self.events.events[self._next]
             modifier = None if event.action == "reset" else Modifier(event.action, float(event.value))
-            sim.set_modifier(event.target, modifier)
+            manipulable.set_modifier(event.target, modifier)
             self.applied.append(event)
             self._next += 1

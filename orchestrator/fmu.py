@@ -35,6 +35,7 @@ from fmpy.logging import addLoggerProxy
 
 from .cache import extracted
 from .errors import FmuCallError, FmuStepDiscarded, ScenarioError
+from .values import FMI_TYPES, group_by_type
 
 STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
@@ -96,6 +97,9 @@ class FmuInstance:
         _INSTANCES[name] = self
         self._callbacks = _shared_callbacks()
         self._do_step = self._slave.dll.fmi2DoStep  # argument types set by fmpy
+        slave = self._slave
+        self._getters = dict(zip(FMI_TYPES, (slave.getReal, slave.getInteger, slave.getBoolean, slave.getString)))
+        self._setters = dict(zip(FMI_TYPES, (slave.setReal, slave.setInteger, slave.setBoolean, slave.setString)))
         try:
             self._slave.instantiate(callbacks=self._callbacks, loggingOn=True)
         except Exception:
@@ -134,62 +138,41 @@ class FmuInstance:
 
     # -- variables -------------------------------------------------------------------------
     def value_reference(self, name: str) -> int:
-        try:
-            return self.variables[name].valueReference
-        except KeyError:
-            raise ScenarioError(f"{self.name}: FMU has no variable {name!r}") from None
+        """The value reference of a variable, by name."""
+        return self._variable(name).valueReference
 
     def set_values(self, values: Mapping[str, Any]) -> None:
         """Set variables by name; each value is converted to the variable's FMI type."""
-        by_type: dict[str, tuple[list[int], list[Any]]] = {}
-        for name, value in values.items():
-            variable = self.variables.get(name)
-            if variable is None:
-                raise ScenarioError(f"{self.name}: FMU has no variable {name!r}")
-            refs, vals = by_type.setdefault(variable.type, ([], []))
-            refs.append(variable.valueReference)
-            vals.append(_convert(variable.type, value, f"{self.name}.{name}"))
-        for kind, (refs, vals) in by_type.items():
-            if kind == "String":
-                self._call("fmi2SetString", self._slave.setString, refs, vals)
-            else:
-                setter = {"Real": self._slave.setReal, "Integer": self._slave.setInteger, "Boolean": self._slave.setBoolean}
-                self._call(f"fmi2Set{kind}", setter[kind], refs, vals)
+        variables = [self._variable(name) for name in values]
+        converted = [_convert(v.type, value, f"{self.name}.{v.name}") for v, value in zip(variables, values.values())]
+        for kind, (positions, refs) in group_by_type(variables).items():
+            self.set_typed(kind, refs, [converted[p] for p in positions])
 
     def get_values(self, names: Iterable[str]) -> dict[str, Any]:
-        names = list(names)
-        result: dict[str, Any] = {}
-        by_type: dict[str, list[str]] = {}
-        for name in names:
-            variable = self.variables.get(name)
-            if variable is None:
-                raise ScenarioError(f"{self.name}: FMU has no variable {name!r}")
-            by_type.setdefault(variable.type, []).append(name)
-        getters = {
-            "Real": self._slave.getReal,
-            "Integer": self._slave.getInteger,
-            "Boolean": self._slave.getBoolean,
-            "String": self._slave.getString,
-        }
-        for kind, group in by_type.items():
-            refs = [self.variables[n].valueReference for n in group]
-            values = self._call(f"fmi2Get{kind}", getters[kind], refs)
-            if kind == "String":
-                values = [v.decode("utf-8") if isinstance(v, bytes) else v for v in values]
-            result.update(zip(group, values))
-        return {n: result[n] for n in names}
+        """Current values of variables by name, in the order given."""
+        variables = [self._variable(name) for name in names]
+        values: list[Any] = [None] * len(variables)
+        for kind, (positions, refs) in group_by_type(variables).items():
+            for position, value in zip(positions, self.get_typed(kind, refs)):
+                values[position] = value
+        return {v.name: value for v, value in zip(variables, values)}
 
-    def get_real(self, refs: list[int]) -> list[float]:
-        return self._call("fmi2GetReal", self._slave.getReal, refs)
+    def get_typed(self, kind: str, refs: list[int]) -> list[Any]:
+        """fmi2Get<kind> of ``refs`` (Strings decoded from UTF-8)."""
+        values = self._call(f"fmi2Get{kind}", self._getters[kind], refs)
+        if kind == "String":
+            return [v.decode("utf-8") if isinstance(v, bytes) else v for v in values]
+        return list(values)
 
-    def set_real(self, refs: list[int], values: list[float]) -> None:
-        self._call("fmi2SetReal", self._slave.setReal, refs, values)
+    def set_typed(self, kind: str, refs: list[int], values: list[Any]) -> None:
+        """fmi2Set<kind> of ``refs`` (values already of that type)."""
+        self._call(f"fmi2Set{kind}", self._setters[kind], refs, values)
 
-    def get_integer(self, refs: list[int]) -> list[int]:
-        return self._call("fmi2GetInteger", self._slave.getInteger, refs)
-
-    def set_integer(self, refs: list[int], values: list[int]) -> None:
-        self._call("fmi2SetInteger", self._slave.setInteger, refs, values)
+    def _variable(self, name: str) -> Any:
+        variable = self.variables.get(name)
+        if variable is None:
+            raise ScenarioError(f"{self.name}: FMU has no variable {name!r}")
+        return variable
 
     # -- life cycle ------------------------------------------------------------------------
     def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
@@ -241,7 +224,7 @@ class FmuInstance:
 class RealBlock:
     """One fixed list of Real variables of an instance, read or written through preallocated arrays.
 
-    The same FMI functions as get_real/set_real, without building ctypes arrays per call;
+    The same FMI functions as get_typed/set_typed("Real", ...), without building ctypes arrays per call;
     every status is checked by FmuInstance._fail like any other call.
     """
 

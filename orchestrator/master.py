@@ -14,50 +14,128 @@ connected outputs as last published, then all step; a component's outputs are
 published when its own step ends in simulated time (a 1 s controller stepped
 at t publishes at t + 1 s), which is libcosim's fixed-step semantics, so both
 give the same results. Gauss-Seidel: due components step one after another in
-the given order, each getting the outputs of those before it in the same step. Manipulators run before the inputs are set
-(``step_commencing``); observers after the step (``step_complete``).
+the given order, each getting the outputs of those before it in the same step.
+
+The parts, as in libcosim: ``Simulation`` (the execution: time, life cycle,
+observers and manipulators) drives an algorithm (``Jacobi`` or
+``GaussSeidel``, chosen by the scenario) over an ``Exchange`` (the compiled
+connections and the last published outputs). Observers and manipulators see
+the run only through orchestrator.observation's Observable and Manipulable:
+manipulators run before the inputs are set (``step_commencing``), observers
+after the step (``step_complete``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol
 
 from .checks import CheckReport, check_scenario
 from .errors import FmuCallError, ScenarioError
 from .fmu import Fmu, FmuInstance
+from .observation import Manipulable, Manipulator, Modifier, Observer
 from .scenario import Endpoint, Scenario
 from .timebase import ns_to_seconds
+from .values import ValueBlock
 
 
-class Observer(Protocol):
-    def simulation_initialized(self, sim: "Simulation") -> None: ...
-    def step_complete(self, sim: "Simulation") -> None: ...
+class Exchange:
+    """The compiled connections: where each input's value is read, and the outputs as last published."""
+
+    def __init__(self, scenario: Scenario, instances: Mapping[str, FmuInstance]):
+        self._instances = instances
+        self.modifiers: dict[Endpoint, Modifier] = {}
+        outputs: dict[str, list[str]] = {}  # component -> its connected outputs, in order
+        for c in scenario.connections:
+            names = outputs.setdefault(c.source.component, [])
+            if c.source.variable not in names:
+                names.append(c.source.variable)
+        self._outputs = {name: ValueBlock(instances[name], [instances[name].variables[v] for v in names])
+                         for name, names in outputs.items()}
+        self._published: dict[str, list[Any] | None] = dict.fromkeys(outputs)
+        wiring: dict[str, list[tuple[str, int, Endpoint]]] = {}  # target -> (source, position, input)
+        for c in scenario.connections:
+            position = outputs[c.source.component].index(c.source.variable)
+            wiring.setdefault(c.target.component, []).append((c.source.component, position, c.target))
+        self._inputs = {name: (sources, ValueBlock(instances[name], [instances[name].variables[t.variable]
+                                                                      for _, _, t in sources]))
+                        for name, sources in wiring.items()}
+        self.connected_inputs = frozenset(t for sources, _ in self._inputs.values() for _, _, t in sources)
+
+    def publish(self, names: Sequence[str]) -> None:
+        """Read the connected outputs of these components (their values as inputs see them from now on)."""
+        for name in names:
+            block = self._outputs.get(name)
+            if block is not None:
+                self._published[name] = block.read()
+
+    def deliver(self, name: str) -> None:
+        """Set the connected inputs of one component from the published outputs, with any modifiers."""
+        entry = self._inputs.get(name)
+        if entry is None:
+            return
+        sources, block = entry
+        published = self._published
+        values = [None if published[source] is None else published[source][k] for source, k, _ in sources]
+        if self.modifiers:
+            values = [self._modified(target, v) for (_, _, target), v in zip(sources, values)]
+        if None not in values:
+            block.write(values)
+            return
+        known = {t.variable: v for (_, _, t), v in zip(sources, values) if v is not None}  # before all published
+        if known:
+            self._instances[name].set_values(known)
+
+    def _modified(self, target: Endpoint, value: Any) -> Any:
+        modifier = self.modifiers.get(target)
+        return value if modifier is None or value is None else modifier.apply(value)
 
 
-class Manipulator(Protocol):
-    def step_commencing(self, sim: "Simulation") -> None: ...
+class Algorithm(Protocol):
+    """How the due components of one base step get their inputs and step (libcosim's algorithm)."""
+
+    def step(self, due: Sequence[str], exchange: Exchange, do_step: Callable[[str], None]) -> None:
+        """Set inputs and step every due component (``do_step(name)`` steps one)."""
+
+    def publish_after(self, ended: Sequence[str]) -> Sequence[str]:
+        """Components whose outputs are published once the base step has ended (``ended``: own step ended)."""
 
 
-@dataclass
-class Modifier:
-    """An override (value replaces) or bias (value is added) on a component input."""
+class Jacobi:
+    """Every due component gets its inputs from the last published outputs, then all step.
 
-    action: str
-    value: Any
-    original: Any = None  # value of an unconnected input before the modifier began
+    Outputs are published when a component's own step ends in simulated time.
+    """
+
+    def step(self, due: Sequence[str], exchange: Exchange, do_step: Callable[[str], None]) -> None:
+        """Deliver all inputs first, then step all."""
+        for name in due:
+            exchange.deliver(name)
+        for name in due:
+            do_step(name)
+
+    def publish_after(self, ended: Sequence[str]) -> Sequence[str]:
+        """Those whose own step ended now."""
+        return ended
 
 
-class _Port:
-    """A compiled connection: where a value is read and where it is written."""
+class GaussSeidel:
+    """Due components step one after another, each seeing the outputs of those before it."""
 
-    __slots__ = ("source", "source_ref", "target", "target_ref", "kind", "target_name", "endpoint")
+    def step(self, due: Sequence[str], exchange: Exchange, do_step: Callable[[str], None]) -> None:
+        """Deliver, step and publish each in turn."""
+        for name in due:
+            exchange.deliver(name)
+            do_step(name)
+            exchange.publish([name])
 
-    def __init__(self, source: str, source_ref: int, target: str, target_ref: int, kind: str, target_name: str):
-        self.source, self.source_ref = source, source_ref
-        self.target, self.target_ref = target, target_ref
-        self.kind, self.target_name = kind, target_name
-        self.endpoint = Endpoint(target, target_name)
+    def publish_after(self, ended: Sequence[str]) -> Sequence[str]:
+        """Nothing left: each published right after its step."""
+        return ()
+
+
+#: The master algorithms, by the name a scenario gives (orchestrator.scenario.ALGORITHMS).
+ALGORITHM_TYPES: dict[str, type] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}
 
 
 class Simulation:
@@ -70,17 +148,14 @@ class Simulation:
         self.report: CheckReport = check_scenario(scenario, descriptions)
         self.instances: dict[str, FmuInstance] = {}
         self.time_ns = scenario.start_ns
+        self.step_number = 0
         self.steps = {c.name: scenario.step_of(c.name) for c in scenario.components}
         self.order = self.report.gauss_seidel_order or tuple(c.name for c in scenario.components)
-        self.modifiers: dict[Endpoint, Modifier] = {}
+        self.algorithm: Algorithm = ALGORITHM_TYPES[scenario.algorithm]()
+        self._exchange: Exchange | None = None
         self._observers: list[Observer] = []
         self._manipulators: list[Manipulator] = []
-        self._values: dict[tuple[str, int], Any] = {}
-        self._inputs_by_target: dict[str, list[_Port]] = {}
-        self._reads_by_source: dict[str, dict[str, list[int]]] = {}
-        self._real_readers: dict[str, Any] = {}
-        self._real_writers: dict[str, Any] = {}
-        self._real_ports: dict[str, list[_Port]] = {}
+        self._view = SimulationView(self)
         self._initialized = False
 
     def model_description(self, component: str) -> Any:
@@ -89,9 +164,11 @@ class Simulation:
 
     # -- configuration ---------------------------------------------------------------------
     def add_observer(self, observer: Observer) -> None:
+        """Observe the run from the next initialisation or step on."""
         self._observers.append(observer)
 
     def add_manipulator(self, manipulator: Manipulator) -> None:
+        """Let ``manipulator`` change inputs before every step."""
         self._manipulators.append(manipulator)
 
     # -- life cycle ------------------------------------------------------------------------
@@ -104,19 +181,19 @@ class Simulation:
             self.instances[component.name] = instance
             instance.set_values(component.parameters)
             instance.setup_experiment(start, stop)
-        self._compile_connections()
+        self._exchange = Exchange(self.scenario, self.instances)
         for instance in self.instances.values():
             instance.enter_initialization_mode()
         for _ in range(2):  # settle values through chains of connections
-            self._read_outputs(self.instances)
+            self._exchange.publish(list(self.instances))
             for name in self.instances:
-                self._write_inputs(name)
+                self._exchange.deliver(name)
         for instance in self.instances.values():
             instance.exit_initialization_mode()
-        self._read_outputs(self.instances)
+        self._exchange.publish(list(self.instances))
         self._initialized = True
         for observer in self._observers:
-            observer.simulation_initialized(self)
+            observer.simulation_initialized(self._view)
 
     def step(self) -> None:
         """Advance by one base step (raises FmuCallError naming the component and the time)."""
@@ -124,24 +201,18 @@ class Simulation:
             raise ScenarioError("Simulation.step() called before initialize()")
         t = self.time_ns
         for manipulator in self._manipulators:
-            manipulator.step_commencing(self)
-        due = [name for name in self.order if (t - self.scenario.start_ns) % self.steps[name] == 0]
-        if self.scenario.algorithm == "gauss-seidel":
-            for name in due:
-                self._write_inputs(name)
-                self._do_step(name, t)
-                self._read_outputs([name])
-        else:
-            for name in due:
-                self._write_inputs(name)
-            for name in due:
-                self._do_step(name, t)
+            manipulator.step_commencing(self._view)
+        start = self.scenario.start_ns
+        due = [name for name in self.order if (t - start) % self.steps[name] == 0]
+        seconds = ns_to_seconds(t)
+        self.algorithm.step(due, self._exchange,
+                            lambda name: self.instances[name].do_step(seconds, ns_to_seconds(self.steps[name])))
         self.time_ns = t + self.scenario.base_step_ns
-        if self.scenario.algorithm == "jacobi":
-            elapsed = self.time_ns - self.scenario.start_ns
-            self._read_outputs([name for name in self.order if elapsed % self.steps[name] == 0])
+        self.step_number += 1
+        elapsed = self.time_ns - start
+        self._exchange.publish(self.algorithm.publish_after([n for n in self.order if elapsed % self.steps[n] == 0]))
         for observer in self._observers:
-            observer.step_complete(self)
+            observer.step_complete(self._view)
 
     def close(self) -> None:
         """Terminate and free every instance (also after a failure), then delete the extracted FMUs."""
@@ -161,84 +232,78 @@ class Simulation:
         """Current value of any variable of an initialised component."""
         return self.instances[component].get_values([variable])[variable]
 
+    @property
+    def modifiers(self) -> Mapping[Endpoint, Modifier]:
+        """The active overrides and biases, by input."""
+        return {} if self._exchange is None else dict(self._exchange.modifiers)
+
     def set_modifier(self, endpoint: Endpoint, modifier: Modifier | None) -> None:
-        """Start (or with None, end) an override/bias on an input."""
+        """Start (or with None, end) an override/bias on an input of an initialised component."""
         instance = self.instances[endpoint.component]
-        connected = any(p.target_name == endpoint.variable for p in self._inputs_by_target.get(endpoint.component, []))
-        previous = self.modifiers.pop(endpoint, None)
+        modifiers = self._exchange.modifiers
+        connected = endpoint in self._exchange.connected_inputs
+        previous = modifiers.pop(endpoint, None)
         if modifier is None:
             if previous is not None and not connected:
                 instance.set_values({endpoint.variable: previous.original})
             return
-        if not connected:
+        if not connected:  # nothing delivers it each step: set it now, and put the original back at the end
             modifier.original = previous.original if previous else instance.get_values([endpoint.variable])[endpoint.variable]
-            value = modifier.value if modifier.action == "override" else modifier.original + modifier.value
-            instance.set_values({endpoint.variable: value})
-        self.modifiers[endpoint] = modifier
+            instance.set_values({endpoint.variable: modifier.apply(modifier.original)})
+        modifiers[endpoint] = modifier
 
-    # -- internals -------------------------------------------------------------------------
-    def _compile_connections(self) -> None:
-        for c in self.scenario.connections:
-            source = self.instances[c.source.component]
-            target = self.instances[c.target.component]
-            kind = source.variables[c.source.variable].type
-            port = _Port(c.source.component, source.value_reference(c.source.variable),
-                         c.target.component, target.value_reference(c.target.variable), kind, c.target.variable)
-            self._inputs_by_target.setdefault(c.target.component, []).append(port)
-            reads = self._reads_by_source.setdefault(c.source.component, {})
-            if port.source_ref not in reads.setdefault(kind, []):
-                reads[kind].append(port.source_ref)
-        self._real_readers = {name: self.instances[name].real_block(kinds["Real"])
-                              for name, kinds in self._reads_by_source.items() if "Real" in kinds}
-        self._real_ports = {name: [p for p in ports if p.kind == "Real"] for name, ports in self._inputs_by_target.items()}
-        self._real_writers = {name: self.instances[name].real_block([p.target_ref for p in ports])
-                              for name, ports in self._real_ports.items()}
 
-    def _read_outputs(self, names) -> None:
-        for name in names:
-            instance = self.instances[name]
-            for kind, refs in self._reads_by_source.get(name, {}).items():
-                if kind == "Real":
-                    values = self._real_readers[name].get()
-                elif kind == "Integer":
-                    values = instance.get_integer(refs)
-                else:
-                    variables = {instance.variables[n].valueReference: n for n in instance.variables}
-                    got = instance.get_values([variables[r] for r in refs])
-                    values = list(got.values())
-                for ref, value in zip(refs, values):
-                    self._values[(name, ref)] = value
+class SimulationView(Manipulable):
+    """The Observable / Manipulable that observers and manipulators get instead of the Simulation."""
 
-    def _write_inputs(self, name: str) -> None:
-        ports = self._inputs_by_target.get(name)
-        if not ports:
-            return
-        instance = self.instances[name]
-        reals: list[Any] = []
-        others: dict[str, Any] = {}
-        complete = True
-        for port in ports:
-            value = self._values.get((port.source, port.source_ref))
-            if value is not None and self.modifiers:
-                modifier = self.modifiers.get(port.endpoint)
-                if modifier is not None:
-                    value = modifier.value if modifier.action == "override" else value + modifier.value
-            if port.kind == "Real":
-                reals.append(value)
-                complete = complete and value is not None
-            elif value is not None:
-                others[port.target_name] = value
-        if reals and complete:
-            self._real_writers[name].set(reals)
-        elif reals:  # before every source has published: the values known so far
-            known = [(port.target_ref, v) for port, v in zip(self._real_ports[name], reals) if v is not None]
-            if known:
-                instance.set_real([r for r, _ in known], [v for _, v in known])
-        if others:
-            instance.set_values(others)
+    def __init__(self, simulation: Simulation):
+        self._simulation = simulation
 
-    def _do_step(self, name: str, t: int) -> None:
-        self.instances[name].do_step(ns_to_seconds(t), ns_to_seconds(self.steps[name]))
+    @property
+    def time_ns(self) -> int:
+        """Current simulated time [ns]."""
+        return self._simulation.time_ns
+
+    @property
+    def step_number(self) -> int:
+        """Base steps completed."""
+        return self._simulation.step_number
+
+    def components(self) -> tuple[str, ...]:
+        """Component names, in the scenario's order."""
+        return tuple(c.name for c in self._simulation.scenario.components)
+
+    def variables(self, component: str) -> Mapping[str, Any]:
+        """Variable name -> ScalarVariable of one component."""
+        return self._simulation.instances[component].variables
+
+    def reader(self, endpoints: Sequence[Endpoint]) -> "EndpointReader":
+        """A reader of these endpoints (any components, any types), in order."""
+        return EndpointReader(self._simulation.instances, endpoints)
+
+    def set_modifier(self, endpoint: Endpoint, modifier: Modifier | None) -> None:
+        """Start (or with None, end) an override/bias on an input."""
+        self._simulation.set_modifier(endpoint, modifier)
+
+
+class EndpointReader:
+    """Values of a fixed list of endpoints, read per component through a ValueBlock."""
+
+    def __init__(self, instances: Mapping[str, FmuInstance], endpoints: Sequence[Endpoint]):
+        self.endpoints = tuple(endpoints)
+        positions: dict[str, list[int]] = {}
+        for k, endpoint in enumerate(self.endpoints):
+            positions.setdefault(endpoint.component, []).append(k)
+        self._blocks = [(ks, ValueBlock(instances[c], [instances[c].variables[self.endpoints[k].variable] for k in ks]))
+                        for c, ks in positions.items()]
+
+    def read(self) -> list[Any]:
+        """Current values, one per endpoint."""
+        values: list[Any] = [None] * len(self.endpoints)
+        for ks, block in self._blocks:
+            for k, value in zip(ks, block.read()):
+                values[k] = value
+        return values
 
 
 def load_fmus(scenario: Scenario) -> dict[str, Fmu]:

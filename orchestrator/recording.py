@@ -19,28 +19,48 @@ from typing import Any
 
 from .errors import OrchestratorError, ScenarioError
 from .interrupts import Interrupted
+from .observation import Observable, ValueReader
 from .scenario import Endpoint
 from .timebase import ns_to_seconds
 
 
-def default_recorded(sim) -> list[Endpoint]:
+def default_recorded(observable: Observable) -> list[Endpoint]:
     """Every output of every component (Real, Integer and Boolean)."""
-    result = []
-    for component in sim.scenario.components:
-        for v in sim.instances[component.name].variables.values():
-            if v.causality == "output" and v.type in ("Real", "Integer", "Boolean"):
-                result.append(Endpoint(component.name, v.name))
-    return result
+    return [Endpoint(component, v.name) for component in observable.components()
+            for v in observable.variables(component).values()
+            if v.causality == "output" and v.type in ("Real", "Integer", "Boolean")]
 
 
 def parse_recorded(spec: list[str]) -> list[Endpoint]:
-    """['plant.payload.x', 'mpc.*'] -> endpoints; 'component.*' means every output of it (resolved later)."""
+    """['comp.var', 'other.*'] -> endpoints; 'component.*' means every output of it (resolved later)."""
     result = []
     for text in spec:
         component, dot, variable = text.partition(".")
         if not dot or not component or not variable:
             raise ScenarioError(f"recorded variable {text!r} must be 'component.variable' or 'component.*'")
         result.append(Endpoint(component, variable))
+    return result
+
+
+def resolve_recorded(observable: Observable, requested: list[Endpoint] | None) -> list[Endpoint]:
+    """The endpoints to record: ``requested`` with 'comp.*' expanded (None: every output); ScenarioError
+    naming every unknown component or variable."""
+    everything = default_recorded(observable)
+    if requested is None:
+        return everything
+    result, problems = [], []
+    components = observable.components()
+    for endpoint in requested:
+        if endpoint.component not in components:
+            problems.append(f"recorded variable {endpoint}: unknown component {endpoint.component!r}")
+        elif endpoint.variable == "*":
+            result += [e for e in everything if e.component == endpoint.component]
+        elif endpoint.variable not in observable.variables(endpoint.component):
+            problems.append(f"recorded variable {endpoint}: {endpoint.component} has no variable {endpoint.variable!r}")
+        else:
+            result.append(endpoint)
+    if problems:
+        raise ScenarioError("\n".join(problems))
     return result
 
 
@@ -59,67 +79,33 @@ class CsvRecorder:
         self.last_time: float | None = None
         self._file = None
         self._writer = None
-        self._plan: list[tuple[str, list[int], Any, list[tuple[int, str]]]] = []
+        self._reader: ValueReader | None = None
+        self._formats: list = []
         self._last_flush = time.monotonic()
-        self._steps = 0
         self._plain = True  # no String column: rows are written without the csv module
 
-    def _resolve(self, sim) -> list[Endpoint]:
-        if self._requested is None:
-            return default_recorded(sim)
-        result, problems = [], []
-        everything = default_recorded(sim)
-        for endpoint in self._requested:
-            if endpoint.component not in sim.instances:
-                problems.append(f"recorded variable {endpoint}: unknown component {endpoint.component!r}")
-            elif endpoint.variable == "*":
-                result += [e for e in everything if e.component == endpoint.component]
-            elif endpoint.variable not in sim.instances[endpoint.component].variables:
-                problems.append(f"recorded variable {endpoint}: {endpoint.component} has no variable {endpoint.variable!r}")
-            else:
-                result.append(endpoint)
-        if problems:
-            raise ScenarioError("\n".join(problems))
-        return result
-
-    def simulation_initialized(self, sim) -> None:
-        self.columns = self._resolve(sim)
-        by_component: dict[str, list[tuple[int, Endpoint]]] = {}
-        for k, endpoint in enumerate(self.columns):
-            by_component.setdefault(endpoint.component, []).append((k, endpoint))
-            variable = sim.instances[endpoint.component].variables[endpoint.variable]
-            self.units[str(endpoint)] = variable.unit
-        self._plan = []
-        for component, entries in by_component.items():
-            instance = sim.instances[component]
-            reals = [(k, instance.variables[e.variable].valueReference) for k, e in entries
-                     if instance.variables[e.variable].type == "Real"]
-            others = [(k, e.variable) for k, e in entries if instance.variables[e.variable].type != "Real"]
-            block = instance.real_block([ref for _, ref in reals]) if reals else None
-            self._plan.append((component, [k for k, _ in reals], block, others))
-        self._plain = all(sim.instances[e.component].variables[e.variable].type != "String" for e in self.columns)
+    def simulation_initialized(self, observable: Observable) -> None:
+        """Resolve the columns, open results.csv, write the header and the initial row."""
+        self.columns = resolve_recorded(observable, self._requested)
+        variables = [observable.variables(e.component)[e.variable] for e in self.columns]
+        self.units = {str(e): v.unit for e, v in zip(self.columns, variables)}
+        self._formats = [_FORMATS[v.type] for v in variables]
+        self._plain = all(v.type != "String" for v in variables)
+        self._reader = observable.reader(self.columns)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "w", newline="")
         self._writer = csv.writer(self._file)
         self._writer.writerow(["time"] + [str(c) for c in self.columns])
-        self._write_row(sim)
+        self._write_row(observable)
 
-    def step_complete(self, sim) -> None:
-        self._steps += 1
-        if self._steps % self.record_every == 0:
-            self._write_row(sim)
+    def step_complete(self, observable: Observable) -> None:
+        """Write a row every ``record_every`` steps."""
+        if observable.step_number % self.record_every == 0:
+            self._write_row(observable)
 
-    def _write_row(self, sim) -> None:
-        self.last_time = ns_to_seconds(sim.time_ns)
-        row: list[str] = [""] * len(self.columns)
-        for component, columns, block, others in self._plan:
-            if block is not None:
-                for k, value in zip(columns, block.get()):
-                    row[k] = repr(value)
-            if others:
-                values = sim.instances[component].get_values([name for _, name in others])
-                for k, name in others:
-                    row[k] = str(int(values[name])) if isinstance(values[name], bool) else str(values[name])
+    def _write_row(self, observable: Observable) -> None:
+        self.last_time = ns_to_seconds(observable.time_ns)
+        row = [f(value) for f, value in zip(self._formats, self._reader.read())]
         if self._plain:  # numbers only: no cell needs CSV quoting
             self._file.write(repr(self.last_time) + "," + ",".join(row) + "\n")
         else:
@@ -160,6 +146,10 @@ def recorded_command(path: Path, record: dict[str, Any]) -> Iterator[dict[str, A
         raise
     finally:
         write_json_atomically(path, record)
+
+
+#: How a value of each FMI type is written into a CSV cell (Booleans as 0/1).
+_FORMATS = {"Real": repr, "Integer": str, "Boolean": lambda value: str(int(value)), "String": str}
 
 
 def write_json_atomically(path: Path, data: dict) -> None:

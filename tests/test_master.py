@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from orchestrator.errors import ScenarioError
-from orchestrator.master import Modifier, Simulation
+from orchestrator.master import Simulation
+from orchestrator.observation import Modifier
 from orchestrator.scenario import Component, Connection, Endpoint, Scenario
 
 MS = 1_000_000  # ns
@@ -163,3 +164,36 @@ def test_override_bias_and_reset_of_connected_and_free_inputs(mock_fmus):
     run_steps(sim, 1)
     assert sim.get("c", "last_u") == pytest.approx(0.2) and sim.get("free", "last_u") == 0.0
     sim.close()
+
+
+def test_every_scenario_algorithm_has_a_master_algorithm():
+    from orchestrator.master import ALGORITHM_TYPES
+    from orchestrator.scenario import ALGORITHMS
+
+    assert set(ALGORITHM_TYPES) == set(ALGORITHMS)
+
+
+def test_observers_and_manipulators_never_get_the_simulation(mock_fmus):
+    """They see the Observable / Manipulable view: time, step number, variables, readers, modifiers."""
+    seen = []
+
+    class Probe:
+        def simulation_initialized(self, observable):
+            seen.append(observable)
+            self.reader = observable.reader([Endpoint("c", "steps")])
+
+        def step_complete(self, observable):
+            seen.append((observable.step_number, observable.time_ns, self.reader.read()[0]))
+
+        def step_commencing(self, manipulable):
+            seen.append(manipulable)
+
+    sim = Simulation(scenario(mock_fmus, {"c": ("Counter", None, {})}))
+    probe = Probe()
+    sim.add_observer(probe)
+    sim.add_manipulator(probe)
+    sim.initialize()
+    run_steps(sim, 2)
+    sim.close()
+    assert not any(isinstance(s, Simulation) for s in seen)
+    assert [s for s in seen if isinstance(s, tuple)] == [(1, 50 * MS, 1), (2, 100 * MS, 2)]

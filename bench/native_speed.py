@@ -22,8 +22,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import REPO, ensure_built, median, quiet_libcosim  # noqa: E402
 from fmu_step_cost import DT, fmi_step_cost as step_cost  # noqa: E402
 
-PAPER = REPO / "scenarios" / "paper_closed_loop.toml"
-WIND = REPO / "scenarios" / "paper_wind.toml"
+PAPER = REPO / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
+WIND = REPO / "balloon_app" / "scenarios" / "paper_wind.toml"
 
 
 def end_to_end(archive: Path, out: Path, stop: float = 40.0, record: list | None = None) -> float:
@@ -53,7 +53,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=4, help="wind-scenario runs per build (default 4)")
     args = parser.parse_args()
-    from orchestrator.build import pack_scenario
+    from balloon_app.build import pack_source
 
     native = ensure_built() / "fmus"
     with tempfile.TemporaryDirectory(prefix="cosim-bench-") as scratch:
@@ -68,7 +68,7 @@ def main() -> int:
             costs = {label: step_cost(folder / f"{name}.fmu", inputs) for label, folder in builds.items()}
             print(f"{name:14s} {costs['native']:10.1f} {costs['pythonfmu']:10.1f} "
                   f"{costs['pythonfmu'] / costs['native']:9.1f}")
-        archives = {label: pack_scenario(PAPER, folder, work / f"paper_{label}.ssp") for label, folder in builds.items()}
+        archives = {label: pack_source(PAPER, folder, work / f"paper_{label}.ssp") for label, folder in builds.items()}
         print("the paper's 40 s closed loop (LTV-MPC) end to end, loading and initialisation included:")
         from orchestrator.scenario import Endpoint
 
@@ -84,7 +84,7 @@ def main() -> int:
         print(f"wind scenario ({WIND.name}, 40 s) runs per core-hour, {args.runs} runs each:")
         rates = {}
         for label, folder in builds.items():
-            archive = pack_scenario(WIND, folder, work / f"wind_{label}.ssp")
+            archive = pack_source(WIND, folder, work / f"wind_{label}.ssp")
             per_run = median([end_to_end(archive, work / f"wind_{label}_{k}") for k in range(args.runs)])
             rates[label] = 3600.0 / per_run
             print(f"  {label:10s} {per_run:6.2f} s per run, {rates[label]:7.0f} runs per core-hour")

@@ -26,9 +26,9 @@ FIGURES = DOCS / "figures"
 
 def paper_run(solver: str, out: Path, scenario: str = "paper_closed_loop", overrides: dict | None = None,
               figures: bool = True) -> dict:
-    from orchestrator.campaign import run_metrics
-    from orchestrator.campaign_spec import MetricColumns
-    from orchestrator.plotting import plot_results, read_results
+    from balloon_app.figures import plot_results
+    from balloon_app.metrics import TRACKING_OPTIONS, tracking_metrics
+    from orchestrator.results import read_results
     from orchestrator.run import RunOptions, run
 
     archive = REPO / "build" / "scenarios" / f"{scenario}.ssp"
@@ -37,7 +37,7 @@ def paper_run(solver: str, out: Path, scenario: str = "paper_closed_loop", overr
     if result.status != "completed":
         raise SystemExit(f"{solver}: run {result.status}: {result.error}")
     d = read_results(out)
-    metrics = run_metrics(out, MetricColumns(), settle_time=30.0)  # the campaign's metrics, settled from 30 s
+    metrics = tracking_metrics(d, TRACKING_OPTIONS, settle_time=30.0)  # the campaign's metrics, settled from 30 s
     accel = np.column_stack([d[f"ugv{i}.applied_a{a}"] for i in (1, 2, 3) for a in "xy"])
     if figures:
         target = FIGURES / solver
@@ -66,7 +66,7 @@ def bench(script: str, *args: str) -> str:
 
 def hil_bench_output(rate: float) -> str:
     out = REPO / "out" / f"hil_bench_{rate:g}hz"
-    completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "hil-bench", "--out", str(out), "--rate", str(rate),
+    completed = subprocess.run([sys.executable, "-m", "balloon_app.cli", "hil-bench", "--out", str(out), "--rate", str(rate),
                                 "--overwrite"],
                                capture_output=True, text=True, cwd=REPO)
     return completed.stdout.strip() if completed.returncode == 0 else f"(failed: {completed.stderr.strip()[-500:]})"
@@ -79,7 +79,7 @@ def hil_figure(rate: float) -> str:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from orchestrator.plotting import read_results
+    from orchestrator.results import read_results
 
     out = REPO / "out" / f"hil_bench_{rate:g}hz"
     hil, sim = read_results(out / "hil"), read_results(out / "simulated")
@@ -127,16 +127,16 @@ def campaign_section() -> list[str]:
 
     out = REPO / "out" / "campaign_wind_robustness"
     shutil.rmtree(out, ignore_errors=True)
-    spec = REPO / "scenarios" / "campaigns" / "wind_robustness.toml"
+    spec = REPO / "balloon_app" / "scenarios" / "campaigns" / "wind_robustness.toml"
     started = datetime.datetime.now()
-    completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "campaign", str(spec), "--out", str(out), "--quiet"],
+    completed = subprocess.run([sys.executable, "-m", "balloon_app.cli", "campaign", str(spec), "--out", str(out), "--quiet"],
                                capture_output=True, text=True, cwd=REPO)
     wall = (datetime.datetime.now() - started).total_seconds()
     if completed.returncode not in (0, 1):  # 1: some runs failed, which the table reports
         return [f"(campaign failed: {completed.stderr.strip()[-500:]})", ""]
     rows = pq.read_table(out / "campaign.parquet").to_pylist()
     lines = ["## Campaign: robustness under wind", "",
-             "`cosim campaign scenarios/campaigns/wind_robustness.toml` (24 runs of `paper_wind`, local Dask cluster of",
+             "`cosim campaign balloon_app/scenarios/campaigns/wind_robustness.toml` (24 runs of `paper_wind`, local Dask cluster of",
              f"one worker process per core, {wall:.0f} s wall): gust intensity uniform in [0, 0.4] m/s, a new gust seed",
              "per run, balloon drag coefficient N(0.47, 0.05), payload mass uniform in [0.9, 1.1] kg, wheel slip of",
              "each UGV uniform in [0, 0.15]; the MPC keeps its nominal model.", "",
@@ -160,9 +160,9 @@ def campaign_section() -> list[str]:
 
 def validation_section() -> list[str]:
     """validate-model on the shipped SYNTHETIC log, fitting the balloon's drag coefficient."""
-    log = REPO / "data" / "synthetic" / "case2_slip_drag0.6.csv"
+    log = REPO / "balloon_app" / "data" / "synthetic" / "case2_slip_drag0.6.csv"
     out = REPO / "out" / "validation_case2"
-    completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "validate-model", str(log), "--out", str(out),
+    completed = subprocess.run([sys.executable, "-m", "balloon_app.cli", "validate-model", str(log), "--out", str(out),
                                 "--fit", "balloon.drag_coefficient", "--overwrite"], capture_output=True, text=True,
                                cwd=REPO)
     if completed.returncode != 0:
@@ -171,7 +171,7 @@ def validation_section() -> list[str]:
     target.mkdir(parents=True, exist_ok=True)
     shutil.copy(out / "validation.png", target / "case2_synthetic.png")
     return ["## Model validation on a SYNTHETIC log", "",
-            "`cosim validate-model data/synthetic/case2_slip_drag0.6.csv --fit balloon.drag_coefficient` (the log is",
+            "`cosim validate-model balloon_app/data/synthetic/case2_slip_drag0.6.csv --fit balloon.drag_coefficient` (the log is",
             "synthetic: the paper's Case 2 through the emulator's wheel physics with slip, a plant with a true drag",
             "coefficient of 0.6; docs/validation.md):", "", "```", completed.stdout.strip().replace(f"{REPO}/", ""), "```", "",
             "![validation on a synthetic log](figures/validation/case2_synthetic.png)", ""]
@@ -188,7 +188,7 @@ def main() -> int:
         "",
         "## The paper's closed-loop scenario",
         "",
-        "`scenarios/paper_closed_loop.toml`: payload at rest on the ground at r_P0 = [0, 0, 0], waypoints every 5 s",
+        "`balloon_app/scenarios/paper_closed_loop.toml`: payload at rest on the ground at r_P0 = [0, 0, 0], waypoints every 5 s",
         "to r_P = [1, -1, 0.1] at 25 s, run to 40 s; plant with elastic, slack-capable tethers; MPC with the taut",
         "model, sample time 1 s, horizon 15 s, reference previewing; master: Jacobi, base step 0.05 s.",
         "",
@@ -220,7 +220,7 @@ def main() -> int:
     windy = {label: paper_run("ltv", REPO / "out" / f"report_wind_{k}", "paper_wind", o, figures=False)
              for k, (label, o) in enumerate(calm.items())}
     lines += ["## The paper's task under wind", "",
-              "`scenarios/paper_wind.toml`: the paper's scenario with Wind.fmu (steady wind towards +y plus seeded",
+              "`balloon_app/scenarios/paper_wind.toml`: the paper's scenario with Wind.fmu (steady wind towards +y plus seeded",
               "first-order gusts, seed 1) on the plant; the MPC (`ltv`) measures the wind and holds it over its",
               "horizon, the gusts ahead are unknown to it.", "",
               "| quantity | " + " | ".join(windy) + " |", "|---|" + "---|" * len(windy)]
@@ -231,7 +231,7 @@ def main() -> int:
     mars = {solver: paper_run(solver, REPO / "out" / f"report_mars_{solver}", "mars_tracking", figures=False)
             for solver in ("ltv", "nmpc")}
     lines += ["## The tracking task on Mars", "",
-              "`scenarios/mars_tracking.toml` (`cosim.parameters.mars_plant`): Mars atmosphere (636 Pa, 210 K,",
+              "`balloon_app/scenarios/mars_tracking.toml` (`cosim.parameters.mars_plant`): Mars atmosphere (636 Pa, 210 K,",
               "g = 3.711 m/s^2), a 10 m envelope of 12 um Mylar (5.25 kg; the paper's 2.2 m PVC balloon cannot lift",
               "itself there), 12 m robot tethers, a 2 m payload tether, UGVs on a 10 m ring, the payload hanging",
               "1.08 m above the ground; waypoints 1.4 m across while raising and lowering it; the MPC's model",

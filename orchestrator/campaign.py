@@ -4,8 +4,9 @@ Each run k draws its parameters from the spec (orchestrator.campaign_spec; the
 draw depends on the spec's seed and k only), runs the scenario through
 ``orchestrator.run`` on a Dask worker, and returns one row: run, seed, the
 parameters (columns "param.<component.parameter>"), status, error, the metrics
-(tracking error, swing rate, tensions, slack, solve times) and the ``cosim run``
-command that repeats it. A failed run is a row with its error.
+of the spec's metric set (orchestrator.application.MetricSet, registered by the
+application) and the ``cosim run`` command that repeats it. A failed run is a
+row with its error.
 
 Storage (``--out DIR``): every finished row is written at once to
 ``DIR/runs/run-NNNNN.json``; ``DIR/campaign.parquet`` is the table of all rows,
@@ -33,15 +34,17 @@ from typing import Any
 
 import numpy as np
 
-from .campaign_spec import CampaignSpec, MetricColumns
+from .application import MetricSet, ModelLibrary
+from .campaign_spec import CampaignSpec
 from .checks import check_parameters, parameter_name_problem
 from .errors import ScenarioError
 from .interrupts import Interrupted, InterruptFlag
 from .master import load_fmus
 from .outputs import prepare_output, writable_folder
-from .plotting import read_results
 from .recording import write_json_atomically
-from .run import RunOptions, load_scenario, run, with_parameters
+from .results import read_results
+from .run import RunOptions, load_scenario, run
+from .shared import with_parameters
 
 PARAMETER_PREFIX = "param."
 #: What a campaign writes into its folder (removed by --overwrite when the folder holds another campaign).
@@ -59,9 +62,11 @@ class RunTask:
     parameters: dict[str, Any]
     stop_time: float | None
     settle_time: float | None
-    metrics: MetricColumns
+    metrics: MetricSet
+    metric_options: dict[str, Any]
     folder: str
     keep_results: bool
+    library: ModelLibrary
 
 
 @dataclass
@@ -79,10 +84,11 @@ def run_one(task: RunTask) -> dict[str, Any]:
     row = _row_template(task)
     folder = Path(task.folder)
     try:
-        result = run(Path(task.scenario), RunOptions(out=folder, stop_time=task.stop_time, overrides=task.parameters))
+        result = run(Path(task.scenario), RunOptions(out=folder, stop_time=task.stop_time, overrides=task.parameters,
+                                                     library=task.library))
         row.update(status=result.status, error=result.error, stopped_at_s=result.stopped_at)
         if (folder / "results.csv").exists():
-            row.update(run_metrics(folder, task.metrics, task.settle_time))
+            row.update(task.metrics.compute(read_results(folder), task.metric_options, task.settle_time))
     except ScenarioError as error:
         row.update(status="failed", error=str(error))
     except Exception as error:  # noqa: BLE001 - the boundary of a run: a failure becomes its row, never a lost campaign
@@ -94,51 +100,14 @@ def run_one(task: RunTask) -> dict[str, Any]:
     return row
 
 
-def run_metrics(folder: Path, columns: MetricColumns, settle_time: float | None) -> dict[str, Any]:
-    """Metrics of one results folder; NaN where the scenario lacks the columns.
-
-    tracking error e(t) = |payload - reference| [m]; "settled": t >= settle_time (default:
-    the last quarter of the run); swing: the largest |rate| of ``swing_rates`` [rad/s];
-    slack: any tension <= 0 at any time; solve times: the distinct values of ``solve_time``.
-    """
-    d = read_results(folder)
-    t = d["time"]
-    start = settle_time if settle_time is not None else t[0] + 0.75 * (t[-1] - t[0])
-    settled = t >= start
-    out: dict[str, Any] = dict.fromkeys(METRICS, math.nan)
-    out["slack"] = None
-    axes = [f"{columns.payload}.{a}" for a in "xyz"], [f"{columns.reference}.{a}" for a in "xyz"]
-    if all(c in d for c in axes[0] + axes[1]):
-        error = np.sqrt(sum((d[p] - d[r]) ** 2 for p, r in zip(*axes)))
-        out["tracking_rms_m"] = float(np.sqrt(np.mean(error**2)))
-        out["tracking_max_settled_m"] = float(error[settled].max()) if settled.any() else math.nan
-    swing = [d[c] for c in columns.swing_rates if c in d]
-    if swing and settled.any():
-        out["swing_max_settled_rad_s"] = float(max(np.abs(s[settled]).max() for s in swing))
-    tensions = [d[c] for c in columns.tensions if c in d]
-    if tensions:
-        out["tension_min_n"] = float(min(s.min() for s in tensions))
-        out["slack"] = bool(out["tension_min_n"] <= 0.0)
-    if columns.solve_time in d:
-        samples = np.unique(d[columns.solve_time][d[columns.solve_time] > 0])
-        if samples.size:
-            out["solve_time_median_s"] = float(np.median(samples))
-            out["solve_time_max_s"] = float(samples.max())
-    return out
-
-
-METRICS = ("tracking_rms_m", "tracking_max_settled_m", "swing_max_settled_rad_s", "tension_min_n",
-           "solve_time_median_s", "solve_time_max_s")
-
-
 def _row_template(task: RunTask) -> dict[str, Any]:
     settings = [f"--set {shlex.quote(f'{k}={v}')}" for k, v in task.parameters.items()]
     stop = [] if task.stop_time is None else [f"--stop-time {task.stop_time:g}"]
     command = " ".join(["cosim run", shlex.quote(task.scenario), "--out", f"out/run-{task.index:05d}", *stop, *settings])
     row: dict[str, Any] = {"run": task.index, "seed": task.seed, "status": "failed", "error": None, "stopped_at_s": math.nan}
     row.update({PARAMETER_PREFIX + k: v for k, v in task.parameters.items()})
-    row.update(dict.fromkeys(METRICS, math.nan))
-    row.update(slack=None, wall_time_s=math.nan, command=command)
+    row.update(dict.fromkeys(task.metrics.metrics, math.nan))
+    row.update(wall_time_s=math.nan, command=command)
     return row
 
 
@@ -209,6 +178,7 @@ class CampaignOptions:
     progress: Callable[[int, int], None] | None = None  # (finished, total)
     summary_parameter: str | None = None  # x axis of the summary plot
     interrupt: InterruptFlag = field(default_factory=InterruptFlag)
+    library: ModelLibrary = field(default_factory=ModelLibrary)  # what the runs' scenarios may use
 
 
 def run_campaign(spec: CampaignSpec, out: Path, options: CampaignOptions | None = None) -> CampaignResult:
@@ -219,11 +189,11 @@ def run_campaign(spec: CampaignSpec, out: Path, options: CampaignOptions | None 
     finished row; OUT/metadata.json records how the campaign ended.
     """
     options = options or CampaignOptions()
-    check_spec_against_scenario(spec)
+    check_spec_against_scenario(spec, options.library)
     store = CampaignStore(out, spec)
     store.open(options.overwrite)
     done = store.finished(options.keep_failed)
-    tasks = [_task(spec, k, store, options.keep_results) for k in range(spec.runs) if k not in done]
+    tasks = [_task(spec, k, store, options) for k in range(spec.runs) if k not in done]
     executed = 0
     started = time.perf_counter()
     try:
@@ -270,10 +240,10 @@ def _results(client: Any, spec: CampaignSpec, tasks: list[RunTask], interrupt: I
             client.cancel(list(pending))
 
 
-def check_spec_against_scenario(spec: CampaignSpec) -> None:
+def check_spec_against_scenario(spec: CampaignSpec, library: ModelLibrary | None = None) -> None:
     """ScenarioError (one line) if any run's parameters name an unknown component or parameter,
     or hold a value the FMU's declared type or range refuses."""
-    scenario = load_scenario(spec.scenario)
+    scenario = load_scenario(spec.scenario, library)
     fmus = load_fmus(scenario)
     descriptions = {c.name: fmus[c.name].model_description for c in scenario.components}
     unknown = [f"{name!r}: {problem}" for name in sorted(spec.parameters)
@@ -308,9 +278,9 @@ def _write_metadata(store: CampaignStore, rows: list[dict[str, Any]], status: st
         "failures": [{"count": n, "error": m} for n, m in failure_summary(rows)], "wall_time": wall})
 
 
-def _task(spec: CampaignSpec, k: int, store: CampaignStore, keep_results: bool) -> RunTask:
+def _task(spec: CampaignSpec, k: int, store: CampaignStore, options: CampaignOptions) -> RunTask:
     return RunTask(k, spec.seed, str(spec.scenario), spec.draw(k), spec.stop_time, spec.settle_time, spec.metrics,
-                   str(store.runs / f"run-{k:05d}"), keep_results)
+                   dict(spec.metric_options), str(store.runs / f"run-{k:05d}"), options.keep_results, options.library)
 
 
 def _result_of(future, task: RunTask) -> dict[str, Any]:
@@ -347,7 +317,8 @@ def _dask_client(scheduler: str | None, workers: int | None, scratch: Path) -> I
 
 
 def summary_plot(rows: list[dict], spec: CampaignSpec, path: Path, parameter: str | None = None) -> Path | None:
-    """Settled tracking error and success rate against one numeric parameter (default: the spec's first sampled one)."""
+    """The metric set's headline metric (if it has one) and the success rate against one numeric
+    parameter (default: the spec's first sampled one)."""
     candidates = [k for k, law in spec.parameters.items() if law.kind in ("uniform", "normal", "lognormal", "sequence")]
     name = parameter or (candidates[0] if candidates else None)
     if name is None or not rows:
@@ -359,18 +330,24 @@ def summary_plot(rows: list[dict], spec: CampaignSpec, path: Path, parameter: st
 
     x = np.array([float(r.get(PARAMETER_PREFIX + name, math.nan)) for r in rows])
     ok = np.array([r["status"] == "completed" for r in rows])
-    error = np.array([float(r.get("tracking_max_settled_m", math.nan)) for r in rows])
-    figure, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
-    top.plot(x[ok], error[ok], "o", label="completed")
-    top.plot(x[~ok], np.zeros((~ok).sum()), "x", color="red", label="failed")
-    top.set_ylabel("max tracking error, settled [m]")
-    top.legend(fontsize=8)
+    headline = spec.metrics.headline
+    figure, axes = plt.subplots(2 if headline else 1, 1, figsize=(7, 5.5 if headline else 3.2), sharex=True,
+                                squeeze=False)
+    if headline:
+        top = axes[0, 0]
+        value = np.array([float(r.get(headline, math.nan)) for r in rows])
+        top.plot(x[ok], value[ok], "o", label=f"completed ({ok.sum()})")
+        if (~ok).any():
+            top.plot(x[~ok], np.zeros((~ok).sum()), "x", color="red", label=f"failed ({(~ok).sum()}), drawn at 0")
+        top.set_ylabel(spec.metrics.headline_label or headline)
+        top.legend(fontsize=8)
+    bottom = axes[-1, 0]
     edges = np.linspace(np.nanmin(x), np.nanmax(x), 6) if np.nanmax(x) > np.nanmin(x) else np.array([x[0] - 0.5, x[0] + 0.5])
     which = np.clip(np.digitize(x, edges) - 1, 0, len(edges) - 2)
     rates = [ok[which == b].mean() if (which == b).any() else np.nan for b in range(len(edges) - 1)]
     bottom.bar(0.5 * (edges[1:] + edges[:-1]), rates, width=0.9 * np.diff(edges))
     bottom.set_ylim(0, 1.05)
-    bottom.set_ylabel("success rate")
+    bottom.set_ylabel("success rate [-]")
     bottom.set_xlabel(name)
     figure.suptitle(f"campaign {spec.name}: {len(rows)} runs")
     figure.savefig(path, dpi=100)
@@ -382,7 +359,7 @@ def _fingerprint(spec: CampaignSpec) -> str:
     # without the number of runs: a campaign can be extended (run k's draw depends on the seed and k only)
     data = {"scenario": str(spec.scenario), "seed": spec.seed, "stop": spec.stop_time,
             "settle": spec.settle_time, "parameters": {k: asdict(v) for k, v in sorted(spec.parameters.items())},
-            "metrics": asdict(spec.metrics)}
+            "metrics": spec.metrics.name, "metric_options": spec.metric_options}
     return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
 
 

@@ -2,28 +2,24 @@
 
 A spec is a TOML file (paths relative to it):
 
-    name = "wind_robustness"
-    scenario = "../build/scenarios/paper_wind.ssp"
+    name = "robustness"
+    scenario = "loop"          # a scenario file (relative to the spec), or the name of a built one
     runs = 20
     seed = 2026                # run k draws its parameters from numpy's default_rng([seed, k])
     stop_time = 40.0           # optional [s]
     settle_time = 30.0         # optional [s]: start of the window of the settled metrics
 
-    [parameters]               # "component.parameter" = a distribution
-    "wind.intensity" = { distribution = "uniform", low = 0.0, high = 0.3 }
-    "plant.balloon.drag_coefficient" = { distribution = "normal", mean = 0.5, std = 0.05 }
-    "plant.payload.mass" = { distribution = "lognormal", mean = 0.0, sigma = 0.05 }  # of log(value)
-    "mpc.controller.kind" = { distribution = "choice", values = ["ltv", "nmpc"] }
-    "wind.mean_y" = { distribution = "sequence", values = [0.0, 0.2, 0.4] }  # run k: values[k % 3]
-    "wind.seed" = { distribution = "seed" }                               # an integer in [0, 2^31)
-    "plant.tether.length" = { value = 4.0 }                               # the same in every run
+    [parameters]               # "component.parameter" (or a shared parameter's name) = a distribution
+    "robot.mass" = { distribution = "uniform", low = 0.0, high = 0.3 }
+    "robot.friction" = { distribution = "normal", mean = 0.5, std = 0.05 }
+    "load.mass" = { distribution = "lognormal", mean = 0.0, sigma = 0.05 }  # of log(value)
+    "controller.kind" = { distribution = "choice", values = ["a", "b"] }
+    "disturbance.mean" = { distribution = "sequence", values = [0.0, 0.2, 0.4] }  # run k: values[k % 3]
+    "disturbance.seed" = { distribution = "seed" }                        # an integer in [0, 2^31)
+    "robot.length" = { value = 4.0 }                                     # the same in every run
 
-    [metrics]                  # optional: result columns the metrics read (defaults: the paper scenarios')
-    payload = "plant.payload"  # payload.x/y/z columns are "<payload>.x" ...
-    reference = "mpc.ref"
-    swing_rates = ["plant.payload.dphi", "plant.payload.dtheta"]
-    tensions = ["plant.tether1.tension", "plant.tether2.tension", "plant.tether3.tension"]
-    solve_time = "mpc.solve_time"
+    [metrics]                  # optional: set = a metric set the application registers (default: its
+    set = "tracking"           # default one), and that set's options (orchestrator.application.MetricSet)
 
 Every problem of a spec is reported at once (CampaignSpecError).
 """
@@ -38,7 +34,9 @@ from typing import Any
 
 import numpy as np
 
+from .application import ENGINE, NO_METRICS, Application, MetricSet
 from .errors import ScenarioError
+from .run import find_scenario
 
 DISTRIBUTIONS = {
     "uniform": ("low", "high"),
@@ -50,7 +48,6 @@ DISTRIBUTIONS = {
     "constant": ("value",),
 }
 TOP_KEYS = {"name", "scenario", "runs", "seed", "stop_time", "settle_time", "parameters", "metrics"}
-METRIC_KEYS = {"payload", "reference", "swing_rates", "tensions", "solve_time"}
 
 
 class CampaignSpecError(ScenarioError):
@@ -86,15 +83,6 @@ class Distribution:
 
 
 @dataclass(frozen=True)
-class MetricColumns:
-    payload: str = "plant.payload"
-    reference: str = "mpc.ref"
-    swing_rates: tuple[str, ...] = ("plant.payload.dphi", "plant.payload.dtheta")
-    tensions: tuple[str, ...] = ("plant.tether1.tension", "plant.tether2.tension", "plant.tether3.tension")
-    solve_time: str = "mpc.solve_time"
-
-
-@dataclass(frozen=True)
 class CampaignSpec:
     name: str
     scenario: Path
@@ -103,7 +91,8 @@ class CampaignSpec:
     parameters: dict[str, Distribution] = field(default_factory=dict)
     stop_time: float | None = None
     settle_time: float | None = None
-    metrics: MetricColumns = MetricColumns()
+    metrics: MetricSet = NO_METRICS
+    metric_options: dict[str, Any] = field(default_factory=dict)  # the metric set's options, defaults filled in
 
     def draw(self, run: int) -> dict[str, Any]:
         """The parameter values of run ``run`` (the same for the same seed and run, whatever else runs)."""
@@ -111,8 +100,9 @@ class CampaignSpec:
         return {name: law.sample(rng, run) for name, law in sorted(self.parameters.items())}
 
 
-def load_spec(path: Path) -> CampaignSpec:
-    """Read and check a spec file (CampaignSpecError lists every problem)."""
+def load_spec(path: Path, application: Application = ENGINE) -> CampaignSpec:
+    """Read and check a spec file (CampaignSpecError lists every problem); metric sets and
+    scenarios by name come from ``application``."""
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -136,15 +126,30 @@ def load_spec(path: Path) -> CampaignSpec:
         problems += law_problems
         if law is not None:
             parameters[name] = law
-    metrics, metric_problems = _metrics(data.get("metrics") or {})
+    metrics, options, metric_problems = _metrics(data.get("metrics") or {}, application)
     problems += metric_problems
-    scenario = (path.parent / str(data.get("scenario", ""))).resolve()
-    if "scenario" in data and not scenario.exists():
-        problems.append(f"scenario = {data['scenario']!r}: {scenario} does not exist (run `cosim build`?)")
+    scenario, scenario_problem = _scenario(path, data.get("scenario"), application)
+    problems += scenario_problem
     if problems:
         raise CampaignSpecError(path, problems)
     return CampaignSpec(str(data.get("name", path.stem)), scenario, runs, seed, parameters,
-                        data.get("stop_time"), data.get("settle_time"), metrics)
+                        data.get("stop_time"), data.get("settle_time"), metrics, options)
+
+
+def _scenario(path: Path, given: Any, application: Application) -> tuple[Path, list[str]]:
+    """The scenario file: relative to the spec, else a built scenario of that name."""
+    if given is None:
+        return Path(), []
+    relative = (path.parent / str(given)).resolve()
+    if relative.exists():
+        return relative, []
+    try:
+        found = find_scenario(Path(str(given)), application.library)
+    except ScenarioError as error:
+        return relative, [f"scenario = {given!r}: {relative} does not exist ({error})"]
+    if not found.exists():
+        return relative, [f"scenario = {given!r}: {relative} does not exist (build it first?)"]
+    return found.resolve(), []
 
 
 def _distribution(name: str, raw: Any) -> tuple[Distribution | None, list[str]]:
@@ -175,10 +180,18 @@ def _distribution(name: str, raw: Any) -> tuple[Distribution | None, list[str]]:
     return (None if problems else Distribution(kind, raw)), problems
 
 
-def _metrics(raw: dict) -> tuple[MetricColumns, list[str]]:
-    problems = [f"metrics: unknown key {k!r} (allowed: {', '.join(sorted(METRIC_KEYS))})" for k in sorted(set(raw) - METRIC_KEYS)]
-    values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in raw.items() if k in METRIC_KEYS}
-    return MetricColumns(**values), problems
+def _metrics(raw: dict, application: Application) -> tuple[MetricSet, dict[str, Any], list[str]]:
+    """The [metrics] table: the metric set it names (or the default) and its options over their defaults."""
+    raw = dict(raw)
+    try:
+        metrics = application.metric_set(raw.pop("set", None), "metrics")
+    except ScenarioError as error:
+        return NO_METRICS, {}, [str(error)]
+    allowed = ", ".join(sorted(metrics.options)) or "none"
+    problems = [f"metrics: unknown key {k!r} for metric set {metrics.name!r} (allowed: set, {allowed})"
+                for k in sorted(set(raw) - set(metrics.options))]
+    options = {**metrics.options, **{k: (tuple(v) if isinstance(v, list) else v) for k, v in raw.items()}}
+    return metrics, options, problems
 
 
 def _is_int(value: Any) -> bool:

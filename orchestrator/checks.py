@@ -134,10 +134,15 @@ def _unit_mismatch(source, source_md, target, target_md) -> str | None:
 
 
 def parameter_name_problem(scenario: Scenario, descriptions: dict[str, Any], key: str) -> str | None:
-    """Why 'component.parameter' cannot be set in ``scenario``, or None if it can."""
+    """Why 'component.parameter' (or a shared parameter's name) cannot be set in ``scenario``, or None if it can."""
     component, dot, name = key.partition(".")
+    shared = scenario.shared_parameter(key)
+    if (not dot or component not in descriptions) and shared is not None:
+        problems = [parameter_name_problem(scenario, descriptions, str(b)) for b in shared.bindings]
+        return next((f"shared parameter {key}: {p}" for p in problems if p), None)
     if not dot or component not in descriptions:
-        return f"no component {component!r} (components: {', '.join(c.name for c in scenario.components)})"
+        shared_names = f"; shared parameters: {', '.join(p.name for p in scenario.shared)}" if scenario.shared else ""
+        return f"no component {component!r} (components: {', '.join(c.name for c in scenario.components)}{shared_names})"
     variable, problem = _variable(Endpoint(component, name), descriptions)
     if problem:
         return problem

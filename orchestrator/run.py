@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, replace
 from importlib import metadata as importlib_metadata
 from pathlib import Path
 
+from .application import ModelLibrary
 from .cache import cache_root
 from .errors import FmuCallError, ScenarioError
 from .events import EventFile, EventPlayer, check_event_targets, check_event_times, load_events
@@ -26,6 +27,7 @@ from .outputs import RUN_FILES, prepare_output
 from .pacing import RealTimePacer
 from .recording import CsvRecorder, write_json_atomically
 from .scenario import Endpoint, Scenario
+from .shared import parameter_record, with_parameters
 from .ssp import locate_ssd, read_ssd
 from .timebase import ns_to_seconds, seconds_to_ns
 from .toml_scenario import load_toml_scenario
@@ -41,12 +43,14 @@ class RunOptions:
     record: list[Endpoint] | None = None  # None: every output
     record_every: int = 1  # base steps per recorded row
     overrides: dict[str, object] = field(default_factory=dict)  # 'component.parameter' -> value
-    hil: dict[str, str] = field(default_factory=dict)  # component -> serial port: replaced by UgvSerialBridge.fmu
+    hil: dict[str, str] = field(default_factory=dict)  # component -> port: replaced by the library's hardware bridge
     real_time: float | None = None  # pace at this real-time factor; default 1.0 when hil is given
     base_step: float | None = None  # [s]; default: the scenario's base step (components with their own step keep it)
     progress: Callable[[float, float, float], None] | None = None  # (t, t_end, real-time factor)
     overwrite: bool = False  # replace an earlier run's files in ``out`` (else: refused)
     interrupt: InterruptFlag = field(default_factory=InterruptFlag)  # checked between steps
+    library: ModelLibrary = field(default_factory=ModelLibrary)  # presets, FMU and scenario folders, hardware bridge
+    distribution: str | None = None  # the installed package whose version metadata.json records
 
     def check(self) -> None:
         """ScenarioError naming every bad option at once."""
@@ -72,32 +76,27 @@ class RunResult:
     error: str | None = None
 
 
-def load_scenario(path: Path) -> Scenario:
-    """A scenario from a .toml source, a .ssp archive, a folder with SystemStructure.ssd, or a .ssd."""
-    path = Path(path)
+def load_scenario(path: Path, library: ModelLibrary | None = None) -> Scenario:
+    """A scenario from a .toml source, a .ssp archive, a folder with SystemStructure.ssd, a .ssd,
+    or a bare name found as NAME.ssp in the library's scenario folders."""
+    library = library or ModelLibrary()
+    path = find_scenario(Path(path), library)
     if path.suffix == ".toml":
-        return load_toml_scenario(path)
+        return load_toml_scenario(path, library)
     return read_ssd(locate_ssd(path), label=path)
 
 
-def with_parameters(scenario: Scenario, overrides: dict[str, object]) -> Scenario:
-    """The scenario with parameter values replaced or added ('component.parameter' -> value)."""
-    if not overrides:
-        return scenario
-    names = {c.name for c in scenario.components}
-    extra: dict[str, dict[str, object]] = {}
-    for key, value in overrides.items():
-        component, dot, parameter = key.partition(".")
-        if not dot or component not in names:
-            raise ScenarioError(f"--set {key}: must be 'component.parameter' with a component of {sorted(names)}")
-        extra.setdefault(component, {})[parameter] = value
-    components = tuple(replace(c, parameters={**c.parameters, **extra.get(c.name, {})}) for c in scenario.components)
-    return replace(scenario, components=components)
-
-
-BRIDGE_FMU = "UgvSerialBridge.fmu"
-#: FMUs whose components --hil may replace by the bridge (it has the same variables).
-HIL_REPLACEABLE = ("Ugv.fmu",)
+def find_scenario(path: Path, library: ModelLibrary) -> Path:
+    """``path`` itself if it exists or looks like a file; else NAME.ssp of the library's scenario folders."""
+    if path.exists() or path.suffix or len(path.parts) > 1:
+        return path
+    for folder in library.scenario_folders:
+        candidate = Path(folder) / f"{path.name}.ssp"
+        if candidate.exists():
+            return candidate
+    known = sorted({p.stem for folder in library.scenario_folders for p in Path(folder).glob("*.ssp")})
+    hint = f"known: {', '.join(known)}" if known else "none is built: run the application's build first"
+    raise ScenarioError(f"scenario {str(path)!r}: no such file, and no scenario of that name ({hint})")
 
 
 def with_base_step(scenario: Scenario, step: float) -> Scenario:
@@ -112,36 +111,39 @@ def with_base_step(scenario: Scenario, step: float) -> Scenario:
     return replace(scenario, base_step_ns=step_ns)
 
 
-def with_hardware(scenario: Scenario, hil: dict[str, str]) -> Scenario:
-    """Replace each named Ugv component by UgvSerialBridge.fmu (found beside its FMU) on the given port."""
+def with_hardware(scenario: Scenario, hil: dict[str, str], library: ModelLibrary) -> Scenario:
+    """Replace each named component by the library's hardware bridge FMU (found beside its FMU or in
+    the library's FMU folders), its port parameter set to the given port."""
     if not hil:
         return scenario
+    bridge = library.hardware
     names = {c.name: c for c in scenario.components}
     unknown = sorted(set(hil) - set(names))
     if unknown:
         raise ScenarioError(f"--hil {unknown[0]}=...: no component {unknown[0]!r} (components: {sorted(names)})")
-    robots = sorted(n for n, c in names.items() if c.fmu.name in HIL_REPLACEABLE)
-    refused = sorted(n for n in hil if names[n].fmu.name not in HIL_REPLACEABLE)
+    if bridge is None:
+        raise ScenarioError("--hil: this application registers no hardware bridge FMU")
+    replaceable = sorted(n for n, c in names.items() if c.fmu.name in bridge.replaces)
+    refused = sorted(n for n in hil if names[n].fmu.name not in bridge.replaces)
     if refused:
         c = names[refused[0]]
-        raise ScenarioError(f"--hil {c.name}=...: {c.name} runs {c.fmu.name}, not a robot that a serial link can "
-                            f"replace ({', '.join(HIL_REPLACEABLE)}; robots here: {', '.join(robots) or 'none'})")
+        raise ScenarioError(f"--hil {c.name}=...: {c.name} runs {c.fmu.name}, which {bridge.fmu} cannot stand in for "
+                            f"({', '.join(bridge.replaces)}; replaceable here: {', '.join(replaceable) or 'none'})")
     components = []
     for c in scenario.components:
         if c.name in hil:
-            candidates = [c.fmu.parent / BRIDGE_FMU, Path("build/fmus") / BRIDGE_FMU,
-                          Path(__file__).resolve().parent.parent / "build" / "fmus" / BRIDGE_FMU]
-            bridge = next((p.resolve() for p in candidates if p.exists()), None)
-            if bridge is None:
-                raise ScenarioError(f"--hil {c.name}: {BRIDGE_FMU} not found beside {c.fmu.name} or in build/fmus "
-                                    "(run `cosim build`)")
-            c = replace(c, fmu=bridge, parameters={**c.parameters, "port": hil[c.name]})
+            candidates = [c.fmu.parent / bridge.fmu, *(Path(folder) / bridge.fmu for folder in library.fmu_folders)]
+            found = next((p.resolve() for p in candidates if p.exists()), None)
+            if found is None:
+                raise ScenarioError(f"--hil {c.name}: {bridge.fmu} not found beside {c.fmu.name} or in "
+                                    f"{', '.join(map(str, library.fmu_folders)) or 'the FMU folders'} (build it first)")
+            c = replace(c, fmu=found, parameters={**c.parameters, bridge.port_parameter: hil[c.name]})
         components.append(c)
     return replace(scenario, components=tuple(components))
 
 
 def parse_assignment(text: str) -> tuple[str, object]:
-    """'mpc.controller.kind=ltv' -> ('mpc.controller.kind', 'ltv'); numbers and true/false are converted."""
+    """'controller.kind=ltv' -> ('controller.kind', 'ltv'); numbers and true/false are converted."""
     key, equals, raw = text.partition("=")
     if not equals or not key:
         raise ScenarioError(f"--set {text!r}: must read component.parameter=value")
@@ -157,15 +159,16 @@ def parse_assignment(text: str) -> tuple[str, object]:
 
 
 def file_checksum(path: Path) -> str:
+    """sha256 of a scenario file (of its SystemStructure.ssd for a folder)."""
     digest = hashlib.sha256()
     target = path / "SystemStructure.ssd" if path.is_dir() else path
     digest.update(target.read_bytes())
     return digest.hexdigest()
 
 
-def _versions() -> dict[str, str]:
+def _versions(distribution: str | None) -> dict[str, str]:
     result = {"python": platform.python_version()}
-    for package in ("fmpy", "numpy", "balloon-cosim"):
+    for package in ("fmpy", "numpy", *([distribution] if distribution else [])):
         try:
             result[package] = importlib_metadata.version(package)
         except importlib_metadata.PackageNotFoundError:
@@ -174,9 +177,14 @@ def _versions() -> dict[str, str]:
 
 
 def prepare(scenario_path: Path, options: RunOptions) -> tuple[Scenario, EventFile | None, int]:
-    """The scenario as this run will execute it, its events and its end time [ns] (ScenarioError if bad)."""
+    """The scenario file as this run will execute it, its events and its end time [ns] (ScenarioError if bad)."""
+    return prepare_scenario(load_scenario(scenario_path, options.library), options)
+
+
+def prepare_scenario(scenario: Scenario, options: RunOptions) -> tuple[Scenario, EventFile | None, int]:
+    """``scenario`` with the options' overrides, hardware and base step; its events and end time [ns]."""
     options.check()
-    scenario = with_hardware(with_parameters(load_scenario(scenario_path), options.overrides), options.hil)
+    scenario = with_hardware(with_parameters(scenario, options.overrides), options.hil, options.library)
     if options.base_step is not None:
         scenario = with_base_step(scenario, options.base_step)
     events = load_events(options.events) if options.events else None
@@ -190,14 +198,20 @@ def prepare(scenario_path: Path, options: RunOptions) -> tuple[Scenario, EventFi
 
 
 def run(scenario_path: Path, options: RunOptions) -> RunResult:
-    """Run the scenario into ``options.out``.
+    """Run the scenario file (or built scenario's name) ``scenario_path`` into ``options.out``.
 
     ScenarioError (bad input, an earlier run in the folder) propagates before
     anything runs; a failing FMU gives a RunResult with status 'failed'; an
     interrupt raises Interrupted after results and metadata are written.
     """
-    scenario_path = Path(scenario_path)
-    scenario, events, end_ns = prepare(scenario_path, options)
+    scenario_path = find_scenario(Path(scenario_path), options.library)
+    return run_scenario(load_scenario(scenario_path, options.library), options, scenario_path)
+
+
+def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = None) -> RunResult:
+    """Run a Scenario (built in code or loaded) into ``options.out``, as ``run`` does; ``source``:
+    the file it came from, recorded with its checksum in metadata.json."""
+    scenario, events, end_ns = prepare_scenario(scenario, options)
     sim = Simulation(scenario)  # loads and checks the FMUs: a refused scenario leaves the folder as it was
     if events is not None:
         check_event_targets(events, {c.name: {v.name: v for v in sim.model_description(c.name).modelVariables}
@@ -206,7 +220,7 @@ def run(scenario_path: Path, options: RunOptions) -> RunResult:
     factor = options.real_time if options.real_time is not None else (1.0 if options.hil else None)
     pacer = RealTimePacer(factor, ns_to_seconds(scenario.base_step_ns)) if factor else None
     recorder = CsvRecorder(out / "results.csv", options.record, options.record_every)
-    meta = _base_metadata(scenario, scenario_path, options, end_ns, sim)
+    meta = _base_metadata(scenario, source, options, end_ns, sim)
     started = time.perf_counter()
     state = {"status": "failed", "error": None}
 
@@ -286,15 +300,16 @@ def _end_time(scenario: Scenario, options: RunOptions, events: EventFile | None)
     raise ScenarioError(f"scenario {scenario.name!r} has no stop time: give --stop-time")
 
 
-def _base_metadata(scenario: Scenario, path: Path, options: RunOptions, end_ns: int, sim: Simulation) -> dict:
+def _base_metadata(scenario: Scenario, path: Path | None, options: RunOptions, end_ns: int, sim: Simulation) -> dict:
     return {
-        "scenario": str(path.resolve()),
-        "scenario_sha256": file_checksum(path),
+        "scenario": None if path is None else str(path.resolve()),
+        "scenario_sha256": None if path is None else file_checksum(path),
         "scenario_name": scenario.name,
         "events": None if options.events is None else str(Path(options.events).resolve()),
         "parameter_overrides": options.overrides,
+        "parameters": parameter_record(scenario),
         "command": sys.argv,
-        "versions": _versions(),
+        "versions": _versions(options.distribution),
         "algorithm": scenario.algorithm,
         "gauss_seidel_order": list(sim.order) if scenario.algorithm == "gauss-seidel" else None,
         "start_time": ns_to_seconds(scenario.start_ns),
@@ -308,8 +323,10 @@ def _base_metadata(scenario: Scenario, path: Path, options: RunOptions, end_ns: 
     }
 
 
-def _fmu_label(fmu: Path, scenario_path: Path) -> str:
+def _fmu_label(fmu: Path, scenario_path: Path | None) -> str:
     """Where the user finds an FMU: its file, or 'ARCHIVE.ssp!/resources/X.fmu' for one unpacked into the cache."""
+    if scenario_path is None:
+        return str(fmu)
     try:
         inside = Path(fmu).resolve().relative_to(cache_root().resolve() / "ssp")
     except ValueError:

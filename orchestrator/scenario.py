@@ -47,6 +47,20 @@ class Component:
 
 
 @dataclass(frozen=True)
+class SharedParameter:
+    """One value declared once and bound to parameters of several components.
+
+    The components' own ``parameters`` already hold it (so every tool that reads
+    only component parameters, such as libcosim reading an SSP, sees it); this
+    record says where it went, for ``--set NAME=value``, ``cosim info`` and metadata.json.
+    """
+
+    name: str
+    value: Any
+    bindings: tuple[Endpoint, ...]  # component parameters it sets
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A whole co-simulation: components, connections, time settings and the algorithm."""
 
@@ -59,12 +73,18 @@ class Scenario:
     algorithm: Algorithm = "jacobi"
     order: tuple[str, ...] = ()  # Gauss-Seidel order; empty: derived from the connections
     source: Path | None = None  # the file it was read from
+    shared: tuple[SharedParameter, ...] = ()  # values declared once, bound to several components
+    preset: str | None = None  # the application's named parameter set the shared values started from
 
     def component(self, name: str) -> Component:
         for c in self.components:
             if c.name == name:
                 return c
         raise KeyError(name)
+
+    def shared_parameter(self, name: str) -> SharedParameter | None:
+        """The shared parameter called ``name``, if declared."""
+        return next((p for p in self.shared if p.name == name), None)
 
     def step_of(self, name: str) -> int:
         """Communication step of a component [ns]."""

@@ -5,8 +5,11 @@ FMUs under ``resources/``, the prefixes ssd:/ssc:/ssv:/osp:, every connected
 connector declared with its type, inline ``ssd:ParameterBindings``, the OSP
 annotations for the base step (``osp:FixedStepAlgorithm@baseStepSize``) and
 per-component steps (``osp:StepSizeHint@value``), no transformations. The
-master algorithm (Jacobi / Gauss-Seidel and its order) is kept in an
-annotation of type ``org.balloon-cosim`` that other tools ignore.
+master algorithm (Jacobi / Gauss-Seidel and its order) and the shared
+parameters (orchestrator.shared: which component parameters each one is bound
+to, and the preset) are kept in annotations of type ``org.cosim-orchestrator``
+that other tools ignore; the shared values themselves are in each bound
+component's ParameterBindings, where libcosim and fmpy.ssp read them.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from xml.etree import ElementTree as ET
 
 from .cache import extracted
 from .errors import ScenarioError
-from .scenario import ALGORITHMS, Component, Connection, Endpoint, Scenario
+from .scenario import ALGORITHMS, Component, Connection, Endpoint, Scenario, SharedParameter
 from .timebase import ns_to_seconds, seconds_to_ns
 
 NS = {
@@ -29,10 +32,10 @@ NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
-    "bc": "urn:balloon-cosim:ssp",
+    "cx": "urn:cosim-orchestrator:ssp",
 }
 OSP_ANNOTATION = "com.opensimulationplatform"
-OWN_ANNOTATION = "org.balloon-cosim"
+OWN_ANNOTATION = "org.cosim-orchestrator"
 SSD_NAME = "SystemStructure.ssd"
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
@@ -84,6 +87,7 @@ def read_ssd(ssd: Path, label: Path | None = None) -> Scenario:
     connections = tuple(_read_connection(c, where) for c in system.findall("ssd:Connections/ssd:Connection", NS))
     experiment = root.find("ssd:DefaultExperiment", NS)
     base_step, start, stop, algorithm, order = _read_experiment(experiment, where)
+    shared, preset = _read_shared(system, components, where)
     return Scenario(
         name=root.get("name") or system.get("name") or ssd.parent.name,
         components=components,
@@ -94,7 +98,33 @@ def read_ssd(ssd: Path, label: Path | None = None) -> Scenario:
         algorithm=algorithm,
         order=order,
         source=user_file,
+        shared=shared,
+        preset=preset,
     )
+
+
+def _read_shared(system: ET.Element, components: tuple[Component, ...],
+                 where: "_Where") -> tuple[tuple[SharedParameter, ...], str | None]:
+    """The shared parameters of our annotation; each value is read from its bindings, which must agree."""
+    parameters = {c.name: c.parameters for c in components}
+    shared, preset = [], None
+    for annotation in system.findall("ssd:Annotations/ssc:Annotation", NS):
+        if annotation.get("type") != OWN_ANNOTATION:
+            continue
+        block = annotation.find("cx:SharedParameters", NS)
+        if block is None:
+            continue
+        preset = block.get("preset") or None
+        for element in block.findall("cx:SharedParameter", NS):
+            name = _required(element, "name", where)
+            bindings = tuple(Endpoint(_required(b, "component", where), _required(b, "parameter", where))
+                             for b in element.findall("cx:Binding", NS))
+            values = {str(b): parameters.get(b.component, {}).get(b.variable) for b in bindings}
+            if not values or None in values.values() or len({repr(v) for v in values.values()}) > 1:
+                raise ScenarioError(f"{where}: shared parameter {name!r}: its bound component parameters must all "
+                                    f"exist and agree, found {values}")
+            shared.append(SharedParameter(name, next(iter(values.values())), bindings))
+    return tuple(shared), preset
 
 
 @dataclass(frozen=True)
@@ -171,7 +201,7 @@ def _read_experiment(experiment: ET.Element | None, where: _Where) -> tuple[int,
             if fixed is not None:
                 base_step = seconds_to_ns(_required(fixed, "baseStepSize", where), "baseStepSize")
         elif annotation.get("type") == OWN_ANNOTATION:
-            node = annotation.find("bc:MasterAlgorithm", NS)
+            node = annotation.find("cx:MasterAlgorithm", NS)
             if node is not None:
                 algorithm = node.get("kind", "jacobi")
                 order = tuple(node.get("order", "").split())
@@ -202,6 +232,7 @@ def write_ssd(scenario: Scenario, path: Path, sources: dict[str, str], variable_
             {"startElement": c.source.component, "startConnector": c.source.variable,
              "endElement": c.target.component, "endConnector": c.target.variable},
         )
+    _write_shared(system, scenario)
     _write_experiment(root, scenario)
     ET.indent(root, space="  ")
     ET.ElementTree(root).write(path, encoding="UTF-8", xml_declaration=True)
@@ -233,6 +264,18 @@ def _write_component(parent: ET.Element, component: Component, source: str, scen
         ET.SubElement(annotation, _tag("osp", "StepSizeHint"), {"value": _format_seconds(component.step_ns)})
 
 
+def _write_shared(system: ET.Element, scenario: Scenario) -> None:
+    if not scenario.shared:
+        return
+    annotations = ET.SubElement(system, _tag("ssd", "Annotations"))
+    own = ET.SubElement(annotations, _tag("ssc", "Annotation"), {"type": OWN_ANNOTATION})
+    block = ET.SubElement(own, _tag("cx", "SharedParameters"), {"preset": scenario.preset} if scenario.preset else {})
+    for parameter in scenario.shared:
+        element = ET.SubElement(block, _tag("cx", "SharedParameter"), {"name": parameter.name})
+        for binding in parameter.bindings:
+            ET.SubElement(element, _tag("cx", "Binding"), {"component": binding.component, "parameter": binding.variable})
+
+
 def _write_experiment(root: ET.Element, scenario: Scenario) -> None:
     attributes = {"startTime": _format_seconds(scenario.start_ns)}
     if scenario.stop_ns is not None:
@@ -243,7 +286,7 @@ def _write_experiment(root: ET.Element, scenario: Scenario) -> None:
     algorithm = ET.SubElement(osp, _tag("osp", "Algorithm"))
     ET.SubElement(algorithm, _tag("osp", "FixedStepAlgorithm"), {"baseStepSize": _format_seconds(scenario.base_step_ns)})
     own = ET.SubElement(annotations, _tag("ssc", "Annotation"), {"type": OWN_ANNOTATION})
-    ET.SubElement(own, _tag("bc", "MasterAlgorithm"), {"kind": scenario.algorithm, "order": " ".join(scenario.order)})
+    ET.SubElement(own, _tag("cx", "MasterAlgorithm"), {"kind": scenario.algorithm, "order": " ".join(scenario.order)})
 
 
 def _format_seconds(ns: int) -> str:

@@ -1,19 +1,23 @@
 """Scenario sources in TOML: the short, commented form a person writes.
 
-    name = "paper_closed_loop"
+    name = "loop"
     base_step = 0.05            # [s]
     stop_time = 40.0            # [s]
-    algorithm = "jacobi"        # or "gauss-seidel" (then optionally: order = ["mpc", "ugv1", ...])
-    fmu_dir = "../build/fmus"   # where FMU file names are looked up, relative to this file
-    connections = ["ugv1.x -> plant.ugv1.x", ...]   # source output -> target input
+    algorithm = "jacobi"        # or "gauss-seidel" (then optionally: order = ["controller", "robot", ...])
+    fmu_dir = "fmus"            # optional: where FMU file names are looked up first, relative to this file
+    connections = ["robot.x -> controller.x", ...]   # source output -> target input
 
-    [components.plant]
-    fmu = "BalloonPlant.fmu"
+    [components.robot]
+    fmu = "Robot.fmu"
     step = 0.05                 # optional communication step [s] (default: base_step)
-    parameters = { "tether.model" = "elastic" }
+    parameters = { "mass" = 2.0 }
 
-``cosim build`` turns it into an .ssp archive (``orchestrator.ssp``) that
-libcosim and fmpy.ssp run; ``cosim run`` also takes it directly.
+    [shared]                    # optional: values declared once for several components (orchestrator.shared)
+
+An FMU file name is looked for in ``fmu_dir`` (default: this file's folder),
+then in the application's FMU folders (ModelLibrary.fmu_folders). ``cosim pack``
+turns the file into an .ssp archive (orchestrator.ssp) that libcosim and
+fmpy.ssp run; ``cosim run`` also takes it directly.
 """
 
 from __future__ import annotations
@@ -22,11 +26,14 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from .application import ModelLibrary
 from .errors import ScenarioError
 from .scenario import ALGORITHMS, Component, Connection, Endpoint, Scenario
+from .shared import bind_shared, parse_shared
 from .timebase import seconds_to_ns
 
-TOP_KEYS = {"name", "base_step", "stop_time", "start_time", "algorithm", "order", "fmu_dir", "connections", "components"}
+TOP_KEYS = {"name", "base_step", "stop_time", "start_time", "algorithm", "order", "fmu_dir", "connections", "components",
+            "shared"}
 COMPONENT_KEYS = {"fmu", "step", "parameters"}
 
 
@@ -39,14 +46,17 @@ def parse_endpoint(text: str, where: str) -> Endpoint:
 
 
 def parse_connection(text: str, where: str) -> Connection:
+    """'a.out -> b.in' -> Connection."""
     source, arrow, target = text.partition("->")
     if not arrow:
         raise ScenarioError(f"{where}: connection {text!r} must read 'source.output -> target.input'")
     return Connection(parse_endpoint(source, where), parse_endpoint(target, where))
 
 
-def load_toml_scenario(path: Path) -> Scenario:
-    """Read a TOML scenario; every problem found is reported in one ScenarioError."""
+def load_toml_scenario(path: Path, library: ModelLibrary | None = None) -> Scenario:
+    """Read a TOML scenario (presets and FMU folders from ``library``); every problem in one ScenarioError."""
+    library = library or ModelLibrary()
+    path = Path(path)
     try:
         data = tomllib.loads(Path(path).read_text())
     except tomllib.TOMLDecodeError as error:
@@ -59,14 +69,16 @@ def load_toml_scenario(path: Path) -> Scenario:
             problems.append(f"{path}: missing required key {key!r}")
     if problems:
         raise ScenarioError("\n".join(problems))
-    fmu_dir = (path.parent / data.get("fmu_dir", ".")).resolve()
-    components = tuple(_component(name, spec, fmu_dir, path) for name, spec in data["components"].items())
+    folders = ((path.parent / data.get("fmu_dir", ".")).resolve(), *library.fmu_folders)
+    components = tuple(_component(name, spec, folders, path) for name, spec in data["components"].items())
     connections = tuple(parse_connection(c, str(path)) for c in data.get("connections", []))
     algorithm = data.get("algorithm", "jacobi")
     if algorithm not in ALGORITHMS:
         raise ScenarioError(f"{path}: algorithm = {algorithm!r}: allowed: {', '.join(ALGORITHMS)}")
     stop = data.get("stop_time")
-    return Scenario(
+    shared, preset = parse_shared(data["shared"], str(path), lambda name: library.preset(name, f"{path}: shared")) \
+        if "shared" in data else ((), None)
+    return bind_shared(Scenario(
         name=str(data.get("name", path.stem)),
         components=components,
         connections=connections,
@@ -75,11 +87,13 @@ def load_toml_scenario(path: Path) -> Scenario:
         start_ns=seconds_to_ns(data.get("start_time", 0), f"{path}: start_time"),
         algorithm=algorithm,
         order=tuple(data.get("order", ())),
-        source=Path(path),
-    )
+        source=path,
+        shared=shared,
+        preset=preset,
+    ))
 
 
-def _component(name: str, spec: Any, fmu_dir: Path, path: Path) -> Component:
+def _component(name: str, spec: Any, folders: tuple[Path, ...], path: Path) -> Component:
     where = f"{path}: components.{name}"
     if not isinstance(spec, dict):
         raise ScenarioError(f"{where}: must be a table with at least 'fmu'")
@@ -89,7 +103,16 @@ def _component(name: str, spec: Any, fmu_dir: Path, path: Path) -> Component:
     step = spec.get("step")
     return Component(
         name=name,
-        fmu=(fmu_dir / spec["fmu"]).resolve(),
+        fmu=_find_fmu(str(spec["fmu"]), folders),
         step_ns=None if step is None else seconds_to_ns(step, f"{where}.step"),
         parameters=dict(spec.get("parameters", {})),
     )
+
+
+def _find_fmu(name: str, folders: tuple[Path, ...]) -> Path:
+    """The first of ``folders`` holding the FMU file (the first folder if none does: reported when loaded)."""
+    for folder in folders:
+        candidate = (folder / name).resolve()
+        if candidate.exists():
+            return candidate
+    return (folders[0] / name).resolve()

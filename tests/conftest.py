@@ -84,11 +84,11 @@ def paper_ssp(built_fmus, tmp_path_factory):
     """The paper's closed-loop scenario packed as an .ssp with the session's FMUs."""
     from pathlib import Path
 
-    from orchestrator.build import pack_scenario
+    from balloon_app.build import pack_source
 
-    source = Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
+    source = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
     out = tmp_path_factory.mktemp("ssp") / "paper_closed_loop.ssp"
-    return pack_scenario(source, built_fmus["BalloonPlant"].parent, out)
+    return pack_source(source, built_fmus["BalloonPlant"].parent, out)
 
 
 @pytest.fixture(scope="session", autouse=True)

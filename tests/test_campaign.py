@@ -10,7 +10,7 @@ import pytest
 
 from orchestrator.campaign import CampaignOptions, run_campaign
 from orchestrator.campaign_spec import CampaignSpecError, load_spec
-from orchestrator.cli import main
+from balloon_app.cli import main
 from orchestrator.errors import ScenarioError
 
 from .test_run_and_cli import write_toml

@@ -17,15 +17,15 @@ from cosim.equilibrium import EquilibriumSolver
 from cosim.parameters import PlantParams
 from cosim.plant import PlantModel
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIOS = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios"
 
 
 def _run_case(case: int, built_fmus, tmp_path, overrides=None) -> dict:
-    from orchestrator.build import pack_scenario
-    from orchestrator.plotting import read_results
+    from balloon_app.build import pack_source
+    from orchestrator.results import read_results
     from orchestrator.run import RunOptions, run
 
-    archive = pack_scenario(SCENARIOS / f"case{case}.toml", built_fmus["BalloonPlant"].parent, tmp_path / f"case{case}.ssp")
+    archive = pack_source(SCENARIOS / f"case{case}.toml", built_fmus["BalloonPlant"].parent, tmp_path / f"case{case}.ssp")
     result = run(archive, RunOptions(out=tmp_path / f"case{case}", overrides=overrides or {}))
     assert result.status == "completed", result.error
     return read_results(tmp_path / f"case{case}")

@@ -7,17 +7,17 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.build import pack_scenario
-from orchestrator.cli import main
-from orchestrator.hil_bench import hil_bench, start_emulator
-from orchestrator.plotting import read_results
+from balloon_app.build import pack_source
+from balloon_app.cli import main
+from balloon_app.hil_bench import hil_bench, start_emulator
+from orchestrator.results import read_results
 
-PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
+PAPER = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
 
 
 @pytest.fixture(scope="module")
 def paper_archive(built_fmus, tmp_path_factory):
-    return pack_scenario(PAPER, built_fmus["BalloonPlant"].parent, tmp_path_factory.mktemp("hil") / "paper.ssp")
+    return pack_source(PAPER, built_fmus["BalloonPlant"].parent, tmp_path_factory.mktemp("hil") / "paper.ssp")
 
 
 def test_hil_bench_runs_the_paper_scenario_with_ugv2_on_the_emulator(paper_archive, tmp_path, built_fmus, monkeypatch):

@@ -17,10 +17,12 @@ from pathlib import Path
 
 import pytest
 
+from balloon_app.library import SYNTHETIC_LOGS
+
 from orchestrator.interrupts import exit_code
 
-COSIM = [sys.executable, "-m", "orchestrator.cli"]
-SYNTHETIC_LOG = Path(__file__).resolve().parent.parent / "data" / "synthetic" / "case2_slip_drag0.6.csv"
+COSIM = [sys.executable, "-m", "balloon_app.cli"]
+SYNTHETIC_LOG = SYNTHETIC_LOGS / "case2_slip_drag0.6.csv"
 
 
 def _default_signals() -> None:

@@ -33,12 +33,12 @@ def test_on_mars_the_payload_hangs_free_at_the_scenarios_start():
 
 
 def test_mars_tracking_scenario(built_fmus, tmp_path):
-    from orchestrator.build import pack_scenario
-    from orchestrator.plotting import read_results
+    from balloon_app.build import pack_source
+    from orchestrator.results import read_results
     from orchestrator.run import RunOptions, run
 
-    source = Path(__file__).resolve().parent.parent / "scenarios" / "mars_tracking.toml"
-    archive = pack_scenario(source, built_fmus["BalloonPlant"].parent, tmp_path / "mars.ssp")
+    source = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "mars_tracking.toml"
+    archive = pack_source(source, built_fmus["BalloonPlant"].parent, tmp_path / "mars.ssp")
     result = run(archive, RunOptions(out=tmp_path / "run"))
     assert result.status == "completed", result.error
     d = read_results(tmp_path / "run")

@@ -115,12 +115,12 @@ def test_paper_scenario_closed_loop_with_ltv(built_fmus, tmp_path):
     """The paper's closed-loop transport (Results, Simulation) co-simulated with the LTV-MPC."""
     from pathlib import Path
 
-    from orchestrator.build import pack_scenario
-    from orchestrator.plotting import read_results
+    from balloon_app.build import pack_source
+    from orchestrator.results import read_results
     from orchestrator.run import RunOptions, run
 
-    source = Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
-    archive = pack_scenario(source, built_fmus["BalloonPlant"].parent, tmp_path / "paper.ssp")
+    source = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
+    archive = pack_source(source, built_fmus["BalloonPlant"].parent, tmp_path / "paper.ssp")
     result = run(archive, RunOptions(out=tmp_path / "run"))
     assert result.status == "completed"
     d = read_results(tmp_path / "run")

@@ -14,14 +14,14 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from orchestrator.build import pack_scenario
-from orchestrator.plotting import read_results
+from balloon_app.build import pack_source
+from orchestrator.results import read_results
 
 from .support import NATIVE_FMUS
 
 
 HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "host.c"
-PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
+PAPER = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
 FMUS_BUILD = Path(__file__).resolve().parent.parent / "fmus" / "build.py"
 NATIVE = NATIVE_FMUS
 #: Real inputs or parameters that make each native FMU move (the rest would leave it still).
@@ -202,7 +202,7 @@ def test_native_and_pythonfmu_builds_agree_on_the_paper_scenario(built_fmus, pyt
     from orchestrator.run import RunOptions, run
 
     for label, folder in (("native", built_fmus["BalloonPlant"].parent), ("python", python_fmus)):
-        archive = pack_scenario(PAPER, folder, tmp_path / f"{label}.ssp")
+        archive = pack_source(PAPER, folder, tmp_path / f"{label}.ssp")
         result = run(archive, RunOptions(out=tmp_path / label))
         assert result.status == "completed", result.error
     native, python = read_results(tmp_path / "native"), read_results(tmp_path / "python")

@@ -9,7 +9,7 @@ import pytest
 
 from orchestrator.errors import ScenarioError
 from orchestrator.pacing import RealTimePacer
-from orchestrator.plotting import read_results
+from orchestrator.results import read_results
 from orchestrator.run import RunOptions, run
 
 from .test_run_and_cli import SIMPLE, write_toml

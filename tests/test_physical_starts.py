@@ -18,9 +18,9 @@ import sys
 import numpy as np
 import pytest
 
-from orchestrator.plotting import read_results
+from orchestrator.results import read_results
 
-COSIM = [sys.executable, "-m", "orchestrator.cli"]
+COSIM = [sys.executable, "-m", "balloon_app.cli"]
 RADIUS = 3.5  # [m]: the default ring
 
 

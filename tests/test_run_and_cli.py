@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.cli import main
+from balloon_app.cli import main
 from orchestrator.interrupts import InterruptFlag, Interrupted
-from orchestrator.plotting import read_results
+from orchestrator.results import read_results
 from orchestrator.run import RunOptions, run
 
 
@@ -126,7 +126,7 @@ def test_record_option_selects_columns(tmp_path, mock_fmus):
 )
 def test_user_errors_give_one_clear_line_and_exit_code_2(tmp_path, mock_fmus, make, message):
     path = make(tmp_path, mock_fmus)
-    completed = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(path), "--out", str(tmp_path / "o")],
+    completed = subprocess.run([sys.executable, "-m", "balloon_app.cli", "run", str(path), "--out", str(tmp_path / "o")],
                                capture_output=True, text=True, timeout=120)
     assert completed.returncode == 2, completed.stderr
     assert message in completed.stderr
@@ -164,10 +164,10 @@ def test_set_overrides_a_parameter_for_one_run(tmp_path, mock_fmus):
 
 
 def test_plot_draws_the_figures_of_a_run(tmp_path, built_fmus):
-    from orchestrator.build import pack_scenario
+    from balloon_app.build import pack_source
 
-    paper = Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
-    archive = pack_scenario(paper, built_fmus["BalloonPlant"].parent, tmp_path / "paper.ssp")
+    paper = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
+    archive = pack_source(paper, built_fmus["BalloonPlant"].parent, tmp_path / "paper.ssp")
     assert main(["run", str(archive), "--out", str(tmp_path / "run"), "--stop-time", "2", "--quiet", "--plot"]) == 0
     for name in ("payload_position", "swing_rates", "ugv_accelerations", "tensions"):
         assert (tmp_path / "run" / f"{name}.png").stat().st_size > 10_000

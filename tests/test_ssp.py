@@ -12,7 +12,7 @@ from orchestrator.toml_scenario import load_toml_scenario
 
 from .test_master import scenario as mock_scenario
 
-PAPER = __import__("pathlib").Path(__file__).resolve().parent.parent / "scenarios" / "paper_closed_loop.toml"
+PAPER = __import__("pathlib").Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
 
 
 def test_packed_archive_reads_back_as_the_same_scenario(paper_ssp):

@@ -11,13 +11,15 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.cli import main
+from balloon_app.library import SYNTHETIC_LOGS
+
+from balloon_app.cli import main
 
 from .test_campaign import SCENARIO, SPEC
 from .test_run_and_cli import SIMPLE, write_toml
 
-COSIM = [sys.executable, "-m", "orchestrator.cli"]
-SYNTHETIC_LOG = Path(__file__).resolve().parent.parent / "data" / "synthetic" / "case2_slip_drag0.6.csv"
+COSIM = [sys.executable, "-m", "balloon_app.cli"]
+SYNTHETIC_LOG = SYNTHETIC_LOGS / "case2_slip_drag0.6.csv"
 
 
 @pytest.fixture
@@ -144,7 +146,7 @@ def test_a_log_with_a_nan_cell_names_the_row_and_the_column(tmp_path, built_fmus
     (["--record-every", "0"], "--record-every 0: must be an integer >= 1"),
     (["--real-time", "0"], "--real-time 0.0: must be a finite factor > 0"),
     (["--real-time", "-2"], "--real-time -2.0: must be a finite factor > 0"),
-    (["--hil", "c=/dev/null"], "--hil c=...: c runs Counter.fmu, not a robot that a serial link can replace"),
+    (["--hil", "c=/dev/null"], "--hil c=...: c runs Counter.fmu, which UgvSerialBridge.fmu cannot stand in for"),
 ])
 def test_run_options_out_of_range_exit_2(options, expected, simple, tmp_path, capsys):
     one_line_error(capsys, main(["run", str(simple), "--out", str(tmp_path / "o"), "--quiet", *options]), expected)

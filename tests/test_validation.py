@@ -8,9 +8,9 @@ import json
 import pytest
 
 from cosim.synthetic_log import SyntheticExperiment, write
-from orchestrator.cli import main
+from balloon_app.cli import main
 from orchestrator.errors import ScenarioError
-from orchestrator.validation import read_log, validate_model
+from balloon_app.validation import read_log, validate_model
 
 
 @pytest.fixture(scope="module")

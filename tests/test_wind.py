@@ -58,7 +58,7 @@ def test_bad_wind_parameters_are_named_together():
 def test_wind_fmu_pushes_the_balloon_downwind(built_fmus, tmp_path):
     """Plant, three UGVs standing still and Wind.fmu with a steady 0.5 m/s along +y: the balloon
     and the payload drift towards +y, and with the wind reversed by the same amount towards -y."""
-    from orchestrator.plotting import read_results
+    from orchestrator.results import read_results
     from orchestrator.run import RunOptions, run
 
     fmus = built_fmus["BalloonPlant"].parent
@@ -106,12 +106,12 @@ def test_shipped_wind_scenario_runs_with_wind_into_plant_and_mpc(built_fmus, tmp
     reads is the plant's, and the steady part holds the payload within 0.1 m of its goal at 30-40 s."""
     from pathlib import Path
 
-    from orchestrator.build import pack_scenario
-    from orchestrator.plotting import read_results
+    from balloon_app.build import pack_source
+    from orchestrator.results import read_results
     from orchestrator.run import RunOptions, run
 
-    source = Path(__file__).resolve().parent.parent / "scenarios" / "paper_wind.toml"
-    archive = pack_scenario(source, built_fmus["BalloonPlant"].parent, tmp_path / "wind.ssp")
+    source = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_wind.toml"
+    archive = pack_source(source, built_fmus["BalloonPlant"].parent, tmp_path / "wind.ssp")
     result = run(archive, RunOptions(out=tmp_path / "run", overrides={"wind.intensity": 0.0}))
     assert result.status == "completed", result.error
     d = read_results(tmp_path / "run")

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from cosim.fmi.plant_component import N_UGV, plant_variables
+from cosim.fmi.plant_component import plant_variables
+from cosim.parameters import N_UGV
 from cosim.fmi.plant_functions import plant_fmu_functions, plant_fmu_parameters
 from cosim.fmi.profile_component import profile_variables
 from cosim.fmi.ugv_component import ugv_variables

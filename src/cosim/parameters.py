@@ -105,6 +105,10 @@ class Environment:
         raise_if_problems(problems)
 
 
+#: The Environment fields the FMUs take as parameters env.* (temperature and pressure only set rho_gas).
+ENV_FIELDS: tuple[str, ...] = ("rho_air", "rho_gas", "g")
+
+
 def helium_density(pressure: float, temperature: float) -> float:
     """Ideal-gas density of helium [kg/m^3] at ``pressure`` [Pa] and ``temperature`` [K].
 
@@ -224,6 +228,10 @@ class TetherParams:
         if not math.isfinite(float(self.azimuth_offset)):
             problems.append(f"TetherParams.azimuth_offset = {self.azimuth_offset!r}: must be finite")
         raise_if_problems(problems)
+
+
+#: The number of robots (UGVs and tethers) the FMUs are built for: TetherParams.count's default, stated once.
+N_UGV: int = TetherParams().count
 
 
 @dataclass(frozen=True)

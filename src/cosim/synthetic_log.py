@@ -11,7 +11,7 @@ Columns (the format validate-model reads, docs/validation.md): time [s], ugv{i}.
 [m], ugv{i}.vx, ugv{i}.vy [m/s], payload.x, payload.y, payload.z [m]; '#' lines are comments,
 the first ones say that the log is synthetic and how it was made.
 
-    python -m cosim.synthetic_log --case 2 --drag 0.6 --out data/synthetic/case2_slip.csv
+    python -m cosim.synthetic_log --case 2 --drag 0.6 --out balloon_app/data/synthetic/case2_slip.csv
 """
 
 from __future__ import annotations

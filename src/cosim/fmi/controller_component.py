@@ -32,12 +32,11 @@ from ..controllers.baseline import BaselineGains, baseline_command
 from ..errors import ParameterError
 from ..mpc.controller import MpcController, MpcSettings
 from ..plant import WIND_NAMES
-from ..parameters import EARTH_LAB, BalloonParams, PayloadParams, PlantParams, TetherParams, UgvParams
+from ..parameters import ENV_FIELDS, EARTH_LAB, N_UGV, BalloonParams, PayloadParams, PlantParams, TetherParams, UgvParams
 from ..reference import PAPER_WAYPOINTS, WaypointTable
 from .component import Component, build_parameters
 from .variables import Variable, parameter_variables
 
-N_UGV = 3
 CONTROLLER_KINDS = ("ltv", "nmpc", "baseline")
 BALLOON_INPUTS = {
     "balloon.x": "m", "balloon.y": "m", "balloon.z": "m",
@@ -59,6 +58,18 @@ MODEL_FIELDS = {
 STATUS_OK, STATUS_FALLBACK, STATUS_STOPPING = 0, 1, 2
 
 
+def model_parameter_variables(params: PlantParams) -> list[Variable]:
+    """The prediction model's parameters (env.*, balloon.*, payload.*, tether.*), start values from ``params``.
+
+    They carry the plant's names: a scenario binds one shared value to both (cosim.presets).
+    """
+    variables = parameter_variables("env", params.environment, ENV_FIELDS)
+    variables += parameter_variables("balloon", params.balloon)
+    variables += parameter_variables("payload", params.payload, MODEL_FIELDS["payload"])
+    variables += parameter_variables("tether", params.tethers, MODEL_FIELDS["tether"])
+    return variables
+
+
 def controller_variables() -> list[Variable]:
     """Every variable of Mpc.fmu (the names are a contract)."""
     variables = [
@@ -67,11 +78,7 @@ def controller_variables() -> list[Variable]:
     ]
     variables += parameter_variables("baseline", BaselineGains())
     variables += parameter_variables("mpc", MpcSettings(), tuple(f.name for f in fields(MpcSettings) if f.name != "solver"))
-    variables += parameter_variables("env", EARTH_LAB, ("rho_air", "rho_gas", "g"))
-    variables += parameter_variables("balloon", BalloonParams())
-    for group, names in MODEL_FIELDS.items():
-        defaults = PayloadParams() if group == "payload" else TetherParams()
-        variables += parameter_variables(group, defaults, names)
+    variables += model_parameter_variables(PlantParams())
     variables += parameter_variables("", UgvParams(), ("a_max",))
     for name, unit in BALLOON_INPUTS.items():
         variables.append(Variable(name, "input", f"measured {name}", unit, 0.0))
@@ -132,7 +139,7 @@ class ControllerComponent(Component):
         v = self.values
         env, balloon, payload, tethers = build_parameters(
             [
-                ("Environment", "env", lambda: replace(EARTH_LAB, name="mpc-model", **{n: v[f"env.{n}"] for n in ("rho_air", "rho_gas", "g")})),
+                ("Environment", "env", lambda: replace(EARTH_LAB, name="mpc-model", **{n: v[f"env.{n}"] for n in ENV_FIELDS})),
                 ("BalloonParams", "balloon", lambda: BalloonParams(**{f.name: v[f"balloon.{f.name}"] for f in fields(BalloonParams)})),
                 ("PayloadParams", "payload", lambda: PayloadParams(**{n: v[f"payload.{n}"] for n in MODEL_FIELDS["payload"]})),
                 ("TetherParams", "tether", lambda: TetherParams(model="rigid", **{n: v[f"tether.{n}"] for n in MODEL_FIELDS["tether"]})),

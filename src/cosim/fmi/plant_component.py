@@ -24,7 +24,7 @@ import numpy as np
 from ..equilibrium import EquilibriumSolver, limit_problems
 from ..errors import EquilibriumError, ParameterError
 from ..integrators import DEFAULT_MAX_SUBSTEP, Stepper, extrapolate_ugv
-from ..parameters import EARTH_LAB, BalloonParams, PayloadParams, PhysicalLimits, PlantParams, TetherParams
+from ..parameters import ENV_FIELDS, EARTH_LAB, N_UGV, BalloonParams, PayloadParams, PhysicalLimits, PlantParams, TetherParams
 from ..plant import STATE_NAMES, UGV_FIELDS, WIND_NAMES, PlantModel, signal_info, ugv_input_names
 from ..simulate import ring_positions
 from .component import Component, StepError, build_parameters
@@ -32,12 +32,10 @@ from .variables import Variable, parameter_variables
 
 EXPECTED_STEP = 0.05  # [s]: the paper robots' command period (20 Hz)
 
-N_UGV = 3
 #: Default UGV ring radius [m] of the input start values: the payload hangs ~0.43 m above ground.
 DEFAULT_RING_RADIUS = 3.5
 #: A state beyond these bounds is taken as a diverged integration [m], [m/s].
 POSITION_BOUND, SPEED_BOUND = 1e3, 1e2
-ENV_FIELDS = ("rho_air", "rho_gas", "g")
 #: The most RK4 sub-steps one doStep takes (about a second of computing).
 MAX_SUBSTEPS = 10_000
 

@@ -17,7 +17,8 @@ from ..integrators import accumulating_substep, extrapolate_ugv
 from ..parameters import PlantParams, TetherParams
 from ..plant import PlantModel
 from ..symbolic import symbolic_copy
-from .plant_component import N_UGV, plant_variables
+from ..parameters import N_UGV
+from .plant_component import plant_variables
 
 #: FMU name prefix -> PlantParams field.
 GROUPS: dict[str, str] = {"env": "environment", "balloon": "balloon", "payload": "payload", "tether": "tethers",

@@ -22,12 +22,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
-from ..parameters import NON_NEGATIVE, POSITIVE
+from ..parameters import N_UGV, NON_NEGATIVE, POSITIVE
 from ..profiles import MOVE_PARAMETERS, ProfileTable, RestToRestMove, profile_fmu_functions
 from .component import Component, build_parameters
 from .variables import Variable
 
-N_UGV = 3
 MODES = ("moves", "table")
 CASE1_DIRECTIONS = ((1.0, 0.0), (1.0, 0.0), (1.0, 0.0))
 

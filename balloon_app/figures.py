@@ -11,38 +11,11 @@ results of a scenario with a payload plant and a controller can be plotted:
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
-import numpy as np
-
-from .errors import ScenarioError
-from .outputs import writable_folder
-
-
-def read_results(folder: Path) -> dict[str, np.ndarray]:
-    """results.csv of a run folder as {column: values} (empty cells become NaN)."""
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise ScenarioError(f"{folder}: not a folder (give the results folder of `cosim run`, which holds results.csv)")
-    path = folder / "results.csv"
-    if not path.exists():
-        raise ScenarioError(f"{folder}: no results.csv (is it a results folder of `cosim run`?)")
-    try:
-        with open(path, newline="") as handle:
-            reader = csv.reader(handle)
-            header = next(reader, None)
-            rows = [row for row in reader if len(row) == len(header or ())]
-    except (OSError, UnicodeDecodeError, csv.Error) as error:
-        raise ScenarioError(f"{path}: not a results file ({error})") from None
-    if not header or header[0] != "time":
-        raise ScenarioError(f"{path}: not a results file of `cosim run` (its first column must be 'time')")
-    try:
-        table = np.array([[float(v) if v not in ("", "None") else np.nan for v in row] for row in rows])
-    except ValueError as error:
-        raise ScenarioError(f"{path}: not a results file of `cosim run` (a cell is not a number: {error})") from None
-    table = table.reshape(-1, len(header))
-    return {name: table[:, k] for k, name in enumerate(header)}
+from orchestrator.errors import ScenarioError
+from orchestrator.outputs import writable_folder
+from orchestrator.results import read_results
 
 
 def _find(columns: dict, suffix: str) -> list[str]:

@@ -27,14 +27,17 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ScenarioError
-from .interrupts import InterruptFlag
-from .outputs import prepare_output
-from .plotting import read_results
-from .recording import recorded_command, write_json_atomically
-from .run import RunOptions, run
+from orchestrator.errors import ScenarioError
+from orchestrator.interrupts import InterruptFlag
+from orchestrator.outputs import prepare_output
+from orchestrator.results import read_results
+from orchestrator.recording import recorded_command, write_json_atomically
+from orchestrator.run import RunOptions, run_scenario
+from orchestrator.scenario import Component, Connection, Endpoint, Scenario
+from orchestrator.timebase import seconds_to_ns
 
-N_UGV = 3
+from cosim.parameters import N_UGV
+
 AXES = "xyz"
 REPLAY_A_MAX = 10.0  # [m/s^2]: the replayed UGVs must not saturate what was measured
 
@@ -129,26 +132,29 @@ def replay_velocities(log: MeasuredLog, cutoff: float, source: str = "positions"
     return np.gradient(filtfilt(b, a, log.ugv_xy, axis=0), log.time, axis=0)
 
 
-def replay_scenario(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, plant: dict[str, Any], step: float) -> str:
-    """TOML text of the replay: Profile.fmu (velocity table) -> 3 Ugv.fmu -> BalloonPlant.fmu."""
+def replay_scenario(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, plant: dict[str, Any],
+                    step: float) -> Scenario:
+    """The replay: Profile.fmu (velocity table) -> one Ugv.fmu per robot -> BalloonPlant.fmu."""
     table = velocities.reshape(len(log.time), -1).copy()
     table[0] = 0.0  # the UGVs start at rest
     rows = "; ".join(f"{t:.6f} " + " ".join(f"{v:.6g}" for v in row) for t, row in zip(log.time, table))
+    fmu_dir = Path(fmu_dir).resolve()
     connections = []
     for i in range(1, N_UGV + 1):
-        connections += [f'"profile.ugv{i}.{a} -> ugv{i}.{a}"' for a in ("ax", "ay", "alpha")]
-        connections += [f'"ugv{i}.{a} -> plant.ugv{i}.{a}"' for a in ("x", "y", "vx", "vy")]
-        connections += [f'"ugv{i}.applied_{a} -> plant.ugv{i}.{a}"' for a in ("ax", "ay")]
-    plant_parameters = ", ".join(f'"{k}" = {_toml_value(v)}' for k, v in plant.items())
-    lines = ['name = "replay"', f"base_step = {step}", f"stop_time = {float(log.time[-1])}", 'algorithm = "jacobi"',
-             f'fmu_dir = "{Path(fmu_dir).resolve()}"', "connections = [" + ", ".join(connections) + "]", "",
-             "[components.plant]", 'fmu = "BalloonPlant.fmu"', f"parameters = {{ {plant_parameters} }}", ""]
-    for i in range(1, N_UGV + 1):
-        x0, y0 = log.ugv_xy[0, i - 1]
-        lines += [f"[components.ugv{i}]", 'fmu = "Ugv.fmu"', f"parameters = {{ x0 = {x0:.6f}, y0 = {y0:.6f}, a_max = {REPLAY_A_MAX} }}", ""]
-    lines += ["[components.profile]", 'fmu = "Profile.fmu"',
-              f'parameters = {{ mode = "table", "table.quantity" = "velocity", table = "{rows}" }}', ""]
-    return "\n".join(lines)
+        robot = f"ugv{i}"
+        pairs = [(f"profile.{robot}.{a}", f"{robot}.{a}") for a in ("ax", "ay", "alpha")]
+        pairs += [(f"{robot}.{a}", f"plant.{robot}.{a}") for a in ("x", "y", "vx", "vy")]
+        pairs += [(f"{robot}.applied_{a}", f"plant.{robot}.{a}") for a in ("ax", "ay")]
+        connections += [Connection(Endpoint(*a.split(".", 1)), Endpoint(*b.split(".", 1))) for a, b in pairs]
+    components = [Component("plant", fmu_dir / "BalloonPlant.fmu", parameters=dict(plant))]
+    components += [Component(f"ugv{i}", fmu_dir / "Ugv.fmu",
+                             parameters={"x0": float(log.ugv_xy[0, i - 1, 0]), "y0": float(log.ugv_xy[0, i - 1, 1]),
+                                         "a_max": REPLAY_A_MAX})
+                   for i in range(1, N_UGV + 1)]
+    components.append(Component("profile", fmu_dir / "Profile.fmu",
+                                parameters={"mode": "table", "table.quantity": "velocity", "table": rows}))
+    return Scenario(name="replay", components=tuple(components), connections=tuple(connections),
+                    base_step_ns=seconds_to_ns(step), stop_ns=seconds_to_ns(float(log.time[-1])))
 
 
 def simulate_payload(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, plant: dict[str, Any], step: float,
@@ -157,10 +163,9 @@ def simulate_payload(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, pl
     with tempfile.TemporaryDirectory(prefix="cosim-replay-") if keep is None else contextlib.nullcontext(keep) as work:
         folder = Path(work)
         folder.mkdir(parents=True, exist_ok=True)
-        scenario = folder / "replay.toml"
-        scenario.write_text(replay_scenario(log, velocities, fmu_dir, plant, step))
-        result = run(scenario, RunOptions(out=folder / "results", record_every=1, overwrite=True,
-                                          interrupt=interrupt or InterruptFlag()))
+        scenario = replay_scenario(log, velocities, fmu_dir, plant, step)
+        result = run_scenario(scenario, RunOptions(out=folder / "results", record_every=1, overwrite=True,
+                                                   interrupt=interrupt or InterruptFlag()))
         if result.status != "completed":
             raise ScenarioError(f"the replay failed at t = {result.stopped_at:g} s: {result.error}")
         d = read_results(folder / "results")
@@ -288,11 +293,3 @@ def plant_start_values(fmu: Path) -> dict[str, Any]:
         if variable.causality == "parameter":
             values[variable.name] = float(variable.start) if variable.type == "Real" else variable.start
     return values
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(value)
-    return '"' + str(value).replace('"', '\\"') + '"'

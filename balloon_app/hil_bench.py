@@ -14,15 +14,19 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import OrchestratorError, ScenarioError
-from .interrupts import InterruptFlag
-from .outputs import prepare_output
-from .plotting import read_results
-from .recording import recorded_command
-from .run import RunOptions, run
+from orchestrator.application import ModelLibrary
+from orchestrator.errors import OrchestratorError, ScenarioError
+from orchestrator.interrupts import InterruptFlag
+from orchestrator.outputs import prepare_output
+from orchestrator.results import read_results
+from orchestrator.recording import recorded_command
+from orchestrator.run import RunOptions, run
+
+from .library import model_library
 
 
 def start_emulator(duration: float, extra: list[str] = ()) -> tuple[subprocess.Popen, str]:
+    """Start ``cosim robot-emulator`` for ``duration`` [s]; returns the process and the pty it serves."""
     process = subprocess.Popen([sys.executable, "-m", "cosim.emulator", "--duration", str(duration), *extra],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                start_new_session=True)  # a Ctrl-C at the terminal reaches the master, which stops it
@@ -38,7 +42,8 @@ BENCH_FILES = ("hil", "simulated", "metadata.json")
 
 
 def hil_bench(scenario: Path, out: Path, stop_time: float, robot: str = "ugv2", rate: float = 20.0,
-              overwrite: bool = False, interrupt: InterruptFlag | None = None) -> dict:
+              overwrite: bool = False, interrupt: InterruptFlag | None = None,
+              library: ModelLibrary | None = None) -> dict:
     """Run both variants at ``rate`` [Hz] communication points; returns the numbers that are printed.
 
     Writes out/hil, out/simulated (each a `cosim run` folder) and out/metadata.json;
@@ -50,14 +55,15 @@ def hil_bench(scenario: Path, out: Path, stop_time: float, robot: str = "ugv2", 
     out = prepare_output(Path(out), BENCH_FILES, overwrite)
     record = {"command": "hil-bench", "scenario": str(Path(scenario).resolve()), "robot": robot, "rate_hz": rate}
     with recorded_command(out / "metadata.json", record):
-        record["results"] = _bench(scenario, out, stop_time, robot, rate, interrupt)
+        record["results"] = _bench(scenario, out, stop_time, robot, rate, interrupt, library or model_library())
     return record["results"]
 
 
-def _bench(scenario: Path, out: Path, stop_time: float, robot: str, rate: float, interrupt: InterruptFlag) -> dict:
+def _bench(scenario: Path, out: Path, stop_time: float, robot: str, rate: float, interrupt: InterruptFlag,
+           library: ModelLibrary) -> dict:
     step = 1.0 / rate
     common = dict(stop_time=stop_time, base_step=step, overrides={"plant.solver.expected_step": step},
-                  interrupt=interrupt)
+                  interrupt=interrupt, library=library)
     emulator, port = start_emulator(stop_time + 10.0)
     try:
         hil = run(scenario, RunOptions(out=out / "hil", hil={robot: port}, **common))

@@ -1,0 +1,56 @@
+"""Where the balloon application keeps its files, and what it offers the engine's scenarios.
+
+Package data (shipped in the wheel): scenarios/*.toml, scenarios/events,
+scenarios/campaigns, data/synthetic. Built files (FMUs, .ssp archives) go to the
+build folder: ``build/`` of a source checkout, else $COSIM_BUILD_DIR, else
+$XDG_DATA_HOME/balloon-cosim/build (default ~/.local/share/balloon-cosim/build).
+"""
+
+from __future__ import annotations
+
+import os
+from functools import partial
+from pathlib import Path
+
+from orchestrator.application import HardwareBridge, ModelLibrary
+
+PACKAGE = Path(__file__).resolve().parent
+SCENARIO_SOURCES = PACKAGE / "scenarios"
+SYNTHETIC_LOGS = PACKAGE / "data" / "synthetic"
+#: The distribution this application is installed as (its version goes into metadata.json).
+DISTRIBUTION = "balloon-cosim"
+#: The serial-link bridge that stands in for a simulated robot (--hil), and the FMU it replaces.
+HARDWARE_BRIDGE = HardwareBridge(fmu="UgvSerialBridge.fmu", replaces=("Ugv.fmu",), port_parameter="port")
+
+
+def source_checkout() -> Path | None:
+    """The checkout this package runs from (it holds pyproject.toml and fmus/build.py), if any."""
+    root = PACKAGE.parent
+    return root if (root / "pyproject.toml").exists() and (root / "fmus" / "build.py").exists() else None
+
+
+def default_build_folder() -> Path:
+    """build/ of the checkout; else $COSIM_BUILD_DIR; else the user's data folder."""
+    checkout = source_checkout()
+    if checkout is not None:
+        return checkout / "build"
+    if os.environ.get("COSIM_BUILD_DIR"):
+        return Path(os.environ["COSIM_BUILD_DIR"])
+    data = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(data) / "balloon-cosim" / "build"
+
+
+def preset(name: str) -> dict[str, object]:
+    """The model library's preset ``name`` as shared-parameter values (cosim.presets)."""
+    from cosim.presets import preset_values
+
+    return preset_values(name)
+
+
+def model_library(build: Path | None = None) -> ModelLibrary:
+    """The ModelLibrary the balloon scenarios run with: presets, FMU and scenario folders, the bridge."""
+    from cosim.presets import PRESETS
+
+    build = Path(build) if build is not None else default_build_folder()
+    return ModelLibrary(presets={name: partial(preset, name) for name in PRESETS}, fmu_folders=(build / "fmus",),
+                        scenario_folders=(build / "scenarios",), hardware=HARDWARE_BRIDGE)

@@ -7,8 +7,8 @@ renamed), so concurrent processes see a whole extraction or none. Entries not
 used for ``PRUNE_AFTER_S`` beyond the newest ``KEEP_ENTRIES`` of a kind are
 removed when a new one is added.
 
-Cache folder: $COSIM_CACHE_DIR, else $XDG_CACHE_HOME/balloon-cosim, else
-~/.cache/balloon-cosim.
+Cache folder: $COSIM_CACHE_DIR, else $XDG_CACHE_HOME/cosim-orchestrator, else
+~/.cache/cosim-orchestrator.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def cache_root() -> Path:
     if os.environ.get("COSIM_CACHE_DIR"):
         return Path(os.environ["COSIM_CACHE_DIR"])
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "balloon-cosim"
+    return Path(base) / "cosim-orchestrator"
 
 
 def file_digest(path: Path) -> str:

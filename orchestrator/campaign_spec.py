@@ -10,13 +10,13 @@ A spec is a TOML file (paths relative to it):
     settle_time = 30.0         # optional [s]: start of the window of the settled metrics
 
     [parameters]               # "component.parameter" (or a shared parameter's name) = a distribution
-    "robot.mass" = { distribution = "uniform", low = 0.0, high = 0.3 }
-    "robot.friction" = { distribution = "normal", mean = 0.5, std = 0.05 }
+    "vehicle.mass" = { distribution = "uniform", low = 0.0, high = 0.3 }
+    "vehicle.friction" = { distribution = "normal", mean = 0.5, std = 0.05 }
     "load.mass" = { distribution = "lognormal", mean = 0.0, sigma = 0.05 }  # of log(value)
     "controller.kind" = { distribution = "choice", values = ["a", "b"] }
     "disturbance.mean" = { distribution = "sequence", values = [0.0, 0.2, 0.4] }  # run k: values[k % 3]
     "disturbance.seed" = { distribution = "seed" }                        # an integer in [0, 2^31)
-    "robot.length" = { value = 4.0 }                                     # the same in every run
+    "vehicle.length" = { value = 4.0 }                                     # the same in every run
 
     [metrics]                  # optional: set = a metric set the application registers (default: its
     set = "tracking"           # default one), and that set's options (orchestrator.application.MetricSet)
@@ -153,9 +153,7 @@ def _scenario(path: Path, given: Any, application: Application) -> tuple[Path, l
 
 
 def _distribution(name: str, raw: Any) -> tuple[Distribution | None, list[str]]:
-    where = f"parameters.{name!r}"
-    if "." not in name:
-        return None, [f"{where}: must be 'component.parameter'"]
+    where = f"parameters.{name!r}"  # the name is checked against the scenario (campaign.check_spec_against_scenario)
     if not isinstance(raw, dict):
         return None, [f"{where} = {raw!r}: must be a table such as {{ distribution = \"uniform\", low = 0, high = 1 }}"]
     raw = dict(raw)

@@ -204,7 +204,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 def _hil_assignment(text: str) -> tuple[str, str]:
     component, equals, port = text.partition("=")
     if not equals or not component or not port:
-        raise ScenarioError(f"--hil {text!r}: must read COMPONENT=PORT, e.g. robot2=/dev/ttyUSB0")
+        raise ScenarioError(f"--hil {text!r}: must read COMPONENT=PORT, e.g. arm2=/dev/ttyUSB0")
     return component, port
 
 

@@ -1,14 +1,14 @@
 """Timed events from a file in libcosim's scenario format (YAML or JSON), so one file drives both.
 
     defaults:            # optional: model, variable, action used where an event omits them
-      model: plant
+      model: vehicle
       action: override
     events:
       - time: 10.0       # [s]
-        variable: wind.vx
+        variable: disturbance.fx
         value: 2.0
       - time: 15.0
-        variable: wind.vx
+        variable: disturbance.fx
         action: reset
     end: 40.0            # optional end time [s]
 

@@ -6,7 +6,7 @@
 ``FmuStepDiscarded`` for a discarded doStep) carrying the instance name, the
 function, the status and the instance's own log messages.
 
-This module knows nothing of the balloon model: it works for any FMI 2.0
+This module knows no model: it works for any FMI 2.0
 co-simulation FMU.
 """
 

@@ -248,7 +248,7 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
     except FmuCallError as failure:
         if not options.interrupt.requested:
             state["error"] = f"{failure} (at t = {ns_to_seconds(sim.time_ns):g} s)"
-        else:  # the signal also reached a robot or helper process, which then failed the step: an interrupt
+        else:  # the signal also reached a hardware link or helper process, which then failed the step: an interrupt
             interrupted = Interrupted(options.interrupt.signum)
             state.update(status="interrupted", error=f"{interrupted} at t = {ns_to_seconds(sim.time_ns):g} s")
     except Interrupted as stop:

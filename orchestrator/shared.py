@@ -3,9 +3,9 @@
 In a TOML scenario:
 
     [shared]
-    components = ["plant", "controller"]     # default binding: the parameter of the same name in each
-    preset = "mars"                          # optional: start from the application's named parameter set
-    parameters = { "tether.length" = 4.0,    # more shared values, or preset values replaced
+    components = ["vehicle", "controller"]     # default binding: the parameter of the same name in each
+    preset = "heavy"                         # optional: start from the application's named parameter set
+    parameters = { "arm.length" = 4.0,       # more shared values, or preset values replaced
                    "gain" = { value = 2.0, bind = ["controller.k_p", "observer.k"] } }   # explicit binding
 
 Every shared value is written into each bound component's parameters, so the

@@ -3,12 +3,12 @@
     name = "loop"
     base_step = 0.05            # [s]
     stop_time = 40.0            # [s]
-    algorithm = "jacobi"        # or "gauss-seidel" (then optionally: order = ["controller", "robot", ...])
+    algorithm = "jacobi"        # or "gauss-seidel" (then optionally: order = ["controller", "vehicle", ...])
     fmu_dir = "fmus"            # optional: where FMU file names are looked up first, relative to this file
-    connections = ["robot.x -> controller.x", ...]   # source output -> target input
+    connections = ["vehicle.x -> controller.x", ...]   # source output -> target input
 
-    [components.robot]
-    fmu = "Robot.fmu"
+    [components.vehicle]
+    fmu = "Vehicle.fmu"
     step = 0.05                 # optional communication step [s] (default: base_step)
     parameters = { "mass" = 2.0 }
 

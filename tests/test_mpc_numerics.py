@@ -10,8 +10,8 @@ import scipy.linalg
 from cosim.errors import ParameterError
 from cosim.mpc.codegen import DenseCall, compiled, densified
 from cosim.mpc.qp import eliminate_tensions
-from cosim.mpc.controller import MpcController, MpcSettings, _QpStage
-from cosim.mpc.discretise import _THETA13, ZeroOrderHold, balanced_norm, balancing, expm_augmented, zoh_batch
+from cosim.mpc.controller import MpcController, MpcSettings, QpStage
+from cosim.mpc.discretise import PADE13_THETA, ZeroOrderHold, balanced_norm, balancing, expm_augmented, zoh_batch
 from cosim.parameters import PlantParams, UgvParams
 
 from .test_mpc import rest_state  # noqa: F401  (fixture)
@@ -122,12 +122,12 @@ def test_the_paper_model_is_exponentiated_without_squaring(rest_state):  # noqa:
     z0 = controller.reduce(x_full)
     t_prev = controller._static_tensions(x_full)
     u_nom, x_nom = controller._nominal(z0, t_prev, np.zeros(3))
-    _QpStage(controller, z0, np.zeros((15, 5)), t_prev, np.zeros(3))._stage_models(u_nom, x_nom, None)
+    QpStage(controller, z0, np.zeros((15, 5)), t_prev, np.zeros(3))._stage_models(u_nom, x_nom, None)
     zoh = controller.zero_order_hold
     points, inputs = np.vstack([z0, x_nom]), np.vstack([u_nom, u_nom[-1:]])
     models = controller._functions["linear"].stacked(16, points.T, inputs.T, np.zeros(3))[0][:15]
     envelope = np.abs(models[:, :zoh.split, :zoh.split]).max(axis=0) * zoh.dt
-    assert balanced_norm(envelope, zoh.state_scale) < _THETA13
+    assert balanced_norm(envelope, zoh.state_scale) < PADE13_THETA
 
 
 def test_zero_order_hold_of_a_double_integrator_is_exact():
@@ -156,7 +156,7 @@ def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_st
     refs[:, 0:3] = [0.3, -0.2, 0.5]
     z0 = controller.reduce(x_full)
     t_prev = controller._static_tensions(x_full)
-    stage = _QpStage(controller, z0, refs, t_prev, np.zeros(3))
+    stage = QpStage(controller, z0, refs, t_prev, np.zeros(3))
     u_nom, x_nom = controller._nominal(z0, t_prev, np.zeros(3))
     u_qp, states_qp, message = stage.solve(u_nom, x_nom, None)
     assert u_qp is not None, message

@@ -238,7 +238,7 @@ class MpcController:
         refs[:, 0:3] = np.asarray(references, dtype=float)
         t_prev = self.previous_tensions if self.previous_tensions is not None else self._static_tensions(x0)
         z0 = self.reduce(x0)
-        stage = _QpStage(self, z0, refs, t_prev, wind)
+        stage = QpStage(self, z0, refs, t_prev, wind)
         u_nom, x_nom = self._nominal(z0, t_prev, wind)
         try:
             if s.solver == "nmpc":
@@ -256,7 +256,7 @@ class MpcController:
             result = self._fallback(x0, message, iterations)
         return self._finish(result, started)
 
-    def _sqp(self, stage: _QpStage, z0, u_nom, x_nom, wind):
+    def _sqp(self, stage: QpStage, z0, u_nom, x_nom, wind):
         """nmpc: QP steps about the latest iterate until the largest shooting gap is below
         ``defect_tolerance`` or ``max_iterations``; (U, X, message, iterations), U None on failure.
 
@@ -339,7 +339,7 @@ class MpcController:
 
 
 
-class _QpStage:
+class QpStage:
     """The QP of one sample about a nominal trajectory (cosim.mpc.qp), solved.
 
     The model is linearised at (x_k^nom, u_k^nom), k = 0..N-1 (x_0^nom = x0) and

@@ -26,7 +26,7 @@ import numpy as np
 _PADE13 = (64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
            129060195264000.0, 10559470521600.0, 670442572800.0, 33522128640.0, 1323241920.0,
            40840800.0, 960960.0, 16380.0, 182.0, 1.0)
-_THETA13 = 5.371920351148152  # largest 1-norm for which Pade-13 is accurate to double precision
+PADE13_THETA = 5.371920351148152  # largest 1-norm for which Pade-13 is accurate to double precision
 
 
 def _top_product(a_top: np.ndarray, b_top: np.ndarray, b_z: np.ndarray, n: int) -> np.ndarray:
@@ -77,7 +77,7 @@ def expm_top_row(top: np.ndarray, z: np.ndarray, state_scale: np.ndarray,
     z1 = z * (dt * input_scale[None, :] / input_scale[:, None])
     # the largest 1-norm of the stack, or a bound of it in Y's columns (scaled to norm <= 1)
     norm = max(float(np.abs(m1[:, :, :n]).sum(axis=1).max()), float((1.0 + np.abs(z1).sum(axis=0)).max()))
-    squarings = max(0, math.ceil(math.log2(norm / _THETA13))) if norm > _THETA13 else 0
+    squarings = max(0, math.ceil(math.log2(norm / PADE13_THETA))) if norm > PADE13_THETA else 0
     if squarings:
         m1 *= 2.0**-squarings
         z1 = z1 * 2.0**-squarings
@@ -184,7 +184,7 @@ class ZeroOrderHold:
         z[:n_fixed] = models[0, split:, split:]
         envelope = np.abs(models[:, :split, :split]).max(axis=0) * self.dt
         previous = self.state_scale if self.state_scale is not None and len(self.state_scale) == split else None
-        if previous is None or balanced_norm(envelope, previous) > _THETA13:  # else no squaring saved
+        if previous is None or balanced_norm(envelope, previous) > PADE13_THETA:  # else no squaring saved
             self.state_scale = balancing(envelope, None if previous is None else 1.0 / previous)
         top, g = expm_top_row(models[:, :split], z, self.state_scale, self.dt)
         a_d = np.zeros((k, n_states, n_states))

@@ -232,7 +232,7 @@ def main() -> int:
             for solver in ("ltv", "nmpc")}
     lines += ["## The tracking task on Mars", "",
               "`balloon_app/scenarios/mars_tracking.toml` (`cosim.parameters.mars_plant`): Mars atmosphere (636 Pa, 210 K,",
-              "g = 3.711 m/s^2), a 10 m envelope of 12 um Mylar (5.25 kg; the paper's 2.2 m PVC balloon cannot lift",
+              "g = 3.711 m/s^2), a 10 m envelope of 12 um Mylar (5.24 kg; the paper's 2.2 m PVC balloon cannot lift",
               "itself there), 12 m robot tethers, a 2 m payload tether, UGVs on a 10 m ring, the payload hanging",
               "1.08 m above the ground; waypoints 1.4 m across while raising and lowering it; the MPC's model",
               "describes the Mars plant.", "",

@@ -13,12 +13,10 @@ import math
 
 from scipy.optimize import brentq
 
-from .parameters import EARTH_LAB, MARS, BalloonParams, Environment, net_buoyancy
+from .parameters import EARTH_LAB, MARS, MYLAR_12UM_AREAL_DENSITY, BalloonParams, Environment, net_buoyancy
 
 #: Areal density of the paper's PVC envelope: 3.6 kg over pi (2.2 m)^2 [kg/m^2].
 PAPER_ENVELOPE_AREAL_DENSITY = 3.6 / (math.pi * 2.2**2)
-#: 12 um biaxially oriented PET film (Mylar), density 1390 kg/m^3 [kg/m^2].
-MYLAR_12UM_AREAL_DENSITY = 1390.0 * 12e-6
 
 
 def payload_capacity(balloon: BalloonParams, env: Environment) -> float:
@@ -29,8 +27,8 @@ def payload_capacity(balloon: BalloonParams, env: Environment) -> float:
 def diameter_for_payload(env: Environment, payload_mass: float, areal_density: float) -> float:
     """Smallest envelope diameter [m] that floats ``payload_mass`` [kg] with neutral net lift."""
 
-    def excess_lift(d: float) -> float:
-        return (env.rho_air - env.rho_gas) * math.pi * d**3 / 6.0 - areal_density * math.pi * d**2 - payload_mass
+    def excess_lift(d: float) -> float:  # [kg]: payload capacity of a sphere of this film, less the payload
+        return payload_capacity(BalloonParams(mass=areal_density * math.pi * d**2, diameter=d), env) - payload_mass
 
     upper = 1.0
     while excess_lift(upper) <= 0.0:

@@ -283,13 +283,13 @@ class PlantParams:
             )
 
 
-MYLAR_12UM_AREAL_DENSITY = 0.0167  # [kg/m^2]: 12 um polyester film (1390 kg/m^3), cosim.lift
+MYLAR_12UM_AREAL_DENSITY = 1390.0 * 12e-6  # [kg/m^2]: 12 um biaxially oriented PET film (Mylar), 1390 kg/m^3
 
 
 def mars_balloon(diameter: float = 10.0) -> BalloonParams:
     """An envelope that floats the 1 kg payload on Mars: 12 um Mylar, mass = areal density x pi d^2.
 
-    At d = 10 m: 5.25 kg structure, net buoyancy 16.5 N, 12.8 N left for the tethers after
+    At d = 10 m: 5.24 kg structure, net buoyancy 16.6 N, 12.9 N left for the tethers after
     the 1 kg payload's 3.7 N (python -m cosim.lift gives the smallest such envelope, 7.3 m).
     The larger sphere turns against more air: rotational damping 0.5 N m s/rad (chosen).
     """

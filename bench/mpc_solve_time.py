@@ -76,7 +76,7 @@ def closed_loop(decide, samples: int) -> list[float]:
 
 
 def run_ours(solver: str, samples: int, **options) -> list[float]:
-    settings = MpcSettings(solver=solver, **options)
+    settings = MpcSettings(formulation=solver, **options)
     controller = MpcController(PlantParams(), UgvParams(), settings)
     for report in controller.compile_reports:
         if report.library is None:
@@ -157,7 +157,7 @@ def convergence(samples: int) -> list[str]:
     """nmpc replayed at every sample of a closed loop (driven by the default nmpc): shooting gaps
     and the distance of the next command from a 60-iteration solution, per SQP variant."""
     table = WaypointTable.parse(PAPER_WAYPOINTS)
-    driver = MpcController(PlantParams(), UgvParams(), MpcSettings(solver="nmpc"))
+    driver = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation="nmpc"))
     recorded = []
 
     def decide(t: float, state: np.ndarray) -> np.ndarray:
@@ -167,7 +167,7 @@ def convergence(samples: int) -> list[str]:
     closed_loop(decide, samples)
 
     def replay(t, state, memory, **options):
-        controller = MpcController(PlantParams(), UgvParams(), MpcSettings(solver="nmpc", **options))
+        controller = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation="nmpc", **options))
         controller.restore(memory)
         result = controller.solve(state, table.at(t + np.arange(1, 16)))
         return result.accelerations[:, 0:2].ravel(), _gap(result.message)

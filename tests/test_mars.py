@@ -20,8 +20,8 @@ def test_the_paper_balloon_cannot_fly_on_mars_and_the_preset_can():
     plant = mars_plant()
     lift = net_buoyancy(plant.balloon, plant.environment)
     payload_weight = plant.payload.mass * MARS.g
-    # by hand: (0.020 - 0.00146) kg/m^3 * pi/6 * 10^3 m^3 * 3.711 m/s^2 - 0.0167 kg/m^2 * pi * 100 m^2 * 3.711
-    assert lift == pytest.approx((0.020 - MARS.rho_gas) * np.pi / 6 * 1000 * 3.711 - 0.0167 * np.pi * 100 * 3.711, rel=1e-9)
+    # by hand: (0.020 - 0.00146) kg/m^3 * pi/6 * 10^3 m^3 * 3.711 m/s^2 - 1390 kg/m^3 * 12e-6 m * pi * 100 m^2 * 3.711
+    assert lift == pytest.approx((0.020 - MARS.rho_gas) * np.pi / 6 * 1000 * 3.711 - 1390 * 12e-6 * np.pi * 100 * 3.711, rel=1e-9)
     assert lift > payload_weight + 3 * 1.0  # the tethers keep more than 1 N each
 
 

@@ -89,7 +89,7 @@ def test_linearised_model_follows_the_nonlinear_one_for_small_inputs(model, rest
 @pytest.mark.parametrize("solver", ["ltv", "nmpc"])
 def test_one_solve_respects_bounds_and_previews_the_reference(rest_state, solver):
     x, _, _ = rest_state
-    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(solver=solver))
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation=solver))
     references = np.tile([0.2, -0.2, 0.6], (15, 1))
     result = controller.solve(x, references)
     assert result.status == 0, result.message
@@ -101,7 +101,7 @@ def test_one_solve_respects_bounds_and_previews_the_reference(rest_state, solver
 
 def test_failed_solve_falls_back_without_nan(rest_state):
     x, _, _ = rest_state
-    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(solver="ltv"))
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation="ltv"))
     bad = x.copy()
     bad[16] = np.nan  # a measurement gone bad
     result = controller.solve(bad, np.zeros((15, 3)))
@@ -140,7 +140,7 @@ def test_paper_scenario_closed_loop_with_ltv(built_fmus, tmp_path):
 def _planned(rest_state, references, **options):
     """The ltv plan (states x_1..x_N, outputs) of one solve from the paper's start."""
     x, _, _ = rest_state
-    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(solver="ltv", **options))
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation="ltv", **options))
     result = controller.solve(x, np.tile(references, (15, 1)))
     assert result.status == 0, result.message
     return controller, controller._plan_x, result.predicted_outputs
@@ -180,7 +180,7 @@ def test_nmpc_converges_to_the_nonlinear_solution_near_rest(rest_state):
     dynamics hold) within 30 iterations, and the plan then satisfies the nonlinear model: a
     rollout of its inputs through RK4 reproduces its states."""
     x, _, _ = rest_state
-    settings = MpcSettings(solver="nmpc", max_iterations=30, defect_tolerance=1e-9)
+    settings = MpcSettings(formulation="nmpc", max_iterations=30, defect_tolerance=1e-9)
     controller = MpcController(PlantParams(), UgvParams(), settings)
     result = controller.solve(x, np.tile([0.05, -0.05, 0.45], (15, 1)))
     assert result.status == 0 and result.message.startswith("converged"), result.message

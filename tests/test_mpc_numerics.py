@@ -150,7 +150,7 @@ def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_st
     casadi.Opti and solved by IPOPT; once with a speed bound active, once a tension bound."""
     x_full, _, _ = rest_state
     options = {"max_speed": 0.05} if bound == "speed" else {"min_tension": 4.9}  # rest tensions about 4.7 N
-    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(solver="ltv", **options))
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation="ltv", **options))
     s, n, N = controller.settings, controller.n, controller.settings.horizon
     refs = np.zeros((N, 5))
     refs[:, 0:3] = [0.3, -0.2, 0.5]
@@ -228,7 +228,7 @@ def test_settings_refuse_a_negative_step_damping():
 def test_short_horizons_solve(rest_state, horizon, solver):  # noqa: F811
     """Horizon 1 leaves no free acceleration (a_0 is committed): the command is zero, not an error."""
     x_full, _, _ = rest_state
-    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(solver=solver, horizon=horizon,
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation=solver, horizon=horizon,
                                                                        code_generation=False))
     result = controller.solve(x_full, np.tile([0.1, 0.0, 0.5], (horizon, 1)))
     assert result.status == 0, result.message

@@ -309,3 +309,22 @@ def net_buoyancy(balloon: BalloonParams, env: Environment) -> float:
     """
     return (env.rho_air - env.rho_gas) * balloon.volume * env.g - balloon.mass * env.g
 
+
+def build_parameters(builders: list[tuple[str, str, Any]]) -> list[Any]:
+    """Construct several parameter dataclasses, reporting every problem of all of them at once.
+
+    ``builders`` holds (class-name prefix in messages, FMU variable prefix, zero-argument constructor).
+    Messages name the FMU variable, e.g. 'BalloonParams.mass' becomes 'balloon.mass'.
+    """
+    problems, built = [], []
+    for class_prefix, fmu_prefix, make in builders:
+        try:
+            built.append(make())
+        except ParameterError as error:
+            renamed = f"{fmu_prefix}." if fmu_prefix else ""
+            renamed_problems = [p.replace(f"{class_prefix}.", renamed) for p in error.problems]
+            problems += [p for p in renamed_problems if p not in problems]  # one line per problem
+            built.append(None)
+    if problems:
+        raise ParameterError(problems)
+    return built

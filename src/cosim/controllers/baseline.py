@@ -13,15 +13,21 @@ UGVs inwards raises the payload). Yaw acceleration is zero.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
-from ..parameters import NON_NEGATIVE, bound_problems, quantity, raise_if_problems
+from ..parameters import NON_NEGATIVE, bound_problems, build_parameters, quantity, raise_if_problems
+from .law import Command, ControllerSetup, Measurement
+from .status import ControllerStatus
 
 
 @dataclass(frozen=True)
 class BaselineGains:
+    """Gains of the PD law (module docstring)."""
+
     kp: float = quantity(0.05, "1/s2", "horizontal position gain", NON_NEGATIVE)
     kd: float = quantity(0.3, "1/s", "horizontal payload velocity gain", NON_NEGATIVE)
     kz: float = quantity(0.1, "1/s2", "height gain (radial formation acceleration per m)", NON_NEGATIVE)
@@ -50,3 +56,43 @@ def baseline_command(
     a_relative = -gains.kv * (ugv_velocities - ugv_velocities.mean(axis=0))
     a = np.clip(a_formation + a_radial + a_relative, -gains.a_max, gains.a_max)
     return np.column_stack([a, np.zeros(len(a))])
+
+
+def baseline_gains(values: Mapping[str, Any]) -> BaselineGains:
+    """BaselineGains from the baseline.* parameter values (ParameterError naming them)."""
+    (gains,) = build_parameters([("BaselineGains", "baseline",
+                                  lambda: BaselineGains(**{f.name: values[f"baseline.{f.name}"] for f in fields(BaselineGains)}))])
+    return gains
+
+
+class BaselineLaw:
+    """The PD law as a controller kind (gains from the FMU's baseline.* parameters)."""
+
+    horizon = 1
+
+    def __init__(self, gains: BaselineGains):
+        self.gains = gains
+
+    @classmethod
+    def from_setup(cls, setup: ControllerSetup) -> "BaselineLaw":
+        """Gains from the baseline.* parameter values."""
+        return cls(baseline_gains(setup.values))
+
+    @classmethod
+    def check(cls, values: Mapping[str, Any]) -> None:
+        """ParameterError for bad baseline.* values (checked whichever kind runs)."""
+        baseline_gains(values)
+
+    def sample(self, t: float, measured: Measurement, preview: np.ndarray) -> Command:
+        """The law of the module docstring, towards the next reference."""
+        m = measured
+        accelerations = baseline_command(self.gains, preview[0], m.payload_position, m.payload_velocity,
+                                         m.ugv_field("x", "y"), m.ugv_field("vx", "vy"))
+        return Command(accelerations, ControllerStatus.OK)
+
+    def memory(self) -> None:
+        """Nothing: the law has no state."""
+        return None
+
+    def restore(self, memory: None) -> None:
+        """Nothing to restore."""

@@ -154,22 +154,3 @@ class Component:
     def initial_outputs(self) -> dict[str, Any]:
         """Outputs available in initialisation mode, before ``initialize`` (default: none)."""
         return {}
-
-
-def build_parameters(builders: list[tuple[str, str, Any]]) -> list[Any]:
-    """Construct several parameter dataclasses, reporting every problem of all of them at once.
-
-    ``builders`` holds (class-name prefix in messages, FMU variable prefix, zero-argument constructor).
-    Messages name the FMU variable, e.g. 'BalloonParams.mass' becomes 'balloon.mass'.
-    """
-    problems, built = [], []
-    for class_prefix, fmu_prefix, make in builders:
-        try:
-            built.append(make())
-        except ParameterError as error:
-            renamed = f"{fmu_prefix}." if fmu_prefix else ""
-            problems += [p.replace(f"{class_prefix}.", renamed) for p in error.problems]
-            built.append(None)
-    if problems:
-        raise ParameterError(problems)
-    return built

@@ -6,8 +6,8 @@ Inputs   balloon.x/y/z [m], balloon.phi/theta/psi [rad] and their rates, payload
          (names match the BalloonPlant and Ugv outputs); wind.vx/vy/vz [m/s], the measured
          wind the prediction assumes over the horizon (default 0: calm air; Wind.fmu's outputs)
 Outputs  ugv{i}.ax/ay [m/s2], ugv{i}.alpha [rad/s2]; ref.x/y/z [m]; solve_time [s]; status
-Params   controller.kind: 'ltv' or 'nmpc' (cosim.mpc.controller) or 'baseline' (a PD law,
-         cosim.controllers.baseline, not an MPC); reference.waypoints (rows 't x y z', held
+Params   controller.kind: a kind of cosim.controllers.registry ('ltv' or 'nmpc': cosim.mpc; 'baseline':
+         a PD law, not an MPC); reference.waypoints (rows 't x y z', held
          between rows); the prediction model's env.*, balloon.*, payload.*, tether.* (they
          must describe the plant); mpc.* settings; baseline.* gains
 
@@ -21,23 +21,26 @@ it. Status: 0 ok, 1 fallback to the previous plan, 2 stopping the UGVs.
 from __future__ import annotations
 
 import time
-from dataclasses import fields
+from dataclasses import fields, replace
 from typing import Any
 
 import numpy as np
 
-from dataclasses import replace
-
-from ..controllers.baseline import BaselineGains, baseline_command
-from ..errors import ParameterError
-from ..mpc.controller import MpcController, MpcSettings
+from ..controllers.baseline import BaselineGains
+from ..controllers.law import UGV_FIELDS, ControlLaw, ControllerSetup, Measurement
+from ..controllers.mpc_law import mpc_setting_names
+from ..controllers.registry import CONTROLLERS, build_controller, check_controllers
+from ..controllers.status import ControllerStatus, status_legend
+from ..mpc.controller import MpcSettings
+from ..parameters import (ENV_FIELDS, EARTH_LAB, N_UGV, BalloonParams, PayloadParams, PlantParams, TetherParams,
+                          UgvParams, build_parameters)
 from ..plant import WIND_NAMES
-from ..parameters import ENV_FIELDS, EARTH_LAB, N_UGV, BalloonParams, PayloadParams, PlantParams, TetherParams, UgvParams
 from ..reference import PAPER_WAYPOINTS, WaypointTable
-from .component import Component, build_parameters
+from .component import Component
 from .variables import Variable, parameter_variables
 
-CONTROLLER_KINDS = ("ltv", "nmpc", "baseline")
+#: What the controller commands each robot, in the order of a Command.accelerations row.
+UGV_COMMANDS: tuple[str, ...] = ("ax", "ay", "alpha")
 BALLOON_INPUTS = {
     "balloon.x": "m", "balloon.y": "m", "balloon.z": "m",
     "balloon.phi": "rad", "balloon.theta": "rad", "balloon.psi": "rad",
@@ -50,12 +53,11 @@ PAYLOAD_INPUTS = {
     "payload.phi": "rad", "payload.theta": "rad",
     "payload.dphi": "rad/s", "payload.dtheta": "rad/s",
 }
-UGV_INPUTS = {"x": "m", "y": "m", "theta": "rad", "vx": "m/s", "vy": "m/s", "omega": "rad/s"}
+UGV_INPUTS = dict(zip(UGV_FIELDS, ("m", "m", "rad", "m/s", "m/s", "rad/s")))
 MODEL_FIELDS = {
     "payload": ("mass", "tether_length", "diameter", "drag_coefficient"),
     "tether": ("length", "attach_elevation", "azimuth_offset"),
 }
-STATUS_OK, STATUS_FALLBACK, STATUS_STOPPING = 0, 1, 2
 
 
 def model_parameter_variables(params: PlantParams) -> list[Variable]:
@@ -73,11 +75,11 @@ def model_parameter_variables(params: PlantParams) -> list[Variable]:
 def controller_variables() -> list[Variable]:
     """Every variable of Mpc.fmu (the names are a contract)."""
     variables = [
-        Variable("controller.kind", "parameter", "control law: " + ", ".join(CONTROLLER_KINDS), None, "ltv", "String"),
+        Variable("controller.kind", "parameter", "control law: " + ", ".join(CONTROLLERS), None, "ltv", "String"),
         Variable("reference.waypoints", "parameter", "payload reference rows 't x y z' [s, m], held between rows", None, PAPER_WAYPOINTS, "String"),
     ]
     variables += parameter_variables("baseline", BaselineGains())
-    variables += parameter_variables("mpc", MpcSettings(), tuple(f.name for f in fields(MpcSettings) if f.name != "solver"))
+    variables += parameter_variables("mpc", MpcSettings(), tuple(mpc_setting_names()))
     variables += model_parameter_variables(PlantParams())
     variables += parameter_variables("", UgvParams(), ("a_max",))
     for name, unit in BALLOON_INPUTS.items():
@@ -100,39 +102,33 @@ def controller_variables() -> list[Variable]:
         Variable("ref.y", "output", "payload reference now, inertial y", "m"),
         Variable("ref.z", "output", "payload reference now, height", "m"),
         Variable("solve_time", "output", "wall time of the last controller computation", "s"),
-        Variable("status", "output", "0 ok, 1 fallback to previous plan, 2 stopping", None, type="Integer"),
+        Variable("status", "output", status_legend(), None, type="Integer"),
     ]
     return variables
 
 
 class ControllerComponent(Component):
-    """Mpc.fmu's core: reads measurements, writes held UGV accelerations."""
+    """Mpc.fmu's core: reads measurements, runs the controller kind chosen, writes held UGV accelerations."""
 
     def __init__(self) -> None:
         super().__init__(controller_variables())
         self._command = np.zeros((N_UGV, 3))
         self._reference = np.zeros(3)
         self._solve_time = 0.0
-        self._status = STATUS_OK
+        self._status = ControllerStatus.OK
+        self.law: ControlLaw | None = None
 
     def setup(self) -> None:
-        kind = self.values["controller.kind"]
+        """Build the waypoints and the controller of ``controller.kind`` (every problem at once)."""
         v = self.values
-        gain_names = [f.name for f in fields(BaselineGains)]
-        setting_names = [f.name for f in fields(MpcSettings) if f.name != "solver"]
-        self.gains, self.waypoints, self.kind, plant, settings = build_parameters(
-            [
-                ("BaselineGains", "baseline", lambda: BaselineGains(**{n: v[f"baseline.{n}"] for n in gain_names})),
-                ("reference", "reference", lambda: WaypointTable.parse(str(v["reference.waypoints"]))),
-                ("controller", "controller", lambda: _check_kind(kind)),
-                ("model", "model", self._model_params),
-                ("MpcSettings", "mpc", lambda: MpcSettings(**{n: v[f"mpc.{n}"] for n in setting_names},
-                                                            solver=kind if kind in ("ltv", "nmpc") else "ltv")),
-            ]
-        )
-        self.mpc = None
-        if self.kind in ("ltv", "nmpc"):
-            self.mpc = MpcController(plant, UgvParams(a_max=v["a_max"]), settings)
+        setup = ControllerSetup(values=dict(v), model=self._model_params, ugv=UgvParams(a_max=v["a_max"]),
+                                sample_time=v["mpc.sample_time"])
+        self.waypoints, _, self.law = build_parameters([
+            ("reference", "reference", lambda: WaypointTable.parse(str(v["reference.waypoints"]))),
+            ("controllers", "", lambda: check_controllers(v)),
+            ("controller", "controller", lambda: build_controller(v["controller.kind"], setup)),
+        ])
+        self.kind = str(v["controller.kind"])
         self._reference = self.waypoints.at(self.time)
 
     def _model_params(self) -> PlantParams:
@@ -148,54 +144,63 @@ class ControllerComponent(Component):
         (params,) = build_parameters([("BalloonParams", "balloon", lambda: PlantParams(env, balloon, payload, tethers))])
         return params
 
+    def measurement(self) -> Measurement:
+        """The measured inputs, by name."""
+        def read(*names: str) -> np.ndarray:
+            return np.array(self.inputs(list(names)), dtype=float)
+
+        ugv = [f"ugv{i}.{f}" for i in range(1, N_UGV + 1) for f in UGV_FIELDS]
+        return Measurement(
+            balloon_position=read("balloon.x", "balloon.y", "balloon.z"),
+            balloon_attitude=read("balloon.phi", "balloon.theta", "balloon.psi"),
+            balloon_velocity=read("balloon.vx", "balloon.vy", "balloon.vz"),
+            balloon_rates=read("balloon.dphi", "balloon.dtheta", "balloon.dpsi"),
+            payload_position=read("payload.x", "payload.y", "payload.z"),
+            payload_velocity=read("payload.vx", "payload.vy", "payload.vz"),
+            swing=read("payload.phi", "payload.theta"),
+            swing_rates=read("payload.dphi", "payload.dtheta"),
+            ugv=read(*ugv).reshape(N_UGV, len(UGV_FIELDS)),
+            wind=read(*WIND_NAMES),
+        )
+
     def advance(self, t: float, dt: float) -> None:
+        """One controller sample at t (the sample time is the communication step dt)."""
         started = time.perf_counter()
-        payload = np.array(self.inputs(list(PAYLOAD_INPUTS)))
-        names = [f"ugv{i}.{f}" for i in range(1, N_UGV + 1) for f in UGV_INPUTS]
-        ugv = np.array(self.inputs(names)).reshape(N_UGV, len(UGV_INPUTS))
         self._reference = self.waypoints.at(t)
-        if self.mpc is None:
-            self._command = baseline_command(self.gains, self._reference, payload[0:3], payload[3:6], ugv[:, 0:2], ugv[:, 3:5])
-            self._status = STATUS_OK
-        else:
-            balloon = np.array(self.inputs(list(BALLOON_INPUTS)))
-            state = np.concatenate([balloon[0:6], payload[6:8], balloon[6:12], payload[8:10], ugv.ravel()])
-            horizon = self.mpc.settings.horizon
-            preview = self.waypoints.at(t + dt * np.arange(1, horizon + 1))
-            result = self.mpc.solve(state, preview, np.array(self.inputs(list(WIND_NAMES))))
-            self._command, self._status = result.accelerations, result.status
-            if result.status != STATUS_OK:
-                self.warnings.append(f"t = {t:.6g} s: MPC status {result.status}: {result.message}")
+        preview = self.waypoints.at(t + dt * np.arange(1, self.law.horizon + 1))
+        command = self.law.sample(t, self.measurement(), np.atleast_2d(preview))
+        self._command, self._status = command.accelerations, command.status
+        if command.status != ControllerStatus.OK:
+            self.warnings.append(f"t = {t:.6g} s: controller status {int(command.status)}: {command.message}")
         self._solve_time = time.perf_counter() - started
 
     def compute_outputs(self) -> dict[str, Any]:
+        """Accelerations per robot, the reference now, the solve time and the status."""
         outputs: dict[str, Any] = {}
         for i in range(N_UGV):
-            for k, name in enumerate(("ax", "ay", "alpha")):
+            for k, name in enumerate(UGV_COMMANDS):
                 outputs[f"ugv{i + 1}.{name}"] = float(self._command[i, k])
         outputs.update({"ref.x": self._reference[0], "ref.y": self._reference[1], "ref.z": self._reference[2]})
-        outputs.update({"solve_time": self._solve_time, "status": self._status})
+        outputs.update({"solve_time": self._solve_time, "status": int(self._status)})
         return {k: (v if isinstance(v, int) else float(v)) for k, v in outputs.items()}
 
     def internal_state(self) -> Any:
+        """The controller's memory and the held outputs."""
         return {
-            "mpc": None if self.mpc is None else self.mpc.memory(),
+            "law": None if self.law is None else self.law.memory(),
             "command": self._command.tolist(),
             "reference": list(map(float, self._reference)),
             "solve_time": self._solve_time,
-            "status": self._status,
+            "status": int(self._status),
         }
 
     def restore_internal(self, internal: Any) -> None:
-        if self.mpc is not None and internal["mpc"] is not None:
-            self.mpc.restore(internal["mpc"])
+        """Back to a state internal_state gave."""
+        if self.law is not None:
+            self.law.restore(internal["law"])
         self._command = np.array(internal["command"])
         self._reference = np.array(internal["reference"])
         self._solve_time = internal["solve_time"]
-        self._status = internal["status"]
+        self._status = ControllerStatus(internal["status"])
 
 
-def _check_kind(kind: object) -> str:
-    if kind not in CONTROLLER_KINDS:
-        raise ParameterError([f"controller.kind = {kind!r}: allowed: {', '.join(CONTROLLER_KINDS)}"])
-    return str(kind)

@@ -27,7 +27,8 @@ from ..integrators import DEFAULT_MAX_SUBSTEP, Stepper, extrapolate_ugv
 from ..parameters import ENV_FIELDS, EARTH_LAB, N_UGV, BalloonParams, PayloadParams, PhysicalLimits, PlantParams, TetherParams
 from ..plant import STATE_NAMES, UGV_FIELDS, WIND_NAMES, PlantModel, signal_info, ugv_input_names
 from ..simulate import ring_positions
-from .component import Component, StepError, build_parameters
+from ..parameters import build_parameters
+from .component import Component, StepError
 from .variables import Variable, parameter_variables
 
 EXPECTED_STEP = 0.05  # [s]: the paper robots' command period (20 Hz)

@@ -24,7 +24,8 @@ import numpy as np
 from ..errors import ParameterError
 from ..parameters import N_UGV, NON_NEGATIVE, POSITIVE
 from ..profiles import MOVE_PARAMETERS, ProfileTable, RestToRestMove, profile_fmu_functions
-from .component import Component, build_parameters
+from ..parameters import build_parameters
+from .component import Component
 from .variables import Variable
 
 MODES = ("moves", "table")

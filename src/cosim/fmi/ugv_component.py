@@ -27,7 +27,8 @@ from ..ugv import (
     UgvModel,
     ugv_fmu_functions,
 )
-from .component import Component, build_parameters
+from ..parameters import build_parameters
+from .component import Component
 from .variables import Variable, parameter_variables
 
 _STATE_INFO = {

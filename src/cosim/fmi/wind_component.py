@@ -12,7 +12,8 @@ from typing import Any
 
 from ..plant import WIND_NAMES
 from ..wind import GustGenerator, WindParams
-from .component import Component, build_parameters
+from ..parameters import build_parameters
+from .component import Component
 from .variables import Variable, parameter_variables
 
 

@@ -13,7 +13,7 @@ controller's output when its step ends), so the first acceleration of the
 horizon is the one already committed and the optimisation decides the next:
 the computation delay is part of the model.
 
-Both solvers build the same QP (cosim.mpc.qp, condensed to the inputs) from a
+Both formulations (``MpcSettings.formulation``) build the same QP (cosim.mpc.qp, condensed to the inputs) from a
 linearisation of the model about a nominal trajectory, discretised exactly
 (zero-order hold, batched matrix exponential, cosim.mpc.discretise), and solve it
 with DAQP (dual active set; ``qp_solver = "osqp"`` for ADMM):
@@ -51,19 +51,22 @@ from threadpoolctl import ThreadpoolController
 from ..parameters import NON_NEGATIVE, POSITIVE, PlantParams, UgvParams, bound_problems, quantity, raise_if_problems
 from .codegen import CompileReport, DenseCall, compiled, densified
 from .discretise import ZeroOrderHold
-from .prediction import N_BP, PredictionModel
+from ..controllers.status import ControllerStatus
+from .prediction import PredictionModel
 from .qp import QP_SOLVERS, CondensedQp, apply_each, condense, difference_operator, eliminate_tensions, solve_qp
 
-SolverKind = Literal["nmpc", "ltv"]
-SOLVERS = ("nmpc", "ltv")
-STATUS_OK, STATUS_FALLBACK, STATUS_STOPPING = 0, 1, 2
+Formulation = Literal["nmpc", "ltv"]
+#: How the prediction is linearised: once per sample along the previous plan (ltv), or SQP iterations (nmpc).
+FORMULATIONS = ("nmpc", "ltv")
+#: The robot states the optimisation keeps (heading and yaw rate evolve on their own: _kept_states).
+KEPT_UGV_FIELDS: tuple[str, ...] = ("x", "y", "vx", "vy")
 
 
 @dataclass(frozen=True)
 class MpcSettings:
     """Horizon, weights, scales and bounds of the controller."""
 
-    solver: SolverKind = "ltv"
+    formulation: Formulation = "ltv"
     sample_time: float = quantity(1.0, "s", "control sample time T_s (paper)", POSITIVE)
     horizon: int = quantity(15, "1", "prediction and control horizon N, in samples (paper: 15 s)")
     substeps: int = quantity(5, "1", "RK4 sub-steps per sample of the nonlinear prediction")
@@ -92,8 +95,8 @@ class MpcSettings:
 
     def __post_init__(self) -> None:
         problems = []
-        if self.solver not in SOLVERS:
-            problems.append(f"MpcSettings.solver = {self.solver!r}: allowed: {', '.join(SOLVERS)}")
+        if self.formulation not in FORMULATIONS:
+            problems.append(f"MpcSettings.formulation = {self.formulation!r}: allowed: {', '.join(FORMULATIONS)}")
         if self.qp_solver not in QP_SOLVERS:
             problems.append(f"MpcSettings.qp_solver = {self.qp_solver!r}: allowed: {', '.join(QP_SOLVERS)}")
         for name in ("horizon", "substeps", "max_iterations", "blas_threads"):
@@ -112,7 +115,7 @@ class MpcResult:
     """One controller sample: the accelerations to apply next (n x 3), status, timing, prediction."""
 
     accelerations: np.ndarray
-    status: int
+    status: ControllerStatus
     solve_time: float
     message: str = ""
     iterations: int = 0
@@ -132,7 +135,7 @@ class MpcController:
         self.n_x = len(self.kept)
         self._functions = self._compile()
         self.qp_constants = _QpConstants.of(self)
-        self.zero_order_hold = ZeroOrderHold(settings.sample_time, split=N_BP)  # UGV rows: double integrators
+        self.zero_order_hold = ZeroOrderHold(settings.sample_time, split=self.model.layout.balloon_payload.stop)  # UGV rows: double integrators
         self._blas = ThreadpoolController()  # small matrices: a second BLAS thread gains nothing (bench ablation)
         self._plan_u: np.ndarray | None = None  # (N, n_u)
         self._plan_x: np.ndarray | None = None  # (N, n_x): x_1..x_N of the optimised states
@@ -156,8 +159,13 @@ class MpcController:
         and omega_i evolve on their own and act on nothing else (the tether anchor is
         the UGV's position), so leaving them out changes no prediction.
         """
-        ugv = [self.model.ugv_slice(i).start + j for i in range(self.n) for j in (0, 1, 3, 4)]
-        return np.r_[np.arange(N_BP), ugv]
+        at = self.model.layout
+        ugv = [at.ugv_index(i, f) for i in range(self.n) for f in KEPT_UGV_FIELDS]
+        return np.r_[np.arange(at.balloon_payload.stop), ugv]
+
+    def kept_index(self, i: int, field: str) -> int:
+        """Where robot i's ``field`` (one of KEPT_UGV_FIELDS) sits in the optimised states."""
+        return self.model.layout.balloon_payload.stop + len(KEPT_UGV_FIELDS) * i + KEPT_UGV_FIELDS.index(field)
 
     def reduce(self, x: np.ndarray) -> np.ndarray:
         """The optimised states of a full 34-state vector."""
@@ -241,7 +249,7 @@ class MpcController:
         stage = QpStage(self, z0, refs, t_prev, wind)
         u_nom, x_nom = self._nominal(z0, t_prev, wind)
         try:
-            if s.solver == "nmpc":
+            if s.formulation == "nmpc":
                 u_nom, x_nom, message, iterations = self._sqp(stage, z0, u_nom, x_nom, wind)
             else:
                 (u_nom, x_nom, message), iterations = stage.solve(u_nom, x_nom, None), 1
@@ -251,7 +259,7 @@ class MpcController:
         if ok and np.all(np.isfinite(u_nom)) and np.all(np.isfinite(x_nom)):
             self._plan_u, self._plan_x = u_nom, x_nom
             self.previous_tensions = u_nom[0, 0:self.n].copy()
-            result = self._result(STATUS_OK, message, iterations)
+            result = self._result(ControllerStatus.OK, message, iterations)
         else:
             result = self._fallback(x0, message, iterations)
         return self._finish(result, started)
@@ -295,7 +303,7 @@ class MpcController:
         zero, clipped to at least ``min_tension``.
         """
         zero_inputs = np.zeros(self.model.n_u)
-        accelerations = slice(8, N_BP)  # ddq of the balloon and payload states
+        accelerations = self.model.layout.velocities  # their rows of dx/dt: ddq of the balloon and payload
         f0 = np.asarray(self.model.ode(x0, zero_inputs, np.zeros(3))).ravel()[accelerations]
         columns = []
         for i in range(self.n):
@@ -315,7 +323,7 @@ class MpcController:
             u = np.tile(np.concatenate([t_prev, np.zeros(2 * self.n)]), (N, 1))
             x = None
         u[0, self.n:] = self.committed
-        if x is None or self.settings.solver == "nmpc":
+        if x is None or self.settings.formulation == "nmpc":
             x = self.rollout(x0, u, wind)
         return u, x
 
@@ -329,11 +337,12 @@ class MpcController:
         if self._plan_u is not None:
             self._plan_u = np.vstack([self._plan_u[1:], self._plan_u[-1:]])
             self._plan_x = np.vstack([self._plan_x[1:], self._plan_x[-1:]])
-            result = self._result(STATUS_FALLBACK, f"solve failed ({message}): shifted previous plan", iterations)
+            result = self._result(ControllerStatus.FALLBACK, f"solve failed ({message}): shifted previous plan", iterations)
             return result
-        velocities = np.nan_to_num(np.array([x0[self.model.ugv_slice(i)][3:5] for i in range(self.n)]))
+        at = self.model.layout
+        velocities = np.nan_to_num(np.array([[x0[at.ugv_index(i, "vx")], x0[at.ugv_index(i, "vy")]] for i in range(self.n)]))
         brake = np.clip(-velocities / self.settings.sample_time, -self.ugv.a_max, self.ugv.a_max)
-        return MpcResult(np.column_stack([brake, np.zeros(self.n)]), STATUS_STOPPING, 0.0,
+        return MpcResult(np.column_stack([brake, np.zeros(self.n)]), ControllerStatus.STOPPING, 0.0,
                          f"solve failed ({message}): braking to rest", iterations)
 
 
@@ -525,5 +534,5 @@ class _QpConstants:
         a_max = np.full((N - 1) * 2 * n, c.ugv.a_max)
         return cls(output_weights, tension_weights, difference.T @ difference,
                    difference.T @ (accel_weights[:, None] * first),
-                   [N_BP + 4 * i + j for i in range(n) for j in (2, 3)],
-                   [N_BP + 4 * i + j for i in range(n) for j in (0, 1)], -a_max, a_max)
+                   [c.kept_index(i, f) for i in range(n) for f in ("vx", "vy")],
+                   [c.kept_index(i, f) for i in range(n) for f in ("x", "y")], -a_max, a_max)

@@ -18,14 +18,78 @@ cosim.mechanics), so both models compute from the same equations.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import casadi as ca
+import numpy as np
 
 from .. import bodies
+from ..controllers.law import UGV_FIELDS
 from ..mechanics import generalized_force, lagrange_equations
 from ..parameters import PlantParams, UgvParams
 from ..rotations import euler_rate_matrix
 
-N_BP, N_UGV_STATE, N_UGV_INPUT = 16, 6, 3
+#: Each robot's block of the state, in order (x_Ri of the module docstring): as measured.
+UGV_STATE_FIELDS: tuple[str, ...] = UGV_FIELDS
+#: Each robot's block of the inputs after the tensions: ax, ay [m/s^2], alpha [rad/s^2].
+UGV_INPUT_FIELDS: tuple[str, ...] = ("ax", "ay", "alpha")
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Where each quantity sits in the prediction state x and the inputs u (the module docstring's layout)."""
+
+    n_ugv: int
+    balloon_position: ClassVar[slice] = slice(0, 3)  # r_B [m]
+    balloon_attitude: ClassVar[slice] = slice(3, 6)  # Theta_B [rad]
+    swing: ClassVar[slice] = slice(6, 8)  # Theta_P [rad]
+    balloon_velocity: ClassVar[slice] = slice(8, 11)  # dr_B [m/s]
+    balloon_rates: ClassVar[slice] = slice(11, 14)  # dTheta_B [rad/s]
+    swing_rates: ClassVar[slice] = slice(14, 16)  # dTheta_P [rad/s]
+    coordinates: ClassVar[slice] = slice(0, 8)  # q = [r_B, Theta_B, Theta_P]
+    velocities: ClassVar[slice] = slice(8, 16)  # dq (their rows of dx/dt are the accelerations ddq)
+    balloon_payload: ClassVar[slice] = slice(0, 16)  # x_BP
+
+    @property
+    def size(self) -> int:
+        """Length of x."""
+        return self.balloon_payload.stop + len(UGV_STATE_FIELDS) * self.n_ugv
+
+    @property
+    def inputs(self) -> int:
+        """Length of u: a tension per tether, then UGV_INPUT_FIELDS per robot."""
+        return self.n_ugv + len(UGV_INPUT_FIELDS) * self.n_ugv
+
+    def ugv(self, i: int) -> slice:
+        """Robot i's block of x (0-based)."""
+        start = self.balloon_payload.stop + len(UGV_STATE_FIELDS) * i
+        return slice(start, start + len(UGV_STATE_FIELDS))
+
+    def ugv_index(self, i: int, field: str) -> int:
+        """The index in x of one field of robot i."""
+        return self.ugv(i).start + UGV_STATE_FIELDS.index(field)
+
+    def tension(self, i: int) -> int:
+        """The index in u of tether i's tension."""
+        return i
+
+    def accelerations(self, i: int) -> slice:
+        """Robot i's block of u (ax, ay, alpha)."""
+        start = self.n_ugv + len(UGV_INPUT_FIELDS) * i
+        return slice(start, start + len(UGV_INPUT_FIELDS))
+
+    def assemble(self, balloon_position, balloon_attitude, swing, balloon_velocity, balloon_rates, swing_rates,
+                 ugv) -> np.ndarray:
+        """x from its named parts; ``ugv``: one row of UGV_STATE_FIELDS per robot."""
+        x = np.empty(self.size)
+        for part, value in ((self.balloon_position, balloon_position), (self.balloon_attitude, balloon_attitude),
+                            (self.swing, swing), (self.balloon_velocity, balloon_velocity),
+                            (self.balloon_rates, balloon_rates), (self.swing_rates, swing_rates)):
+            x[part] = value
+        for i, row in enumerate(np.asarray(ugv, dtype=float).reshape(self.n_ugv, len(UGV_STATE_FIELDS))):
+            x[self.ugv(i)] = row
+        return x
 
 
 def pendulum_direction(phi: ca.SX, theta: ca.SX) -> ca.SX:
@@ -44,8 +108,9 @@ class PredictionModel:
     def __init__(self, params: PlantParams, ugv: UgvParams, sample_time: float = 1.0, substeps: int = 10):
         self.params = params
         self.n_ugv = params.tethers.count
-        self.n_x = N_BP + N_UGV_STATE * self.n_ugv
-        self.n_u = self.n_ugv + N_UGV_INPUT * self.n_ugv
+        self.layout = StateLayout(self.n_ugv)
+        self.n_x = self.layout.size
+        self.n_u = self.layout.inputs
         self.sample_time = sample_time
         x = ca.SX.sym("x", self.n_x)
         u = ca.SX.sym("u", self.n_u)
@@ -61,48 +126,46 @@ class PredictionModel:
 
     # -- layout ----------------------------------------------------------------------------
     def ugv_slice(self, i: int) -> slice:
-        start = N_BP + N_UGV_STATE * i
-        return slice(start, start + N_UGV_STATE)
+        """Robot i's block of x."""
+        return self.layout.ugv(i)
 
     def accel_slice(self, i: int) -> slice:
-        start = self.n_ugv + N_UGV_INPUT * i
-        return slice(start, start + N_UGV_INPUT)
+        """Robot i's accelerations in u."""
+        return self.layout.accelerations(i)
 
     # -- equations -------------------------------------------------------------------------
     def _expressions(self, x: ca.SX, u: ca.SX, wind: ca.SX) -> tuple[ca.SX, ...]:
         """(dx/dt, y, K, d(dx/dt)/dx, d(dx/dt)/du)."""
-        p = self.params
-        q = ca.vertcat(x[0:6], x[6:8])
-        dq = ca.vertcat(x[8:14], x[14:16])
-        points = bodies.balloon_points(p, q[0:3], q[3:6])
-        r_p = points["payload_anchor"] + p.payload.tether_length * pendulum_direction(q[6], q[7])
+        p, at = self.params, self.layout
+        q, dq = x[at.coordinates], x[at.velocities]
+        points = bodies.balloon_points(p, x[at.balloon_position], x[at.balloon_attitude])
+        r_p = points["payload_anchor"] + p.payload.tether_length * pendulum_direction(*ca.vertsplit(x[at.swing]))
         v_p = ca.jtimes(r_p, q, dq)
-        omega_b = bodies.body_rates(q[3:6], dq[3:6])
-        kinetic = bodies.kinetic_energy(p, dq[0:3], omega_b, v_p)
+        omega_b = bodies.body_rates(x[at.balloon_attitude], x[at.balloon_rates])
+        kinetic = bodies.kinetic_energy(p, x[at.balloon_velocity], omega_b, v_p)
 
-        generalized = generalized_force(points["r_B"], bodies.balloon_load(p, dq[0:3], wind), q)
-        torque = euler_rate_matrix(q[3:6]).T @ bodies.balloon_torque(p, omega_b)
+        generalized = generalized_force(points["r_B"], bodies.balloon_load(p, x[at.balloon_velocity], wind), q)
+        torque = euler_rate_matrix(x[at.balloon_attitude]).T @ bodies.balloon_torque(p, omega_b)
         generalized += ca.vertcat(ca.DM.zeros(3), torque, ca.DM.zeros(2))
         generalized += generalized_force(r_p, bodies.payload_load(p, v_p, wind), q)
         k = []
         for i, anchor in enumerate(points["anchors"]):
-            ugv = x[self.ugv_slice(i)]
-            d = ca.vertcat(ugv[0], ugv[1], 0) - anchor
-            generalized += generalized_force(anchor, u[i] * d / ca.norm_2(d), q)
+            d = ca.vertcat(x[at.ugv_index(i, "x")], x[at.ugv_index(i, "y")], 0) - anchor
+            generalized += generalized_force(anchor, u[at.tension(i)] * d / ca.norm_2(d), q)
             k.append(ca.dot(d, d))
         mass_matrix, rhs = lagrange_equations(kinetic, q, dq, generalized)
         ddq = ca.solve(mass_matrix, rhs)
 
         ugv_rates = []
         for i in range(self.n_ugv):
-            ugv = x[self.ugv_slice(i)]
-            ugv_rates.append(ca.vertcat(ugv[3:6], u[self.accel_slice(i)]))
+            rates = [x[at.ugv_index(i, f)] for f in ("vx", "vy", "omega")]
+            ugv_rates.append(ca.vertcat(*rates, u[at.accelerations(i)]))
         accel = ca.SX.sym("ddq", ddq.shape[0])  # ddq as a free symbol, for the Jacobians
         xdot_of_accel = ca.vertcat(dq, accel, *ugv_rates)
         a_x, a_u = _implicit_jacobians(xdot_of_accel, accel, mass_matrix @ accel - rhs, x, u)
         a_x, a_u = ca.substitute([a_x, a_u], [accel], [ddq])
         xdot = ca.vertcat(dq, ddq, *ugv_rates)
-        y = ca.vertcat(r_p, dq[6:8])
+        y = ca.vertcat(r_p, x[at.swing_rates])
         return xdot, y, ca.vertcat(*k), a_x, a_u
 
     def _rk4(self, x: ca.SX, u: ca.SX, wind: ca.SX, duration: float, substeps: int) -> ca.SX:

@@ -1,0 +1,81 @@
+"""The MPCs as controller kinds: cosim.mpc.MpcController behind the ControlLaw interface."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import fields
+from typing import Any
+
+import numpy as np
+
+from ..parameters import build_parameters
+from .law import Command, ControllerSetup, Measurement
+from .status import ControllerStatus
+
+
+def mpc_setting_names() -> list[str]:
+    """The MpcSettings fields the FMU takes as mpc.* parameters (the formulation is controller.kind)."""
+    from ..mpc.controller import MpcSettings
+
+    return [f.name for f in fields(MpcSettings) if f.name != "formulation"]
+
+
+def mpc_settings(values: Mapping[str, Any], formulation: str) -> Any:
+    """MpcSettings from the mpc.* parameter values (ParameterError naming them)."""
+    from ..mpc.controller import MpcSettings
+
+    (settings,) = build_parameters([("MpcSettings", "mpc", lambda: MpcSettings(
+        **{n: values[f"mpc.{n}"] for n in mpc_setting_names()}, formulation=formulation))])
+    return settings
+
+
+class MpcLaw:
+    """A formulation of cosim.mpc as a controller kind (settings from the FMU's mpc.* parameters)."""
+
+    formulation = "ltv"
+
+    def __init__(self, setup: ControllerSetup):
+        from ..mpc.controller import MpcController
+
+        plant, settings = build_parameters([("model", "model", setup.model),
+                                            ("mpc", "", lambda: mpc_settings(setup.values, self.formulation))])
+        self.controller = MpcController(plant, setup.ugv, settings)
+        self.horizon = settings.horizon
+
+    @classmethod
+    def from_setup(cls, setup: ControllerSetup) -> "MpcLaw":
+        """The controller for ``setup``."""
+        return cls(setup)
+
+    @classmethod
+    def check(cls, values: Mapping[str, Any]) -> None:
+        """ParameterError for bad mpc.* values (checked whichever kind runs)."""
+        mpc_settings(values, cls.formulation)
+
+    def sample(self, t: float, measured: Measurement, preview: np.ndarray) -> Command:
+        """One MPC solve from the measured state (the controller's state layout, cosim.mpc.prediction)."""
+        m = measured
+        state = self.controller.model.layout.assemble(m.balloon_position, m.balloon_attitude, m.swing,
+                                                      m.balloon_velocity, m.balloon_rates, m.swing_rates, m.ugv)
+        result = self.controller.solve(state, preview, measured.wind)
+        return Command(result.accelerations, ControllerStatus(result.status), result.message)
+
+    def memory(self) -> Any:
+        """The plan it warm-starts from."""
+        return self.controller.memory()
+
+    def restore(self, memory: Any) -> None:
+        """Back to an earlier plan."""
+        self.controller.restore(memory)
+
+
+class LtvMpc(MpcLaw):
+    """The paper's linear time-varying MPC: one QP per sample along the previous plan."""
+
+    formulation = "ltv"
+
+
+class NonlinearMpc(MpcLaw):
+    """The nonlinear MPC: SQP iterations on the multiple-shooting problem."""
+
+    formulation = "nmpc"

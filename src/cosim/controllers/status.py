@@ -1,0 +1,18 @@
+"""What a controller reports with each command (Mpc.fmu's ``status`` output)."""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+
+class ControllerStatus(IntEnum):
+    """The status of one controller sample."""
+
+    OK = 0  # the command is this sample's solution
+    FALLBACK = 1  # the solve failed: the shifted previous plan is applied
+    STOPPING = 2  # no plan to fall back on: the UGVs are braked to rest
+
+
+def status_legend() -> str:
+    """'0 ok, 1 fallback, 2 stopping': the codes as the FMU describes its status output."""
+    return ", ".join(f"{s.value} {s.name.lower()}" for s in ControllerStatus)

@@ -44,6 +44,7 @@ REPLAY_A_MAX = 10.0  # [m/s^2]: the replayed UGVs must not saturate what was mea
 
 @dataclass
 class MeasuredLog:
+    """A measured log: times [s], robot positions and velocities, measured payload positions."""
     time: np.ndarray  # (K,)
     ugv_xy: np.ndarray  # (K, 3, 2)
     ugv_velocity: np.ndarray | None  # (K, 3, 2) or None
@@ -175,11 +176,13 @@ def simulate_payload(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, pl
 def error_table(measured: np.ndarray, simulated: np.ndarray) -> dict[str, dict[str, float]]:
     """Per axis: RMS and maximum of simulated - measured [m]."""
     e = simulated - measured
-    return {a: {"rms_m": float(np.sqrt(np.mean(e[:, k] ** 2))), "max_m": float(np.abs(e[:, k]).max())} for k, a in enumerate(AXES)}
+    return {a: {"rms_m": float(np.sqrt(np.mean(e[:, k] ** 2))), "max_m": float(np.abs(e[:, k]).max())}
+            for k, a in enumerate(AXES)}
 
 
 @dataclass
 class FitResult:
+    """A least-squares fit: values, 1-sigma uncertainties, replays used, errors after it."""
     values: dict[str, float]
     std: dict[str, float]
     evaluations: int

@@ -136,11 +136,13 @@ def campaign_section() -> list[str]:
         return [f"(campaign failed: {completed.stderr.strip()[-500:]})", ""]
     rows = pq.read_table(out / "campaign.parquet").to_pylist()
     lines = ["## Campaign: robustness under wind", "",
-             "`cosim campaign balloon_app/scenarios/campaigns/wind_robustness.toml` (24 runs of `paper_wind`, local Dask cluster of",
+             "`cosim campaign balloon_app/scenarios/campaigns/wind_robustness.toml` (24 runs of `paper_wind`, "
+             "local Dask cluster of",
              f"one worker process per core, {wall:.0f} s wall): gust intensity uniform in [0, 0.4] m/s, a new gust seed",
              "per run, balloon drag coefficient N(0.47, 0.05), payload mass uniform in [0.9, 1.1] kg, wheel slip of",
              "each UGV uniform in [0, 0.15]; the MPC keeps its nominal model.", "",
-             "| gust intensity [m/s] | runs | completed | median / max settled tracking error [m] | max swing rate [rad/s] | min tension [N] | slack |",
+             "| gust intensity [m/s] | runs | completed | median / max settled tracking error [m] "
+             "| max swing rate [rad/s] | min tension [N] | slack |",
              "|---|---|---|---|---|---|---|"]
     edges = [0.0, 0.1, 0.2, 0.3, 0.4]
     for low, high in zip(edges[:-1], edges[1:]):

@@ -19,7 +19,8 @@ FMU_NAMES = ("BalloonPlant", "Ugv", "Mpc", "UgvSerialBridge", "Wind", "Profile")
 #: FMUs built as native C (fmus/native) unless --python asks for their pythonfmu build.
 NATIVE = ("BalloonPlant", "Ugv", "Wind", "Profile")
 #: Python packages every FMU imports (installed by `pythonfmu deploy` from resources/requirements.txt).
-REQUIREMENTS = ("numpy>=1.26", "scipy>=1.11", "casadi>=3.6", "osqp>=1.0", "daqp>=0.7", "threadpoolctl>=3.1", "cobs>=1.2", "pyserial>=3.5")
+REQUIREMENTS = ("numpy>=1.26", "scipy>=1.11", "casadi>=3.6", "osqp>=1.0", "daqp>=0.7", "threadpoolctl>=3.1", "cobs>=1.2",
+                "pyserial>=3.5")
 DEFAULT_OUT = Path("build") / "fmus"
 
 
@@ -76,6 +77,7 @@ def build_python(names: list[str], out: Path) -> list[Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line entry point; returns the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="*", default=list(FMU_NAMES), help="FMUs to build (default: all)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder")

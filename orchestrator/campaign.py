@@ -71,6 +71,7 @@ class RunTask:
 
 @dataclass
 class CampaignResult:
+    """What run_campaign did: the rows, how many runs it ran and skipped, the files it wrote."""
     rows: list[dict[str, Any]]
     executed: int  # runs done by this call
     skipped: int  # runs found finished in the folder
@@ -147,9 +148,11 @@ class CampaignStore:
         return {row["run"] for row in self.rows() if keep_failed or row.get("status") == "completed"}
 
     def save(self, row: dict[str, Any]) -> None:
+        """Store one finished run's row (atomically)."""
         write_json_atomically(self.runs / f"run-{row['run']:05d}.json", row)
 
     def rows(self) -> list[dict[str, Any]]:
+        """Every stored row, by run number."""
         return [json.loads(p.read_text()) for p in sorted(self.runs.glob("run-*.json"))]
 
     def write_table(self) -> list[dict[str, Any]]:
@@ -311,8 +314,10 @@ def _dask_client(scheduler: str | None, workers: int | None, scratch: Path) -> I
     import dask
 
     # one thread per worker process: each run holds the GIL for most of its time
-    with dask.config.set({"temporary-directory": str(scratch)}), LocalCluster(n_workers=workers or None, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=40, local_directory=str(scratch)) as cluster, Client(cluster) as client:
+    with dask.config.set({"temporary-directory": str(scratch)}):  # the cluster's spill folder: inside the campaign's
+        cluster = LocalCluster(n_workers=workers or None, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=40, local_directory=str(scratch))
+    with dask.config.set({"temporary-directory": str(scratch)}), cluster, Client(cluster) as client:
         yield client
 
 

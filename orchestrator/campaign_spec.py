@@ -66,6 +66,7 @@ class Distribution:
     arguments: dict[str, Any]
 
     def sample(self, rng: np.random.Generator, run: int) -> Any:
+        """The value of run ``run`` from ``rng`` (or from the run number, for sequence)."""
         a = self.arguments
         if self.kind == "uniform":
             return float(rng.uniform(a["low"], a["high"]))
@@ -84,6 +85,7 @@ class Distribution:
 
 @dataclass(frozen=True)
 class CampaignSpec:
+    """A checked campaign spec (orchestrator.campaign_spec module docstring)."""
     name: str
     scenario: Path
     runs: int

@@ -21,6 +21,7 @@ BASE_UNIT_FIELDS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "off
 
 @dataclass(frozen=True)
 class CheckReport:
+    """What check_scenario found besides errors: warnings and the Gauss-Seidel order."""
     warnings: tuple[str, ...]
     gauss_seidel_order: tuple[str, ...]
 
@@ -103,7 +104,8 @@ def _check_connection(connection: Connection, descriptions: dict[str, Any]) -> l
         problems.append(f"{label}: {connection.target} is a {target.causality}, not an input")
     if source.type != target.type:
         problems.append(f"{label}: type {source.type} of {connection.source} does not match {target.type} of {connection.target}")
-    unit_problem = _unit_mismatch(source, descriptions[connection.source.component], target, descriptions[connection.target.component])
+    unit_problem = _unit_mismatch(source, descriptions[connection.source.component], target,
+                                  descriptions[connection.target.component])
     if unit_problem:
         problems.append(f"{label}: {unit_problem}")
     return problems

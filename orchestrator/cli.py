@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 from .application import ENGINE, Application, Command
+from .run import RunOptions
 from .errors import OrchestratorError, ScenarioError
 from .interrupts import Interrupted, deferred_interrupts
 
@@ -150,9 +151,9 @@ def engine_commands(application: Application) -> tuple[Command, ...]:
     ) if c.name not in own)
 
 
-def run_options(args: argparse.Namespace, **extra) -> "RunOptions":
+def run_options(args: argparse.Namespace, **extra) -> RunOptions:
     """RunOptions from the parsed ``run`` / ``validate`` options."""
-    from .run import RunOptions, parse_assignment
+    from .run import parse_assignment
 
     application: Application = args.application
     return RunOptions(out=getattr(args, "out", None) or Path("."), stop_time=args.stop_time, events=args.events,

@@ -34,6 +34,7 @@ ACTIONS = (*MODIFIER_ACTIONS, "reset")
 
 @dataclass(frozen=True)
 class Event:
+    """One timed change of an input: at time_ns [ns], override, bias or reset the target."""
     time_ns: int
     target: Endpoint
     action: str
@@ -42,6 +43,7 @@ class Event:
 
 @dataclass(frozen=True)
 class EventFile:
+    """The events of one file, sorted by time, and its end time [ns] if it gives one."""
     events: tuple[Event, ...]
     end_ns: int | None
 

@@ -67,6 +67,7 @@ class Fmu:
         self.variables = {v.name: v for v in self.model_description.modelVariables}
 
     def instantiate(self, name: str, on_message: Callable[[LogMessage], None] | None = None) -> "FmuInstance":
+        """A new co-simulation instance called ``name``; ``on_message`` also receives its log messages."""
         return FmuInstance(self, name, on_message)
 
     def cleanup(self) -> None:
@@ -176,9 +177,11 @@ class FmuInstance:
 
     # -- life cycle ------------------------------------------------------------------------
     def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        """fmi2SetupExperiment from ``start_time`` [s] (to ``stop_time`` if given)."""
         self._call("fmi2SetupExperiment", self._slave.setupExperiment, None, start_time, stop_time)
 
     def enter_initialization_mode(self) -> None:
+        """fmi2EnterInitializationMode."""
         self._call("fmi2EnterInitializationMode", self._slave.enterInitializationMode)
 
     def exit_initialization_mode(self) -> None:
@@ -196,24 +199,31 @@ class FmuInstance:
             self._fail("fmi2DoStep", status)
 
     def get_state(self) -> Any:
+        """fmi2GetFMUstate: a copy of the instance's state."""
         return self._call("fmi2GetFMUstate", self._slave.getFMUstate)
 
     def set_state(self, state: Any) -> None:
+        """fmi2SetFMUstate: go back to a copied state."""
         self._call("fmi2SetFMUstate", self._slave.setFMUstate, state)
 
     def free_state(self, state: Any) -> None:
+        """fmi2FreeFMUstate."""
         self._call("fmi2FreeFMUstate", self._slave.freeFMUstate, state)
 
     def serialize_state(self, state: Any) -> bytes:
+        """fmi2SerializeFMUstate: the state as bytes."""
         return bytes(self._call("fmi2SerializeFMUstate", self._slave.serializeFMUstate, state))
 
     def deserialize_state(self, data: bytes) -> Any:
+        """fmi2DeSerializeFMUstate: a state from bytes."""
         return self._call("fmi2DeSerializeFMUstate", self._slave.deSerializeFMUstate, bytes(data))
 
     def terminate(self) -> None:
+        """fmi2Terminate."""
         self._call("fmi2Terminate", self._slave.terminate)
 
     def free(self) -> None:
+        """fmi2FreeInstance, then unload the library (once; later calls do nothing)."""
         if not self._freed:
             self._freed = True
             self._slave.fmi2FreeInstance(self._slave.component)
@@ -238,12 +248,14 @@ class RealBlock:
         self._set = instance._slave.dll.fmi2SetReal
 
     def get(self) -> list[float]:
+        """The current values of the block's references."""
         status = self._get(self._component, self._refs, self._count, self._values)
         if status > 1:
             self._instance._fail("fmi2GetReal", status)
         return self._values[:]
 
     def set(self, values: list[float]) -> None:
+        """Set the block's references to ``values``."""
         self._values[:] = values
         status = self._set(self._component, self._refs, self._count, self._values)
         if status > 1:

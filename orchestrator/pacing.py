@@ -23,6 +23,7 @@ SPIN = 0.002  # [s] spin instead of sleeping for the last part of the wait
 
 @dataclass
 class RealTimePacer:
+    """Holds a run to the wall clock at ``factor`` times real time and records its lateness."""
     factor: float = 1.0  # simulated seconds per wall second
     base_step: float = 0.05  # [s] of simulated time per step
     lateness: list[float] = field(default_factory=list)
@@ -32,6 +33,7 @@ class RealTimePacer:
     _released: float | None = None
 
     def start(self) -> None:
+        """Start the wall clock at simulated time 0 of the pacing."""
         self._start = self._released = time.perf_counter()
 
     def wait_for(self, simulated_elapsed: float) -> None:
@@ -51,6 +53,7 @@ class RealTimePacer:
         self._released = now
 
     def summary(self) -> dict:
+        """Lateness and work per step statistics [s], for metadata.json."""
         values = np.array(self.lateness) if self.lateness else np.zeros(1)
         worst = int(np.argmax(values))
         return {

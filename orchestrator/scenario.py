@@ -77,6 +77,7 @@ class Scenario:
     preset: str | None = None  # the application's named parameter set the shared values started from
 
     def component(self, name: str) -> Component:
+        """The component called ``name`` (KeyError if there is none)."""
         for c in self.components:
             if c.name == name:
                 return c

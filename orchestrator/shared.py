@@ -27,7 +27,8 @@ from .scenario import Component, Endpoint, Scenario, SharedParameter
 SHARED_KEYS = {"components", "preset", "parameters"}
 
 
-def parse_shared(raw: Any, where: str, preset_values: Callable[[str], Mapping[str, Any]]) -> tuple[tuple[SharedParameter, ...], str | None]:
+def parse_shared(raw: Any, where: str,
+                 preset_values: Callable[[str], Mapping[str, Any]]) -> tuple[tuple[SharedParameter, ...], str | None]:
     """The [shared] table of a scenario source -> (shared parameters, preset name); every problem at once."""
     if not isinstance(raw, dict):
         raise ScenarioError(f"{where}: [shared] must be a table with keys {', '.join(sorted(SHARED_KEYS))}")

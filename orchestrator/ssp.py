@@ -156,7 +156,8 @@ def _read_component(element: ET.Element, where: _Where) -> Component:
             if hint is not None:
                 step = seconds_to_ns(_required(hint, "value", where), f"{name}: osp:StepSizeHint")
     parameters: dict[str, Any] = {}
-    for parameter in element.findall("ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters/ssv:Parameter", NS):
+    bound = "ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters/ssv:Parameter"
+    for parameter in element.findall(bound, NS):
         parameters[_required(parameter, "name", where)] = _parameter_value(parameter, name, where)
     return Component(name=name, fmu=(where.folder / source).resolve(), step_ns=step, parameters=parameters)
 
@@ -238,7 +239,8 @@ def write_ssd(scenario: Scenario, path: Path, sources: dict[str, str], variable_
     ET.ElementTree(root).write(path, encoding="UTF-8", xml_declaration=True)
 
 
-def _write_component(parent: ET.Element, component: Component, source: str, scenario: Scenario, variable_type: VariableType) -> None:
+def _write_component(parent: ET.Element, component: Component, source: str, scenario: Scenario,
+                     variable_type: VariableType) -> None:
     element = ET.SubElement(parent, _tag("ssd", "Component"), {"name": component.name, "source": source})
     connectors = ET.SubElement(element, _tag("ssd", "Connectors"))
     for kind, endpoints in (

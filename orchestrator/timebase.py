@@ -27,4 +27,5 @@ def seconds_to_ns(value: str | float | int, what: str = "time") -> int:
 
 
 def ns_to_seconds(ns: int) -> float:
+    """Nanoseconds as seconds (float)."""
     return ns / NS_PER_S

@@ -62,7 +62,8 @@ MPC_CASE = ({"controller.kind": "ltv"}, ["ugv1.ax", "ugv2.ay", "ugv3.ax", "ref.z
 def fmpy_run(path, start_values, outputs, inputs):
     times = np.round(np.arange(0.0, T_END + DT / 2, DT), 12)
     names = list(inputs(0.0))
-    table = np.array([tuple([t] + [inputs(t)[n] for n in names]) for t in times], dtype=[("time", float)] + [(n, float) for n in names])
+    table = np.array([tuple([t] + [inputs(t)[n] for n in names]) for t in times],
+                     dtype=[("time", float)] + [(n, float) for n in names])
     result = simulate_fmu(
         str(path), stop_time=T_END, step_size=DT, output_interval=DT, start_values=start_values, input=table, output=outputs
     )

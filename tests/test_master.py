@@ -148,7 +148,8 @@ def test_parameters_from_the_scenario_are_applied(mock_fmus):
 
 
 def test_override_bias_and_reset_of_connected_and_free_inputs(mock_fmus):
-    sc = scenario(mock_fmus, {"r": ("Ramp", None, {}), "c": ("Counter", None, {}), "free": ("Counter", None, {})}, [("r.y", "c.u")])
+    sc = scenario(mock_fmus, {"r": ("Ramp", None, {}), "c": ("Counter", None, {}), "free": ("Counter", None, {})},
+                  [("r.y", "c.u")])
     sim = Simulation(sc)
     sim.initialize()
     run_steps(sim, 2)

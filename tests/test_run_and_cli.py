@@ -140,9 +140,11 @@ def _write(path: Path, text: str) -> Path:
 
 def test_bad_event_file_is_refused(tmp_path, mock_fmus):
     source = write_toml(tmp_path / "simple.toml", mock_fmus, SIMPLE)
-    events = _write(tmp_path / "e.yaml", "events:\n  - time: 0.2\n    model: c\n    variable: u\n    action: shake\n    value: 1\n")
+    events = _write(tmp_path / "e.yaml",
+                    "events:\n  - time: 0.2\n    model: c\n    variable: u\n    action: shake\n    value: 1\n")
     assert main(["validate", str(source), "--events", str(events)]) == 2
-    events = _write(tmp_path / "e2.yaml", "events:\n  - time: 0.2\n    model: c\n    variable: steps\n    value: 1\n    action: override\n")
+    events = _write(tmp_path / "e2.yaml",
+                    "events:\n  - time: 0.2\n    model: c\n    variable: steps\n    value: 1\n    action: override\n")
     assert main(["validate", str(source), "--events", str(events)]) == 2
 
 

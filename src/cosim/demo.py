@@ -57,6 +57,7 @@ def plot_result(result: SimulationResult, path: Path, title: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line entry point; returns the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out/case3"), help="output folder")
     parser.add_argument("--tether-model", choices=("elastic", "rigid"), default="elastic")

@@ -56,6 +56,7 @@ class Faults:
 
 @dataclass
 class EmulatorStats:
+    """Counters of one emulator run: frames received, dropped, answered, watchdog trips."""
     commands: int = 0
     feedbacks: int = 0
     dropped_on_purpose: int = 0
@@ -65,6 +66,7 @@ class EmulatorStats:
 
 @dataclass
 class RobotEmulator:
+    """A robot speaking the wire protocol: wheel loops, encoders, watchdog, fault injection."""
     fd: int
     wheels: WheelParams = field(default_factory=WheelParams)
     faults: Faults = field(default_factory=Faults)
@@ -182,6 +184,7 @@ def open_pty() -> tuple[int, int, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line entry point; returns the exit code."""
     parser = argparse.ArgumentParser(prog="cosim robot-emulator", description=__doc__.splitlines()[0])
     parser.add_argument("--port", help="serial device to serve (default: a new pseudo-terminal)")
     parser.add_argument("--duration", type=float, help="stop after this many seconds")

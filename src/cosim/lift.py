@@ -55,6 +55,7 @@ def lift_table() -> list[str]:
 
 
 def main() -> int:
+    """The command line entry point; returns the exit code."""
     print("\n".join(lift_table()))
     return 0
 

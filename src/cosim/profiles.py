@@ -84,7 +84,8 @@ class RestToRestMove:
         return self.start + 2 * self.t_accel + self.t_coast
 
 
-def paper_case(case: int, amplitude: float = 0.05, start: float = 1.0, t_accel: float = 2.0, t_coast: float = 0.0) -> list[RestToRestMove]:
+def paper_case(case: int, amplitude: float = 0.05, start: float = 1.0, t_accel: float = 2.0,
+               t_coast: float = 0.0) -> list[RestToRestMove]:
     """The moves of UGVs 1..3 in the paper's experiment Case 1 (all along +X),
     Case 2 (all along +Y) or Case 3 (UGV 1 along +X, UGVs 2 and 3 along -X: apart)."""
     directions = {
@@ -118,7 +119,8 @@ class ProfileTable:
     @classmethod
     def parse(cls, text: str, n_ugv: int, quantity: str = "acceleration") -> ProfileTable:
         """Rows separated by ';' or newlines; every problem named at once (ParameterError)."""
-        problems = [] if quantity in TABLE_QUANTITIES else [f"table quantity {quantity!r}: allowed: {', '.join(TABLE_QUANTITIES)}"]
+        problems = [] if quantity in TABLE_QUANTITIES else [
+            f"table quantity {quantity!r}: allowed: {', '.join(TABLE_QUANTITIES)}"]
         rows = []
         for number, line in enumerate(text.replace(";", "\n").splitlines(), start=1):
             if not line.strip() or line.strip().startswith("#"):

@@ -36,6 +36,7 @@ STEP = 0.05  # [s]: the command and log period (20 Hz)
 
 @dataclass(frozen=True)
 class SyntheticExperiment:
+    """A simulated experiment with known truths, written as a measured log."""
     case: int = 2
     duration: float = 20.0  # [s]
     ring_radius: float = 3.5  # [m]: UGVs start on this ring, the payload hanging free
@@ -85,11 +86,13 @@ def generate(experiment: SyntheticExperiment) -> tuple[list[str], np.ndarray]:
     velocities = [c for c in range(1, 13) if (c - 1) % 4 in (2, 3)]
     table[:, positions] += rng.normal(0.0, experiment.position_noise, size=(len(table), len(positions)))
     table[:, velocities] += rng.normal(0.0, experiment.velocity_noise, size=(len(table), len(velocities)))
-    names = ["time"] + [f"ugv{i}.{f}" for i in (1, 2, 3) for f in ("x", "y", "vx", "vy")] + ["payload.x", "payload.y", "payload.z"]
+    names = ["time"] + [f"ugv{i}.{f}" for i in (1, 2, 3) for f in ("x", "y", "vx", "vy")]
+    names += ["payload.x", "payload.y", "payload.z"]
     return names, table
 
 
 def write(path: Path, experiment: SyntheticExperiment) -> Path:
+    """Write ``experiment`` as a log CSV (docs/validation.md's columns) to ``path``."""
     names, table = generate(experiment)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -108,6 +111,7 @@ def write(path: Path, experiment: SyntheticExperiment) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line entry point; returns the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--case", type=int, default=2, choices=(1, 2, 3))
     parser.add_argument("--drag", type=float, default=0.6, help="true balloon drag coefficient")

@@ -24,6 +24,7 @@ from .ugv import forward_matrix
 
 @dataclass(frozen=True)
 class WheelParams:
+    """One wheel drive: PI speed loop, motor lag, voltage limit, encoder resolution."""
     kp: float = quantity(5.0, "1", "proportional gain of the wheel-speed loop [V per rad/s]", POSITIVE)
     ki: float = quantity(100.0, "1/s", "integral gain of the wheel-speed loop [V per rad]", NON_NEGATIVE)
     motor_gain: float = quantity(1.0, "1", "motor steady-state speed per volt [rad/s per V]", POSITIVE)
@@ -48,6 +49,7 @@ class WheelDrive:
     angles: np.ndarray = field(default_factory=lambda: np.zeros(4))
 
     def step(self, references: np.ndarray, dt: float) -> None:
+        """Track the wheel speed ``references`` [rad/s] over ``dt`` [s] (1 ms sub-steps)."""
         p = self.params
         n = max(1, math.ceil(dt / 1e-3))
         h = dt / n
@@ -63,6 +65,7 @@ class WheelDrive:
             self.angles = self.angles + h * self.speeds
 
     def encoder_counts(self) -> np.ndarray:
+        """Encoder counts of the four wheels (from their angles)."""
         return np.floor(self.angles * self.params.counts_per_revolution / (2 * math.pi)).astype(int)
 
     def stop(self) -> None:

@@ -28,6 +28,7 @@ from .parameters import NON_NEGATIVE, POSITIVE, bound_problems, quantity, raise_
 
 @dataclass(frozen=True)
 class WindParams:
+    """Steady wind and first-order gust parameters (Wind.fmu's parameters)."""
     mean_x: float = quantity(0.0, "m/s", "steady wind, inertial x")
     mean_y: float = quantity(0.0, "m/s", "steady wind, inertial y")
     mean_z: float = quantity(0.0, "m/s", "steady wind, inertial z")
@@ -48,10 +49,12 @@ class WindParams:
 
     @property
     def sigma(self) -> np.ndarray:
+        """Gust standard deviations per axis [m/s]."""
         return self.intensity * np.array([1.0, 1.0, self.vertical_ratio])
 
     @property
     def mean(self) -> np.ndarray:
+        """The steady wind [m/s]."""
         return np.array([self.mean_x, self.mean_y, self.mean_z])
 
 
@@ -77,11 +80,13 @@ class NormalStream:
         return ((z >> 11) + 0.5) * 2.0**-53
 
     def normal(self) -> float:
+        """One standard normal draw (Box-Muller on two uniforms, as the native Wind.fmu)."""
         u1 = self._uniform()
         u2 = self._uniform()
         return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
     def normals(self, count: int) -> np.ndarray:
+        """``count`` standard normal draws."""
         return np.array([self.normal() for _ in range(count)])
 
 
@@ -129,8 +134,10 @@ class GustGenerator:
         return self.wind
 
     def state(self) -> dict:
+        """The generator's state, as plain data."""
         return {"gust": self.gust.tolist(), "random": self._random.state}
 
     def restore(self, state: dict) -> None:
+        """Go back to a state ``state`` returned."""
         self.gust = np.array(state["gust"])
         self._random.state = int(state["random"])

@@ -65,10 +65,12 @@ class Feedback:
 
     @property
     def watchdog_tripped(self) -> bool:
+        """The robot's watchdog stopped the wheels (no command for 250 ms)."""
         return bool(self.flags & FLAG_WATCHDOG)
 
     @property
     def fault(self) -> bool:
+        """The robot reports a fault."""
         return bool(self.flags & FLAG_FAULT)
 
 
@@ -116,6 +118,7 @@ class FrameDecoder:
     _buffer: bytearray = field(default_factory=bytearray)
 
     def feed(self, data: bytes) -> list[Message]:
+        """Frames completed by ``data``, decoded; invalid frames are counted and dropped."""
         messages = []
         self._buffer.extend(data)
         while True:
@@ -146,6 +149,7 @@ def reference_frames() -> list[tuple[str, Message, bytes]]:
 
 
 def main() -> int:
+    """The command line entry point; returns the exit code."""
     print(f"CRC-16/CCITT-FALSE(b'123456789') = 0x{crc16_ccitt_false(b'123456789'):04X}")
     for name, message, frame in reference_frames():
         print(f"{name}: {message}")

@@ -60,8 +60,9 @@ def baseline_command(
 
 def baseline_gains(values: Mapping[str, Any]) -> BaselineGains:
     """BaselineGains from the baseline.* parameter values (ParameterError naming them)."""
+    names = [f.name for f in fields(BaselineGains)]
     (gains,) = build_parameters([("BaselineGains", "baseline",
-                                  lambda: BaselineGains(**{f.name: values[f"baseline.{f.name}"] for f in fields(BaselineGains)}))])
+                                  lambda: BaselineGains(**{n: values[f"baseline.{n}"] for n in names}))])
     return gains
 
 

@@ -32,6 +32,7 @@ from .variables import Variable
 
 
 def bridge_variables(base: list[Variable]) -> list[Variable]:
+    """UgvSerialBridge.fmu's variables: Ugv.fmu's ``base`` plus port, baud, reply timeout."""
     return base + [
         Variable("port", "parameter", "serial device path or pyserial URL of the robot", None, "", "String"),
         Variable("baud", "parameter", "serial baud rate (ignored by pseudo-terminals)", None, 115200, "Integer"),
@@ -54,6 +55,7 @@ class BridgeComponent(UgvComponent):
         self._last_command: np.ndarray | None = None
 
     def setup(self) -> None:
+        """Validate the parameters and build the model (ParameterError listing every problem)."""
         super().setup()
         port, timeout = str(self.values["port"]), float(self.values["reply_timeout"])
         if not port:
@@ -68,6 +70,7 @@ class BridgeComponent(UgvComponent):
             raise CosimError(f"cannot open the robot's port {port!r}: {error}") from None
 
     def advance(self, t: float, dt: float) -> None:
+        """Advance the model from t over dt [s] (Component.advance)."""
         u = np.asarray(self.model.saturate(self._command())).ravel()
         if self._last_command is None or not np.array_equal(u, self._last_command):
             self._velocity_reference = self._x[3:6].copy()  # re-anchor on the measured velocity
@@ -102,6 +105,7 @@ class BridgeComponent(UgvComponent):
                         f"({self._decoder.frames_dropped} bad frames dropped so far)")
 
     def compute_outputs(self) -> dict[str, float]:
+        """The outputs at the current time, by FMU variable name."""
         outputs = super().compute_outputs()
         if getattr(self, "_wheel_references", None) is not None:
             outputs.update(zip(WHEEL_NAMES, self._wheel_references.tolist()))
@@ -119,6 +123,7 @@ class BridgeComponent(UgvComponent):
             self._serial = None
 
     def internal_state(self) -> Any:
+        """The model's own state, as plain data (for FMU get/set state)."""
         return {
             "x": self._x.tolist(),
             "sequence": self._sequence,
@@ -127,6 +132,7 @@ class BridgeComponent(UgvComponent):
         }
 
     def restore_internal(self, internal: Any) -> None:
+        """Go back to a state internal_state returned."""
         self._x = np.array(internal["x"])
         self._sequence = internal["sequence"]
         self._velocity_reference = None if internal["velocity_reference"] is None else np.array(internal["velocity_reference"])

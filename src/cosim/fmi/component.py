@@ -15,7 +15,7 @@ import copy
 import math
 from typing import Any
 
-from ..errors import CosimError, ParameterError
+from ..errors import CosimError
 from .variables import Variable
 
 
@@ -44,6 +44,7 @@ class Component:
 
     # -- values ----------------------------------------------------------------------------
     def set(self, name: str, value: Any) -> None:
+        """Set a parameter or input by FMU name (a fixed parameter only before initialisation)."""
         variable = self.by_name[name]
         if variable.causality == "output":
             return  # FMI forbids setting outputs; pythonfmu registers no setter for them anyway
@@ -54,6 +55,7 @@ class Component:
             self.on_input_set(name)
 
     def get(self, name: str) -> Any:
+        """The current value of a variable by FMU name (outputs computed on demand)."""
         if self.by_name[name].causality == "output" and self._outputs_stale:
             if self.initialized:
                 self.values.update(self.compute_outputs())
@@ -118,6 +120,7 @@ class Component:
         }
 
     def restore(self, state: dict[str, Any]) -> None:
+        """Go back to a state that ``state`` returned."""
         self.values = copy.deepcopy(state["values"])
         self.time = state["time"]
         if state["initialized"] and not self.initialized:
@@ -127,18 +130,23 @@ class Component:
 
     # -- hooks -----------------------------------------------------------------------------
     def setup(self) -> None:
+        """Hook: validate the parameters and build the model (ParameterError listing every problem)."""
         raise NotImplementedError
 
     def advance(self, t: float, dt: float) -> None:
+        """Hook: advance the model from t over dt [s]."""
         raise NotImplementedError
 
     def compute_outputs(self) -> dict[str, Any]:
+        """Hook: the outputs at the current time, by FMU variable name."""
         raise NotImplementedError
 
     def internal_state(self) -> Any:
+        """Hook: the model's own state as plain data."""
         raise NotImplementedError
 
     def restore_internal(self, internal: Any) -> None:
+        """Hook: go back to a state internal_state returned."""
         raise NotImplementedError
 
     def longest_step(self) -> float:

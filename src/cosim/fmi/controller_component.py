@@ -76,7 +76,8 @@ def controller_variables() -> list[Variable]:
     """Every variable of Mpc.fmu (the names are a contract)."""
     variables = [
         Variable("controller.kind", "parameter", "control law: " + ", ".join(CONTROLLERS), None, "ltv", "String"),
-        Variable("reference.waypoints", "parameter", "payload reference rows 't x y z' [s, m], held between rows", None, PAPER_WAYPOINTS, "String"),
+        Variable("reference.waypoints", "parameter", "payload reference rows 't x y z' [s, m], held between rows", None,
+                 PAPER_WAYPOINTS, "String"),
     ]
     variables += parameter_variables("baseline", BaselineGains())
     variables += parameter_variables("mpc", MpcSettings(), tuple(mpc_setting_names()))
@@ -136,9 +137,11 @@ class ControllerComponent(Component):
         env, balloon, payload, tethers = build_parameters(
             [
                 ("Environment", "env", lambda: replace(EARTH_LAB, name="mpc-model", **{n: v[f"env.{n}"] for n in ENV_FIELDS})),
-                ("BalloonParams", "balloon", lambda: BalloonParams(**{f.name: v[f"balloon.{f.name}"] for f in fields(BalloonParams)})),
+                ("BalloonParams", "balloon",
+                 lambda: BalloonParams(**{f.name: v[f"balloon.{f.name}"] for f in fields(BalloonParams)})),
                 ("PayloadParams", "payload", lambda: PayloadParams(**{n: v[f"payload.{n}"] for n in MODEL_FIELDS["payload"]})),
-                ("TetherParams", "tether", lambda: TetherParams(model="rigid", **{n: v[f"tether.{n}"] for n in MODEL_FIELDS["tether"]})),
+                ("TetherParams", "tether",
+                 lambda: TetherParams(model="rigid", **{n: v[f"tether.{n}"] for n in MODEL_FIELDS["tether"]})),
             ]
         )
         (params,) = build_parameters([("BalloonParams", "balloon", lambda: PlantParams(env, balloon, payload, tethers))])

@@ -117,6 +117,7 @@ class PlantComponent(Component):
         return params, max_substep, expected_step
 
     def setup(self) -> None:
+        """Validate the parameters and build the model (ParameterError listing every problem)."""
         params, max_substep, expected_step = self.plant_params()
         self.model = PlantModel(params)
         self._stepper = Stepper(self.model.rhs, max_substep)
@@ -149,9 +150,11 @@ class PlantComponent(Component):
         self._equilibrium_xy = xy
 
     def on_input_set(self, name: str) -> None:
+        """An input changed: note that the outputs must be recomputed."""
         self._output_ugv = None
 
     def advance(self, t: float, dt: float) -> None:
+        """Advance the model from t over dt [s] (Component.advance)."""
         ugv, wind = self._ugv_vector(), self._wind()
         if self._steps_taken == 0 and not self._start_from(ugv, t):
             return
@@ -203,6 +206,7 @@ class PlantComponent(Component):
             )
 
     def compute_outputs(self) -> dict[str, float]:
+        """The outputs at the current time, by FMU variable name."""
         if self._x is None:
             return {}
         ugv = self._output_ugv if self._output_ugv is not None else np.nan_to_num(self._raw_ugv())
@@ -216,6 +220,7 @@ class PlantComponent(Component):
         return np.array([float(self.values[n]) for n in WIND_NAMES])
 
     def internal_state(self) -> Any:
+        """The model's own state, as plain data (for FMU get/set state)."""
         return {
             "x": None if self._x is None else self._x.tolist(),
             "equilibrium_xy": None if self._equilibrium_xy is None else self._equilibrium_xy.tolist(),
@@ -224,6 +229,7 @@ class PlantComponent(Component):
         }
 
     def restore_internal(self, internal: Any) -> None:
+        """Go back to a state internal_state returned."""
         def array(key: str) -> np.ndarray | None:
             return None if internal[key] is None else np.array(internal[key])
 

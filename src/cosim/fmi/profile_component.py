@@ -65,6 +65,7 @@ class ProfileComponent(Component):
         self._accelerations = lambda t: np.zeros((N_UGV, 2))
 
     def setup(self) -> None:
+        """Validate the parameters and build the model (ParameterError listing every problem)."""
         v = self.values
         mode = v["mode"]
         if mode not in MODES:
@@ -96,9 +97,11 @@ class ProfileComponent(Component):
         return [None if d == (0.0, 0.0) else replace(template, direction=d) for d in directions]
 
     def advance(self, t: float, dt: float) -> None:
+        """Advance the model from t over dt [s] (Component.advance)."""
         pass  # the outputs are a function of time alone
 
     def compute_outputs(self) -> dict[str, Any]:
+        """The outputs at the current time, by FMU variable name."""
         a = self._accelerations(self.time)
         outputs: dict[str, Any] = {}
         for i in range(N_UGV):
@@ -106,7 +109,9 @@ class ProfileComponent(Component):
         return outputs
 
     def internal_state(self) -> Any:
+        """The model's own state, as plain data (for FMU get/set state)."""
         return None
 
     def restore_internal(self, internal: Any) -> None:
+        """Go back to a state internal_state returned."""
         pass

@@ -21,11 +21,13 @@ every Python exception into fmi2Fatal. This module:
 
 from __future__ import annotations
 
+import abc
 import atexit
 import ctypes
 import os
 import sys
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 from xml.etree.ElementTree import Element
 
@@ -191,3 +193,59 @@ def complete_model_description(root: Element, component: Component) -> Element:
         structure.remove(child)
     write_model_structure(structure, component.variables, index)
     return root
+
+
+
+def component_slave(component_type: type[Component]) -> Callable[[type], type]:
+    """Class decorator: make a pythonfmu Fmi2Slave subclass serve one ``component_type`` Component.
+
+        @component_slave(ControllerComponent)
+        class Mpc(Fmi2Slave):
+            description = "..."
+
+            def __init__(self, **kwargs):
+                super().__init__(**kwargs)
+                self.component = glue.bind(self, ControllerComponent())
+
+    The scripts subclass Fmi2Slave directly (pythonfmu 0.7 looks for the literal line
+    ``class Name(Fmi2Slave):``) and keep their own ``__init__`` (one installed by the decorator
+    crashed libcosim when a second host loaded the FMU in the same process); the other methods
+    come from here: the life cycle through this module's glue, FMU state, the model description.
+    """
+    def decorate(cls: type) -> type:
+        def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                             tolerance: float | None = None) -> None:
+            """Start the component's clock at ``start_time`` [s]."""
+            self.component.time = start_time
+
+        def exit_initialization_mode(self) -> None:
+            """Validate the parameters and set the component up (a refusal is logged: module docstring)."""
+            initialize(self, self.component)
+
+        def do_step(self, current_time: float, step_size: float) -> bool:
+            """Advance the component over [current_time, current_time + step_size] [s]."""
+            return step(self, self.component, current_time, step_size)
+
+        def terminate_slave(self) -> None:
+            """Release what the component holds."""
+            terminate(self, self.component)
+
+        def get_fmu_state(self) -> Any:
+            return self.component.state()
+
+        def set_fmu_state(self, state: Any) -> None:
+            self.component.restore(state)
+
+        def to_xml(self, model_options: dict | None = None) -> Element:
+            """pythonfmu's modelDescription.xml completed with units, ranges and the model structure."""
+            return complete_model_description(super(cls, self).to_xml(model_options or {}), self.component)
+
+        for name, method in (("setup_experiment", setup_experiment),
+                             ("exit_initialization_mode", exit_initialization_mode), ("do_step", do_step),
+                             ("terminate", terminate_slave), ("_get_fmu_state", get_fmu_state),
+                             ("_set_fmu_state", set_fmu_state), ("to_xml", to_xml)):
+            setattr(cls, name, method)
+        cls.author = "balloon-cosim"
+        return abc.update_abstractmethods(cls)  # do_step is abstract in Fmi2Slave: now it is defined
+
+    return decorate

@@ -83,6 +83,7 @@ class UgvComponent(Component):
         self._x = np.zeros(6)  # the commanded (wheel) motion
 
     def setup(self) -> None:
+        """Validate the parameters and build the model (ParameterError listing every problem)."""
         names = ("a_max", "alpha_max", "wheel_radius", "lx", "ly")
         params, _start, _slip = build_parameters(
             [
@@ -100,6 +101,7 @@ class UgvComponent(Component):
         return np.array(self.inputs(list(UGV_INPUT_NAMES)))
 
     def advance(self, t: float, dt: float) -> None:
+        """Advance the model from t over dt [s] (Component.advance)."""
         self._x = np.asarray(self._functions["ugv_step"](self._x, self._command(), dt, self._p)).ravel()
 
     def _slip(self) -> float:
@@ -109,6 +111,7 @@ class UgvComponent(Component):
         return float(slip)
 
     def compute_outputs(self) -> dict[str, float]:
+        """The outputs at the current time, by FMU variable name."""
         raw = np.nan_to_num([float(self.values[n]) for n in UGV_INPUT_NAMES])
         values = np.asarray(self._functions["ugv_outputs"](self._x, raw, self._p)).ravel()
         return dict(zip(UGV_FMU_OUTPUTS, values.tolist()))
@@ -124,9 +127,11 @@ class UgvComponent(Component):
         return outputs
 
     def internal_state(self) -> Any:
+        """The model's own state, as plain data (for FMU get/set state)."""
         return self._x.tolist()
 
     def restore_internal(self, internal: Any) -> None:
+        """Go back to a state internal_state returned."""
         self._x = np.array(internal)  # the parameters are set again by setup
 
 

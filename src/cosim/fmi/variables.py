@@ -56,6 +56,7 @@ class Variable:
 
     @property
     def variability(self) -> str:
+        """FMI variability: fixed for parameters, continuous for Real signals, else discrete."""
         if self.causality == "parameter":
             return "fixed"
         return "continuous" if self.type == "Real" else "discrete"

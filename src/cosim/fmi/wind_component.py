@@ -33,21 +33,27 @@ class WindComponent(Component):
         self.generator: GustGenerator | None = None
 
     def setup(self) -> None:
+        """Validate the parameters and build the model (ParameterError listing every problem)."""
         names = [f.name for f in fields(WindParams)]
         (params,) = build_parameters([("WindParams", "", lambda: WindParams(**{n: self.values[n] for n in names}))])
         self.generator = GustGenerator(params)
 
     def advance(self, t: float, dt: float) -> None:
+        """Advance the model from t over dt [s] (Component.advance)."""
         self.generator.step(dt)
 
     def compute_outputs(self) -> dict[str, Any]:
+        """The outputs at the current time, by FMU variable name."""
         return dict(zip(WIND_NAMES, self.generator.wind.tolist()))
 
     def initial_outputs(self) -> dict[str, Any]:
+        """Outputs available in initialisation mode."""
         return {name: 0.0 for name in WIND_NAMES}
 
     def internal_state(self) -> Any:
+        """The model's own state, as plain data (for FMU get/set state)."""
         return self.generator.state()
 
     def restore_internal(self, internal: Any) -> None:
+        """Go back to a state internal_state returned."""
         self.generator.restore(internal)

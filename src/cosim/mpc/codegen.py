@@ -124,6 +124,7 @@ class DenseCall:
             self._buffer.set_res(i, memoryview(array))
 
     def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
+        """Evaluate the compiled function (the casadi Function's inputs and outputs)."""
         for target, shape, value in zip(self._inputs, self._input_shapes, args, strict=True):
             view = target.reshape(shape, order="F")
             value = np.asarray(value, dtype=float)

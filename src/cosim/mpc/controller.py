@@ -135,7 +135,8 @@ class MpcController:
         self.n_x = len(self.kept)
         self._functions = self._compile()
         self.qp_constants = _QpConstants.of(self)
-        self.zero_order_hold = ZeroOrderHold(settings.sample_time, split=self.model.layout.balloon_payload.stop)  # UGV rows: double integrators
+        # the UGV rows after x_BP are double integrators
+        self.zero_order_hold = ZeroOrderHold(settings.sample_time, split=self.model.layout.balloon_payload.stop)
         self._blas = ThreadpoolController()  # small matrices: a second BLAS thread gains nothing (bench ablation)
         self._plan_u: np.ndarray | None = None  # (N, n_u)
         self._plan_x: np.ndarray | None = None  # (N, n_x): x_1..x_N of the optimised states

@@ -43,12 +43,11 @@ def build_all(out: Path, python_fmus: bool = False) -> list[Path]:
 
 
 def scenario_summaries() -> list[tuple[str, str]]:
-    """(name, first comment line) of every shipped scenario source."""
-    result = []
-    for source in sorted(SCENARIO_SOURCES.glob("*.toml")):
-        first = next((line.lstrip("# ").strip() for line in source.read_text().splitlines() if line.startswith("#")), "")
-        result.append((source.stem, first))
-    return result
+    """(name, description) of every shipped scenario source."""
+    import tomllib
+
+    return [(source.stem, str(tomllib.loads(source.read_text()).get("description", "")))
+            for source in sorted(SCENARIO_SOURCES.glob("*.toml"))]
 
 
 def require_sources() -> None:

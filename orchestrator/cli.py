@@ -332,7 +332,8 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     for name, path in found:
         scenario = load_scenario(path)
         stop = "-" if scenario.stop_ns is None else f"{scenario.stop_ns / 1e9:g} s"
-        print(f"{name:20s} {len(scenario.components)} components, stop {stop}, {path}")
+        print(f"{name:20s} {scenario.description or '(no description)'}; {len(scenario.components)} components, "
+              f"stop {stop}; {path}")
     return 0
 
 

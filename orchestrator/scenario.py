@@ -75,6 +75,7 @@ class Scenario:
     source: Path | None = None  # the file it was read from
     shared: tuple[SharedParameter, ...] = ()  # values declared once, bound to several components
     preset: str | None = None  # the application's named parameter set the shared values started from
+    description: str = ""  # one line: what the scenario shows
 
     def component(self, name: str) -> Component:
         """The component called ``name`` (KeyError if there is none)."""

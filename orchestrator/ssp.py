@@ -100,6 +100,7 @@ def read_ssd(ssd: Path, label: Path | None = None) -> Scenario:
         source=user_file,
         shared=shared,
         preset=preset,
+        description=root.get("description", ""),
     )
 
 
@@ -220,7 +221,10 @@ VariableType = Callable[[Endpoint], str]
 
 def write_ssd(scenario: Scenario, path: Path, sources: dict[str, str], variable_type: VariableType) -> None:
     """Write ``scenario`` as SystemStructure.ssd; ``sources`` maps component -> FMU path in the SSP."""
-    root = ET.Element(_tag("ssd", "SystemStructureDescription"), {"name": scenario.name, "version": "1.0"})
+    attributes = {"name": scenario.name, "version": "1.0"}
+    if scenario.description:
+        attributes["description"] = scenario.description
+    root = ET.Element(_tag("ssd", "SystemStructureDescription"), attributes)
     system = ET.SubElement(root, _tag("ssd", "System"), {"name": scenario.name})
     elements = ET.SubElement(system, _tag("ssd", "Elements"))
     for component in scenario.components:

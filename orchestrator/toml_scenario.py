@@ -1,6 +1,7 @@
 """Scenario sources in TOML: the short, commented form a person writes.
 
     name = "loop"
+    description = "a vehicle under feedback"   # optional: one line, listed by `cosim scenarios`
     base_step = 0.05            # [s]
     stop_time = 40.0            # [s]
     algorithm = "jacobi"        # or "gauss-seidel" (then optionally: order = ["controller", "vehicle", ...])
@@ -32,8 +33,8 @@ from .scenario import ALGORITHMS, Component, Connection, Endpoint, Scenario
 from .shared import bind_shared, parse_shared
 from .timebase import seconds_to_ns
 
-TOP_KEYS = {"name", "base_step", "stop_time", "start_time", "algorithm", "order", "fmu_dir", "connections", "components",
-            "shared"}
+TOP_KEYS = {"name", "description", "base_step", "stop_time", "start_time", "algorithm", "order", "fmu_dir", "connections",
+            "components", "shared"}
 COMPONENT_KEYS = {"fmu", "step", "parameters"}
 
 
@@ -90,6 +91,7 @@ def load_toml_scenario(path: Path, library: ModelLibrary | None = None) -> Scena
         source=path,
         shared=shared,
         preset=preset,
+        description=str(data.get("description", "")),
     ))
 
 

@@ -62,7 +62,7 @@ def hil_bench(scenario: Path, out: Path, stop_time: float, robot: str = "ugv2", 
 def _bench(scenario: Path, out: Path, stop_time: float, robot: str, rate: float, interrupt: InterruptFlag,
            library: ModelLibrary) -> dict:
     step = 1.0 / rate
-    common = dict(stop_time=stop_time, base_step=step, overrides={"plant.solver.expected_step": step},
+    common = dict(stop_time=stop_time, base_step=step, overrides={"plant.integrator.expected_step": step},
                   interrupt=interrupt, library=library)
     emulator, port = start_emulator(stop_time + 10.0)
     try:

@@ -99,10 +99,10 @@ def test_nan_input_stops_libcosim_with_the_message(built_fmus, capfd):
 
 def test_diverging_integration_is_discarded_with_the_diverging_state_named(built_fmus):
     fmu = Fmu(built_fmus["BalloonPlant"])
-    plant = initialise(fmu, {"solver.max_substep": 0.05})  # RK4 at 50 ms is unstable for the stiff payload string
+    plant = initialise(fmu, {"integrator.max_substep": 0.05})  # RK4 at 50 ms is unstable for the stiff payload string
     plant.set_values({"ugv1.vx": 0.1})
     with pytest.raises(FmuCallError, match="fmi2DoStep returned error: .* integration diverged .* reduce "
-                                           "solver.max_substep"):
+                                           "integrator.max_substep"):
         for k in range(400):
             plant.do_step(k * 0.05, 0.05)
     values = plant.get_values(["balloon.z", "payload.z"])

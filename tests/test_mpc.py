@@ -86,10 +86,10 @@ def test_linearised_model_follows_the_nonlinear_one_for_small_inputs(model, rest
     assert np.abs(np.array(payload_lin) - np.array(payload_non)).max() < 0.05 * moved
 
 
-@pytest.mark.parametrize("solver", ["ltv", "nmpc"])
-def test_one_solve_respects_bounds_and_previews_the_reference(rest_state, solver):
+@pytest.mark.parametrize("formulation", ["ltv", "nmpc"])
+def test_one_solve_respects_bounds_and_previews_the_reference(rest_state, formulation):
     x, _, _ = rest_state
-    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation=solver))
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation=formulation))
     references = np.tile([0.2, -0.2, 0.6], (15, 1))
     result = controller.solve(x, references)
     assert result.status == 0, result.message

@@ -224,11 +224,11 @@ def test_settings_refuse_a_negative_step_damping():
 
 
 @pytest.mark.parametrize("horizon", [1, 2])
-@pytest.mark.parametrize("solver", ["ltv", "nmpc"])
-def test_short_horizons_solve(rest_state, horizon, solver):  # noqa: F811
+@pytest.mark.parametrize("formulation", ["ltv", "nmpc"])
+def test_short_horizons_solve(rest_state, horizon, formulation):  # noqa: F811
     """Horizon 1 leaves no free acceleration (a_0 is committed): the command is zero, not an error."""
     x_full, _, _ = rest_state
-    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation=solver, horizon=horizon,
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation=formulation, horizon=horizon,
                                                                        code_generation=False))
     result = controller.solve(x_full, np.tile([0.1, 0.0, 0.5], (horizon, 1)))
     assert result.status == 0, result.message

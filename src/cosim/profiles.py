@@ -13,6 +13,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import ParameterError
+from .parameters import N_UGV
 
 
 def move_sign(t, start, t_accel, t_coast):
@@ -41,7 +42,7 @@ def profile_fmu_functions() -> dict[str, ca.Function]:
     amplitude, start, t_accel, t_coast = p[0], p[1], p[2], p[3]
     sign = move_sign(t, start, t_accel, t_coast)
     outputs = []
-    for i in range(3):
+    for i in range(N_UGV):
         outputs += [sign * amplitude * p[4 + 2 * i], sign * amplitude * p[5 + 2 * i], 0.0]
     return {"profile_moves": ca.Function("profile_moves", [t, p], [ca.vertcat(*outputs)], ["t", "p"], ["a"])}
 

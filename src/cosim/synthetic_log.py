@@ -24,7 +24,7 @@ import numpy as np
 
 from .equilibrium import EquilibriumSolver
 from .integrators import Stepper
-from .parameters import PlantParams, UgvParams
+from .parameters import N_UGV, PlantParams, UgvParams
 from .plant import PlantModel
 from .profiles import paper_case
 from .simulate import ring_positions
@@ -86,7 +86,7 @@ def generate(experiment: SyntheticExperiment) -> tuple[list[str], np.ndarray]:
     velocities = [c for c in range(1, 13) if (c - 1) % 4 in (2, 3)]
     table[:, positions] += rng.normal(0.0, experiment.position_noise, size=(len(table), len(positions)))
     table[:, velocities] += rng.normal(0.0, experiment.velocity_noise, size=(len(table), len(velocities)))
-    names = ["time"] + [f"ugv{i}.{f}" for i in (1, 2, 3) for f in ("x", "y", "vx", "vy")]
+    names = ["time"] + [f"ugv{i}.{f}" for i in range(1, N_UGV + 1) for f in ("x", "y", "vx", "vy")]
     names += ["payload.x", "payload.y", "payload.z"]
     return names, table
 

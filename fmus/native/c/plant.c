@@ -2,7 +2,7 @@
  *
  * The same decisions as the Python core (cosim.fmi.plant_component, cosim.equilibrium), over the
  * same Functions compiled to C: the rest-state search at initialisation (refusals in words and
- * numbers), RK4 sub-steps of at most solver.max_substep with the UGVs extrapolated at their
+ * numbers), RK4 sub-steps of at most integrator.max_substep with the UGVs extrapolated at their
  * reported accelerations, and the physical limits after every step.
  *
  * State (N_STATE doubles): x [18], the UGV positions of the rest state [2 n], the UGV inputs
@@ -375,7 +375,7 @@ static int start_from_inputs(Instance *instance, double t, int *hold) {
 
 static int model_step(Instance *instance, double t, double h) {
     const Variant *v = variant(instance);
-    double max_substep = real(instance, R_SOLVER_MAX_SUBSTEP), acc[NX + 1], ugv[NU], ugv_end[NU], wind[3];
+    double max_substep = real(instance, R_INTEGRATOR_MAX_SUBSTEP), acc[NX + 1], ugv[NU], ugv_end[NU], wind[3];
     double p[N_P], y[N_Y], step;
     const double *arg[5];
     double *res[1];
@@ -409,7 +409,7 @@ static int model_step(Instance *instance, double t, double h) {
         double bound = k < NQ ? POSITION_BOUND : SPEED_BOUND;
         if (!isfinite(acc[k]) || fabs(acc[k]) > bound) {
             cosim_log(instance, fmi2Error, "%s: integration diverged from t = %.6g s to %.6g s: %s = %g (finite and "
-                      "|value| <= %g required); reduce solver.max_substep or check the inputs", instance->name, t, t + h,
+                      "|value| <= %g required); reduce integrator.max_substep or check the inputs", instance->name, t, t + h,
                       VARIABLES[VR_BALLOON_X + k].name, acc[k], bound);
             return 1;
         }

@@ -3,8 +3,8 @@
 Inputs   ugv{i}.x, .y [m], .vx, .vy [m/s], .ax, .ay [m/s2] (i = 1..3), wind.vx/vy/vz [m/s]
 Outputs  every plant signal (cosim.plant.PlantModel.output_names): balloon and payload
          pose and rates, payload swing angles and rates, tensions, stretches
-Params   env.*, balloon.*, payload.*, tether.* (cosim.parameters), solver.max_substep [s],
-         solver.expected_step [s]
+Params   env.*, balloon.*, payload.*, tether.* (cosim.parameters), integrator.max_substep [s],
+         integrator.expected_step [s]
 
 Within a step the UGVs are extrapolated at the acceleration they report at
 its start. The plant starts at the static equilibrium for the UGV positions
@@ -57,8 +57,8 @@ def plant_variables() -> list[Variable]:
     variables += [v for v in parameter_variables("tether", TetherParams()) if v.name != "tether.count"]
     variables += parameter_variables("limits", PhysicalLimits())
     variables += [
-        Variable("solver.max_substep", "parameter", "longest internal RK4 sub-step", "s", DEFAULT_MAX_SUBSTEP),
-        Variable("solver.expected_step", "parameter", "communication step the integrator is built for at "
+        Variable("integrator.max_substep", "parameter", "longest internal RK4 sub-step", "s", DEFAULT_MAX_SUBSTEP),
+        Variable("integrator.expected_step", "parameter", "communication step the integrator is built for at "
                  "initialisation (others work; their first step builds it, ~60 ms)", "s", EXPECTED_STEP),
     ]
     ring = ring_positions(DEFAULT_RING_RADIUS, N_UGV)
@@ -109,8 +109,8 @@ class PlantComponent(Component):
                 ("PayloadParams", "payload", lambda: PayloadParams(**group("payload"))),
                 ("TetherParams", "tether", lambda: TetherParams(**group("tether"))),
                 ("PhysicalLimits", "limits", lambda: PhysicalLimits(**group("limits"))),
-                ("solver", "solver", lambda: _positive("solver.max_substep", v)),
-                ("solver", "solver", lambda: _positive("solver.expected_step", v)),
+                ("integrator", "integrator", lambda: _positive("integrator.max_substep", v)),
+                ("integrator", "integrator", lambda: _positive("integrator.expected_step", v)),
             ]
         )
         (params,) = build_parameters([("BalloonParams", "balloon", lambda: PlantParams(env, balloon, payload, tethers, limits))])
@@ -138,7 +138,7 @@ class PlantComponent(Component):
         return np.array(self.inputs(list(WIND_NAMES)))
 
     def longest_step(self) -> float:
-        """MAX_SUBSTEPS RK4 sub-steps of solver.max_substep [s] (a longer doStep would hold the host for minutes)."""
+        """MAX_SUBSTEPS RK4 sub-steps of integrator.max_substep [s] (a longer doStep would hold the host for minutes)."""
         return MAX_SUBSTEPS * self._stepper.max_substep if self.initialized else math.inf
 
     def _start_xy(self) -> np.ndarray:
@@ -202,7 +202,7 @@ class PlantComponent(Component):
             k = int(np.argmax(bad))
             raise StepError(
                 f"integration diverged from t = {t:.6g} s to {t + dt:.6g} s: {STATE_NAMES[k]} = {float(x[k])!r} "
-                f"(finite and |value| <= {bounds[k]:g} required); reduce solver.max_substep or check the inputs"
+                f"(finite and |value| <= {bounds[k]:g} required); reduce integrator.max_substep or check the inputs"
             )
 
     def compute_outputs(self) -> dict[str, float]:

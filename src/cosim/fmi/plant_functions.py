@@ -26,7 +26,7 @@ GROUPS: dict[str, str] = {"env": "environment", "balloon": "balloon", "payload":
 
 
 def plant_fmu_parameters() -> tuple[str, ...]:
-    """The Real model parameters of BalloonPlant.fmu (not solver.*), in the order of the input p."""
+    """The Real model parameters of BalloonPlant.fmu (not integrator.*), in the order of the input p."""
     return tuple(v.name for v in plant_variables()
                  if v.causality == "parameter" and v.type == "Real" and v.name.split(".")[0] in GROUPS)
 

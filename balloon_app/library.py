@@ -2,8 +2,8 @@
 
 Package data (shipped in the wheel): scenarios/*.toml, scenarios/events,
 scenarios/campaigns, data/synthetic. Built files (FMUs, .ssp archives) go to the
-build folder: ``build/`` of a source checkout, else $COSIM_BUILD_DIR, else
-$XDG_DATA_HOME/balloon-cosim/build (default ~/.local/share/balloon-cosim/build).
+build folder: $COSIM_BUILD_DIR if set, else ``build/`` of a source checkout,
+else $XDG_DATA_HOME/balloon-cosim/build (default ~/.local/share/balloon-cosim/build).
 """
 
 from __future__ import annotations
@@ -30,12 +30,12 @@ def source_checkout() -> Path | None:
 
 
 def default_build_folder() -> Path:
-    """build/ of the checkout; else $COSIM_BUILD_DIR; else the user's data folder."""
+    """$COSIM_BUILD_DIR; else build/ of the checkout; else the user's data folder."""
+    if os.environ.get("COSIM_BUILD_DIR"):
+        return Path(os.environ["COSIM_BUILD_DIR"])
     checkout = source_checkout()
     if checkout is not None:
         return checkout / "build"
-    if os.environ.get("COSIM_BUILD_DIR"):
-        return Path(os.environ["COSIM_BUILD_DIR"])
     data = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
     return Path(data) / "balloon-cosim" / "build"
 

@@ -87,3 +87,15 @@ def _fmu_build_module():
 
 #: The FMUs `cosim build` makes as native C (fmus/build.py NATIVE), the one statement of that list.
 NATIVE_FMUS: tuple[str, ...] = tuple(_fmu_build_module().NATIVE)
+
+
+def build_folder(built_fmus: dict, where) -> "Path":
+    """A build folder (as `cosim build` makes) whose fmus/ is the session's built FMUs: for $COSIM_BUILD_DIR."""
+    from pathlib import Path
+
+    folder = Path(where) / "build"
+    folder.mkdir(exist_ok=True)
+    link = folder / "fmus"
+    if not link.exists():
+        link.symlink_to(next(iter(built_fmus.values())).parent)
+    return folder

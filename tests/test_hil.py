@@ -12,6 +12,8 @@ from balloon_app.cli import main
 from balloon_app.hil_bench import hil_bench, start_emulator
 from orchestrator.results import read_results
 
+from .support import build_folder
+
 PAPER = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
 
 
@@ -20,12 +22,13 @@ def paper_archive(built_fmus, tmp_path_factory):
     return pack_source(PAPER, built_fmus["BalloonPlant"].parent, tmp_path_factory.mktemp("hil") / "paper.ssp")
 
 
-def test_hil_bench_runs_the_paper_scenario_with_ugv2_on_the_emulator(paper_archive, tmp_path, built_fmus, monkeypatch):
-    monkeypatch.chdir(built_fmus["BalloonPlant"].parent.parent)  # UgvSerialBridge.fmu is looked up in build/fmus
-    (Path("build")).mkdir(exist_ok=True)
-    link = Path("build/fmus")
-    if not link.exists():
-        link.symlink_to(built_fmus["BalloonPlant"].parent)
+@pytest.fixture()
+def bridge_found(built_fmus, tmp_path, monkeypatch):
+    """UgvSerialBridge.fmu is looked up in the build folder's fmus/: the session's."""
+    monkeypatch.setenv("COSIM_BUILD_DIR", str(build_folder(built_fmus, tmp_path)))
+
+
+def test_hil_bench_runs_the_paper_scenario_with_ugv2_on_the_emulator(paper_archive, tmp_path, bridge_found):
     results = hil_bench(paper_archive, tmp_path, stop_time=3.0)
     assert results["steps"] == 60 and results["real_time_factor_target"] == 1.0
     assert results["payload_difference_max_m"] < 0.02
@@ -33,8 +36,7 @@ def test_hil_bench_runs_the_paper_scenario_with_ugv2_on_the_emulator(paper_archi
     assert meta["hil"] == {"ugv2": results["port"]} and meta["fmus"]["ugv2"]["file"].endswith("UgvSerialBridge.fmu")
 
 
-def test_lost_link_stops_the_run_naming_robot_port_and_time(paper_archive, tmp_path, built_fmus, monkeypatch, capsys):
-    monkeypatch.chdir(built_fmus["BalloonPlant"].parent.parent)
+def test_lost_link_stops_the_run_naming_robot_port_and_time(paper_archive, tmp_path, bridge_found, capsys):
     emulator, port = start_emulator(10.0, ["--stop-after", "1.5"])
     try:
         code = main(["run", str(paper_archive), "--out", str(tmp_path / "run"), "--hil", f"ugv2={port}",

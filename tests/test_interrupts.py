@@ -21,6 +21,8 @@ from balloon_app.library import SYNTHETIC_LOGS
 
 from orchestrator.interrupts import exit_code
 
+from .support import build_folder
+
 COSIM = [sys.executable, "-m", "balloon_app.cli"]
 SYNTHETIC_LOG = SYNTHETIC_LOGS / "case2_slip_drag0.6.csv"
 
@@ -96,10 +98,9 @@ def test_an_interrupted_run_keeps_its_rows(warm_paper, tmp_path):
     assert f"at t = {meta['stopped_at']:g} s" in done.stderr
 
 
-def test_hil_bench_interrupted_stops_the_emulator_and_says_so(warm_paper, built_fmus, tmp_path):
+def test_hil_bench_interrupted_stops_the_emulator_and_says_so(warm_paper, built_fmus, tmp_path, monkeypatch):
     out = tmp_path / "bench"
-    (tmp_path / "build").mkdir()
-    (tmp_path / "build" / "fmus").symlink_to(built_fmus["UgvSerialBridge"].parent)  # where --hil finds the bridge
+    monkeypatch.setenv("COSIM_BUILD_DIR", str(build_folder(built_fmus, tmp_path)))  # where --hil finds the bridge
     done = interrupted([*COSIM, "hil-bench", "--scenario", str(warm_paper), "--out", str(out), "--stop-time", "6"],
                        delay=3.0, cwd=tmp_path)
     assert done.returncode == 130, done.stderr

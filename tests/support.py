@@ -89,7 +89,7 @@ def _fmu_build_module():
 NATIVE_FMUS: tuple[str, ...] = tuple(_fmu_build_module().NATIVE)
 
 
-def build_folder(built_fmus: dict, where) -> "Path":
+def build_folder(built_fmus: dict, where):
     """A build folder (as `cosim build` makes) whose fmus/ is the session's built FMUs: for $COSIM_BUILD_DIR."""
     from pathlib import Path
 

@@ -1,4 +1,5 @@
-"""``cosim build``: the FMUs (fmus/build.py, in its own process) and one .ssp per shipped scenario.
+"""``cosim build``: the FMUs (fmus/build.py, in its own process), one .ssp per shipped scenario and, in a
+source checkout, the robot firmware's host simulation (build/firmware/ugv-firmware-sim).
 
 The FMU build runs in a subprocess because pythonfmu imports the model code
 to write the model descriptions; the engine never imports it. It works from
@@ -15,7 +16,8 @@ from orchestrator.errors import OrchestratorError, ScenarioError
 from orchestrator.outputs import writable_folder
 from orchestrator.packing import pack_scenario
 
-from .library import SCENARIO_SOURCES, model_library
+from .firmware import firmware_sim
+from .library import SCENARIO_SOURCES, model_library, source_checkout
 
 
 def build_fmus(out: Path, python_fmus: bool = False) -> list[Path]:
@@ -39,6 +41,8 @@ def build_all(out: Path, python_fmus: bool = False) -> list[Path]:
     library = model_library(out)
     for source in sorted(SCENARIO_SOURCES.glob("*.toml")):
         built.append(pack_scenario(source, out / "scenarios" / f"{source.stem}.ssp", fmu_dir, library))
+    if source_checkout() is not None:  # the robot firmware's host simulation (firmware/ is not in the wheel)
+        built.append(firmware_sim(out / "firmware"))
     return built
 
 

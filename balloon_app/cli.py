@@ -17,6 +17,7 @@ from orchestrator.application import Application, Command
 from orchestrator.cli import main as engine_main
 from orchestrator.cli import no_options
 
+from .firmware import LINKS, ROBOT_PROGRAMS
 from .library import DISTRIBUTION, default_build_folder, model_library
 
 
@@ -70,6 +71,11 @@ def add_bench_options(bench: argparse.ArgumentParser) -> None:
     bench.add_argument("--rate", type=float, default=20.0, metavar="HZ",
                        help="command rate of the robot and the plant's step (default 20 Hz, the paper's)")
     bench.add_argument("--overwrite", action="store_true", help="replace an earlier bench's files in the folder")
+    bench.add_argument("--robot", choices=ROBOT_PROGRAMS, default="emulator",
+                       help="the robot program for ugv2: the Python emulator, or the C firmware's host simulation "
+                            "(built from firmware/ with make)")
+    bench.add_argument("--link", choices=LINKS, default="pty",
+                       help="a pseudo-terminal (default) or TCP on 127.0.0.1 (the bridge gets socket://127.0.0.1:PORT)")
 
 
 def cmd_hil_bench(args: argparse.Namespace) -> int:
@@ -77,8 +83,8 @@ def cmd_hil_bench(args: argparse.Namespace) -> int:
     from .hil_bench import hil_bench
 
     results = hil_bench(args.scenario, args.out, args.stop_time, rate=args.rate, overwrite=args.overwrite,
-                        interrupt=args.interrupt, library=args.application.library)
-    print(f"ugv2 on the emulator at {results['port']}, {args.stop_time:g} s in real time at {args.rate:g} Hz:")
+                        interrupt=args.interrupt, library=args.application.library, program=args.robot, link=args.link)
+    print(f"ugv2 on the {args.robot} at {results['port']}, {args.stop_time:g} s in real time at {args.rate:g} Hz:")
     print(f"  lateness median {results['lateness_median_s'] * 1e3:.2f} ms, p99 {results['lateness_p99_s'] * 1e3:.2f} ms, "
           f"max {results['lateness_max_s'] * 1e3:.2f} ms (at t = {results['lateness_max_at_s']:g} s), "
           f"missed deadlines {results['missed_deadlines']} of {results['steps']}")
@@ -87,6 +93,31 @@ def cmd_hil_bench(args: argparse.Namespace) -> int:
     print(f"  payload trajectory against the all-simulated run: max {results['payload_difference_max_m'] * 1e3:.1f} mm, "
           f"RMS {results['payload_difference_rms_m'] * 1e3:.1f} mm")
     return 0
+
+
+def add_robot_check_options(check: argparse.ArgumentParser) -> None:
+    """The options of ``robot-check``."""
+    from .robot_check import CheckOptions
+
+    d = CheckOptions()
+    check.add_argument("port", help="the robot's serial device, or a pyserial URL (socket://HOST:PORT for WiFi)")
+    check.add_argument("--pings", type=int, default=d.pings, help=f"zero commands timed (default {d.pings})")
+    check.add_argument("--interval", type=float, default=d.interval, help=f"between pings [s] (default {d.interval:g})")
+    check.add_argument("--timeout", type=float, default=d.timeout, help=f"longest wait for an answer [s] (default {d.timeout:g})")
+    check.add_argument("--spin", action="store_true", help="turn each wheel in turn (lift the robot off the ground first)")
+    check.add_argument("--spin-speed", type=float, default=d.spin_speed, help=f"[rad/s] (default {d.spin_speed:g})")
+    check.add_argument("--spin-time", type=float, default=d.spin_time, help=f"per wheel [s] (default {d.spin_time:g})")
+    check.add_argument("--baud", type=int, default=d.baud, help=f"serial baud rate (default {d.baud})")
+
+
+def cmd_robot_check(args: argparse.Namespace) -> int:
+    """``robot-check``: version, round trip, dropped frames and (with --spin) each wheel of a robot."""
+    from .robot_check import CheckOptions, check_robot
+
+    options = CheckOptions(args.pings, args.interval, args.timeout, args.spin, args.spin_speed, args.spin_time, args.baud)
+    report = check_robot(args.port, options)
+    print("\n".join(report.lines))
+    return 0 if report.passed else 1
 
 
 def add_validate_model_options(check: argparse.ArgumentParser) -> None:
@@ -152,8 +183,10 @@ def application() -> Application:
             Command("scenarios", "list the shipped scenarios, one line each", no_options, cmd_scenarios),
             Command("robot-emulator", "run the UGV robot emulator (wire protocol on a pty or port); --help for "
                     "its options", no_options, passthrough_only, passthrough=robot_emulator),
-            Command("hil-bench", "the paper's scenario with ugv2 on the robot emulator, in real time",
+            Command("hil-bench", "the paper's scenario with ugv2 on the robot emulator or firmware, in real time",
                     add_bench_options, cmd_hil_bench),
+            Command("robot-check", "check a robot on a serial port or URL: version, round trip, dropped frames, wheels",
+                    add_robot_check_options, cmd_robot_check),
             Command("validate-model", "replay a measured UGV motion into the plant and compare the payload",
                     add_validate_model_options, cmd_validate_model),
         ),

@@ -1,15 +1,17 @@
-"""``cosim hil-bench``: the paper's scenario with ugv2 on the robot emulator, everything else simulated.
+"""``cosim hil-bench``: the paper's scenario with ugv2 on a robot program, everything else simulated.
 
-Starts ``cosim robot-emulator`` on a pseudo-terminal in its own process, runs the
-scenario in real time with ``--hil ugv2=<pty>``, runs it again all simulated,
-and reports the loop lateness and the payload trajectory difference.
+Starts the robot program in its own process (``--robot emulator``: the Python
+robot emulator on a pseudo-terminal; ``--robot firmware``: the C firmware's
+host simulation, on a pseudo-terminal or, ``--link tcp``, a TCP port of
+127.0.0.1), runs the scenario in real time with ``--hil ugv2=<port>``, runs it
+again all simulated, and reports the loop lateness, the link's round trip and
+the payload trajectory difference.
 """
 
 from __future__ import annotations
 
 import math
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -22,19 +24,13 @@ from orchestrator.results import read_results
 from orchestrator.recording import recorded_command
 from orchestrator.run import RunOptions, run
 
+from .firmware import start_robot
 from .library import model_library
 
 
 def start_emulator(duration: float, extra: list[str] = ()) -> tuple[subprocess.Popen, str]:
-    """Start ``cosim robot-emulator`` for ``duration`` [s]; returns the process and the pty it serves."""
-    process = subprocess.Popen([sys.executable, "-m", "cosim.emulator", "--duration", str(duration), *extra],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                               start_new_session=True)  # a Ctrl-C at the terminal reaches the master, which stops it
-    port = process.stdout.readline().strip()
-    if not port:
-        process.kill()
-        raise OrchestratorError(f"the robot emulator did not start: {process.stderr.read().strip()}")
-    return process, port
+    """Start ``cosim robot-emulator`` on a pty for ``duration`` [s]; returns the process and the pty."""
+    return start_robot("emulator", "pty", duration, list(extra))
 
 
 #: What `cosim hil-bench` writes into its folder.
@@ -43,7 +39,7 @@ BENCH_FILES = ("hil", "simulated", "metadata.json")
 
 def hil_bench(scenario: Path, out: Path, stop_time: float, robot: str = "ugv2", rate: float = 20.0,
               overwrite: bool = False, interrupt: InterruptFlag | None = None,
-              library: ModelLibrary | None = None) -> dict:
+              library: ModelLibrary | None = None, program: str = "emulator", link: str = "pty") -> dict:
     """Run both variants at ``rate`` [Hz] communication points; returns the numbers that are printed.
 
     Writes out/hil, out/simulated (each a `cosim run` folder) and out/metadata.json;
@@ -53,18 +49,20 @@ def hil_bench(scenario: Path, out: Path, stop_time: float, robot: str = "ugv2", 
         raise ScenarioError(f"--rate {rate!r}: must be a finite number > 0 Hz")
     interrupt = interrupt or InterruptFlag()
     out = prepare_output(Path(out), BENCH_FILES, overwrite)
-    record = {"command": "hil-bench", "scenario": str(Path(scenario).resolve()), "robot": robot, "rate_hz": rate}
+    record = {"command": "hil-bench", "scenario": str(Path(scenario).resolve()), "robot": robot, "rate_hz": rate,
+              "program": program, "link": link}
     with recorded_command(out / "metadata.json", record):
-        record["results"] = _bench(scenario, out, stop_time, robot, rate, interrupt, library or model_library())
+        record["results"] = _bench(scenario, out, stop_time, robot, rate, interrupt, library or model_library(),
+                                   program, link)
     return record["results"]
 
 
 def _bench(scenario: Path, out: Path, stop_time: float, robot: str, rate: float, interrupt: InterruptFlag,
-           library: ModelLibrary) -> dict:
+           library: ModelLibrary, program: str, link: str) -> dict:
     step = 1.0 / rate
     common = dict(stop_time=stop_time, base_step=step, overrides={"plant.integrator.expected_step": step},
                   interrupt=interrupt, library=library)
-    emulator, port = start_emulator(stop_time + 10.0)
+    emulator, port = start_robot(program, link, stop_time + 10.0)
     try:
         hil = run(scenario, RunOptions(out=out / "hil", hil={robot: port}, **common))
     finally:

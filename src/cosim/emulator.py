@@ -33,7 +33,10 @@ import numpy as np
 
 from .parameters import NON_NEGATIVE, UgvParams, raise_if_problems
 from .wheels import GroundRobot, WheelParams
-from .wire import FLAG_WATCHDOG, Command, Feedback, FrameDecoder, encode
+from .wire import FLAG_WATCHDOG, Command, Feedback, FrameDecoder, Info, InfoRequest, encode
+
+#: What the emulator reports as its firmware version (INFO).
+EMULATOR_VERSION = (1, 0, 0)
 
 
 @dataclass(frozen=True)
@@ -118,6 +121,8 @@ class RobotEmulator:
                         last_command = now
                         first_command = now if first_command is None else first_command
                         self._on_command(message, now - start)
+                    elif isinstance(message, InfoRequest):
+                        self._pending.append((time.monotonic(), encode(self._info(now - start))))
             if now - last_command > self.wheels.watchdog_timeout and not self.watchdog_tripped:
                 self.watchdog_tripped = True
                 self.stats.watchdog_trips += 1
@@ -164,6 +169,12 @@ class RobotEmulator:
         self._pending.append((time.monotonic() + self.faults.delay, frame))
         self._first_command = t if self._first_command is None else self._first_command
         self._log_truth(t - self._first_command)
+
+    def _info(self, t: float) -> Info:
+        self._sequence = (self._sequence + 1) & 0xFFFF
+        return Info(self._sequence, int(t * 1e6) & 0xFFFFFFFF, EMULATOR_VERSION, 4,
+                    int(round(self.wheels.watchdog_timeout * 1e3)), self.wheels.counts_per_revolution,
+                    self.ugv.wheel_radius, self.ugv.lx, self.ugv.ly, "python-emulator")
 
     def _flush(self, now: float) -> None:
         while self._pending and self._pending[0][0] <= now:

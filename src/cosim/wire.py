@@ -9,13 +9,19 @@ little-endian, and crc is CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no
 reflection, no final xor; check value 0x29B1 on b"123456789") of the body,
 big-endian. Payloads:
 
-    COMMAND  (type 1): four wheel angular-velocity references [rad/s], float32 (FL, FR, RL, RR)
-    FEEDBACK (type 2): four measured wheel speeds [rad/s] float32, four encoder counts int32,
-                       the sequence number it answers u16, status flags u8
-                       (bit 0: watchdog tripped, bit 1: fault)
+    COMMAND      (type 1): four wheel angular-velocity references [rad/s], float32 (FL, FR, RL, RR)
+    FEEDBACK     (type 2): four measured wheel speeds [rad/s] float32, four encoder counts int32,
+                           the sequence number it answers u16, status flags u8
+                           (bit 0: watchdog tripped, bit 1: fault)
+    INFO_REQUEST (type 3): no payload
+    INFO         (type 4): firmware version (major, minor, patch u8), wheels u8, watchdog [ms] u16,
+                           encoder counts per revolution u16, wheel radius, lx, ly [m] float32,
+                           name (16 bytes ASCII, zero-padded)
 
 ``FrameDecoder.feed`` never raises: frames that fail COBS, length, version,
-type or CRC checks are dropped and counted.
+type or CRC checks are dropped and counted; a run of more than MAX_FRAME bytes
+without a delimiter is one dropped frame, skipped up to the next delimiter.
+The robot's side of all this is firmware/core (C), tested against this module.
 """
 
 from __future__ import annotations
@@ -27,12 +33,15 @@ from dataclasses import dataclass, field
 from cobs import cobs
 
 VERSION = 1
-TYPE_COMMAND, TYPE_FEEDBACK = 1, 2
+TYPE_COMMAND, TYPE_FEEDBACK, TYPE_INFO_REQUEST, TYPE_INFO = 1, 2, 3, 4
 FLAG_WATCHDOG, FLAG_FAULT = 0x01, 0x02
+NAME_SIZE = 16
 _HEADER = struct.Struct("<BBHI")
 _COMMAND = struct.Struct("<4f")
 _FEEDBACK = struct.Struct("<4f4iHB")
-_PAYLOADS = {TYPE_COMMAND: _COMMAND, TYPE_FEEDBACK: _FEEDBACK}
+_INFO_REQUEST = struct.Struct("<")
+_INFO = struct.Struct(f"<4BHH3f{NAME_SIZE}s")
+_PAYLOADS = {TYPE_COMMAND: _COMMAND, TYPE_FEEDBACK: _FEEDBACK, TYPE_INFO_REQUEST: _INFO_REQUEST, TYPE_INFO: _INFO}
 DELIMITER = b"\x00"
 #: Longest encoded frame accepted; longer runs without a delimiter are discarded.
 MAX_FRAME = 128
@@ -74,16 +83,49 @@ class Feedback:
         return bool(self.flags & FLAG_FAULT)
 
 
-Message = Command | Feedback
+@dataclass(frozen=True)
+class InfoRequest:
+    """PC -> robot: ask for its Info."""
+
+    sequence: int
+    timestamp_us: int
+
+
+@dataclass(frozen=True)
+class Info:
+    """Robot -> PC: what the firmware is and the geometry it assumes."""
+
+    sequence: int
+    timestamp_us: int
+    firmware_version: tuple[int, int, int]
+    wheels: int
+    watchdog_ms: int
+    counts_per_revolution: int
+    wheel_radius: float  # [m]
+    lx: float  # [m]
+    ly: float  # [m]
+    name: str
+
+
+Message = Command | Feedback | InfoRequest | Info
+
+
+def _payload(message: Message) -> tuple[int, bytes]:
+    if isinstance(message, Command):
+        return TYPE_COMMAND, _COMMAND.pack(*message.wheel_speeds)
+    if isinstance(message, Feedback):
+        return TYPE_FEEDBACK, _FEEDBACK.pack(*message.wheel_speeds, *message.encoder_counts, message.answered_sequence,
+                                             message.flags)
+    if isinstance(message, InfoRequest):
+        return TYPE_INFO_REQUEST, b""
+    return TYPE_INFO, _INFO.pack(*message.firmware_version, message.wheels, message.watchdog_ms,
+                                 message.counts_per_revolution, message.wheel_radius, message.lx, message.ly,
+                                 message.name.encode("ascii")[:NAME_SIZE])
 
 
 def encode(message: Message) -> bytes:
     """The frame of ``message`` as sent on the wire (COBS-encoded, 0x00-terminated)."""
-    if isinstance(message, Command):
-        kind, payload = TYPE_COMMAND, _COMMAND.pack(*message.wheel_speeds)
-    else:
-        kind = TYPE_FEEDBACK
-        payload = _FEEDBACK.pack(*message.wheel_speeds, *message.encoder_counts, message.answered_sequence, message.flags)
+    kind, payload = _payload(message)
     body = _HEADER.pack(VERSION, kind, message.sequence & 0xFFFF, message.timestamp_us & 0xFFFFFFFF) + payload
     return cobs.encode(body + crc16_ccitt_false(body).to_bytes(2, "big")) + DELIMITER
 
@@ -106,7 +148,13 @@ def decode_frame(frame: bytes) -> Message | None:
     values = layout.unpack_from(body, _HEADER.size)
     if kind == TYPE_COMMAND:
         return Command(sequence, timestamp, tuple(values))
-    return Feedback(sequence, timestamp, tuple(values[0:4]), tuple(values[4:8]), values[8], values[9])
+    if kind == TYPE_FEEDBACK:
+        return Feedback(sequence, timestamp, tuple(values[0:4]), tuple(values[4:8]), values[8], values[9])
+    if kind == TYPE_INFO_REQUEST:
+        return InfoRequest(sequence, timestamp)
+    name = values[9].split(b"\0", 1)[0].decode("ascii", "replace")
+    return Info(sequence, timestamp, tuple(values[0:3]), values[3], values[4], values[5], values[6], values[7], values[8],
+                name)
 
 
 @dataclass
@@ -116,6 +164,7 @@ class FrameDecoder:
     frames_ok: int = 0
     frames_dropped: int = 0
     _buffer: bytearray = field(default_factory=bytearray)
+    _skipping: bool = False  # after an overlong run: discard up to the next delimiter
 
     def feed(self, data: bytes) -> list[Message]:
         """Frames completed by ``data``, decoded; invalid frames are counted and dropped."""
@@ -123,16 +172,25 @@ class FrameDecoder:
         self._buffer.extend(data)
         while True:
             end = self._buffer.find(0)
-            if end < 0:
-                if len(self._buffer) > MAX_FRAME:  # no delimiter for too long: garbage
+            if self._skipping:
+                if end < 0:
                     self._buffer.clear()
-                    self.frames_dropped += 1
+                    return messages
+                del self._buffer[: end + 1]
+                self._skipping = False
+                continue
+            if (end < 0 and len(self._buffer) > MAX_FRAME) or end > MAX_FRAME:  # too long without a delimiter
+                self.frames_dropped += 1
+                self._skipping = True
+                del self._buffer[: MAX_FRAME]
+                continue
+            if end < 0:
                 return messages
             frame = bytes(self._buffer[:end])
             del self._buffer[: end + 1]
             if not frame:
                 continue  # an empty frame (two delimiters) carries nothing
-            message = decode_frame(frame) if len(frame) <= MAX_FRAME else None
+            message = decode_frame(frame)
             if message is None:
                 self.frames_dropped += 1
             else:

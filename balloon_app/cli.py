@@ -16,6 +16,7 @@ from pathlib import Path
 from orchestrator.application import Application, Command
 from orchestrator.cli import main as engine_main
 from orchestrator.cli import no_options
+from orchestrator.interrupts import InterruptFlag
 
 from .firmware import LINKS, ROBOT_PROGRAMS
 from .library import DISTRIBUTION, default_build_folder, model_library
@@ -197,9 +198,9 @@ def application() -> Application:
     )
 
 
-def main(argv: list[str] | None = None) -> int:
-    """The ``cosim`` entry point."""
-    return engine_main(argv, application())
+def main(argv: list[str] | None = None, interrupt: InterruptFlag | None = None) -> int:
+    """The command line (``interrupt``: a flag an entry point installed first, balloon_app.__main__)."""
+    return engine_main(argv, application(), interrupt)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,7 @@ BUILD = REPO / "build"
 def ensure_built() -> Path:
     """Build the FMUs and scenario archives if they are missing; returns the build folder."""
     if not (BUILD / "scenarios" / "paper_closed_loop.ssp").exists():
-        subprocess.run([sys.executable, "-m", "balloon_app.cli", "build"], check=True, cwd=REPO)
+        subprocess.run([sys.executable, "-m", "balloon_app", "build"], check=True, cwd=REPO)
     return BUILD
 
 

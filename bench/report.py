@@ -66,7 +66,7 @@ def bench(script: str, *args: str) -> str:
 
 def hil_bench_output(rate: float) -> str:
     out = REPO / "out" / f"hil_bench_{rate:g}hz"
-    completed = subprocess.run([sys.executable, "-m", "balloon_app.cli", "hil-bench", "--out", str(out), "--rate", str(rate),
+    completed = subprocess.run([sys.executable, "-m", "balloon_app", "hil-bench", "--out", str(out), "--rate", str(rate),
                                 "--overwrite"],
                                capture_output=True, text=True, cwd=REPO)
     return completed.stdout.strip() if completed.returncode == 0 else f"(failed: {completed.stderr.strip()[-500:]})"
@@ -129,7 +129,7 @@ def campaign_section() -> list[str]:
     shutil.rmtree(out, ignore_errors=True)
     spec = REPO / "balloon_app" / "scenarios" / "campaigns" / "wind_robustness.toml"
     started = datetime.datetime.now()
-    completed = subprocess.run([sys.executable, "-m", "balloon_app.cli", "campaign", str(spec), "--out", str(out), "--quiet"],
+    completed = subprocess.run([sys.executable, "-m", "balloon_app", "campaign", str(spec), "--out", str(out), "--quiet"],
                                capture_output=True, text=True, cwd=REPO)
     wall = (datetime.datetime.now() - started).total_seconds()
     if completed.returncode not in (0, 1):  # 1: some runs failed, which the table reports
@@ -164,7 +164,7 @@ def validation_section() -> list[str]:
     """validate-model on the shipped SYNTHETIC log, fitting the balloon's drag coefficient."""
     log = REPO / "balloon_app" / "data" / "synthetic" / "case2_slip_drag0.6.csv"
     out = REPO / "out" / "validation_case2"
-    completed = subprocess.run([sys.executable, "-m", "balloon_app.cli", "validate-model", str(log), "--out", str(out),
+    completed = subprocess.run([sys.executable, "-m", "balloon_app", "validate-model", str(log), "--out", str(out),
                                 "--fit", "balloon.drag_coefficient", "--overwrite"], capture_output=True, text=True,
                                cwd=REPO)
     if completed.returncode != 0:

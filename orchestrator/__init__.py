@@ -11,19 +11,24 @@ component's place. The public API (docs/api.md):
   orchestrator.cli.main(argv, application).
 """
 
-from .application import Application, Command, HardwareBridge, MetricSet, ModelLibrary
-from .errors import FmuCallError, OrchestratorError, ScenarioError
-from .master import Simulation
-from .observation import Manipulable, Manipulator, Modifier, Observable, Observer
-from .packing import pack_scenario
-from .results import read_results
-from .run import RunOptions, RunResult, load_scenario, run, run_scenario
-from .scenario import Component, Connection, Endpoint, Scenario, SharedParameter
-from .timebase import ns_to_seconds, seconds_to_ns
+from importlib import import_module
 
-__all__ = [
-    "Application", "Command", "Component", "Connection", "Endpoint", "FmuCallError", "HardwareBridge", "Manipulable",
-    "Manipulator", "MetricSet", "ModelLibrary", "Modifier", "Observable", "Observer", "OrchestratorError", "RunOptions",
-    "RunResult", "Scenario", "ScenarioError", "SharedParameter", "Simulation", "load_scenario", "ns_to_seconds",
-    "pack_scenario", "read_results", "run", "run_scenario", "seconds_to_ns",
-]
+#: Public name -> the module that defines it. Loaded on first use, so that importing one part of the engine
+#: (the command's entry point installs its signal handlers first) does not import all of it.
+_WHERE = {
+    "Application": "application", "Command": "application", "HardwareBridge": "application", "MetricSet": "application",
+    "ModelLibrary": "application", "FmuCallError": "errors", "OrchestratorError": "errors", "ScenarioError": "errors",
+    "Simulation": "master", "Manipulable": "observation", "Manipulator": "observation", "Modifier": "observation",
+    "Observable": "observation", "Observer": "observation", "pack_scenario": "packing", "read_results": "results",
+    "RunOptions": "run", "RunResult": "run", "load_scenario": "run", "run": "run", "run_scenario": "run",
+    "Component": "scenario", "Connection": "scenario", "Endpoint": "scenario", "Scenario": "scenario",
+    "SharedParameter": "scenario", "ns_to_seconds": "timebase", "seconds_to_ns": "timebase",
+}
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str):
+    """The public name ``name``, imported from its module on first use (PEP 562)."""
+    if name not in _WHERE:
+        raise AttributeError(f"module 'orchestrator' has no attribute {name!r}")
+    return getattr(import_module(f".{_WHERE[name]}", __name__), name)

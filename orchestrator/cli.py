@@ -17,10 +17,14 @@ import argparse
 import sys
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 from .application import ENGINE, Application, Command
-from .run import RunOptions
 from .errors import OrchestratorError, ScenarioError
-from .interrupts import Interrupted, deferred_interrupts
+from .interrupts import Interrupted, InterruptFlag, deferred_interrupts
+
+if TYPE_CHECKING:
+    from .run import RunOptions
 
 
 def add_run_options(run: argparse.ArgumentParser) -> None:
@@ -111,14 +115,18 @@ def build_parser(application: Application) -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None, application: Application = ENGINE) -> int:
-    """Parse ``argv`` and run the command; returns the exit code (see the module docstring)."""
+def main(argv: list[str] | None = None, application: Application = ENGINE,
+         interrupt: InterruptFlag | None = None) -> int:
+    """Parse ``argv`` and run the command; returns the exit code (see the module docstring).
+
+    ``interrupt``: a flag whose handlers the entry point installed before its imports (orchestrator.__main__).
+    """
     argv = sys.argv[1:] if argv is None else argv
     commands = {c.name: c for c in (*engine_commands(application), *application.commands)}
     chosen = commands.get(argv[0]) if argv else None
     if chosen is not None and chosen.passthrough is not None:
         return chosen.passthrough(argv[1:])
-    with deferred_interrupts() as interrupt:
+    with deferred_interrupts(interrupt) as interrupt:
         args = build_parser(application).parse_args(argv)
         args.interrupt = interrupt
         args.application = application
@@ -151,9 +159,9 @@ def engine_commands(application: Application) -> tuple[Command, ...]:
     ) if c.name not in own)
 
 
-def run_options(args: argparse.Namespace, **extra) -> RunOptions:
+def run_options(args: argparse.Namespace, **extra) -> "RunOptions":
     """RunOptions from the parsed ``run`` / ``validate`` options."""
-    from .run import parse_assignment
+    from .run import RunOptions, parse_assignment
 
     application: Application = args.application
     return RunOptions(out=getattr(args, "out", None) or Path("."), stop_time=args.stop_time, events=args.events,

@@ -81,10 +81,8 @@ class InterruptFlag:
         os._exit(exit_code(self.signum))
 
 
-@contextmanager
-def deferred_interrupts() -> Iterator[InterruptFlag]:
-    """Install the flag-setting handlers for SIGINT and SIGTERM; restore the previous ones after."""
-    flag = InterruptFlag()
+def catch_signals(flag: InterruptFlag) -> dict[int, object]:
+    """Install ``flag``'s handlers for SIGINT and SIGTERM (not for one the process ignores); the previous ones."""
     previous = {}
     for signum in HANDLED_SIGNALS:
         if signal.getsignal(signum) is signal.SIG_IGN:
@@ -93,6 +91,18 @@ def deferred_interrupts() -> Iterator[InterruptFlag]:
             previous[signum] = signal.signal(signum, flag.handle)
         except ValueError:  # not the main thread: signals cannot be handled here
             break
+    return previous
+
+
+@contextmanager
+def deferred_interrupts(flag: InterruptFlag | None = None) -> Iterator[InterruptFlag]:
+    """Install the flag-setting handlers for SIGINT and SIGTERM; restore the previous ones after.
+
+    ``flag``: one whose handlers an entry point installed before its imports (a signal during start-up
+    is then pending in it, and taken like any other).
+    """
+    flag = flag if flag is not None else InterruptFlag()
+    previous = catch_signals(flag)
     try:
         yield flag
     finally:

@@ -15,7 +15,7 @@ import pytest
 from orchestrator.results import read_results
 
 ENGINE = Path(__file__).resolve().parent.parent / "orchestrator"
-COSIM_ENGINE = [sys.executable, "-m", "orchestrator.cli"]
+COSIM_ENGINE = [sys.executable, "-m", "orchestrator"]
 #: Words of the balloon system: its components, variables, model and application.
 SYSTEM_WORDS = re.compile(r"balloon|payload|tether|ugv|mpc|plant|\bwind\b|robot|mecanum|emulator|mars|paper|helium|"
                           r"buoyan|BalloonPlant|hil-bench|validate-model", re.IGNORECASE)

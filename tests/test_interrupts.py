@@ -23,7 +23,7 @@ from orchestrator.interrupts import exit_code
 
 from .support import build_folder
 
-COSIM = [sys.executable, "-m", "balloon_app.cli"]
+COSIM = [sys.executable, "-m", "balloon_app"]
 SYNTHETIC_LOG = SYNTHETIC_LOGS / "case2_slip_drag0.6.csv"
 
 
@@ -153,3 +153,13 @@ def test_campaign_interrupted_keeps_finished_runs_and_resumes(mock_fmus, tmp_pat
     assert meta["status"] == "interrupted" and 0 < meta["finished"] < 400
     assert "run the same command again to resume" in done.stderr.strip().splitlines()[-1]
     assert (out / "campaign.parquet").exists()
+
+
+@pytest.mark.parametrize("delay", [0.15, 0.25, 0.4])
+def test_a_signal_while_the_libraries_load_is_taken_like_any_other(warm_paper, tmp_path, delay):
+    """The entry point (balloon_app.__main__) catches signals before it imports numpy, fmpy and casadi."""
+    out = tmp_path / "o"
+    done = interrupted([*COSIM, "run", str(warm_paper), "--out", str(out), "--stop-time", "4", "--quiet"], delay=delay)
+    assert done.returncode == 130, done.stderr[-1500:]
+    assert "Traceback" not in done.stderr and "KeyboardInterrupt" not in done.stderr
+    assert json.loads((out / "metadata.json").read_text())["status"] == "interrupted"

@@ -20,7 +20,7 @@ import pytest
 
 from orchestrator.results import read_results
 
-COSIM = [sys.executable, "-m", "balloon_app.cli"]
+COSIM = [sys.executable, "-m", "balloon_app"]
 RADIUS = 3.5  # [m]: the default ring
 
 

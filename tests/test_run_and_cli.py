@@ -126,7 +126,7 @@ def test_record_option_selects_columns(tmp_path, mock_fmus):
 )
 def test_user_errors_give_one_clear_line_and_exit_code_2(tmp_path, mock_fmus, make, message):
     path = make(tmp_path, mock_fmus)
-    completed = subprocess.run([sys.executable, "-m", "balloon_app.cli", "run", str(path), "--out", str(tmp_path / "o")],
+    completed = subprocess.run([sys.executable, "-m", "balloon_app", "run", str(path), "--out", str(tmp_path / "o")],
                                capture_output=True, text=True, timeout=120)
     assert completed.returncode == 2, completed.stderr
     assert message in completed.stderr

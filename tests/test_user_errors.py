@@ -18,7 +18,7 @@ from balloon_app.cli import main
 from .test_campaign import SCENARIO, SPEC
 from .test_run_and_cli import SIMPLE, write_toml
 
-COSIM = [sys.executable, "-m", "balloon_app.cli"]
+COSIM = [sys.executable, "-m", "balloon_app"]
 SYNTHETIC_LOG = SYNTHETIC_LOGS / "case2_slip_drag0.6.csv"
 
 

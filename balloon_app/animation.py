@@ -29,7 +29,7 @@ ROBOT_SIZE = 0.4  # [m]: side of the drawn robot box
 class AnimationOptions:
     """How the clip is made: frames per second, speed factor (1: real time), GIF instead of MP4, size."""
 
-    fps: float = 15.0
+    fps: float = 10.0
     speed: float = 1.0
     gif: bool = False
     width_px: int = 800

@@ -13,12 +13,13 @@ import os
 import sys
 from pathlib import Path
 
-from orchestrator.application import Application, Command
+from orchestrator.application import Application, Command, RunProduct
 from orchestrator.cli import main as engine_main
 from orchestrator.cli import no_options
 from orchestrator.interrupts import InterruptFlag
 
 from .firmware import LINKS, ROBOT_PROGRAMS
+from .live_page import live_page
 from .library import DISTRIBUTION, default_build_folder, model_library
 
 
@@ -163,6 +164,50 @@ def cmd_validate_model(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_animate_options(animate: argparse.ArgumentParser) -> None:
+    """The options of ``animate``."""
+    from .animation import AnimationOptions
+
+    d = AnimationOptions()
+    animate.add_argument("results", type=Path, help="a results folder of `cosim run`")
+    animate.add_argument("--out", type=Path, help="the clip to write (default: RESULTS/animation.mp4, or .gif)")
+    animate.add_argument("--gif", action="store_true", help="a GIF (pillow) instead of an MP4 (ffmpeg)")
+    animate.add_argument("--fps", type=float, default=d.fps, help=f"frames per second (default {d.fps:g})")
+    animate.add_argument("--speed", type=float, default=d.speed, help="simulated seconds per second (default 1: real time)")
+
+
+def cmd_animate(args: argparse.Namespace) -> int:
+    """``animate``: the 3D clip of a results folder."""
+    from .animation import AnimationOptions, animate
+
+    print(animate(args.results, args.out, AnimationOptions(fps=args.fps, speed=args.speed, gif=args.gif)))
+    return 0
+
+
+def add_report_options(report: argparse.ArgumentParser) -> None:
+    """The options of ``report``."""
+    report.add_argument("results", type=Path, help="a results folder of `cosim run`")
+    report.add_argument("--out", type=Path, help="the page to write (default: RESULTS/report.html)")
+    report.add_argument("--no-animation", action="store_true", help="leave the animation out (it takes longest)")
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """``report``: one self-contained HTML page of a results folder."""
+    from .report import write_report
+
+    print(write_report(args.results, args.out, animation=not args.no_animation))
+    return 0
+
+
+def animate_run(results: Path) -> list[Path]:
+    """``run --animate``: the MP4 of the run (a GIF without ffmpeg)."""
+    import shutil
+
+    from .animation import AnimationOptions, animate
+
+    return [animate(results, None, AnimationOptions(gif=shutil.which("ffmpeg") is None))]
+
+
 def plot_figures(results: Path, out: Path | None) -> list[Path]:
     """The paper's figures of a results folder (balloon_app.figures)."""
     from .figures import plot_results
@@ -186,12 +231,18 @@ def application() -> Application:
                     "its options", no_options, passthrough_only, passthrough=robot_emulator),
             Command("hil-bench", "the paper's scenario with ugv2 on the robot emulator or firmware, in real time",
                     add_bench_options, cmd_hil_bench),
+            Command("animate", "a 3D animation of a results folder (MP4, or GIF with --gif)", add_animate_options,
+                    cmd_animate),
+            Command("report", "one self-contained HTML page of a results folder (figures, animation, metrics, "
+                    "parameters)", add_report_options, cmd_report),
             Command("robot-check", "check a robot on a serial port or URL: version, round trip, dropped frames, wheels",
                     add_robot_check_options, cmd_robot_check),
             Command("validate-model", "replay a measured UGV motion into the plant and compare the payload",
                     add_validate_model_options, cmd_validate_model),
         ),
         plotter=plot_figures,
+        live_page=live_page(),
+        run_products=(RunProduct("--animate", "write the run's 3D animation (animation.mp4) afterwards", animate_run),),
         metric_sets=(TRACKING,),
         default_metric_set=TRACKING.name,
         distribution=DISTRIBUTION,

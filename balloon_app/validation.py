@@ -215,21 +215,33 @@ def fit_parameters(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, plan
 
 
 def overlay_plot(path: Path, log: MeasuredLog, curves: dict[str, np.ndarray], title: str) -> Path:
-    """Measured and simulated payload position per axis, the style of the paper's validation figure."""
+    """Measured and simulated payload position per axis (the style of the paper's validation figure), and a
+    panel of the residuals, simulated - measured, per axis and curve."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    figure, axes = plt.subplots(4, 1, figsize=(7, 8.5), sharex=True)
     for k, (axis, ax) in enumerate(zip(AXES, axes)):
         ax.plot(log.time, log.payload[:, k], ".", markersize=2, color="0.4", label="measured")
         for label, values in curves.items():
             ax.plot(log.time, values[:, k], label=label)
         ax.set_ylabel(f"payload {axis} [m]")
+    styles = ("-", "--", ":")
+    for label, values in curves.items():
+        for k, axis in enumerate(AXES):
+            axes[3].plot(log.time, 1e3 * (values[:, k] - log.payload[:, k]), linestyle=styles[k], linewidth=0.9,
+                         label=f"{axis}, {label}")
+    axes[3].axhline(0.0, color="k", linewidth=0.6)
+    axes[3].set_ylabel("residual [mm]\nsimulated - measured")
+    for ax in axes:
+        ax.grid(True, alpha=0.4)
     axes[0].legend(fontsize=8)
+    axes[3].legend(fontsize=7, ncol=2)
     axes[-1].set_xlabel("time [s]")
     figure.suptitle(title, fontsize=10)
+    figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path

@@ -17,7 +17,8 @@ from importlib import import_module
 #: (the command's entry point installs its signal handlers first) does not import all of it.
 _WHERE = {
     "Application": "application", "Command": "application", "HardwareBridge": "application", "MetricSet": "application",
-    "ModelLibrary": "application", "FmuCallError": "errors", "OrchestratorError": "errors", "ScenarioError": "errors",
+    "ModelLibrary": "application", "RunProduct": "application",
+    "FmuCallError": "errors", "OrchestratorError": "errors", "ScenarioError": "errors",
     "Simulation": "master", "Manipulable": "observation", "Manipulator": "observation", "Modifier": "observation",
     "Observable": "observation", "Observer": "observation", "pack_scenario": "packing", "read_results": "results",
     "RunOptions": "run", "RunResult": "run", "load_scenario": "run", "run": "run", "run_scenario": "run",

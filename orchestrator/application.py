@@ -38,6 +38,18 @@ class Command:
 
 
 @dataclass(frozen=True)
+class RunProduct:
+    """Something an application makes from a completed run's folder, asked for with a ``run`` flag.
+
+    ``flag`` (e.g. "--animate") is added to ``run``; ``make(results_folder)`` returns the files it wrote.
+    """
+
+    flag: str
+    help: str
+    make: Callable[[Path], list[Path]]
+
+
+@dataclass(frozen=True)
 class HardwareBridge:
     """An FMU that stands in for a component of another FMU, talking to hardware (``--hil COMPONENT=PORT``).
 
@@ -115,6 +127,8 @@ class Application:
     library: ModelLibrary = field(default_factory=ModelLibrary)
     commands: tuple[Command, ...] = ()
     plotter: Callable[[Path, Path | None], list[Path]] | None = None
+    run_products: tuple[RunProduct, ...] = ()
+    live_page: Any = None  # an orchestrator.live.LivePage for `run --live` (None: a table of every value)
     metric_sets: tuple[MetricSet, ...] = ()
     default_metric_set: str = NO_METRICS.name
     distribution: str | None = None

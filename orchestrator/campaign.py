@@ -192,7 +192,7 @@ def run_campaign(spec: CampaignSpec, out: Path, options: CampaignOptions | None 
     finished row; OUT/metadata.json records how the campaign ended.
     """
     options = options or CampaignOptions()
-    check_spec_against_scenario(spec, options.library)
+    units = check_spec_against_scenario(spec, options.library)
     store = CampaignStore(out, spec)
     store.open(options.overwrite)
     done = store.finished(options.keep_failed)
@@ -214,7 +214,7 @@ def run_campaign(spec: CampaignSpec, out: Path, options: CampaignOptions | None 
     finally:
         shutil.rmtree(store.out / DASK_SCRATCH, ignore_errors=True)
     rows = store.write_table()
-    plot = summary_plot(rows, spec, store.out / "summary.png", options.summary_parameter)
+    plot = summary_plot(rows, spec, store.out / "summary.png", options.summary_parameter, units)
     _write_metadata(store, rows, "completed", None, time.perf_counter() - started)
     return CampaignResult(rows, executed, len(done), store.table, plot)
 
@@ -243,9 +243,9 @@ def _results(client: Any, spec: CampaignSpec, tasks: list[RunTask], interrupt: I
             client.cancel(list(pending))
 
 
-def check_spec_against_scenario(spec: CampaignSpec, library: ModelLibrary | None = None) -> None:
+def check_spec_against_scenario(spec: CampaignSpec, library: ModelLibrary | None = None) -> dict[str, str]:
     """ScenarioError (one line) if any run's parameters name an unknown component or parameter,
-    or hold a value the FMU's declared type or range refuses."""
+    or hold a value the FMU's declared type or range refuses; else the unit of each sampled parameter."""
     scenario = load_scenario(spec.scenario, library)
     fmus = load_fmus(scenario)
     descriptions = {c.name: fmus[c.name].model_description for c in scenario.components}
@@ -260,6 +260,16 @@ def check_spec_against_scenario(spec: CampaignSpec, library: ModelLibrary | None
         k, problem = refused[0]
         raise ScenarioError(f"{spec.name}: {len(refused)} of {spec.runs} runs draw values the scenario refuses; "
                             f"the first, run {k}: {problem}")
+    return {name: _unit(scenario, descriptions, name) for name in spec.parameters}
+
+
+def _unit(scenario, descriptions: dict, name: str) -> str:
+    """The declared unit of a parameter ('component.parameter' or a shared one's first binding), '' if none."""
+    shared = scenario.shared_parameter(name)
+    endpoint = str(shared.bindings[0]) if shared is not None else name
+    component, _, variable = endpoint.partition(".")
+    found = [v for v in descriptions[component].modelVariables if v.name == variable] if component in descriptions else []
+    return (found[0].unit or "") if found else ""
 
 
 def failure_summary(rows: list[dict[str, Any]]) -> list[tuple[int, str]]:
@@ -321,7 +331,8 @@ def _dask_client(scheduler: str | None, workers: int | None, scratch: Path) -> I
         yield client
 
 
-def summary_plot(rows: list[dict], spec: CampaignSpec, path: Path, parameter: str | None = None) -> Path | None:
+def summary_plot(rows: list[dict], spec: CampaignSpec, path: Path, parameter: str | None = None,
+                 units: dict[str, str] | None = None) -> Path | None:
     """The metric set's headline metric (if it has one) and the success rate against one numeric
     parameter (default: the spec's first sampled one)."""
     candidates = [k for k, law in spec.parameters.items() if law.kind in ("uniform", "normal", "lognormal", "sequence")]
@@ -353,7 +364,8 @@ def summary_plot(rows: list[dict], spec: CampaignSpec, path: Path, parameter: st
     bottom.bar(0.5 * (edges[1:] + edges[:-1]), rates, width=0.9 * np.diff(edges))
     bottom.set_ylim(0, 1.05)
     bottom.set_ylabel("success rate [-]")
-    bottom.set_xlabel(name)
+    unit = (units or {}).get(name)
+    bottom.set_xlabel(f"{name} [{unit}]" if unit else f"{name} [-]" if unit == "" else name)
     figure.suptitle(f"campaign {spec.name}: {len(rows)} runs")
     figure.savefig(path, dpi=100)
     plt.close(figure)

@@ -46,6 +46,10 @@ def add_run_options(run: argparse.ArgumentParser) -> None:
     run.add_argument("--base-step", type=float, metavar="SECONDS",
                      help="communication step of every component without its own (default: the scenario's)")
     run.add_argument("--plot", action="store_true", help="draw the figures into the results folder afterwards")
+    live = run.add_mutually_exclusive_group()
+    live.add_argument("--live", dest="live", action="store_true", default=None,
+                      help="serve a live view with a Stop button on 127.0.0.1 (a free port, printed); on with --hil")
+    live.add_argument("--no-live", dest="live", action="store_false", help="no live view, also with --hil")
     run.add_argument("--overwrite", action="store_true", help="replace an earlier run's files in the results folder")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -110,8 +114,12 @@ def build_parser(application: Application) -> argparse.ArgumentParser:
     for command in (*engine_commands(application), *application.commands):
         if command.passthrough is not None:
             sub.add_parser(command.name, add_help=False, help=command.help)
-        else:
-            command.configure(sub.add_parser(command.name, help=command.help))
+            continue
+        command_parser = sub.add_parser(command.name, help=command.help)
+        command.configure(command_parser)
+        if command.name == "run":
+            for product in application.run_products:
+                command_parser.add_argument(product.flag, action="store_true", help=product.help)
     return parser
 
 
@@ -190,7 +198,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     options = run_options(args, record=parse_recorded(args.record) if args.record else None,
                           record_every=args.record_every, progress=progress,
                           hil=dict(_hil_assignment(a) for a in args.hil), real_time=args.real_time,
-                          overwrite=args.overwrite)
+                          overwrite=args.overwrite, live=args.live, live_page=args.application.live_page,
+                          announce=lambda url: print(f"live view: {url}", file=sys.stderr, flush=True))
     try:
         result = run(args.scenario, options)
     finally:
@@ -207,6 +216,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.plot:
         for path in plot_folder(args.application, args.out, None):
             print(path)
+    for product in args.application.run_products:
+        if getattr(args, product.flag.lstrip("-").replace("-", "_"), False):
+            for path in product.make(args.out):
+                print(path)
     return 0
 
 

@@ -60,6 +60,12 @@ class InterruptFlag:
         if self.signum is not None:
             raise Interrupted(self.signum, detail)
 
+    def request(self, signum: int, reason: str) -> None:
+        """Stop as if ``signum`` had arrived (a Stop button): recorded once, never a forced exit."""
+        if self.signum is None:
+            self.signum = signum
+            print(f"{reason}: stopping after the current step", file=sys.stderr, flush=True)
+
     def on_force(self, callback: Callable[[int], None]) -> Callable[[], None]:
         """Run ``callback(signum)`` if a second signal forces an immediate exit; returns the unregistration."""
         self._force.append(callback)

@@ -52,6 +52,12 @@ class RealTimePacer:
         self.lateness.append(now - deadline)
         self._released = now
 
+    def live(self) -> dict:
+        """The lateness so far [s], cheaply, for a live view: the last step's, the largest, missed deadlines."""
+        last = self.lateness[-1] if self.lateness else 0.0
+        self._worst = max(getattr(self, "_worst", 0.0), last)
+        return {"last_s": last, "max_s": self._worst, "missed": self.missed, "steps": len(self.lateness)}
+
     def summary(self) -> dict:
         """Lateness and work per step statistics [s], for metadata.json."""
         values = np.array(self.lateness) if self.lateness else np.zeros(1)

@@ -22,6 +22,7 @@ from .cache import cache_root
 from .errors import FmuCallError, ScenarioError
 from .events import EventFile, EventPlayer, check_event_targets, check_event_times, load_events
 from .interrupts import Interrupted, InterruptFlag
+from .live import LivePage, LiveView
 from .master import Simulation
 from .outputs import RUN_FILES, prepare_output
 from .pacing import RealTimePacer
@@ -50,6 +51,9 @@ class RunOptions:
     overwrite: bool = False  # replace an earlier run's files in ``out`` (else: refused)
     interrupt: InterruptFlag = field(default_factory=InterruptFlag)  # checked between steps
     library: ModelLibrary = field(default_factory=ModelLibrary)  # presets, FMU and scenario folders, hardware bridge
+    live: bool | None = None  # serve the live view (orchestrator.live); None: on with hil
+    live_page: LivePage | None = None  # the application's page (None: a table of every value)
+    announce: Callable[[str], None] | None = None  # told the live view's URL once it serves
     distribution: str | None = None  # the installed package whose version metadata.json records
 
     def check(self) -> None:
@@ -220,6 +224,7 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
     factor = options.real_time if options.real_time is not None else (1.0 if options.hil else None)
     pacer = RealTimePacer(factor, ns_to_seconds(scenario.base_step_ns)) if factor else None
     recorder = CsvRecorder(out / "results.csv", options.record, options.record_every)
+    live = _live_view(options, pacer)
     meta = _base_metadata(scenario, source, options, end_ns, sim)
     started = time.perf_counter()
     state = {"status": "failed", "error": None}
@@ -242,6 +247,11 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
 
     unregister = options.interrupt.on_force(forced)
     interrupted: Interrupted | None = None
+    if live is not None:
+        sim.add_observer(live)
+        meta["live_view"] = live.start()
+        if options.announce is not None:
+            options.announce(meta["live_view"])
     try:
         _advance(sim, recorder, events, pacer, end_ns, options, started)
         state["status"] = "completed"
@@ -260,10 +270,21 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
         unregister()
         sim.close()
         finish()
+        if live is not None:
+            live.finish(state["status"])
+            live.close()
     if interrupted is not None:
         where = f"; results up to then are in {out}" if recorder.rows_written else ""
         raise Interrupted(interrupted.signum, f"at t = {ns_to_seconds(sim.time_ns):g} s{where}")
     return RunResult(state["status"], ns_to_seconds(sim.time_ns), meta["wall_time"], meta, state["error"])
+
+
+def _live_view(options: RunOptions, pacer: RealTimePacer | None) -> LiveView | None:
+    """The live view, if this run has one (options.live, on by default with hil)."""
+    wanted = options.live if options.live is not None else bool(options.hil)
+    if not wanted:
+        return None
+    return LiveView(options.live_page, options.interrupt, None if pacer is None else pacer.live)
 
 
 def _advance(sim: Simulation, recorder: CsvRecorder, events: EventFile | None, pacer: RealTimePacer | None,

@@ -1,7 +1,9 @@
 """UgvSerialBridge: a real (or emulated) robot in place of Ugv.fmu, over a serial link.
 
-Exactly the variables of Ugv.fmu (cosim.fmi.ugv_component), plus the parameters
-``port`` (a device path or a pyserial URL), ``baud`` and ``reply_timeout`` [s].
+The variables of Ugv.fmu (cosim.fmi.ugv_component), plus the parameters
+``port`` (a device path or a pyserial URL), ``baud`` and ``reply_timeout`` [s],
+and two outputs on the link: ``link.round_trip`` [s] of the last exchange and
+``link.frames_dropped``, the invalid frames received so far.
 Ugv.fmu's ``slip`` is accepted and ignored: a real robot slips as it does.
 
 Each doStep(t, dt): the commanded accelerations (saturated) are integrated into
@@ -37,6 +39,8 @@ def bridge_variables(base: list[Variable]) -> list[Variable]:
         Variable("port", "parameter", "serial device path or pyserial URL of the robot", None, "", "String"),
         Variable("baud", "parameter", "serial baud rate (ignored by pseudo-terminals)", None, 115200, "Integer"),
         Variable("reply_timeout", "parameter", "longest wait for the robot's feedback in a step", "s", 0.1),
+        Variable("link.round_trip", "output", "time from sending the last command to its feedback", "s"),
+        Variable("link.frames_dropped", "output", "invalid frames received from the robot so far", None, type="Integer"),
     ]
 
 
@@ -53,6 +57,7 @@ class BridgeComponent(UgvComponent):
         self._sequence = 0
         self._velocity_reference: np.ndarray | None = None
         self._last_command: np.ndarray | None = None
+        self._round_trip = 0.0
 
     def setup(self) -> None:
         """Validate the parameters and build the model (ParameterError listing every problem)."""
@@ -92,11 +97,13 @@ class BridgeComponent(UgvComponent):
         self._sequence = (self._sequence + 1) & 0xFFFF
         command = Command(self._sequence, int(t * 1e6) & 0xFFFFFFFF, tuple(float(w) for w in wheels))
         try:
+            sent = time.monotonic()
             self._serial.write(encode(command))
-            deadline = time.monotonic() + float(self.values["reply_timeout"])
+            deadline = sent + float(self.values["reply_timeout"])
             while time.monotonic() < deadline:
                 for message in self._decoder.feed(self._serial.read(4096)):
                     if isinstance(message, Feedback) and message.answered_sequence == self._sequence:
+                        self._round_trip = time.monotonic() - sent
                         return message
                 time.sleep(0.0002)
         except OSError as error:  # serial.SerialException is an OSError
@@ -109,6 +116,8 @@ class BridgeComponent(UgvComponent):
         outputs = super().compute_outputs()
         if getattr(self, "_wheel_references", None) is not None:
             outputs.update(zip(WHEEL_NAMES, self._wheel_references.tolist()))
+        outputs["link.round_trip"] = float(self._round_trip)
+        outputs["link.frames_dropped"] = int(self._decoder.frames_dropped)
         return outputs
 
     def terminate(self) -> None:

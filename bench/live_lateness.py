@@ -21,7 +21,7 @@ from common import REPO, ensure_built  # noqa: E402
 def run(out: Path, live: bool, browser: bool, stop: float) -> dict:
     command = [sys.executable, "-m", "balloon_app", "run", "paper_closed_loop", "--out", str(out), "--overwrite",
                "--stop-time", str(stop), "--real-time", "1", "--quiet", "--live" if live else "--no-live"]
-    process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO)
     driver = None
     if live:
         url = None

@@ -42,7 +42,7 @@ def paper_run(solver: str, out: Path, scenario: str = "paper_closed_loop", overr
     if figures:
         target = FIGURES / solver
         target.mkdir(parents=True, exist_ok=True)
-        for png in plot_results(out, title=f"paper scenario, {solver}"):
+        for png in plot_results(out):  # titled with the scenario and the controller
             shutil.copy(png, target / png.name)
     return {
         "rms_error": metrics["tracking_rms_m"],
@@ -55,6 +55,40 @@ def paper_run(solver: str, out: Path, scenario: str = "paper_closed_loop", overr
         "solve_max": metrics["solve_time_max_s"],
         "wall": result.wall_time,
     }
+
+
+def visual_section(run_folder: Path) -> list[str]:
+    """A frame of the ltv run's animation, Case 1's figures, and the live view's effect on the paced loop."""
+    from balloon_app.animation import Painter, load_scene
+    from balloon_app.figures import plot_results
+    from orchestrator.run import RunOptions, run
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    target = FIGURES / "visual"
+    target.mkdir(parents=True, exist_ok=True)
+    scene = load_scene(run_folder)
+    figure = plt.figure(figsize=(8, 6), dpi=100)
+    Painter(figure, scene).draw(int(np.searchsorted(scene.time, 12.0)))
+    figure.savefig(target / "animation_frame_12s.png", dpi=100)
+    plt.close(figure)
+    case = REPO / "out" / "report_case1"
+    result = run(REPO / "build" / "scenarios" / "case1.ssp", RunOptions(out=case, overwrite=True))
+    if result.status != "completed":
+        raise SystemExit(f"case1: {result.error}")
+    for png in plot_results(case):
+        shutil.copy(png, target / f"case1_{png.name}")
+    return ["## What a run looks like", "",
+            "`cosim animate out/report_ltv` (or `cosim run ... --animate`) draws the run in 3D; its frame at 12 s:", "",
+            "![animation frame at 12 s](figures/visual/animation_frame_12s.png)", "",
+            "The paper's Case 1 (feed-forward, `cosim run case1 --plot`): the robots' velocities and the payload's motion.",
+            "", "![case1 velocities](figures/visual/case1_ugv_velocities.png)",
+            "![case1 payload](figures/visual/case1_payload_motion.png)", "",
+            "The live view (`cosim run ... --live`) against the paced loop, `python bench/live_lateness.py`:", "",
+            bench("live_lateness.py"), ""]
 
 
 def bench(script: str, *args: str) -> str:
@@ -215,9 +249,10 @@ def main() -> int:
     for solver in ("ltv", "nmpc"):
         lines.append(f"### {solver}")
         lines.append("")
-        for name in ("payload_position", "swing_rates", "ugv_accelerations", "tensions"):
+        for name in ("payload_position", "swing_rates", "ugv_accelerations", "tensions", "ugv_paths"):
             lines.append(f"![{solver} {name}](figures/{solver}/{name}.png)")
         lines.append("")
+    lines += visual_section(REPO / "out" / "report_ltv")
     calm = {"steady 0.3 m/s, no gusts": {"wind.intensity": 0.0}, "steady 0.3 m/s, gusts 0.15 m/s, 5 s": {}}
     windy = {label: paper_run("ltv", REPO / "out" / f"report_wind_{k}", "paper_wind", o, figures=False)
              for k, (label, o) in enumerate(calm.items())}

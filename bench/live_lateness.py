@@ -50,7 +50,7 @@ def main() -> int:
     parser.add_argument("--stop-time", type=float, default=20.0)
     args = parser.parse_args()
     ensure_built()
-    print(f"paper_closed_loop, {args.stop_time:g} s paced at real time, 20 Hz base step:")
+    print(f"paper_closed_loop, {args.stop_time:g} s paced at real time, 20 Hz base step:\n")
     print("| live view | lateness median [ms] | p99 [ms] | max [ms] | missed deadlines |")
     print("|---|---|---|---|---|")
     with tempfile.TemporaryDirectory(prefix="cosim-live-bench-") as scratch:

@@ -39,7 +39,7 @@ def test_bridge_has_every_variable_of_the_ugv_fmu():
     bridge = {(v.name, v.causality, v.unit) for v in BridgeComponent().variables}
     assert ugv <= bridge
     assert {v.name for v in BridgeComponent().variables} - {v.name for v in UgvComponent().variables} == {
-        "port", "baud", "reply_timeout"}
+        "port", "baud", "reply_timeout", "link.round_trip", "link.frames_dropped"}
 
 
 def test_odometry_follows_the_commanded_motion_in_real_time():
@@ -51,6 +51,7 @@ def test_odometry_follows_the_commanded_motion_in_real_time():
         bridge.step(k * DT, DT)
         time.sleep(max(0.0, started + (k + 1) * DT - time.monotonic()))
     x, vx, y = bridge.get("x"), bridge.get("vx"), bridge.get("y")
+    round_trip, dropped = bridge.get("link.round_trip"), bridge.get("link.frames_dropped")
     bridge.terminate()
     thread.join(timeout=5)
     os.close(device_fd)
@@ -59,6 +60,7 @@ def test_odometry_follows_the_commanded_motion_in_real_time():
     assert x - 1.0 == pytest.approx(0.1125, abs=0.03)
     assert abs(y - 2.0) < 1e-3
     assert emulator.stats.commands >= 30
+    assert 0.0 < round_trip < 0.05 and dropped == 0  # the link's health, as the live view shows it
 
 
 def test_lost_link_is_an_error_naming_robot_port_and_time():

@@ -279,6 +279,13 @@ def main() -> int:
     lines += [""]
     lines += validation_section()
     lines += campaign_section()
+    lines += ["## nmpc at 3 iterations against nmpc iterated to convergence", "",
+              "The paper's closed loop with `controller.kind = nmpc` at its default `max_iterations = 3`, and with",
+              "`max_iterations = 60`, `defect_tolerance = 1e-8`. `python bench/nmpc_convergence.py`:", "",
+              bench("nmpc_convergence.py"), "",
+              "The default stays unless the iterated plan tracks better at under 30 ms a sample. Mpc.fmu does not",
+              "report how many samples reached the 1e-8 gap within the 60 iterations; the replayed comparison under",
+              "\"MPC solve times against do-mpc\" (`--convergence`) shows how the gaps fall.", ""]
     solve_times = bench("mpc_solve_time.py", "--ablation")
     lines += ["## MPC solve times against do-mpc", "", "`python bench/mpc_solve_time.py --ablation` (closed loop with the",
               "plant model, 25 samples; `ltv-vm`, `ltv-osqp` and `ltv-blas2` each undo one speed-up of `ltv`):", "", "```",

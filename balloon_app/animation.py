@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.errors import OrchestratorError, ScenarioError
+from orchestrator.interrupts import Interrupted, InterruptFlag
 from orchestrator.results import read_results
 
 ROBOT_SIZE = 0.4  # [m]: side of the drawn robot box
@@ -128,8 +129,12 @@ def frame_times(time: np.ndarray, options: AnimationOptions) -> np.ndarray:
     return time[0] + np.arange(count) * options.speed / options.fps
 
 
-def animate(folder: Path, out: Path | None = None, options: AnimationOptions | None = None) -> Path:
-    """Write the clip of ``folder`` (default: animation.mp4 or .gif inside it); returns its path."""
+def animate(folder: Path, out: Path | None = None, options: AnimationOptions | None = None,
+            interrupt: InterruptFlag | None = None) -> Path:
+    """Write the clip of ``folder`` (default: animation.mp4 or .gif inside it); returns its path.
+
+    An interrupt (checked between frames) raises Interrupted and leaves no partial clip.
+    """
     options = options or AnimationOptions()
     options.check()
     scene = load_scene(Path(folder))
@@ -151,12 +156,17 @@ def animate(folder: Path, out: Path | None = None, options: AnimationOptions | N
     partial = out.with_name(out.stem + ".partial" + suffix)
     try:
         with writer.saving(figure, str(partial), dpi=100):
-            for t in times:
+            for k, t in enumerate(times):
+                if interrupt is not None:
+                    interrupt.raise_if_requested(f"at frame {k} of {len(times)}; no clip was written")
                 painter.draw(int(np.searchsorted(scene.time, t - 1e-9)))
                 writer.grab_frame()
     except (OSError, RuntimeError, ValueError) as error:
         partial.unlink(missing_ok=True)
         raise OrchestratorError(f"the animation could not be written to {out}: {error}") from None
+    except Interrupted:
+        partial.unlink(missing_ok=True)
+        raise
     finally:
         plt.close(figure)
     partial.replace(out)

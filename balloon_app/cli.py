@@ -117,7 +117,7 @@ def cmd_robot_check(args: argparse.Namespace) -> int:
     from .robot_check import CheckOptions, check_robot
 
     options = CheckOptions(args.pings, args.interval, args.timeout, args.spin, args.spin_speed, args.spin_time, args.baud)
-    report = check_robot(args.port, options)
+    report = check_robot(args.port, options, args.interrupt)
     print("\n".join(report.lines))
     return 0 if report.passed else 1
 
@@ -180,7 +180,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
     """``animate``: the 3D clip of a results folder."""
     from .animation import AnimationOptions, animate
 
-    print(animate(args.results, args.out, AnimationOptions(fps=args.fps, speed=args.speed, gif=args.gif)))
+    print(animate(args.results, args.out, AnimationOptions(fps=args.fps, speed=args.speed, gif=args.gif), args.interrupt))
     return 0
 
 
@@ -195,7 +195,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     """``report``: one self-contained HTML page of a results folder."""
     from .report import write_report
 
-    print(write_report(args.results, args.out, animation=not args.no_animation))
+    print(write_report(args.results, args.out, animation=not args.no_animation, interrupt=args.interrupt))
     return 0
 
 

@@ -15,6 +15,7 @@ import shutil
 from pathlib import Path
 
 from orchestrator.errors import ScenarioError
+from orchestrator.interrupts import InterruptFlag
 from orchestrator.outputs import writable_folder
 from orchestrator.results import read_results
 
@@ -32,8 +33,9 @@ METRIC_LABELS = {
 }
 
 
-def write_report(folder: Path, out: Path | None = None, animation: bool = True) -> Path:
-    """Write the page (default DIR/report.html); returns its path."""
+def write_report(folder: Path, out: Path | None = None, animation: bool = True,
+                 interrupt: InterruptFlag | None = None) -> Path:
+    """Write the page (default DIR/report.html); returns its path (an interrupt stops it, nothing written)."""
     folder = Path(folder)
     d = read_results(folder)
     meta_path = folder / "metadata.json"
@@ -41,7 +43,7 @@ def write_report(folder: Path, out: Path | None = None, animation: bool = True) 
     out = Path(out) if out is not None else folder / "report.html"
     writable_folder(out.parent)
     figures = plot_results(folder)
-    clip = _animation(folder, animation)
+    clip = _animation(folder, animation, interrupt)
     label = run_label(folder, meta, None)
     parts = [f"<h1>{html.escape(label)}</h1>", _summary(meta, d), _metrics_table(d)]
     if clip is not None:
@@ -68,7 +70,7 @@ def _b64(path: Path) -> str:
     return base64.b64encode(Path(path).read_bytes()).decode("ascii")
 
 
-def _animation(folder: Path, make: bool) -> Path | None:
+def _animation(folder: Path, make: bool, interrupt: InterruptFlag | None) -> Path | None:
     for name in ("animation.mp4", "animation.gif"):
         if (folder / name).exists():
             return folder / name
@@ -77,7 +79,7 @@ def _animation(folder: Path, make: bool) -> Path | None:
     from .animation import AnimationOptions, animate
 
     try:
-        return animate(folder, None, AnimationOptions(gif=shutil.which("ffmpeg") is None))
+        return animate(folder, None, AnimationOptions(gif=shutil.which("ffmpeg") is None), interrupt)
     except ScenarioError:
         return None  # results without the columns the animation draws (a replay, a feed-forward case part)
 

@@ -20,6 +20,7 @@ import time
 from dataclasses import dataclass, field
 
 from orchestrator.errors import OrchestratorError, ScenarioError
+from orchestrator.interrupts import InterruptFlag
 
 WHEELS = ("FL", "FR", "RL", "RR")
 
@@ -53,12 +54,13 @@ class CheckReport:
 class Link:
     """Request and answer over the wire protocol (cosim.wire), with the round trip of each answer."""
 
-    def __init__(self, port: str, baud: int):
+    def __init__(self, port: str, baud: int, interrupt: InterruptFlag):
         import serial
 
         from cosim import wire
 
         self.wire = wire
+        self.interrupt = interrupt
         self.decoder = wire.FrameDecoder()
         self.sequence = 0
         try:
@@ -68,6 +70,7 @@ class Link:
 
     def ask(self, message_type: type, timeout: float, **fields) -> tuple[object | None, float]:
         """Send one message (the next sequence number); the answer and the round trip [s], or (None, timeout)."""
+        self.interrupt.raise_if_requested("(the wheels were commanded to stop)")
         self.sequence = (self.sequence + 1) & 0xFFFF
         message = message_type(self.sequence, int(time.monotonic() * 1e6) & 0xFFFFFFFF, **fields)
         started = time.perf_counter()
@@ -92,21 +95,25 @@ class Link:
         return self.ask(self.wire.Command, timeout, wheel_speeds=speeds)
 
     def close(self) -> None:
-        """Stop every wheel and close the port."""
+        """Stop every wheel (also after an interrupt) and close the port."""
         try:
-            self.command((0.0, 0.0, 0.0, 0.0), 0.05)
+            self.serial.write(self.wire.encode(self.wire.Command((self.sequence + 1) & 0xFFFF, 0, (0.0, 0.0, 0.0, 0.0))))
             self.serial.close()
-        except (OSError, OrchestratorError):
+        except OSError:
             pass
 
 
-def check_robot(port: str, options: CheckOptions) -> CheckReport:
-    """Run the checks of the module docstring against the robot on ``port``."""
+def check_robot(port: str, options: CheckOptions, interrupt: InterruptFlag | None = None) -> CheckReport:
+    """Run the checks of the module docstring against the robot on ``port``.
+
+    An interrupt (checked before every command) stops the checks, commands every wheel to stop and
+    raises Interrupted.
+    """
     if options.pings < 1 or not (options.interval >= 0 and options.timeout > 0 and options.spin_time > 0):
         raise ScenarioError("--pings must be >= 1, --interval >= 0, --timeout and --spin-time > 0 s")
     if not (math.isfinite(options.spin_speed) and 0 < options.spin_speed <= 20.0):
         raise ScenarioError(f"--spin-speed {options.spin_speed!r} rad/s: must be in (0, 20]")
-    link = Link(port, options.baud)
+    link = Link(port, options.baud, interrupt or InterruptFlag())
     report = CheckReport([f"robot on {port}:"])
     try:
         _check_info(link, options, report)

@@ -5,6 +5,7 @@ and the core built freestanding and for a microcontroller."""
 from __future__ import annotations
 
 import ctypes
+import sys
 import os
 import shutil
 import signal
@@ -288,3 +289,21 @@ def test_robot_check_on_the_python_emulator_and_on_a_silent_port(capsys):
         os.close(device)
     out = capsys.readouterr().out
     assert "no INFO answer within 0.05 s" in out and "3 pings unanswered" in out and "some checks FAILED" in out
+
+
+def test_ctrl_c_stops_robot_check_and_its_wheels_at_once(bench_builds):
+    robot, port = start_robot("firmware", "tcp", 30.0)
+    try:
+        check = subprocess.Popen([sys.executable, "-m", "balloon_app", "robot-check", port, "--spin", "--spin-time", "5"],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(2.0)  # spinning the first wheel
+        started = time.monotonic()
+        check.send_signal(signal.SIGINT)
+        _, err = check.communicate(timeout=30)
+        stopped_in = time.monotonic() - started
+    finally:
+        robot.terminate()
+        robot.wait(timeout=10)
+    assert check.returncode == 130, err
+    assert stopped_in < 1.0  # not after the remaining wheels' 15 s of spinning
+    assert "interrupted by SIGINT (the wheels were commanded to stop)" in err and "Traceback" not in err

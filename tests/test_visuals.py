@@ -169,3 +169,16 @@ def test_the_live_view_serves_loopback_only_and_refuses_unknown_paths(paper_ssp,
     finally:
         run.terminate()
         run.wait(timeout=60)
+
+
+def test_ctrl_c_stops_animate_and_leaves_no_partial_clip(short_run, tmp_path):
+    import signal
+
+    clip = tmp_path / "slow.mp4"
+    process = subprocess.Popen([*COSIM, "animate", str(short_run), "--fps", "60", "--out", str(clip)],
+                               stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)  # loading, then rendering 121 frames
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert not clip.exists() and not list(tmp_path.glob("*.partial*")) and "Traceback" not in err

@@ -11,7 +11,6 @@ Frame k shows the results at t_0 + k * speed / fps: real time at speed 1.
 
 from __future__ import annotations
 
-import json
 import math
 import shutil
 from dataclasses import dataclass
@@ -21,7 +20,9 @@ import numpy as np
 
 from orchestrator.errors import OrchestratorError, ScenarioError
 from orchestrator.interrupts import Interrupted, InterruptFlag
-from orchestrator.results import read_results
+from orchestrator.results import read_metadata, read_results
+
+from .figures import run_label
 
 ROBOT_SIZE = 0.4  # [m]: side of the drawn robot box
 
@@ -71,27 +72,16 @@ def load_scene(folder: Path) -> Scene:
     if missing or not robots:
         raise ScenarioError(f"{folder}: results.csv lacks what the animation draws: {', '.join(missing) or 'ugv*.theta'} "
                             "(record every output, the default of `cosim run`)")
-    meta = _metadata(folder)
+    meta = read_metadata(folder)
     params = _plant_params(meta)
     balloon = np.column_stack([d[c] for c in balloon_columns])
     anchors, payload_anchor = _anchors(params, balloon, len(robots))
     tensions = np.column_stack([d.get(f"plant.tether{i + 1}.tension", np.full(len(d["time"]), np.nan))
                                 for i in range(len(robots))])
     reference = np.column_stack([d[f"mpc.ref.{a}"] for a in "xyz"]) if all(f"mpc.ref.{a}" in d for a in "xyz") else None
-    controller = (meta.get("parameters", {}).get("components", {}).get("mpc", {}).get("controller.kind")
-                  or ("ltv" if reference is not None else "feed-forward"))
     return Scene(d["time"], balloon, np.column_stack([d[c] for c in payload_columns]), reference,
                  np.stack([np.column_stack([d[f"{r}.{a}"] for a in ("x", "y", "theta")]) for r in robots], axis=1),
-                 tensions, anchors, payload_anchor, params.balloon.radius,
-                 f"{meta.get('scenario_name', Path(folder).name)} ({controller})")
-
-
-def _metadata(folder: Path) -> dict:
-    path = Path(folder) / "metadata.json"
-    try:
-        return json.loads(path.read_text()) if path.exists() else {}
-    except ValueError:
-        raise ScenarioError(f"{path}: not valid JSON") from None
+                 tensions, anchors, payload_anchor, params.balloon.radius, run_label(folder, meta, None))
 
 
 def _plant_params(meta: dict):

@@ -15,13 +15,12 @@ controller (from metadata.json). Each figure is drawn when its columns exist:
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 
 from orchestrator.errors import ScenarioError
 from orchestrator.outputs import writable_folder
-from orchestrator.results import read_results
+from orchestrator.results import read_metadata, read_results
 
 #: Smallest span [m or the quantity's unit] an axis shows, so that round-off (1e-16) is not drawn as motion.
 MIN_SPAN = {"m": 2e-3, "rad/s": 2e-4, "m/s": 2e-4, "N": 0.2}
@@ -49,14 +48,6 @@ def run_label(folder: Path, meta: dict, title: str | None) -> str:
     else:
         controller = "feed-forward" if "profile" in meta.get("fmus", {}) else "no controller"
     return f"{meta.get('scenario_name', Path(folder).name)} ({controller})"
-
-
-def _metadata(folder: Path) -> dict:
-    path = Path(folder) / "metadata.json"
-    try:
-        return json.loads(path.read_text()) if path.exists() else {}
-    except ValueError:
-        return {}
 
 
 def _limits(meta: dict, robot: str) -> tuple[float, float]:
@@ -117,7 +108,7 @@ def plot_results(folder: Path, out: Path | None = None, title: str | None = None
     """Draw every figure whose columns exist; returns the PNG paths."""
     folder = Path(folder)
     d = read_results(folder)
-    meta = _metadata(folder)
+    meta = read_metadata(folder)
     out = writable_folder(folder if out is None else Path(out))
     label = run_label(folder, meta, title)
     written = [path for draw in (_payload_position, _swing_rates, _accelerations, _tensions, _paths, _velocities,

@@ -17,7 +17,7 @@ from pathlib import Path
 from orchestrator.errors import ScenarioError
 from orchestrator.interrupts import InterruptFlag
 from orchestrator.outputs import writable_folder
-from orchestrator.results import read_results
+from orchestrator.results import read_metadata, read_results
 
 from .figures import plot_results, run_label
 from .metrics import TRACKING_OPTIONS, tracking_metrics
@@ -38,8 +38,7 @@ def write_report(folder: Path, out: Path | None = None, animation: bool = True,
     """Write the page (default DIR/report.html); returns its path (an interrupt stops it, nothing written)."""
     folder = Path(folder)
     d = read_results(folder)
-    meta_path = folder / "metadata.json"
-    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    meta = read_metadata(folder)
     out = Path(out) if out is not None else folder / "report.html"
     writable_folder(out.parent)
     figures = plot_results(folder)

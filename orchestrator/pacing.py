@@ -31,6 +31,7 @@ class RealTimePacer:
     missed: int = 0
     _start: float | None = None
     _released: float | None = None
+    _worst: float = 0.0  # the largest lateness so far [s], kept by live()
 
     def start(self) -> None:
         """Start the wall clock at simulated time 0 of the pacing."""
@@ -55,7 +56,7 @@ class RealTimePacer:
     def live(self) -> dict:
         """The lateness so far [s], cheaply, for a live view: the last step's, the largest, missed deadlines."""
         last = self.lateness[-1] if self.lateness else 0.0
-        self._worst = max(getattr(self, "_worst", 0.0), last)
+        self._worst = max(self._worst, last)
         return {"last_s": last, "max_s": self._worst, "missed": self.missed, "steps": len(self.lateness)}
 
     def summary(self) -> dict:

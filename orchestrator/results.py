@@ -7,6 +7,7 @@ column per recorded variable, named ``component.variable``.
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,17 @@ def read_results(folder: Path) -> dict[str, np.ndarray]:
         raise ScenarioError(f"{path}: not a results file of `cosim run` (a cell is not a number: {error})") from None
     table = table.reshape(-1, len(header))
     return {name: table[:, k] for k, name in enumerate(header)}
+
+
+def read_metadata(folder: Path) -> dict:
+    """metadata.json of a run folder ({} if it has none; ScenarioError naming it if it is not JSON)."""
+    path = Path(folder) / "metadata.json"
+    if not path.exists():
+        return {}
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError, UnicodeDecodeError) as error:
+        raise ScenarioError(f"{path}: not a metadata file of `cosim run` ({error})") from None
 
 
 def plot_columns(folder: Path, out: Path | None = None) -> list[Path]:

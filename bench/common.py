@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 REPO = Path(__file__).resolve().parent.parent
 BUILD = REPO / "build"
 
@@ -37,3 +39,49 @@ def quiet_libcosim() -> None:
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 
     log_output_level(CosimLogLevel.WARNING)
+
+
+def run_variants(scenario: str, variants: dict[str, dict], stop_time: float | None = None,
+                 steps: dict[str, dict[str, float]] | None = None) -> dict[str, dict]:
+    """Results (orchestrator.results.read_results) of ``scenario`` under each variant's overrides, by label.
+
+    ``steps`` gives, per label, components' communication steps [s] other than the scenario's.
+    Each run goes to a folder of its own in a scratch folder removed afterwards; a run that does
+    not complete ends the benchmark with its error (SystemExit).
+    """
+    import tempfile
+    from dataclasses import replace
+
+    from orchestrator.results import read_results
+    from orchestrator.run import RunOptions, load_scenario, run_scenario
+    from orchestrator.timebase import seconds_to_ns
+
+    archive = ensure_built() / "scenarios" / f"{scenario}.ssp"
+    runs = {}
+    with tempfile.TemporaryDirectory(prefix="cosim-bench-") as scratch:
+        for k, (label, overrides) in enumerate(variants.items()):
+            loaded = load_scenario(archive)
+            changed = (steps or {}).get(label, {})
+            loaded = replace(loaded, components=[
+                replace(c, step_ns=seconds_to_ns(changed[c.name])) if c.name in changed else c for c in loaded.components])
+            out = Path(scratch) / f"run{k}"
+            result = run_scenario(loaded, RunOptions(out=out, overrides=overrides, stop_time=stop_time), archive)
+            if result.status != "completed":
+                raise SystemExit(f"{scenario}, {label}: {result.status}: {result.error}")
+            runs[label] = read_results(out)
+    return runs
+
+
+def tracking_row(d) -> dict[str, float]:
+    """The paper's figures of one run: max and RMS payload error at 30-40 s [m], max swing rate there [rad/s],
+    max robot acceleration [m/s2], min tether tension [N] (robots ugv1..3)."""
+    t = d["time"]
+    window = (t >= 30.0) & (t <= 40.0)
+    error = np.sqrt(sum((d[f"plant.payload.{a}"] - d[f"mpc.ref.{a}"]) ** 2 for a in "xyz"))
+    return {
+        "max_error": float(error[window].max()),
+        "rms_error": float(np.sqrt(np.mean(error[window] ** 2))),
+        "max_swing": float(max(np.abs(d[f"plant.payload.d{a}"][window]).max() for a in ("phi", "theta"))),
+        "max_accel": float(max(np.abs(d[f"ugv{i}.applied_a{a}"]).max() for i in (1, 2, 3) for a in "xy")),
+        "min_tension": float(min(d[f"plant.tether{i}.tension"].min() for i in (1, 2, 3))),
+    }

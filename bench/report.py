@@ -226,7 +226,9 @@ def main() -> int:
         "",
         "`balloon_app/scenarios/paper_closed_loop.toml`: payload at rest on the ground at r_P0 = [0, 0, 0], waypoints every 5 s",
         "to r_P = [1, -1, 0.1] at 25 s, run to 40 s; plant with elastic, slack-capable tethers; MPC with the taut",
-        "model, sample time 1 s, horizon 15 s, reference previewing; master: Jacobi, base step 0.05 s.",
+        "model, sample time 1 s, horizon 15 s, reference previewing, its command applied one base step after the",
+        "measurement, formation, heading and rest terms and the disturbance estimate (docs/model.md); master: Jacobi,",
+        "base step 0.05 s.",
         "",
         "| quantity | goal | ltv | nmpc |",
         "|---|---|---|---|",
@@ -279,6 +281,19 @@ def main() -> int:
     lines += [""]
     lines += validation_section()
     lines += campaign_section()
+    lines += ["## Offset-free tracking of a plant the model does not describe", "",
+              "The paper's task with the plant's payload mass, balloon drag coefficient and an unmeasured steady wind",
+              "off the controller's model (1 kg, 0.47, calm air), with the disturbance estimate (default) and without",
+              "(`mpc.disturbance_gain = 0`). `python bench/offset_free.py`:", "",
+              bench("offset_free.py"), ""]
+    lines += ["## The command's latency: one base step against a whole sample", "",
+              "Mpc.fmu communicating every base step (default: its command applies 50 ms after the measurement) and",
+              "every 1 s (the paper's grid: 1 s after). `python bench/latency.py`:", "",
+              bench("latency.py"), ""]
+    lines += ["## Formation, heading and rest over 120 s", "",
+              "The MPC's formation, heading and rest terms (docs/model.md) against the paper's cost (their weights 0),",
+              "120 s of the paper's task, and of the gusty `paper_wind`. `python bench/formation_hold.py`:", "",
+              bench("formation_hold.py"), ""]
     lines += ["## nmpc at 3 iterations against nmpc iterated to convergence", "",
               "The paper's closed loop with `controller.kind = nmpc` at its default `max_iterations = 3`, and with",
               "`max_iterations = 60`, `defect_tolerance = 1e-8`. `python bench/nmpc_convergence.py`:", "",

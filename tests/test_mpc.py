@@ -134,7 +134,7 @@ def test_paper_scenario_closed_loop_with_ltv(built_fmus, tmp_path):
     assert min(d[f"plant.tether{i}.tension"].min() for i in (1, 2, 3)) > 0.0  # never slack
     assert set(d["mpc.status"]) == {0.0}
     meta = json.loads((tmp_path / "run" / "metadata.json").read_text())
-    assert meta["component_steps"]["mpc"] == 1.0
+    assert meta["component_steps"]["mpc"] == 0.05  # Mpc.fmu communicates every base step, samples every 1 s
 
 
 def _planned(rest_state, references, **options):
@@ -186,3 +186,22 @@ def test_nmpc_converges_to_the_nonlinear_solution_near_rest(rest_state):
     assert result.status == 0 and result.message.startswith("converged"), result.message
     rollout = controller.rollout(controller.reduce(x), controller._plan_u, np.zeros(3))
     assert np.abs(rollout - controller._plan_x).max() < 1e-7
+
+
+def test_a_first_sample_whose_nominal_rollout_runs_away_still_plans(built_fmus, tmp_path):
+    """A balloon 0.2 kg lighter than its model: the first sample's rollout under held tensions ran away to NaN
+    (with a disturbance estimate of 1e-8 N: chaotic) and the robots were braked for a whole second (status 2).
+    The held state is then the nominal trajectory. (nmpc, whose SQP starts from such rollouts at every sample,
+    still falls back at some samples of this far-off model: a known limit.)"""
+    kind = "ltv"
+    from pathlib import Path
+
+    from balloon_app.build import pack_source
+    from orchestrator.results import read_results
+    from orchestrator.run import RunOptions, run
+
+    source = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
+    archive = pack_source(source, built_fmus["BalloonPlant"].parent, tmp_path / "paper.ssp")
+    overrides = {"mpc.balloon.mass": 0.3, "plant.balloon.mass": 0.5, "mpc.controller.kind": kind}
+    assert run(archive, RunOptions(out=tmp_path / "run", stop_time=3.0, overrides=overrides)).status == "completed"
+    assert set(read_results(tmp_path / "run")["mpc.status"]) == {0.0}

@@ -120,7 +120,7 @@ def test_the_paper_model_is_exponentiated_without_squaring(rest_state):  # noqa:
     x_full, _, _ = rest_state
     controller = MpcController(PlantParams(), UgvParams(), MpcSettings())
     z0 = controller.reduce(x_full)
-    t_prev = controller._static_tensions(x_full)
+    t_prev = controller._static_balance(x_full, np.zeros(3))[0]
     u_nom, x_nom = controller._nominal(z0, t_prev, np.zeros(3))
     QpStage(controller, z0, np.zeros((15, 5)), t_prev, np.zeros(3))._stage_models(u_nom, x_nom, None)
     zoh = controller.zero_order_hold
@@ -155,7 +155,9 @@ def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_st
     refs = np.zeros((N, 5))
     refs[:, 0:3] = [0.3, -0.2, 0.5]
     z0 = controller.reduce(x_full)
-    t_prev = controller._static_tensions(x_full)
+    t_prev = controller._static_balance(x_full, np.zeros(3))[0]
+    controller.hold_formation(controller.formation_of(x_full))  # the formation, heading and rest terms
+    cost_rows, cost_targets = controller.state_cost.rows, controller.state_cost.targets
     stage = QpStage(controller, z0, refs, t_prev, np.zeros(3))
     u_nom, x_nom = controller._nominal(z0, t_prev, np.zeros(3))
     u_qp, states_qp, message = stage.solve(u_nom, x_nom, None)
@@ -173,6 +175,7 @@ def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_st
         y_j = y[j] + yx[j] @ (xs[:, j] - x_nom[j])
         cost += ca.sumsqr(w_y * (refs[j] - y_j))
         cost += ca.sumsqr(w_u * (us[:, j] - (previous if j == 0 else us[:, j - 1])))
+        cost += ca.sumsqr(cost_rows @ xs[:, j] - cost_targets)
         opti.subject_to(k[j] + kx[j] @ (xs[:, j] - x_nom[j]) == stage.lengths_sq)
         if j:  # x_1 and T_0 follow from the committed command: no decision changes them
             opti.subject_to(opti.bounded(-s.max_speed, xs[stage.k.speed_index, j], s.max_speed))

@@ -80,7 +80,18 @@ def test_fmpy_ssp_runs_the_archive_unchanged(paper_ssp):
                 ParameterSet.parameters += [Parameter(f"{element.name}.{p.name}", p.value, p.type) for p in values.parameters]
     result = simulate_ssp(str(paper_ssp), stop_time=3.0, step_size=0.05, parameter_set=ParameterSet)
     assert np.all(np.isfinite(result["plant.payload.z"]))
-    assert result["ugv2.y"][-1] == pytest.approx(3.4208, abs=0.05)
+    # against our master on the same archive: fmpy's steps the elements one after the other (Gauss-Seidel in
+    # document order), ours is Jacobi, so a command reaches the robots a base step apart; over the first 3 s of
+    # the lift-off that leaves the robots a few cm apart (measured: 3.1 cm)
+    from orchestrator.results import read_results
+    from orchestrator.run import RunOptions, run
+
+    out = paper_ssp.parent / "ours_3s"
+    assert run(paper_ssp, RunOptions(out=out, stop_time=3.0, overwrite=True)).status == "completed"
+    ours = read_results(out)
+    for name in ("ugv1.x", "ugv2.x", "ugv2.y", "ugv3.y"):
+        assert result[name][-1] == pytest.approx(ours[name][-1], abs=0.05)
+    assert abs(result["ugv2.y"][-1] - 3.4208) > 0.01  # both moved: the MPC acted
 
 
 EVENTS = """

@@ -125,15 +125,19 @@ def test_the_live_view_shows_the_run_and_its_stop_button_ends_it_like_ctrl_c(pap
             driver.get(url)
             from selenium.webdriver.common.by import By
 
+            def text(element_id: str) -> str:  # read in the page in one call: its script re-renders elements
+                return driver.execute_script("const e = document.getElementById(arguments[0]);"
+                                             "return e === null ? '' : e.textContent;", element_id).strip()
+
             deadline = time.monotonic() + 30
-            while float(driver.find_element(By.ID, "clock").text.replace("-", "0") or 0) < 1.5:
+            while float(text("clock").replace("-", "0") or 0) < 1.5:
                 assert time.monotonic() < deadline, "the page's clock did not advance"
                 time.sleep(0.2)
-            first = float(driver.find_element(By.ID, "clock").text)
+            first = float(text("clock"))
             time.sleep(1.0)
-            second = float(driver.find_element(By.ID, "clock").text)
-            height = float(driver.find_element(By.ID, "payload.z").text)
-            speed = driver.find_element(By.ID, "ugv1.speed").text
+            second = float(text("clock"))
+            height = float(text("payload.z"))
+            speed = text("ugv1.speed")
             driver.find_element(By.ID, "stop").click()
             code = run.wait(timeout=60)
         finally:

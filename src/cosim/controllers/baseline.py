@@ -91,6 +91,9 @@ class BaselineLaw:
                                          m.ugv_field("x", "y"), m.ugv_field("vx", "vy"))
         return Command(accelerations, ControllerStatus.OK)
 
+    def set_latency(self, latency: float) -> None:
+        """Nothing: the law does not predict."""
+
     def memory(self) -> None:
         """Nothing: the law has no state."""
         return None

@@ -8,7 +8,7 @@ Measurements and commands are inertial-frame SI quantities.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -49,11 +49,13 @@ class Measurement:
 
 @dataclass(frozen=True)
 class Command:
-    """One sample's output: accelerations (one row per robot: ax, ay [m/s2], alpha [rad/s2]), status, why."""
+    """One sample's output: accelerations (one row per robot: ax, ay [m/s2], alpha [rad/s2]), status, why,
+    and what the law estimated (by name, e.g. cosim.mpc.prediction.DISTURBANCE_FIELDS [N]; may be empty)."""
 
     accelerations: np.ndarray
     status: ControllerStatus
     message: str = ""
+    estimates: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -77,8 +79,13 @@ class ControlLaw(Protocol):
 
     horizon: int  # how many future reference samples ``sample`` wants (1: only the next)
 
+    def set_latency(self, latency: float) -> None:
+        """The time [s] from a measurement to its command taking effect (Mpc.fmu: its communication step);
+        told once, before the first sample."""
+
     def sample(self, t: float, measured: Measurement, preview: np.ndarray) -> Command:
-        """The command for the next period; ``preview`` holds the references at t + k T_s, k = 1..horizon."""
+        """The command for the next period; ``preview`` holds the references at t + latency + k T_s,
+        k = 0..horizon - 1 (when the command's intervals end)."""
 
     def memory(self) -> Any:
         """The law's internal state, as plain data (FMU get/set state)."""

@@ -9,23 +9,29 @@ from typing import Any
 import numpy as np
 
 from ..parameters import build_parameters
+from ..mpc.prediction import DISTURBANCE_FIELDS
 from .law import Command, ControllerSetup, Measurement
 from .status import ControllerStatus
 
 
 def mpc_setting_names() -> list[str]:
-    """The MpcSettings fields the FMU takes as mpc.* parameters (the formulation is controller.kind)."""
+    """The MpcSettings fields the FMU takes as mpc.* parameters (the formulation is controller.kind; the
+    latency is the FMU's communication step)."""
     from ..mpc.controller import MpcSettings
 
-    return [f.name for f in fields(MpcSettings) if f.name != "formulation"]
+    return [f.name for f in fields(MpcSettings) if f.name not in ("formulation", "latency")]
 
 
 def mpc_settings(values: Mapping[str, Any], formulation: str) -> Any:
     """MpcSettings from the mpc.* parameter values (ParameterError naming them)."""
     from ..mpc.controller import MpcSettings
 
+    given = {n: values[f"mpc.{n}"] for n in mpc_setting_names()}
+    sample_time = given["sample_time"]
+    # a whole sample until the FMU's first step tells the latency (set_latency); a bad sample time is reported alone
+    latency = sample_time if isinstance(sample_time, (int, float)) and 0 < sample_time < float("inf") else 1.0
     (settings,) = build_parameters([("MpcSettings", "mpc", lambda: MpcSettings(
-        **{n: values[f"mpc.{n}"] for n in mpc_setting_names()}, formulation=formulation))])
+        **given, formulation=formulation, latency=latency))])
     return settings
 
 
@@ -52,13 +58,18 @@ class MpcLaw:
         """ParameterError for bad mpc.* values (checked whichever kind runs)."""
         mpc_settings(values, cls.formulation)
 
+    def set_latency(self, latency: float) -> None:
+        """The MPC's first interval: ``latency`` [s] (ParameterError if it exceeds the sample time)."""
+        self.controller.set_latency(latency)
+
     def sample(self, t: float, measured: Measurement, preview: np.ndarray) -> Command:
         """One MPC solve from the measured state (the controller's state layout, cosim.mpc.prediction)."""
         m = measured
         state = self.controller.model.layout.assemble(m.balloon_position, m.balloon_attitude, m.swing,
                                                       m.balloon_velocity, m.balloon_rates, m.swing_rates, m.ugv)
         result = self.controller.solve(state, preview, measured.wind)
-        return Command(result.accelerations, ControllerStatus(result.status), result.message)
+        estimates = dict(zip(DISTURBANCE_FIELDS, map(float, self.controller.observer.estimate)))
+        return Command(result.accelerations, ControllerStatus(result.status), result.message, estimates)
 
     def memory(self) -> Any:
         """The plan it warm-starts from."""

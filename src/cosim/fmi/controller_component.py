@@ -5,17 +5,22 @@ Inputs   balloon.x/y/z [m], balloon.phi/theta/psi [rad] and their rates, payload
          ugv{i}.x/y [m], ugv{i}.theta [rad], ugv{i}.vx/vy [m/s], ugv{i}.omega [rad/s]
          (names match the BalloonPlant and Ugv outputs); wind.vx/vy/vz [m/s], the measured
          wind the prediction assumes over the horizon (default 0: calm air; Wind.fmu's outputs)
-Outputs  ugv{i}.ax/ay [m/s2], ugv{i}.alpha [rad/s2]; ref.x/y/z [m]; solve_time [s]; status
+Outputs  ugv{i}.ax/ay [m/s2], ugv{i}.alpha [rad/s2]; ref.x/y/z [m]; solve_time [s]; status;
+         estimate.balloon.fx/fy/fz [N], .tx/ty/tz [N.m], estimate.payload.fx/fy/fz [N]: the offset-free MPC's disturbance
+         estimate (cosim.mpc.disturbance; 0 for kinds without one)
 Params   controller.kind: a kind of cosim.controllers.registry ('ltv' or 'nmpc': cosim.mpc; 'baseline':
          a PD law, not an MPC); reference.waypoints (rows 't x y z', held
          between rows); the prediction model's env.*, balloon.*, payload.*, tether.* (they
          must describe the plant); mpc.* settings; baseline.* gains
 
-The controller samples once per doStep (its communication step is its sample
-time). The MPC's command computed in doStep(t, T) is meant for [t + T, t + 2T],
-where a Jacobi master applies it (it publishes a component's outputs when its
-step ends); during [t, t + T] the previous command applies, and the MPC knows
-it. Status: 0 ok, 1 fallback to the previous plan, 2 stopping the UGVs.
+The controller samples every mpc.sample_time T_s (the first doStep, then the doStep
+starting T_s later) and holds its outputs in between; its communication step h
+must divide T_s. The command computed in doStep(t, h) reaches the robots at
+t + h, when a Jacobi master publishes the step's outputs: that latency tau = h is
+what the MPC models (the previous command applies during [t, t + h]). With h = T_s
+(the paper's grid) the command waits a whole sample; with the base step of the
+paper's robots (0.05 s) it waits 50 ms, as on robots whose controller computes in
+milliseconds. Status: 0 ok, 1 fallback to the previous plan, 2 stopping the UGVs.
 """
 
 from __future__ import annotations
@@ -32,13 +37,16 @@ from ..controllers.mpc_law import mpc_setting_names
 from ..controllers.registry import CONTROLLERS, build_controller, check_controllers
 from ..controllers.status import ControllerStatus, status_legend
 from ..mpc.controller import MpcSettings
+from ..mpc.prediction import DISTURBANCE_FIELDS
 from ..parameters import (ENV_FIELDS, EARTH_LAB, N_UGV, BalloonParams, PayloadParams, PlantParams, TetherParams,
                           UgvParams, build_parameters)
 from ..plant import WIND_NAMES
 from ..reference import PAPER_WAYPOINTS, WaypointTable
-from .component import Component
+from .component import Component, StepError
 from .variables import Variable, parameter_variables
 
+#: Relative tolerance of the sample schedule's time comparisons.
+STEP_TOLERANCE = 1e-9
 #: What the controller commands each robot, in the order of a Command.accelerations row.
 UGV_COMMANDS: tuple[str, ...] = ("ax", "ay", "alpha")
 BALLOON_INPUTS = {
@@ -105,6 +113,11 @@ def controller_variables() -> list[Variable]:
         Variable("solve_time", "output", "wall time of the last controller computation", "s"),
         Variable("status", "output", status_legend(), None, type="Integer"),
     ]
+    for name in DISTURBANCE_FIELDS:
+        body, axis = name.split(".")
+        what = (f"torque on the {body}, body {axis[-1]}", "N.m") if axis.startswith("t") else \
+            (f"force on the {body}, inertial {axis[-1]}", "N")
+        variables.append(Variable(f"estimate.{name}", "output", f"estimated disturbance {what[0]}", what[1]))
     return variables
 
 
@@ -117,6 +130,9 @@ class ControllerComponent(Component):
         self._reference = np.zeros(3)
         self._solve_time = 0.0
         self._status = ControllerStatus.OK
+        self._estimates: dict[str, float] = {}
+        self._next_sample: float | None = None  # [s]: when the controller samples next (None: at the next doStep)
+        self._latency: float | None = None  # [s]: the communication step, told to the law at the first sample
         self.law: ControlLaw | None = None
 
     def setup(self) -> None:
@@ -167,15 +183,33 @@ class ControllerComponent(Component):
         )
 
     def advance(self, t: float, dt: float) -> None:
-        """One controller sample at t (the sample time is the communication step dt)."""
-        started = time.perf_counter()
+        """A controller sample at t if one is due (the module docstring), else hold the outputs."""
+        sample_time = float(self.values["mpc.sample_time"])
+        self._check_step(t, dt, sample_time)
         self._reference = self.waypoints.at(t)
-        preview = self.waypoints.at(t + dt * np.arange(1, self.law.horizon + 1))
+        if self._next_sample is not None and t < self._next_sample - STEP_TOLERANCE * sample_time:
+            return
+        if self._latency is None:
+            self._latency = dt
+            self.law.set_latency(dt)
+        self._next_sample = t + sample_time
+        started = time.perf_counter()
+        preview = self.waypoints.at(t + dt + sample_time * np.arange(self.law.horizon))
         command = self.law.sample(t, self.measurement(), np.atleast_2d(preview))
-        self._command, self._status = command.accelerations, command.status
+        self._command, self._status, self._estimates = command.accelerations, command.status, dict(command.estimates)
         if command.status != ControllerStatus.OK:
             self.warnings.append(f"t = {t:.6g} s: controller status {int(command.status)}: {command.message}")
         self._solve_time = time.perf_counter() - started
+
+    def _check_step(self, t: float, dt: float, sample_time: float) -> None:
+        """StepError for a communication step that does not divide the sample time, or differs from the first."""
+        ratio = sample_time / dt
+        if ratio < 1.0 - STEP_TOLERANCE or abs(ratio - round(ratio)) > STEP_TOLERANCE * ratio:
+            raise StepError(f"communication step {dt:g} s at t = {t:.6g} s: must divide mpc.sample_time = "
+                            f"{sample_time:g} s (the controller samples every mpc.sample_time)")
+        if self._latency is not None and abs(dt - self._latency) > STEP_TOLERANCE * self._latency:
+            raise StepError(f"communication step {dt:g} s at t = {t:.6g} s: the controller models the latency of "
+                            f"its first step, {self._latency:g} s; keep the communication step fixed")
 
     def compute_outputs(self) -> dict[str, Any]:
         """Accelerations per robot, the reference now, the solve time and the status."""
@@ -185,6 +219,7 @@ class ControllerComponent(Component):
                 outputs[f"ugv{i + 1}.{name}"] = float(self._command[i, k])
         outputs.update({"ref.x": self._reference[0], "ref.y": self._reference[1], "ref.z": self._reference[2]})
         outputs.update({"solve_time": self._solve_time, "status": int(self._status)})
+        outputs.update({f"estimate.{n}": self._estimates.get(n, 0.0) for n in DISTURBANCE_FIELDS})
         return {k: (v if isinstance(v, int) else float(v)) for k, v in outputs.items()}
 
     def internal_state(self) -> Any:
@@ -195,6 +230,9 @@ class ControllerComponent(Component):
             "reference": list(map(float, self._reference)),
             "solve_time": self._solve_time,
             "status": int(self._status),
+            "estimates": self._estimates,
+            "next_sample": self._next_sample,
+            "latency": self._latency,
         }
 
     def restore_internal(self, internal: Any) -> None:
@@ -205,5 +243,7 @@ class ControllerComponent(Component):
         self._reference = np.array(internal["reference"])
         self._solve_time = internal["solve_time"]
         self._status = ControllerStatus(internal["status"])
+        self._estimates = dict(internal["estimates"])
+        self._next_sample, self._latency = internal["next_sample"], internal["latency"]
 
 

@@ -119,12 +119,44 @@ def initialize(slave: Any, component: Component) -> None:
     libcosim turns into std::terminate of the whole host process. The refusal is
     raised by the next fmi2DoStep instead (see ``step``).
     """
+    mismatch = library_mismatch(slave.resources)
+    if mismatch is not None:
+        _fail(slave, component, f"cannot initialise: {mismatch}")
+        return
     try:
         component.initialize()
     except CosimError as error:
         _fail(slave, component, f"cannot initialise: {error}")
     except Exception as error:  # a bug must not crash the host either
         _fail(slave, component, f"internal error during initialisation: {type(error).__name__}: {error}")
+
+
+def library_mismatch(resources: str | None) -> str | None:
+    """Why the ``cosim`` this process runs is not the one the FMU carries in ``resources``, or None.
+
+    Python imports a package once per process: if the host had already imported another
+    cosim (an FMU built from older sources, run by a newer installation, or the other way
+    round), the FMU would run code other than the one its modelDescription.xml was made
+    from, with variables at shifted value references. Compared by the contents of the .py files.
+    """
+    if resources is None:
+        return None
+    import cosim
+
+    bundled, loaded = Path(resources) / "cosim", Path(cosim.__file__).resolve().parent
+    if not bundled.is_dir() or bundled.resolve() == loaded:
+        return None
+    ours, theirs = _sources(bundled), _sources(loaded)
+    differing = sorted(name for name in ours.keys() | theirs.keys() if ours.get(name) != theirs.get(name))
+    if not differing:
+        return None
+    return (f"this process had already imported the cosim library from {loaded}, which differs from the one this FMU "
+            f"carries ({len(differing)} of its files differ, first {differing[0]}); rebuild the FMU from that library "
+            "(cosim build), or load it in a process of its own")
+
+
+def _sources(folder: Path) -> dict[str, bytes]:
+    return {str(path.relative_to(folder)): path.read_bytes() for path in sorted(folder.rglob("*.py"))}
 
 
 def _balance_pythonfmu_release(slave: Any) -> None:

@@ -1,6 +1,6 @@
 """The paper's optimal control problem (eq. 8 and the Lagrange term eq. 9), two ways:
 
-    min  sum_k |C_y W_y (r_k - y(x_k))|^2 + |C_u W_du (u_k - u_{k-1})|^2
+    min  sum_k |C_y W_y (r_k - y(x_k))|^2 + |C_u W_du (u_k - u_{k-1})|^2 + |W_s (S x_k - s_ref)|^2
     s.t. x_{k+1} = F(x_k, u_k)      (prediction model, cosim.mpc.prediction)
          K_i(x_k) = L_i^2           (taut tethers, eq. 7; L_i the measured tether length)
          u_v >= T_min, |u_R| <= a_max, |v_UGV| <= v_max, |p_UGV| <= p_max
@@ -8,10 +8,21 @@
 
 over N samples of T_s (paper: 1 s, N = 15), the reference previewed over the
 horizon; u = [u_v (tensions), ax, ay of each UGV] (yaw acceleration held at zero).
-The command sent at time t applies from t + T_s on (the master publishes a 1 s
-controller's output when its step ends), so the first acceleration of the
-horizon is the one already committed and the optimisation decides the next:
-the computation delay is part of the model.
+
+The last term goes beyond the paper (``FormationCost``): the payload's position fixes
+three of the robots' six planar degrees of freedom, and the paper's cost leaves the
+rest free, so its optimum drifts along them (the formation turned 65 deg in 120 s,
+the balloon with it). It weighs each robot's sideways (tangential) offset from its
+place in the formation of the first sample, relative to the formation's centroid, the
+balloon's yaw and yaw rate against that first sample's yaw and zero, and the robots'
+speeds. It leaves the radial spread free: that is how the robots raise and lower the
+payload. All weights zero give the paper's cost.
+The command computed from the measurement at time t takes effect at t + tau, the
+latency (``latency``: one communication step of Mpc.fmu, whose master publishes
+an output when its step ends; at most T_s). The first interval of the horizon is
+[t, t + tau], under the acceleration already committed; the next N - 1 are T_s long,
+and the optimisation decides their accelerations: the delay is part of the model.
+With tau = T_s (Mpc.fmu communicating once per sample) every interval is T_s.
 
 Both formulations (``MpcSettings.formulation``) build the same QP (cosim.mpc.qp, condensed to the inputs) from a
 linearisation of the model about a nominal trajectory, discretised exactly
@@ -41,23 +52,30 @@ or, without one, the UGVs are braked to rest within a_max (status 2).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import casadi as ca
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
-from ..parameters import NON_NEGATIVE, POSITIVE, PlantParams, UgvParams, bound_problems, quantity, raise_if_problems
+from ..parameters import NON_NEGATIVE, POSITIVE, Bounds, PlantParams, UgvParams, bound_problems, quantity, raise_if_problems
 from .codegen import CompileReport, DenseCall, compiled, densified
 from .discretise import ZeroOrderHold
 from ..controllers.status import ControllerStatus
+from .disturbance import RCOND as DISTURBANCE_RCOND
+from .disturbance import DisturbanceObserver
+from .formation import FormationReference, StateCost
 from .prediction import PredictionModel
 from .qp import QP_SOLVERS, CondensedQp, apply_each, condense, difference_operator, eliminate_tensions, solve_qp
 
 Formulation = Literal["nmpc", "ltv"]
 #: How the prediction is linearised: once per sample along the previous plan (ltv), or SQP iterations (nmpc).
 FORMULATIONS = ("nmpc", "ltv")
+#: A nominal rollout departing further than this from its start (in any state, SI units) has run away.
+RUNAWAY = 1e3
+#: Below this every balloon and payload rate [m/s, rad/s] counts as at rest (the first sample's trim).
+REST_RATE = 1e-3
 #: The robot states the optimisation keeps (heading and yaw rate evolve on their own: _kept_states).
 KEPT_UGV_FIELDS: tuple[str, ...] = ("x", "y", "vx", "vy")
 
@@ -68,6 +86,8 @@ class MpcSettings:
 
     formulation: Formulation = "ltv"
     sample_time: float = quantity(1.0, "s", "control sample time T_s (paper)", POSITIVE)
+    latency: float = quantity(1.0, "s", "time from a measurement to its command taking effect, in (0, T_s] "
+                              "(Mpc.fmu: its communication step)", POSITIVE)
     horizon: int = quantity(15, "1", "prediction and control horizon N, in samples (paper: 15 s)")
     substeps: int = quantity(5, "1", "RK4 sub-steps per sample of the nonlinear prediction")
     position_scale: float = quantity(0.1, "m", "output scale c_y of the payload position", POSITIVE)
@@ -78,6 +98,22 @@ class MpcSettings:
     weight_swing_rate: float = quantity(1.0, "1", "w_y of the swing rates (the paper biases towards them)", NON_NEGATIVE)
     weight_tension_change: float = quantity(1.0, "1", "w_du of tension changes (the paper biases towards them)", NON_NEGATIVE)
     weight_accel_change: float = quantity(0.3, "1", "w_du of acceleration changes", NON_NEGATIVE)
+    formation_scale: float = quantity(0.05, "m", "scale of a robot's sideways offset from its place in the formation",
+                                      POSITIVE)
+    heading_scale: float = quantity(0.05, "rad", "scale of the balloon's yaw error", POSITIVE)
+    heading_rate_scale: float = quantity(0.01, "rad/s", "scale of the balloon's yaw rate", POSITIVE)
+    ugv_speed_scale: float = quantity(0.1, "m/s", "scale of each robot velocity component", POSITIVE)
+    weight_formation: float = quantity(1.0, "1", "weight of the robots' sideways offsets (0: the paper's cost)",
+                                       NON_NEGATIVE)
+    weight_heading: float = quantity(1.0, "1", "weight of the balloon's yaw and yaw rate (0: the paper's cost)",
+                                     NON_NEGATIVE)
+    weight_ugv_speed: float = quantity(0.1, "1", "weight of the robots' speeds (0: the paper's cost)", NON_NEGATIVE)
+    disturbance_gain: float = quantity(0.3, "1", "offset-free MPC: fraction of the disturbance estimate's error "
+                                       "corrected per sample (0: no estimate, the paper's MPC)", Bounds(0.0, 1.0))
+    disturbance_speed: float = quantity(0.005, "m/s", "balloon speed v_d at which the disturbance estimate's gain "
+                                        "is halved: gain / (1 + (|v_B| / v_d)^2)", POSITIVE)
+    ground_clearance: float = quantity(0.05, "m", "the disturbance estimate is held while the payload is this "
+                                       "close to the ground", NON_NEGATIVE)
     min_tension: float = quantity(1.0, "N", "lower bound of every tether tension (keeps them taut)", NON_NEGATIVE)
     max_speed: float = quantity(0.5, "m/s", "bound of each UGV velocity component", POSITIVE)
     max_ugv_position: float = quantity(10.0, "m", "bound of each UGV position coordinate |x|, |y| (the workspace)", POSITIVE)
@@ -104,6 +140,8 @@ class MpcSettings:
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 problems.append(f"MpcSettings.{name} = {value!r}: must be an integer >= 1")
         problems += bound_problems(self)
+        if not self.latency <= self.sample_time:
+            problems.append(f"MpcSettings.latency = {self.latency!r} s: must be at most sample_time = {self.sample_time!r} s")
         if not self.payload_min_z < self.payload_max_z:
             problems.append(f"MpcSettings.payload_min_z = {self.payload_min_z!r}, payload_max_z = "
                             f"{self.payload_max_z!r}: the lowest height must be below the highest")
@@ -132,16 +170,28 @@ class MpcController:
         self.n_u = 3 * self.n  # tensions, then ax, ay per UGV
         self._select = self._input_selection()
         self.kept = self._kept_states()
-        self.n_x = len(self.kept)
+        self.n_kept, self.n_d = len(self.kept), self.model.n_d
+        self.n_x = self.n_kept + self.n_d  # the kept model states, then the disturbances (cosim.mpc.disturbance)
+        self.observer = DisturbanceObserver(settings.disturbance_gain, self.n_d)
         self._functions = self._compile()
         self.qp_constants = _QpConstants.of(self)
         # the UGV rows after x_BP are double integrators
         self.zero_order_hold = ZeroOrderHold(settings.sample_time, split=self.model.layout.balloon_payload.stop)
+        self.first_hold = ZeroOrderHold(settings.latency, split=self.model.layout.balloon_payload.stop)
+        self.durations = np.r_[settings.latency, np.full(settings.horizon - 1, settings.sample_time)]  # [s]
         self._blas = ThreadpoolController()  # small matrices: a second BLAS thread gains nothing (bench ablation)
         self._plan_u: np.ndarray | None = None  # (N, n_u)
         self._plan_x: np.ndarray | None = None  # (N, n_x): x_1..x_N of the optimised states
         self.committed = np.zeros(2 * self.n)  # accelerations applying during the current sample
         self.previous_tensions: np.ndarray | None = None
+        self.formation: FormationReference | None = None  # what FormationCost holds: the first sample's
+        self.state_cost: StateCost | None = None
+
+    def set_latency(self, latency: float) -> None:
+        """Model a delay of ``latency`` [s] (0 < latency <= sample_time) from a measurement to its command."""
+        self.settings = replace(self.settings, latency=float(latency))  # checks the value (ParameterError)
+        self.first_hold = ZeroOrderHold(self.settings.latency, split=self.model.layout.balloon_payload.stop)
+        self.durations[0] = self.settings.latency
 
     # -- model pieces ----------------------------------------------------------------------
     def _input_selection(self) -> np.ndarray:
@@ -168,48 +218,48 @@ class MpcController:
         """Where robot i's ``field`` (one of KEPT_UGV_FIELDS) sits in the optimised states."""
         return self.model.layout.balloon_payload.stop + len(KEPT_UGV_FIELDS) * i + KEPT_UGV_FIELDS.index(field)
 
-    def reduce(self, x: np.ndarray) -> np.ndarray:
-        """The optimised states of a full 34-state vector."""
-        return np.asarray(x, dtype=float)[..., self.kept]
-
-    def expand(self, x: np.ndarray) -> np.ndarray:
-        """A full state vector (heading and yaw rate zero) from optimised states (..., n_x)."""
-        full = np.zeros(np.shape(x)[:-1] + (self.model.n_x,))
-        full[..., self.kept] = x
-        return full
+    def reduce(self, x: np.ndarray, disturbance: np.ndarray | None = None) -> np.ndarray:
+        """The optimised states of a full model state: its kept entries, then ``disturbance`` (default 0) [N]."""
+        d = np.zeros(self.n_d) if disturbance is None else np.asarray(disturbance, dtype=float)
+        return np.concatenate([np.asarray(x, dtype=float)[self.kept], d])
 
     def _compile(self) -> dict[str, DenseCall]:
-        """linear: (x, u, wind) -> f, df/dx, df/du, y, dy/dx, K, dK/dx; step: the RK4 shooting; both mapped."""
+        """linear: (x, u, wind) -> f, df/dx, df/du, y, dy/dx, K, dK/dx; step: (x, u, wind, dt) -> the RK4 shooting
+        over dt [s]; both mapped over the horizon."""
         m, N = self.model, self.settings.horizon
-        x, u, wind = ca.SX.sym("x", self.n_x), ca.SX.sym("u", self.n_u), ca.SX.sym("wind", 3)
+        x, u, wind, dt = ca.SX.sym("x", self.n_x), ca.SX.sym("u", self.n_u), ca.SX.sym("wind", 3), ca.SX.sym("dt")
         u_model = ca.DM(self._select) @ u
         full = ca.SX.zeros(m.n_x)
-        full[self.kept.tolist()] = x
+        full[self.kept.tolist()] = x[:self.n_kept]
+        d = x[self.n_kept:]
         kept = self.kept.tolist()
-        f, f_x, f_u = m.linearised(full, u_model, wind)  # the full model's; the kept rows and columns:
-        f, f_x, f_u = f[kept], f_x[kept, kept], (f_u @ ca.DM(self._select))[kept, :]
+        f, f_x, f_u, f_d = m.linearised_disturbed(full, u_model, wind, d)  # the full model's; the kept rows, columns:
+        f = ca.vertcat(f[kept], ca.DM.zeros(self.n_d))  # dd/dt = 0
+        f_x = ca.vertcat(ca.horzcat(f_x[kept, kept], f_d[kept, :]), ca.DM.zeros(self.n_d, self.n_x))
+        f_u = ca.vertcat((f_u @ ca.DM(self._select))[kept, :], ca.DM.zeros(self.n_d, self.n_u))
         y, k = m.output(full), m.tether_lengths_sq(full)
         # transposed, so that DenseCall.stacked gives [A, B, c], dy/dx, dK/dx per point
         linear = ca.Function("mpc_linear", [x, u, wind], [ca.horzcat(f_x, f_u, f - f_x @ x - f_u @ u).T,
                                                          y, ca.jacobian(y, x).T, k, ca.jacobian(k, x).T])
-        step = ca.Function("mpc_shoot", [x, u, wind], [m.step(full, u_model, wind)[kept]]).expand()
+        step = ca.Function("mpc_shoot", [x, u, wind, dt],
+                           [ca.vertcat(m.shoot_disturbed(full, u_model, wind, d, dt)[kept], d)]).expand()
         linear, step = densified(linear), densified(step)
         self.compile_reports: list[CompileReport] = []
         if self.settings.code_generation:
             (linear, linear_report), (step, step_report) = compiled(linear), compiled(step)
             self.compile_reports = [linear_report, step_report]
         outputs = densified(ca.Function("mpc_outputs", [x], [y]))
-        return {"linear": DenseCall(linear.map(N + 1)), "step": DenseCall(step.map(N)),
+        return {"linear": DenseCall(linear.map(N + 1)), "step": DenseCall(step.map(N)), "step_one": DenseCall(step),
                 "rollout": DenseCall(step.mapaccum(N)), "outputs": DenseCall(outputs.map(N))}
 
     def rollout(self, x0: np.ndarray, inputs: np.ndarray, wind: np.ndarray) -> np.ndarray:
-        """x_1..x_N of the nonlinear prediction from x0 under inputs (N, n_u)."""
-        return self._functions["rollout"](x0, np.asarray(inputs).T, wind)[0].T
+        """x_1..x_N of the nonlinear prediction from x0 under inputs (N, n_u), over ``durations``."""
+        return self._functions["rollout"](x0, np.asarray(inputs).T, wind, self.durations[None, :])[0].T
 
     def shoot(self, x0: np.ndarray, states: np.ndarray, inputs: np.ndarray, wind: np.ndarray) -> np.ndarray:
         """F(x_k, u_k) for k = 0..N-1 with x_0 = x0 and x_1.. = states[:-1]: every interval at once."""
         starts = np.vstack([x0, states[:-1]])
-        return self._functions["step"](starts.T, inputs.T, wind)[0].T
+        return self._functions["step"](starts.T, inputs.T, wind, self.durations[None, :])[0].T
 
     # -- what carries over from one sample to the next ---------------------------------------
     def memory(self) -> dict:
@@ -218,7 +268,10 @@ class MpcController:
             return None if array is None else np.asarray(array).tolist()
         return {"plan_u": listed(self._plan_u), "plan_x": listed(self._plan_x), "committed": listed(self.committed),
                 "previous_tensions": listed(self.previous_tensions),
-                "balancing": listed(self.zero_order_hold.state_scale)}
+                "balancing": listed(self.zero_order_hold.state_scale),
+                "first_balancing": listed(self.first_hold.state_scale),
+                "formation": None if self.formation is None else self.formation.as_data(),
+                "disturbance": self.observer.as_data()}
 
     def restore(self, memory: dict) -> None:
         """Continue from ``memory()``: the later samples give bit for bit the same results."""
@@ -228,6 +281,24 @@ class MpcController:
         self.committed = array(memory["committed"])
         self.previous_tensions = array(memory["previous_tensions"])
         self.zero_order_hold.state_scale = array(memory["balancing"])
+        self.first_hold.state_scale = array(memory["first_balancing"])
+        self.observer.restore(memory["disturbance"])
+        formation = memory.get("formation")
+        self.hold_formation(None if formation is None else FormationReference.from_data(formation))
+
+    def hold_formation(self, reference: FormationReference | None) -> None:
+        """Make ``reference`` the formation and heading the cost holds (module docstring)."""
+        s = self.settings
+        self.formation = reference
+        weights = {"formation": s.weight_formation / s.formation_scale, "heading": s.weight_heading / s.heading_scale,
+                   "heading_rate": s.weight_heading / s.heading_rate_scale, "speed": s.weight_ugv_speed / s.ugv_speed_scale}
+        self.state_cost = None if reference is None else StateCost.build(reference, weights, self.kept_index, self.n_x)
+
+    def formation_of(self, x: np.ndarray) -> FormationReference:
+        """The formation and balloon heading of a full state x."""
+        at = self.model.layout
+        positions = [[x[at.ugv_index(i, "x")], x[at.ugv_index(i, "y")]] for i in range(self.n)]
+        return FormationReference.of(np.array(positions), float(x[at.balloon_attitude][2]))
 
     # -- one sample ------------------------------------------------------------------------
     def solve(self, x0: np.ndarray, references: np.ndarray, wind: np.ndarray | None = None) -> MpcResult:
@@ -245,8 +316,14 @@ class MpcController:
             return self._finish(self._fallback(x0, f"state entries {bad} are not finite", 0), started)
         refs = np.zeros((s.horizon, 5))
         refs[:, 0:3] = np.asarray(references, dtype=float)
-        t_prev = self.previous_tensions if self.previous_tensions is not None else self._static_tensions(x0)
-        z0 = self.reduce(x0)
+        if self.formation is None:
+            self.hold_formation(self.formation_of(x0))
+        if self.previous_tensions is None:
+            t_prev, trim = self._static_balance(x0, wind)
+            self._start_estimate(x0, trim)
+        else:
+            t_prev = self.previous_tensions
+        z0 = self._estimate(x0)
         stage = QpStage(self, z0, refs, t_prev, wind)
         u_nom, x_nom = self._nominal(z0, t_prev, wind)
         try:
@@ -260,10 +337,48 @@ class MpcController:
         if ok and np.all(np.isfinite(u_nom)) and np.all(np.isfinite(x_nom)):
             self._plan_u, self._plan_x = u_nom, x_nom
             self.previous_tensions = u_nom[0, 0:self.n].copy()
+            self._expect(stage, u_nom, x_nom, wind)
             result = self._result(ControllerStatus.OK, message, iterations)
         else:
+            self.observer.forget()
             result = self._fallback(x0, message, iterations)
         return self._finish(result, started)
+
+    def _bridged(self) -> bool:
+        """Whether the latency is shorter than a sample (the observer then compares at t_k + tau)."""
+        s = self.settings
+        return s.horizon > 1 and s.latency < s.sample_time * (1.0 - 1e-9)
+
+    def _expect(self, stage: QpStage, u_nom: np.ndarray, x_nom: np.ndarray, wind: np.ndarray) -> None:
+        """Tell the observer the plan's node next to the next measurement (cosim.mpc.disturbance)."""
+        node = 1 if self._bridged() else 0
+        transition = stage.transitions[0]
+        if node:
+            transition = stage.transitions[1] @ transition
+        rows = self.model.layout.balloon_payload
+        self.observer.remember(x_nom[node], u_nom[1] if node else None, wind, transition[rows, self.n_kept:])
+
+    def _start_estimate(self, x0: np.ndarray, trim: np.ndarray) -> None:
+        """At the first sample, the disturbances that make a state at rest a rest state of the model (the trim
+        before a move; cosim.mpc.disturbance), if the balloon and payload are at rest (every rate below REST_RATE)."""
+        if self.observer.active and np.abs(x0[self.model.layout.velocities]).max() < REST_RATE:
+            self.observer.estimate = trim.copy()
+
+    def _estimate(self, x0: np.ndarray) -> np.ndarray:
+        """The optimised start state: x0's kept entries and the disturbance estimate, updated from x0
+        (cosim.mpc.disturbance; held while the payload is near the ground)."""
+        observer, measured = self.observer, self.reduce(x0, self.observer.estimate)
+        payload_height = float(np.asarray(self.model.output(x0)).ravel()[2])
+        if payload_height < self.settings.payload_min_z + self.settings.ground_clearance:
+            observer.forget()
+        elif observer.ready:
+            if observer.bridge_inputs is not None:
+                measured = self._functions["step_one"](measured, observer.bridge_inputs, observer.wind,
+                                                       self.settings.latency)[0].ravel()
+            rows = self.model.layout.balloon_payload
+            speed = float(np.linalg.norm(x0[self.model.layout.balloon_velocity]))
+            observer.update(measured[rows] - observer.expected[rows], speed / self.settings.disturbance_speed)
+        return self.reduce(x0, observer.estimate)
 
     def _sqp(self, stage: QpStage, z0, u_nom, x_nom, wind):
         """nmpc: QP steps about the latest iterate until the largest shooting gap is below
@@ -297,22 +412,27 @@ class MpcController:
         result.solve_time = time.perf_counter() - started
         return result
 
-    def _static_tensions(self, x0: np.ndarray) -> np.ndarray:
-        """Tensions that hold the balloon and payload still in state x0 [N] (first guess, first sample).
+    def _static_balance(self, x0: np.ndarray, wind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tensions [N] and disturbances that hold the balloon and payload still in state x0 (the first sample).
 
-        The accelerations are affine in the tensions, ddq = f0 + B_T T: T is their least-squares
-        zero, clipped to at least ``min_tension``.
+        The accelerations are affine in both, ddq = f0 + B_T T + B_d d: T is the least-squares zero
+        (clipped to at least ``min_tension``: the previous tensions of the first input-change cost), and
+        d the least-squares zero of what T leaves, in the directions the tensions cannot take up
+        (cosim.mpc.disturbance's cut-off).
         """
-        zero_inputs = np.zeros(self.model.n_u)
         accelerations = self.model.layout.velocities  # their rows of dx/dt: ddq of the balloon and payload
-        f0 = np.asarray(self.model.ode(x0, zero_inputs, np.zeros(3))).ravel()[accelerations]
-        columns = []
-        for i in range(self.n):
-            unit = zero_inputs.copy()
-            unit[i] = 1.0
-            columns.append(np.asarray(self.model.ode(x0, unit, np.zeros(3))).ravel()[accelerations] - f0)
-        tensions, *_ = np.linalg.lstsq(np.column_stack(columns), -f0, rcond=None)
-        return np.maximum(tensions, self.settings.min_tension)
+        u0, d0 = np.zeros(self.model.n_u), np.zeros(self.n_d)
+
+        def ddq(u, d):
+            return np.asarray(self.model.ode_disturbed(x0, u, wind, d)).ravel()[accelerations]
+
+        f0 = ddq(u0, d0)
+        b_t = np.column_stack([ddq(np.eye(self.model.n_u)[i], d0) - f0 for i in range(self.n)])
+        b_d = np.column_stack([ddq(u0, np.eye(self.n_d)[k]) - f0 for k in range(self.n_d)])
+        tensions, *_ = np.linalg.lstsq(b_t, -f0, rcond=None)
+        untaken = np.eye(len(f0)) - b_t @ np.linalg.pinv(b_t)
+        disturbance, *_ = np.linalg.lstsq(untaken @ b_d, -(untaken @ (f0 + b_t @ tensions)), rcond=DISTURBANCE_RCOND)
+        return np.maximum(tensions, self.settings.min_tension), disturbance
 
     def _nominal(self, x0: np.ndarray, t_prev: np.ndarray, wind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Shifted previous plan (inputs and prediction), or holding the committed command."""
@@ -325,7 +445,11 @@ class MpcController:
             x = None
         u[0, self.n:] = self.committed
         if x is None or self.settings.formulation == "nmpc":
-            x = self.rollout(x0, u, wind)
+            with np.errstate(over="ignore", invalid="ignore"):
+                rolled = self.rollout(x0, u, wind)
+            # a rollout under held tensions can run away (nothing keeps the tethers taut in it): then the
+            # held state is the nominal trajectory (seen: a balloon far lighter than its model, at its first sample)
+            x = rolled if np.all(np.isfinite(rolled)) and np.abs(rolled - x0).max() < RUNAWAY else np.tile(x0, (len(u), 1))
         return u, x
 
     def _result(self, status: int, message: str, iterations: int) -> MpcResult:
@@ -365,6 +489,7 @@ class QpStage:
         c = controller
         self.c, self.x0, self.refs, self.wind, self.t_prev = c, x0, refs, wind, t_prev
         self.lengths_sq: np.ndarray | None = None  # K at x0 (at least L^2), from the first linearisation
+        self.transitions: np.ndarray | None = None  # dx_{k+1}/dx_k of the latest prediction, tensions eliminated
         self.N, self.k = c.settings.horizon, c.qp_constants
 
     def _stage_models(self, u_nom, x_nom, shooting):
@@ -372,7 +497,9 @@ class QpStage:
         points = np.vstack([self.x0, x_nom])  # x_0, x_1^nom..x_N^nom: one evaluation for all
         inputs = np.vstack([u_nom, u_nom[-1:]])
         models, y, yx, k, kx = self.c._functions["linear"].stacked(N + 1, points.T, inputs.T, self.wind)
-        a_d, b_d, d = self.c.zero_order_hold(models[:N])  # models: [A_k, B_k, c_k] of dx/dt = A x + B u + c
+        # models: [A_k, B_k, c_k] of dx/dt = A x + B u + c; the first over the latency, the others over T_s
+        holds = [self.c.first_hold(models[:1])] + ([self.c.zero_order_hold(models[1:N])] if N > 1 else [])
+        a_d, b_d, d = (np.concatenate(parts) for parts in zip(*holds))
         if shooting is not None:
             d = shooting - apply_each(a_d, points[:N]) - apply_each(b_d, u_nom)
         if self.lengths_sq is None:
@@ -385,6 +512,7 @@ class QpStage:
         a_d, b_d, d, (y, yx, k, kx) = self._stage_models(u_nom, x_nom, shooting)
         taut_rhs = self.lengths_sq - k + apply_each(kx, x_nom)
         elim = eliminate_tensions(a_d, b_d, d, kx, taut_rhs, n)
+        self.transitions = elim.a
         committed = c.committed
         x1 = elim.a[0] @ self.x0 + elim.b[0] @ committed + elim.d[0]
         gamma, offset = condense(elim.a[1:], elim.b[1:], elim.d[1:], x1)  # x_1..x_N
@@ -411,8 +539,11 @@ class QpStage:
         # |W_T (T_k - T_{k-1})|^2 with T_{-1} the tensions of the previous sample
         change_rows = np.diff(p.tension_rows, axis=0, prepend=0.0) * q.tension_weights[None, :, None]
         change_rhs = -np.diff(p.tension_offset, axis=0, prepend=self.t_prev[None, :]) * q.tension_weights
-        rows = np.vstack([out_rows, _stacked_rows(change_rows)])
-        rhs = np.concatenate([out_rhs, change_rhs.ravel()])
+        cost = self.c.state_cost  # |W (S x_k - s_ref)|^2 at x_1..x_N
+        state_rows = _stacked_rows(cost.rows[None] @ p.gamma)
+        state_rhs = (cost.targets[None, :] - p.offset @ cost.rows.T).ravel()
+        rows = np.vstack([out_rows, _stacked_rows(change_rows), state_rows])
+        rhs = np.concatenate([out_rhs, change_rhs.ravel(), state_rhs])
         hessian = 2.0 * (rows.T @ rows + q.accel_hessian)
         gradient = -2.0 * (rows.T @ rhs + q.accel_gradient_map @ self.c.committed)
         scale = np.abs(hessian).max() if hessian.size else 1.0  # the minimiser does not change; a better-scaled matrix

@@ -10,6 +10,13 @@ Inputs (12): u = [u_v, u_R], u_v = [|T_1|, |T_2|, |T_3|] [N] (the virtual inputs
 paper), u_R = [ax_1, ay_1, alpha_1, ..., alpha_3] [m/s^2, rad/s^2].
 Outputs (5): y = [r_P, dTheta_P]. Tether constraint K_i = |dr_i|^2 (eq. 7).
 
+Disturbances (9, beyond the paper): d = [F_B (3) [N], tau_B (3) [N m], F_P (3) [N]], a
+constant force on the balloon's centre (inertial frame), a torque on the balloon (body
+frame) and a force on the payload (inertial frame): what the offset-free MPC estimates
+(cosim.mpc.disturbance). The ``*_disturbed`` Functions take d as a last input; the
+others have d = 0. With taut tethers only five combinations of them move anything (the
+rest the tensions take up); the observer estimates those.
+
 The payload is the paper's rigid pendulum r_P = r_B + R_ib r_BP^b + l_P e_P(Theta_P)
 (eq. 3), with e_P = [-sin th, sin ph cos th, -cos ph cos th] as in the plant's
 outputs; bodies, loads and the Lagrangian assembly are the plant's (cosim.bodies,
@@ -34,6 +41,9 @@ from ..rotations import euler_rate_matrix
 UGV_STATE_FIELDS: tuple[str, ...] = UGV_FIELDS
 #: Each robot's block of the inputs after the tensions: ax, ay [m/s^2], alpha [rad/s^2].
 UGV_INPUT_FIELDS: tuple[str, ...] = ("ax", "ay", "alpha")
+#: The disturbance forces d [N] (the module docstring), in order.
+DISTURBANCE_FIELDS: tuple[str, ...] = ("balloon.fx", "balloon.fy", "balloon.fz", "balloon.tx", "balloon.ty", "balloon.tz",
+                                       "payload.fx", "payload.fy", "payload.fz")
 
 
 @dataclass(frozen=True)
@@ -101,8 +111,10 @@ class PredictionModel:
     """Continuous and discrete dynamics, outputs and tether constraints, as casadi Functions.
 
     Attributes:
-        n_x, n_u, n_ugv: sizes. ode(x, u, wind) -> dx/dt. step(x, u, wind) -> x after ``sample_time``
+        n_x, n_u, n_ugv, n_d: sizes. ode(x, u, wind) -> dx/dt. step(x, u, wind) -> x after ``sample_time``
         (RK4 with ``substeps`` sub-steps, u held). output(x) -> y. tether_lengths_sq(x) -> K.
+        ode_disturbed, linearised_disturbed (also -> d(dx/dt)/dd), step_disturbed: the same with d.
+        shoot_disturbed(x, u, wind, d, dt) -> x after dt [s] (RK4, ``substeps`` sub-steps, whatever dt).
     """
 
     def __init__(self, params: PlantParams, ugv: UgvParams, sample_time: float = 1.0, substeps: int = 10):
@@ -112,17 +124,29 @@ class PredictionModel:
         self.n_x = self.layout.size
         self.n_u = self.layout.inputs
         self.sample_time = sample_time
+        self.n_d = len(DISTURBANCE_FIELDS)
         x = ca.SX.sym("x", self.n_x)
         u = ca.SX.sym("u", self.n_u)
         wind = ca.SX.sym("wind", 3)
-        xdot, y, k, a_x, a_u = self._expressions(x, u, wind)
-        self.ode = ca.Function("mpc_ode", [x, u, wind], [xdot], ["x", "u", "wind"], ["xdot"])
-        self.linearised = ca.Function("mpc_linearised", [x, u, wind], [xdot, a_x, a_u],
-                                      ["x", "u", "wind"], ["xdot", "A", "B"])
+        d = ca.SX.sym("d", self.n_d)
+        xdot, y, k, a_x, a_u = self._expressions(x, u, wind, d)
+        a_d = ca.jacobian(xdot, d)
+        names = ["x", "u", "wind", "d"]
+        self.ode_disturbed = ca.Function("mpc_ode_d", [x, u, wind, d], [xdot], names, ["xdot"])
+        self.linearised_disturbed = ca.Function("mpc_linearised_d", [x, u, wind, d], [xdot, a_x, a_u, a_d],
+                                                names, ["xdot", "A", "B", "B_d"])
+        self.step_disturbed = ca.Function("mpc_step_d", [x, u, wind, d], [self._rk4(x, u, wind, d, sample_time, substeps)],
+                                          names, ["x_next"])
+        dt = ca.SX.sym("dt")
+        self.shoot_disturbed = ca.Function("mpc_shoot_d", [x, u, wind, d, dt], [self._rk4(x, u, wind, d, dt, substeps)],
+                                           [*names, "dt"], ["x_next"])
+        zero = ca.DM.zeros(self.n_d)
+        self.ode = ca.Function("mpc_ode", [x, u, wind], [self.ode_disturbed(x, u, wind, zero)], names[:3], ["xdot"])
+        self.linearised = ca.Function("mpc_linearised", [x, u, wind], self.linearised_disturbed(x, u, wind, zero)[:3],
+                                      names[:3], ["xdot", "A", "B"])
+        self.step = ca.Function("mpc_step", [x, u, wind], [self.step_disturbed(x, u, wind, zero)], names[:3], ["x_next"])
         self.output = ca.Function("mpc_output", [x], [y], ["x"], ["y"])
         self.tether_lengths_sq = ca.Function("mpc_tether_K", [x], [k], ["x"], ["K"])
-        self.step = ca.Function("mpc_step", [x, u, wind], [self._rk4(x, u, wind, sample_time, substeps)],
-                                ["x", "u", "wind"], ["x_next"])
 
     # -- layout ----------------------------------------------------------------------------
     def ugv_slice(self, i: int) -> slice:
@@ -134,7 +158,7 @@ class PredictionModel:
         return self.layout.accelerations(i)
 
     # -- equations -------------------------------------------------------------------------
-    def _expressions(self, x: ca.SX, u: ca.SX, wind: ca.SX) -> tuple[ca.SX, ...]:
+    def _expressions(self, x: ca.SX, u: ca.SX, wind: ca.SX, d: ca.SX) -> tuple[ca.SX, ...]:
         """(dx/dt, y, K, d(dx/dt)/dx, d(dx/dt)/du)."""
         p, at = self.params, self.layout
         q, dq = x[at.coordinates], x[at.velocities]
@@ -145,9 +169,10 @@ class PredictionModel:
         kinetic = bodies.kinetic_energy(p, x[at.balloon_velocity], omega_b, v_p)
 
         generalized = generalized_force(points["r_B"], bodies.balloon_load(p, x[at.balloon_velocity], wind), q)
-        torque = euler_rate_matrix(x[at.balloon_attitude]).T @ bodies.balloon_torque(p, omega_b)
+        torque = euler_rate_matrix(x[at.balloon_attitude]).T @ (bodies.balloon_torque(p, omega_b) + d[3:6])
         generalized += ca.vertcat(ca.DM.zeros(3), torque, ca.DM.zeros(2))
         generalized += generalized_force(r_p, bodies.payload_load(p, v_p, wind), q)
+        generalized += generalized_force(points["r_B"], d[0:3], q) + generalized_force(r_p, d[6:9], q)
         k = []
         for i, anchor in enumerate(points["anchors"]):
             d = ca.vertcat(x[at.ugv_index(i, "x")], x[at.ugv_index(i, "y")], 0) - anchor
@@ -168,13 +193,14 @@ class PredictionModel:
         y = ca.vertcat(r_p, x[at.swing_rates])
         return xdot, y, ca.vertcat(*k), a_x, a_u
 
-    def _rk4(self, x: ca.SX, u: ca.SX, wind: ca.SX, duration: float, substeps: int) -> ca.SX:
+    def _rk4(self, x: ca.SX, u: ca.SX, wind: ca.SX, d: ca.SX, duration: float | ca.SX, substeps: int) -> ca.SX:
         h = duration / substeps
+        ode = self.ode_disturbed
         for _ in range(substeps):
-            k1 = self.ode(x, u, wind)
-            k2 = self.ode(x + 0.5 * h * k1, u, wind)
-            k3 = self.ode(x + 0.5 * h * k2, u, wind)
-            k4 = self.ode(x + h * k3, u, wind)
+            k1 = ode(x, u, wind, d)
+            k2 = ode(x + 0.5 * h * k1, u, wind, d)
+            k3 = ode(x + 0.5 * h * k2, u, wind, d)
+            k4 = ode(x + h * k3, u, wind, d)
             x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         return x
 

@@ -290,6 +290,16 @@ def main() -> int:
               "Mpc.fmu communicating every base step (default: its command applies 50 ms after the measurement) and",
               "every 1 s (the paper's grid: 1 s after). `python bench/latency.py`:", "",
               bench("latency.py"), ""]
+    lines += ["## Wheels in the loop", "",
+              "Ugv.fmu's kinematic model against `drive = \"wheels\"` (wheel-speed references every 50 ms, PI wheel",
+              "loops with motor lag, slip, odometry as the reported pose), the MPC fed the robots' reports or their",
+              "true pose. `python bench/wheels_in_loop.py`:", "",
+              bench("wheels_in_loop.py"), "",
+              "The wheels follow the commanded velocity one command period late (the references are taken every",
+              "50 ms), which the MPC does not model: the error at 30-40 s triples but stays within 3 cm. With slip,",
+              "the odometry drifts from the truth; the MPC puts the robots where their odometry says, and the taut",
+              "tethers it then assumes do not match the measured balloon: at 2 % slip the payload ends a metre off,",
+              "at 5 % the balloon is pulled to the ground. Fed the true pose (a motion-capture system), it tracks.", ""]
     lines += ["## Formation, heading and rest over 120 s", "",
               "The MPC's formation, heading and rest terms (docs/model.md) against the paper's cost (their weights 0),",
               "120 s of the paper's task, and of the gusty `paper_wind`. `python bench/formation_hold.py`:", "",

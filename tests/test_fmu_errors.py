@@ -17,6 +17,8 @@ BAD_PARAMETERS = [
     ("BalloonPlant", "tether.length", 0.0, "tether.length = 0.0: must be a finite number > 0"),
     ("BalloonPlant", "tether.model", "bungee", "tether.model = 'bungee': allowed: rigid, elastic"),
     ("Ugv", "a_max", -0.1, "a_max = -0.1: must be a finite number > 0"),
+    ("Ugv", "drive", "tracks", "drive = 'tracks': allowed: kinematic, wheels"),
+    ("Ugv", "wheel.motor_time_constant", 0.0, "wheel.motor_time_constant = 0.0: must be a finite number > 0"),
     ("Mpc", "reference.waypoints", "0 0 0; 5 1 1 1", "row 1 = '0 0 0': must be four finite numbers"),
 ]
 

@@ -209,3 +209,16 @@ def test_native_and_pythonfmu_builds_agree_on_the_paper_scenario(built_fmus, pyt
     assert len(native["time"]) == len(python["time"]) == 801
     for axis in "xyz":
         assert np.abs(native[f"plant.payload.{axis}"] - python[f"plant.payload.{axis}"]).max() < 1e-9
+
+
+@pytest.mark.parametrize("drive", ["kinematic", "wheels"])
+def test_native_and_pythonfmu_ugv_agree_in_both_drives(built_fmus, python_fmus, drive):
+    from fmpy import simulate_fmu
+
+    values = {"drive": drive, "ax": 0.08, "ay": -0.05, "alpha": 0.1, "slip": 0.05, "theta0": 0.3}
+    native = simulate_fmu(str(built_fmus["Ugv"]), stop_time=2.0, step_size=0.05, output_interval=0.05,
+                          start_values=values)
+    python = simulate_fmu(str(python_fmus / "Ugv.fmu"), stop_time=2.0, step_size=0.05, output_interval=0.05,
+                          start_values=values)
+    for column in native.dtype.names:
+        assert np.abs(native[column] - python[column]).max() <= 1e-9, column

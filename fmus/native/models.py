@@ -14,6 +14,7 @@ from cosim.parameters import PlantParams
 from cosim.plant import WIND_NAMES, PlantModel, ugv_input_names
 from cosim.ugv import UGV_FMU_OUTPUTS, UGV_FMU_PARAMETERS, UGV_INPUT_NAMES, ugv_fmu_functions
 from cosim.profiles import MOVE_PARAMETERS, profile_fmu_functions
+from cosim.wheels import WHEEL_SUBSTEP, WHEELED_STATE_SIZE
 from cosim.wind import WIND_FMU_PARAMETERS, wind_fmu_functions
 from generate import NativeModel
 
@@ -23,12 +24,14 @@ def ugv_native() -> NativeModel:
     functions = ugv_fmu_functions()
     return NativeModel(
         identifier="Ugv",
-        description="Mecanum-wheel UGV: accelerations in, pose, velocity and wheel speed references out "
-                    "(native: generated C)",
+        description="Mecanum-wheel UGV: accelerations in, pose, velocity and wheel speed references out; the "
+                    "paper's CKM or its chain down to the wheels (native: generated C)",
         variables=tuple(ugv_variables()),
-        functions=tuple(functions[name] for name in ("ugv_start", "ugv_step", "ugv_outputs")),
+        functions=tuple(functions[name] for name in ("ugv_start", "ugv_step", "ugv_outputs", "ugv_wheels_start",
+                                                     "ugv_wheels_substep", "ugv_wheels_outputs")),
         c_file="ugv.c",
-        state_size=6,
+        state_size=WHEELED_STATE_SIZE,
+        constants={"WHEEL_SUBSTEP": WHEEL_SUBSTEP},
         vectors={"P": UGV_FMU_PARAMETERS, "U": UGV_INPUT_NAMES, "Y": UGV_FMU_OUTPUTS},
     )
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from .parameters import UgvParams
 from .symbolic import symbolic_copy
+from .wheels import WHEEL_FMU_FIELDS, WheelParams, wheeled_robot_expressions
 
 UGV_STATE_NAMES: tuple[str, ...] = ("x", "y", "theta", "vx", "vy", "omega")
 UGV_INPUT_NAMES: tuple[str, ...] = ("ax", "ay", "alpha")
@@ -98,39 +99,57 @@ class UgvModel:
 
 
 #: The parameters of Ugv.fmu, in the order of the generated functions' input ``p``.
-UGV_FMU_PARAMETERS: tuple[str, ...] = ("x0", "y0", "theta0", "slip", "a_max", "alpha_max", "wheel_radius", "lx", "ly")
-#: The outputs of Ugv.fmu, in the order of ``ugv_outputs``.
-UGV_FMU_OUTPUTS: tuple[str, ...] = (*UGV_STATE_NAMES, *WHEEL_NAMES, *(f"applied_{n}" for n in UGV_INPUT_NAMES))
+UGV_FMU_PARAMETERS: tuple[str, ...] = ("x0", "y0", "theta0", "slip", "a_max", "alpha_max", "wheel_radius", "lx", "ly",
+                                       *(f"wheel.{n}" for n in WHEEL_FMU_FIELDS))
+#: Where the robot truly is and how it moves (drive = "wheels": not where its odometry says), in output order.
+TRUE_MOTION_NAMES: tuple[str, ...] = tuple(f"true_{n}" for n in UGV_STATE_NAMES)
+#: The outputs of Ugv.fmu, in the order of ``ugv_outputs`` and ``ugv_wheels_outputs``.
+UGV_FMU_OUTPUTS: tuple[str, ...] = (*UGV_STATE_NAMES, *WHEEL_NAMES, *(f"applied_{n}" for n in UGV_INPUT_NAMES),
+                                    *TRUE_MOTION_NAMES)
+#: Ugv.fmu's ``drive`` models: the paper's CKM, or the paper's chain down to the wheels (cosim.wheels).
+DRIVES: tuple[str, ...] = ("kinematic", "wheels")
 
 
 def ugv_fmu_functions(params: UgvParams | None = None) -> dict[str, ca.Function]:
-    """What Ugv.fmu computes, as Functions of the commanded motion s (6), the command u (3) and p (9).
+    """What Ugv.fmu computes, as Functions of its state, the command u (3) and p (UGV_FMU_PARAMETERS).
 
+    drive = "kinematic", state s = the commanded motion (6):
     ugv_start(p) -> s0: at rest at the start pose (x0, y0, theta0);
     ugv_step(s, u, dt, p) -> s after dt (UgvModel.step: the double integrator, u saturated);
     ugv_outputs(s, u, p) -> UGV_FMU_OUTPUTS: the ground motion (1 - slip) times the commanded
-    motion about the start pose, the wheel speed references of the commanded motion, and the
-    applied (saturated, slipped) accelerations. With ``params`` the UGV parameters are those
-    numbers (pose and slip stay in p); without, every entry of p is a symbol.
+    motion about the start pose (also as the true motion), the wheel speed references of the
+    commanded motion, and the applied (saturated, slipped) accelerations.
+    drive = "wheels", state z = cosim.wheels.WHEELED_STATE: ugv_wheels_start(p) -> z0,
+    ugv_wheels_substep(z, u, h, p) -> z after a sub-step h <= WHEEL_SUBSTEP, ugv_wheels_outputs(z, u, p)
+    (cosim.wheels.wheeled_robot_expressions). With ``params`` the UGV geometry is those numbers (pose,
+    slip and wheel.* stay in p); without, every entry of p is a symbol.
     """
     pose_slip = [ca.SX.sym(name) for name in UGV_FMU_PARAMETERS[:4]]
-    geometry = UGV_FMU_PARAMETERS[4:]
+    geometry = ("a_max", "alpha_max", "wheel_radius", "lx", "ly")
     symbols: list[ca.SX] = []
     symbolic = symbolic_copy(UgvParams(), geometry, "", symbols)
-    p = ca.vertcat(*pose_slip, *symbols)
+    wheel_symbols: list[ca.SX] = []
+    wheels = symbolic_copy(WheelParams(), WHEEL_FMU_FIELDS, "wheel", wheel_symbols)
+    p = ca.vertcat(*pose_slip, *symbols, *wheel_symbols)
     if params is None:
-        model, extra = UgvModel(symbolic, ca.vertcat(*symbols)), [ca.vertcat(*symbols)]
+        ugv, model, extra = symbolic, UgvModel(symbolic, ca.vertcat(*symbols)), [ca.vertcat(*symbols)]
     else:
-        model, extra = UgvModel(params), []
+        ugv, model, extra = params, UgvModel(params), []
     x0, y0, theta0, slip = pose_slip
     s, u, dt = ca.SX.sym("s", 6), ca.SX.sym("u", 3), ca.SX.sym("dt")
     start = ca.vertcat(x0, y0, theta0)
     ground = 1.0 - slip
-    outputs = ca.vertcat(start + ground * (s[0:3] - start), ground * s[3:6], model.wheel_speeds(s, *extra),
-                         ground * model.saturate(u, *extra))
+    motion = ca.vertcat(start + ground * (s[0:3] - start), ground * s[3:6])
+    outputs = ca.vertcat(motion, model.wheel_speeds(s, *extra), ground * model.saturate(u, *extra), motion)
+    z0, (z, zu, h, substep), (zo, zou, wheeled_outputs) = wheeled_robot_expressions(model, ugv, wheels, slip, start,
+                                                                                    extra)
     return {
         "ugv_start": ca.Function("ugv_start", [p], [ca.vertcat(start, 0.0, 0.0, 0.0)], ["p"], ["s0"]),
         "ugv_step": ca.Function("ugv_step", [s, u, dt, p], [model.step(s, u, dt, *extra)], ["s", "u", "dt", "p"],
                                 ["s_next"]),
         "ugv_outputs": ca.Function("ugv_outputs", [s, u, p], [outputs], ["s", "u", "p"], ["y"]),
+        "ugv_wheels_start": ca.Function("ugv_wheels_start", [p], [z0], ["p"], ["z0"]),
+        "ugv_wheels_substep": ca.Function("ugv_wheels_substep", [z, zu, h, p], [substep], ["z", "u", "h", "p"],
+                                          ["z_next"]),
+        "ugv_wheels_outputs": ca.Function("ugv_wheels_outputs", [zo, zou, p], [wheeled_outputs], ["z", "u", "p"], ["y"]),
     }

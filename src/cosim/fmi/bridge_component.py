@@ -4,7 +4,8 @@ The variables of Ugv.fmu (cosim.fmi.ugv_component), plus the parameters
 ``port`` (a device path or a pyserial URL), ``baud`` and ``reply_timeout`` [s],
 and two outputs on the link: ``link.round_trip`` [s] of the last exchange and
 ``link.frames_dropped``, the invalid frames received so far.
-Ugv.fmu's ``slip`` is accepted and ignored: a real robot slips as it does.
+Ugv.fmu's ``slip``, ``drive`` and ``wheel.*`` are accepted and ignored: a real robot has its own
+wheels and slips as it does. Its true_* outputs are its odometry: the bridge knows nothing truer.
 
 Each doStep(t, dt): the commanded accelerations (saturated) are integrated into
 a velocity reference, as in the paper: v_ref = v_0 + a (t - t_0), where v_0 is
@@ -73,6 +74,9 @@ class BridgeComponent(UgvComponent):
             self._serial = serial.serial_for_url(port, baudrate=int(self.values["baud"]), timeout=0)
         except (serial.SerialException, ValueError) as error:
             raise CosimError(f"cannot open the robot's port {port!r}: {error}") from None
+
+    def _drive(self) -> str:
+        return "kinematic"  # the robot's own wheels turn: the model only integrates its odometry
 
     def advance(self, t: float, dt: float) -> None:
         """Advance the model from t over dt [s] (Component.advance)."""

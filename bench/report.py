@@ -290,6 +290,11 @@ def main() -> int:
               "Mpc.fmu communicating every base step (default: its command applies 50 ms after the measurement) and",
               "every 1 s (the paper's grid: 1 s after). `python bench/latency.py`:", "",
               bench("latency.py"), ""]
+    lines += ["## A true ground start", "",
+              "`paper_ground_start`: the string slack by about 12 cm at t = 0 and the payload's whole weight on the",
+              "ground; the MPC lifts it off (its reference rising at `liftoff_speed` while the string is slack) and",
+              "tracks the paper's waypoints. `python bench/ground_start.py`:", "",
+              bench("ground_start.py"), ""]
     lines += ["## Wheels in the loop", "",
               "Ugv.fmu's kinematic model against `drive = \"wheels\"` (wheel-speed references every 50 ms, PI wheel",
               "loops with motor lag, slip, odometry as the reported pose), the MPC fed the robots' reports or their",

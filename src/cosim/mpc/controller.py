@@ -74,6 +74,8 @@ Formulation = Literal["nmpc", "ltv"]
 FORMULATIONS = ("nmpc", "ltv")
 #: A nominal rollout departing further than this from its start (in any state, SI units) has run away.
 RUNAWAY = 1e3
+#: A measured payload this far above the model's hanging one [m] has a slack string (resting on the ground).
+SLACK_OFFSET = 0.005
 #: Below this every balloon and payload rate [m/s, rad/s] counts as at rest (the first sample's trim).
 REST_RATE = 1e-3
 #: The robot states the optimisation keeps (heading and yaw rate evolve on their own: _kept_states).
@@ -112,6 +114,8 @@ class MpcSettings:
                                        "corrected per sample (0: no estimate, the paper's MPC)", Bounds(0.0, 1.0))
     disturbance_speed: float = quantity(0.005, "m/s", "balloon speed v_d at which the disturbance estimate's gain "
                                         "is halved: gain / (1 + (|v_B| / v_d)^2)", POSITIVE)
+    liftoff_speed: float = quantity(0.02, "m/s", "while the payload's string is slack, fastest rise of its reference "
+                                    "(the string comes taut at about this speed)", POSITIVE)
     ground_clearance: float = quantity(0.05, "m", "the disturbance estimate is held while the payload is this "
                                        "close to the ground", NON_NEGATIVE)
     min_tension: float = quantity(1.0, "N", "lower bound of every tether tension (keeps them taut)", NON_NEGATIVE)
@@ -186,6 +190,7 @@ class MpcController:
         self.previous_tensions: np.ndarray | None = None
         self.formation: FormationReference | None = None  # what FormationCost holds: the first sample's
         self.state_cost: StateCost | None = None
+        self.output_offset = np.zeros(3)  # measured payload less the model's, this sample [m] (``solve``)
 
     def set_latency(self, latency: float) -> None:
         """Model a delay of ``latency`` [s] (0 < latency <= sample_time) from a measurement to its command."""
@@ -301,12 +306,21 @@ class MpcController:
         return FormationReference.of(np.array(positions), float(x[at.balloon_attitude][2]))
 
     # -- one sample ------------------------------------------------------------------------
-    def solve(self, x0: np.ndarray, references: np.ndarray, wind: np.ndarray | None = None) -> MpcResult:
-        """Accelerations for the next sample from state x0 and previewed references (N x 3) [m]."""
-        with self._blas.limit(limits=self.settings.blas_threads, user_api="blas"):
-            return self._solve(x0, references, wind)
+    def solve(self, x0: np.ndarray, references: np.ndarray, wind: np.ndarray | None = None,
+              payload_position: np.ndarray | None = None) -> MpcResult:
+        """Accelerations for the next sample from state x0 and previewed references (N x 3) [m].
 
-    def _solve(self, x0: np.ndarray, references: np.ndarray, wind: np.ndarray | None) -> MpcResult:
+        ``payload_position`` [m], if measured, sets the output disturbance: the difference between it and
+        the model's payload (the rigid pendulum of x0) is added to the model's payload over the horizon,
+        in the tracking and in the payload box. It is the payload's string stretch in flight (under a
+        millimetre), and its slack while the payload rests on the ground (the model's payload hangs below
+        the ground; the real one is on it).
+        """
+        with self._blas.limit(limits=self.settings.blas_threads, user_api="blas"):
+            return self._solve(x0, references, wind, payload_position)
+
+    def _solve(self, x0: np.ndarray, references: np.ndarray, wind: np.ndarray | None,
+               payload_position: np.ndarray | None) -> MpcResult:
         started = time.perf_counter()
         s = self.settings
         wind = np.zeros(3) if wind is None else np.asarray(wind, dtype=float)
@@ -314,8 +328,9 @@ class MpcController:
         if not np.all(np.isfinite(x0)):
             bad = [k for k in range(len(x0)) if not np.isfinite(x0[k])]
             return self._finish(self._fallback(x0, f"state entries {bad} are not finite", 0), started)
+        self.output_offset = self._output_offset(x0, payload_position)
         refs = np.zeros((s.horizon, 5))
-        refs[:, 0:3] = np.asarray(references, dtype=float)
+        refs[:, 0:3] = self._lift_off(x0, np.asarray(references, dtype=float)) - self.output_offset
         if self.formation is None:
             self.hold_formation(self.formation_of(x0))
         if self.previous_tensions is None:
@@ -344,6 +359,26 @@ class MpcController:
             result = self._fallback(x0, message, iterations)
         return self._finish(result, started)
 
+    def _lift_off(self, x0: np.ndarray, references: np.ndarray) -> np.ndarray:
+        """The references (N, 3) [m], while the payload's string is slack (the measured payload above the model's
+        by more than SLACK_OFFSET): held over the measured payload, rising from it at ``liftoff_speed`` at most,
+        so that the string comes taut slowly and the snatch stays small (docs/model.md)."""
+        offset = self.output_offset
+        if offset[2] <= SLACK_OFFSET:
+            return references
+        measured = np.asarray(self.model.output(x0)).ravel()[0:3] + offset
+        times = self.durations.cumsum()  # [s] from now to each node
+        lifted = references.copy()
+        lifted[:, 0:2] = measured[0:2]
+        lifted[:, 2] = np.minimum(references[:, 2], measured[2] + self.settings.liftoff_speed * times)
+        return lifted
+
+    def _output_offset(self, x0: np.ndarray, payload_position: np.ndarray | None) -> np.ndarray:
+        """The measured payload position less the model's [m] (``solve``); zero if not measured or not finite."""
+        if payload_position is None or not np.all(np.isfinite(payload_position)):
+            return np.zeros(3)
+        return np.asarray(payload_position, dtype=float) - np.asarray(self.model.output(x0)).ravel()[0:3]
+
     def _bridged(self) -> bool:
         """Whether the latency is shorter than a sample (the observer then compares at t_k + tau)."""
         s = self.settings
@@ -368,7 +403,7 @@ class MpcController:
         """The optimised start state: x0's kept entries and the disturbance estimate, updated from x0
         (cosim.mpc.disturbance; held while the payload is near the ground)."""
         observer, measured = self.observer, self.reduce(x0, self.observer.estimate)
-        payload_height = float(np.asarray(self.model.output(x0)).ravel()[2])
+        payload_height = float(np.asarray(self.model.output(x0)).ravel()[2] + self.output_offset[2])
         if payload_height < self.settings.payload_min_z + self.settings.ground_clearance:
             observer.forget()
         elif observer.ready:
@@ -573,8 +608,9 @@ class QpStage:
         # r_P ~ y^nom + C_y (x - x^nom) at x_2..x_N
         c_y = p.yx[1:, 0:3]
         nominal = p.y[1:, 0:3]
-        low = np.array([-s.max_payload_horizontal, -s.max_payload_horizontal, s.payload_min_z])
-        high = np.array([s.max_payload_horizontal, s.max_payload_horizontal, s.payload_max_z])
+        offset = self.c.output_offset  # the box is for the measured payload: the model's is offset from it
+        low = np.array([-s.max_payload_horizontal, -s.max_payload_horizontal, s.payload_min_z]) - offset
+        high = np.array([s.max_payload_horizontal, s.max_payload_horizontal, s.payload_max_z]) - offset
         payload = _RowGroup.of(c_y @ p.gamma[1:], nominal + apply_each(c_y, p.offset[1:] - x_nom[1:]), low, high,
                                np.minimum(nominal - low, high - nominal) < 0.25 * (high - low), soft=True)
         return [tensions, speeds, positions, payload]

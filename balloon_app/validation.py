@@ -6,9 +6,17 @@ low-pass filtered (zero-phase Butterworth, ``cutoff`` [Hz]) and replayed through
 BalloonPlant.fmu, which start at rest at the measured first positions. The simulated payload
 position is compared with the measured one per axis (RMS and maximum error) and drawn over
 it. With ``fit`` names (plant parameters such as balloon.drag_coefficient), those are fitted by
-nonlinear least squares on the payload positions (scipy.optimize.least_squares, one
-co-simulation per evaluation), and reported with their standard uncertainty from the
-Jacobian at the optimum: cov = s^2 (J'J)^-1, s^2 = |r|^2 / (m - p).
+nonlinear least squares (scipy.optimize.least_squares, one co-simulation per evaluation)
+against the measured payload passed through the same zero-phase filter: for a linear
+system the response to filtered inputs is the filtered response, so the filter that keeps
+the measurement noise out of the replay biases nothing (fitting the raw payload to the
+response of filtered motion put a drag coefficient of 0.6 at 0.582, five of its standard
+deviations off). The filtered residuals are correlated over the filter's memory (L =
+rate / cutoff samples), so the uncertainty is the Newey-West (HAC) sandwich over each
+axis's residual series with Bartlett weights up to L lags:
+cov = (J'J)^-1 [sum_l w_l sum_t g_t g_{t+l}'] (J'J)^-1, g_t = J_t' r_t. It is conservative where
+the residuals are mostly model error that the fitted parameters cannot explain (measured on
+synthetic logs: the errors' RMS is an eighth of the reported sigma; docs/validation.md).
 
 The log (CSV, '#' lines are comments; docs/validation.md): time [s]; ugv1.x, ugv1.y, ...,
 ugv3.y [m]; optional ugv{i}.vx, ugv{i}.vy [m/s] (else the positions are differentiated);
@@ -111,26 +119,50 @@ def _numbers(row: list[str], header: list[str]) -> tuple[list[float], str]:
     return values, ""
 
 
+@dataclass(frozen=True)
+class ReplayFilter:
+    """The zero-phase low-pass filter of a log: 2nd-order Butterworth at ``cutoff`` [Hz], run forwards and back."""
+
+    cutoff: float
+    rate: float  # [Hz]: the log's sample rate
+
+    @classmethod
+    def of(cls, log: MeasuredLog, cutoff: float) -> ReplayFilter:
+        """The filter for ``log`` (ScenarioError for a cutoff outside (0, rate / 2))."""
+        rate = 1.0 / float(np.median(np.diff(log.time)))
+        if not 0 < cutoff < 0.5 * rate:
+            raise ScenarioError(f"--cutoff {cutoff:g} Hz: must be between 0 and half the log's sample rate "
+                                f"({0.5 * rate:g} Hz)")
+        return cls(cutoff, rate)
+
+    def __call__(self, values: np.ndarray) -> np.ndarray:
+        """``values`` (K, ...) filtered along the time axis."""
+        from scipy.signal import butter, filtfilt
+
+        b, a = butter(2, self.cutoff / (0.5 * self.rate))
+        return filtfilt(b, a, values, axis=0)
+
+    @property
+    def memory(self) -> int:
+        """Samples over which the filter correlates what it passes: rate / cutoff."""
+        return int(math.ceil(self.rate / self.cutoff))
+
+
 def replay_velocities(log: MeasuredLog, cutoff: float, source: str = "positions") -> np.ndarray:
-    """Filtered UGV velocities (K, 3, 2) [m/s] to replay.
+    """Filtered UGV velocities (K, 3, 2) [m/s] to replay (``ReplayFilter``).
 
     ``positions``: the derivative of the zero-phase filtered measured positions, so that the
     replayed UGVs follow the measured positions without drift; ``velocities``: the filtered
     measured velocities (the paper's way; their noise integrates into a position drift).
     """
-    from scipy.signal import butter, filtfilt
-
-    rate = 1.0 / float(np.median(np.diff(log.time)))
-    if not 0 < cutoff < 0.5 * rate:
-        raise ScenarioError(f"--cutoff {cutoff:g} Hz: must be between 0 and half the log's sample rate ({0.5 * rate:g} Hz)")
-    b, a = butter(2, cutoff / (0.5 * rate))
+    smooth = ReplayFilter.of(log, cutoff)
     if source == "velocities":
         if log.ugv_velocity is None:
             raise ScenarioError("--replay velocities: the log has no ugv{i}.vx, ugv{i}.vy columns")
-        return filtfilt(b, a, log.ugv_velocity, axis=0)
+        return smooth(log.ugv_velocity)
     if source != "positions":
         raise ScenarioError(f"--replay {source!r}: allowed: positions, velocities")
-    return np.gradient(filtfilt(b, a, log.ugv_xy, axis=0), log.time, axis=0)
+    return np.gradient(smooth(log.ugv_xy), log.time, axis=0)
 
 
 def replay_scenario(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, plant: dict[str, Any],
@@ -190,28 +222,43 @@ class FitResult:
 
 
 def fit_parameters(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, plant: dict[str, Any], names: list[str],
-                   initial: dict[str, float], step: float, interrupt: InterruptFlag | None = None) -> FitResult:
-    """Least-squares fit of plant parameters ``names`` from ``initial`` (see the module docstring)."""
+                   initial: dict[str, float], step: float, smooth: ReplayFilter,
+                   interrupt: InterruptFlag | None = None) -> FitResult:
+    """Least-squares fit of plant parameters ``names`` from ``initial`` against the measured payload filtered by
+    ``smooth``, the replay's filter, with HAC uncertainties (see the module docstring)."""
     from scipy.optimize import least_squares
 
     x0 = np.array([initial[n] for n in names], dtype=float)
+    target = smooth(log.payload)
     count = {"n": 0}
 
     def residual(x: np.ndarray) -> np.ndarray:
         count["n"] += 1
         values = {**plant, **dict(zip(names, x.tolist()))}
-        return (simulate_payload(log, velocities, fmu_dir, values, step, interrupt=interrupt) - log.payload).ravel()
+        return (simulate_payload(log, velocities, fmu_dir, values, step, interrupt=interrupt) - target).ravel()
 
     solution = least_squares(residual, x0, x_scale=np.abs(x0) + 1e-12, diff_step=1e-3, bounds=(0.0, np.inf), max_nfev=40)
-    m, p = solution.fun.size, len(names)
-    s2 = 2.0 * solution.cost / max(m - p, 1)
     try:
-        covariance = s2 * np.linalg.inv(solution.jac.T @ solution.jac)
-        std = np.sqrt(np.diag(covariance))
+        std = np.sqrt(np.diag(hac_covariance(solution.jac, solution.fun, len(AXES), smooth.memory)))
     except np.linalg.LinAlgError:
-        std = np.full(p, math.inf)
+        std = np.full(len(names), math.inf)
     return FitResult(dict(zip(names, solution.x.tolist())), dict(zip(names, std.tolist())), count["n"],
                      float(np.sqrt(np.mean(solution.fun**2))))
+
+
+def hac_covariance(jacobian: np.ndarray, residuals: np.ndarray, series: int, lags: int) -> np.ndarray:
+    """Newey-West covariance (p, p) of least-squares parameters whose residuals interleave ``series`` time series
+    (row k * series + s: sample k of series s), each correlated over up to ``lags`` samples (Bartlett weights)."""
+    bread = np.linalg.inv(jacobian.T @ jacobian)
+    meat = np.zeros_like(bread)
+    for s in range(series):
+        scores = jacobian[s::series] * residuals[s::series, None]  # g_t = J_t' r_t, (K, p)
+        meat += scores.T @ scores
+        for lag in range(1, min(lags, len(scores) - 1) + 1):
+            weight = 1.0 - lag / (lags + 1.0)
+            product = scores[lag:].T @ scores[:-lag]
+            meat += weight * (product + product.T)
+    return bread @ meat @ bread
 
 
 def overlay_plot(path: Path, log: MeasuredLog, curves: dict[str, np.ndarray], title: str) -> Path:
@@ -286,7 +333,8 @@ def _compare(log: MeasuredLog, log_path: Path, velocities: np.ndarray, fmu_dir: 
     curves = {"simulated": nominal}
     if fit:
         initial = {n: float(plant.get(n, starts[n])) for n in fit}
-        result = fit_parameters(log, velocities, fmu_dir, plant, fit, initial, step, interrupt)
+        result = fit_parameters(log, velocities, fmu_dir, plant, fit, initial, step, ReplayFilter.of(log, cutoff),
+                                interrupt)
         fitted = simulate_payload(log, velocities, fmu_dir, {**plant, **result.values}, step, interrupt=interrupt)
         report["fit"] = {"values": result.values, "std": result.std, "evaluations": result.evaluations,
                          "errors": error_table(log.payload, fitted)}

@@ -280,6 +280,11 @@ def main() -> int:
         lines.append(f"| {label} | {goal} | {fmt.format(mars['ltv'][key])} | {fmt.format(mars['nmpc'][key])} |")
     lines += [""]
     lines += validation_section()
+    lines += ["## Fitted parameters against known truths", "",
+              "`cosim validate-model --fit balloon.drag_coefficient` on synthetic logs with known truths (the fit",
+              "compares the replay with the measured payload through the replay's own filter, with Newey-West",
+              "uncertainties; docs/validation.md). `python bench/fit_coverage.py`:", "",
+              bench("fit_coverage.py"), ""]
     lines += campaign_section()
     lines += ["## Offset-free tracking of a plant the model does not describe", "",
               "The paper's task with the plant's payload mass, balloon drag coefficient and an unmeasured steady wind",

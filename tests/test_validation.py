@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from cosim.synthetic_log import SyntheticExperiment, write
@@ -56,3 +57,25 @@ def test_fitting_an_unknown_parameter_is_a_user_error(synthetic_log, built_fmus,
                  str(built_fmus["BalloonPlant"].parent), "--fit", "balloon.colour"])
     assert code == 2
     assert "balloon.colour" in capsys.readouterr().err
+
+
+def test_fits_of_synthetic_logs_with_known_truths_are_unbiased_and_their_sigma_covers_the_truth(built_fmus, tmp_path):
+    """Three true balloon drag coefficients, Cases 1 and 2, position noise of 1 and 3 mm (velocities 2.5 and
+    7.5 mm/s): the truth within 2 sigma in at least 90 % of the 12 fits, and no bias (fitting the raw payload to
+    the response of filtered motion gave 0.582 for 0.6: -3 %)."""
+    from balloon_app.validation import validate_model
+
+    errors, scores = [], []
+    for case in (1, 2):
+        for truth in (0.4, 0.6, 0.8):
+            for noise in (1.0, 3.0):
+                experiment = SyntheticExperiment(case=case, balloon_drag=truth, position_noise=1e-3 * noise,
+                                                 velocity_noise=2.5e-3 * noise)
+                log = write(tmp_path / f"case{case}_{truth}_{noise}.csv", experiment)
+                fit = validate_model(log, tmp_path / log.stem, built_fmus["BalloonPlant"].parent,
+                                     fit=["balloon.drag_coefficient"])["fit"]
+                value, sigma = fit["values"]["balloon.drag_coefficient"], fit["std"]["balloon.drag_coefficient"]
+                errors.append((value - truth) / truth)
+                scores.append(abs(value - truth) / sigma)
+    assert np.mean(np.array(scores) < 2.0) >= 0.9
+    assert np.abs(errors).max() < 0.02 and abs(np.mean(errors)) < 0.01  # each within 2 %, on average within 1 %

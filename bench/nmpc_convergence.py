@@ -1,7 +1,8 @@
 """nmpc at its default iterations against nmpc iterated to convergence, in the paper's closed loop.
 
-Both run `paper_closed_loop` (40 s, the MPC every 1 s): the default (``mpc.max_iterations`` = 3) and
-``max_iterations`` = 60 with ``defect_tolerance`` = 1e-8 (stopping once the largest shooting gap is below it).
+Both run `paper_closed_loop` (40 s, the MPC every 1 s): the default, iterated to convergence
+(``mpc.max_iterations`` = 60, ``defect_tolerance`` = 1e-8: stopping once the largest shooting gap is below it),
+and the former default of 3 iterations with a gap tolerance of 1e-6.
 Printed: the tracking metrics of each, the largest difference between their payload trajectories, and the
 controller's computation time per sample (median and worst).
 
@@ -19,8 +20,8 @@ import numpy as np
 from common import REPO, ensure_built  # noqa: E402
 
 VARIANTS = {
-    "nmpc, 3 iterations (default)": {},
-    "nmpc, to convergence (<= 60 iterations, gap < 1e-8)": {"mpc.mpc.max_iterations": 60, "mpc.mpc.defect_tolerance": 1e-8},
+    "nmpc, 3 iterations, gap < 1e-6 (the former default)": {"mpc.mpc.max_iterations": 3, "mpc.mpc.defect_tolerance": 1e-6},
+    "nmpc, to convergence: <= 60 iterations, gap < 1e-8 (default)": {},
 }
 
 
@@ -49,7 +50,7 @@ def main() -> int:
               f"{m['swing_max_settled_rad_s']:.4f} | {m['solve_time_median_s']:.3f} | {m['solve_time_max_s']:.3f} |")
     a, b = runs.values()
     difference = np.sqrt(sum((a[f"plant.payload.{x}"] - b[f"plant.payload.{x}"]) ** 2 for x in "xyz"))
-    print(f"\npayload trajectories, default against converged: max difference {1e3 * difference.max():.2f} mm, "
+    print(f"\npayload trajectories, 3 iterations against converged: max difference {1e3 * difference.max():.2f} mm, "
           f"RMS {1e3 * np.sqrt(np.mean(difference**2)):.2f} mm")
     return 0
 

@@ -124,8 +124,8 @@ class MpcSettings:
     max_payload_horizontal: float = quantity(10.0, "m", "bound of the payload's |x_P|, |y_P| (soft)", POSITIVE)
     payload_min_z: float = quantity(0.0, "m", "lowest payload height z_P, the ground (soft)")
     payload_max_z: float = quantity(10.0, "m", "highest payload height z_P (soft)")
-    max_iterations: int = quantity(3, "1", "SQP iteration limit per sample (nmpc); 1 is a real-time iteration")
-    defect_tolerance: float = quantity(1e-6, "1", "largest shooting gap of a converged nmpc solution", POSITIVE)
+    max_iterations: int = quantity(60, "1", "SQP iteration limit per sample (nmpc); 1 is a real-time iteration")
+    defect_tolerance: float = quantity(1e-8, "1", "largest shooting gap of a converged nmpc solution", POSITIVE)
     step_damping: float = quantity(0.01, "1", "nmpc: weight of |w - w_nom|^2 on an SQP step after one that widened "
                                              "the gaps, relative to the QP Hessian's largest entry (Levenberg-Marquardt; "
                                              "0: full Gauss-Newton steps always)", NON_NEGATIVE)

@@ -321,7 +321,7 @@ def main() -> int:
               "1e-6 gap tolerance. `python bench/nmpc_convergence.py`:", "",
               bench("nmpc_convergence.py"), "",
               "With the command's latency one base step, the shifted plan warm-starts so well that the converged",
-              "solution costs no more than 3 iterations (median under 30 ms), so it is the default. Mpc.fmu does not",
+              "solution stays affordable (median under 30 ms) and it is the default. Mpc.fmu does not",
               "report how many samples reached the 1e-8 gap; the replayed comparison under \"MPC solve times",
               "against do-mpc\" (`--convergence`) shows how the gaps fall.", ""]
     solve_times = bench("mpc_solve_time.py", "--ablation")

@@ -328,9 +328,11 @@ class MpcController:
         if not np.all(np.isfinite(x0)):
             bad = [k for k in range(len(x0)) if not np.isfinite(x0[k])]
             return self._finish(self._fallback(x0, f"state entries {bad} are not finite", 0), started)
-        self.output_offset = self._output_offset(x0, payload_position)
+        model_payload = np.asarray(self.model.output(x0)).ravel()[0:3]  # the rigid pendulum's payload [m]
+        self.output_offset = self._output_offset(model_payload, payload_position)
+        measured_payload = model_payload + self.output_offset
         refs = np.zeros((s.horizon, 5))
-        refs[:, 0:3] = self._lift_off(x0, np.asarray(references, dtype=float)) - self.output_offset
+        refs[:, 0:3] = self._lift_off(measured_payload, np.asarray(references, dtype=float)) - self.output_offset
         if self.formation is None:
             self.hold_formation(self.formation_of(x0))
         if self.previous_tensions is None:
@@ -338,7 +340,7 @@ class MpcController:
             self._start_estimate(x0, trim)
         else:
             t_prev = self.previous_tensions
-        z0 = self._estimate(x0)
+        z0 = self._estimate(x0, measured_payload[2])
         stage = QpStage(self, z0, refs, t_prev, wind)
         u_nom, x_nom = self._nominal(z0, t_prev, wind)
         try:
@@ -359,25 +361,23 @@ class MpcController:
             result = self._fallback(x0, message, iterations)
         return self._finish(result, started)
 
-    def _lift_off(self, x0: np.ndarray, references: np.ndarray) -> np.ndarray:
+    def _lift_off(self, measured: np.ndarray, references: np.ndarray) -> np.ndarray:
         """The references (N, 3) [m], while the payload's string is slack (the measured payload above the model's
         by more than SLACK_OFFSET): held over the measured payload, rising from it at ``liftoff_speed`` at most,
         so that the string comes taut slowly and the snatch stays small (docs/model.md)."""
-        offset = self.output_offset
-        if offset[2] <= SLACK_OFFSET:
+        if self.output_offset[2] <= SLACK_OFFSET:
             return references
-        measured = np.asarray(self.model.output(x0)).ravel()[0:3] + offset
         times = self.durations.cumsum()  # [s] from now to each node
         lifted = references.copy()
         lifted[:, 0:2] = measured[0:2]
         lifted[:, 2] = np.minimum(references[:, 2], measured[2] + self.settings.liftoff_speed * times)
         return lifted
 
-    def _output_offset(self, x0: np.ndarray, payload_position: np.ndarray | None) -> np.ndarray:
+    def _output_offset(self, model_payload: np.ndarray, payload_position: np.ndarray | None) -> np.ndarray:
         """The measured payload position less the model's [m] (``solve``); zero if not measured or not finite."""
         if payload_position is None or not np.all(np.isfinite(payload_position)):
             return np.zeros(3)
-        return np.asarray(payload_position, dtype=float) - np.asarray(self.model.output(x0)).ravel()[0:3]
+        return np.asarray(payload_position, dtype=float) - model_payload
 
     def _bridged(self) -> bool:
         """Whether the latency is shorter than a sample (the observer then compares at t_k + tau)."""
@@ -399,11 +399,10 @@ class MpcController:
         if self.observer.active and np.abs(x0[self.model.layout.velocities]).max() < REST_RATE:
             self.observer.estimate = trim.copy()
 
-    def _estimate(self, x0: np.ndarray) -> np.ndarray:
+    def _estimate(self, x0: np.ndarray, payload_height: float) -> np.ndarray:
         """The optimised start state: x0's kept entries and the disturbance estimate, updated from x0
-        (cosim.mpc.disturbance; held while the payload is near the ground)."""
+        (cosim.mpc.disturbance; held while the measured ``payload_height`` [m] is near the ground)."""
         observer, measured = self.observer, self.reduce(x0, self.observer.estimate)
-        payload_height = float(np.asarray(self.model.output(x0)).ravel()[2] + self.output_offset[2])
         if payload_height < self.settings.payload_min_z + self.settings.ground_clearance:
             observer.forget()
         elif observer.ready:

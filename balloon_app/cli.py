@@ -29,13 +29,16 @@ def add_build_options(build: argparse.ArgumentParser) -> None:
                        help=f"build folder (default: {default_build_folder()})")
     build.add_argument("--python-fmus", action="store_true",
                        help="build BalloonPlant, Ugv, Wind and Profile with pythonfmu instead of as native C")
+    build.add_argument("--robots", type=int, nargs="+", default=[], metavar="N",
+                       help="also build BalloonPlant, Mpc and Profile for N robots (3 to 6; named e.g. Mpc6.fmu); "
+                            "the paper's 3 and the shipped scenarios' counts are always built")
 
 
 def cmd_build(args: argparse.Namespace) -> int:
     """``build``: the FMUs and every shipped scenario's .ssp."""
     from .build import build_all
 
-    for path in build_all(args.out, args.python_fmus):
+    for path in build_all(args.out, args.python_fmus, tuple(args.robots)):
         print(path)
     return 0
 

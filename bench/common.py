@@ -14,9 +14,9 @@ REPO = Path(__file__).resolve().parent.parent
 BUILD = REPO / "build"
 
 
-def ensure_built() -> Path:
-    """Build the FMUs and scenario archives if they are missing; returns the build folder."""
-    if not (BUILD / "scenarios" / "paper_closed_loop.ssp").exists():
+def ensure_built(scenario: str = "paper_closed_loop") -> Path:
+    """Build the FMUs and scenario archives if ``scenario``'s is missing; returns the build folder."""
+    if not (BUILD / "scenarios" / f"{scenario}.ssp").exists():
         subprocess.run([sys.executable, "-m", "balloon_app", "build"], check=True, cwd=REPO)
     return BUILD
 
@@ -56,7 +56,7 @@ def run_variants(scenario: str, variants: dict[str, dict], stop_time: float | No
     from orchestrator.run import RunOptions, load_scenario, run_scenario
     from orchestrator.timebase import seconds_to_ns
 
-    archive = ensure_built() / "scenarios" / f"{scenario}.ssp"
+    archive = ensure_built(scenario) / "scenarios" / f"{scenario}.ssp"
     runs = {}
     with tempfile.TemporaryDirectory(prefix="cosim-bench-") as scratch:
         for k, (label, overrides) in enumerate(variants.items()):
@@ -72,16 +72,24 @@ def run_variants(scenario: str, variants: dict[str, dict], stop_time: float | No
     return runs
 
 
+def robot_numbers(d) -> range:
+    """1..n for the n robots of a run's results (its plant's tether{i}.tension columns)."""
+    n = 0
+    while f"plant.tether{n + 1}.tension" in d:
+        n += 1
+    return range(1, n + 1)
+
+
 def tracking_row(d) -> dict[str, float]:
     """The paper's figures of one run: max and RMS payload error at 30-40 s [m], max swing rate there [rad/s],
-    max robot acceleration [m/s2], min tether tension [N] (robots ugv1..3)."""
-    t = d["time"]
+    max robot acceleration [m/s2], min tether tension [N] (every robot)."""
+    t, robots = d["time"], robot_numbers(d)
     window = (t >= 30.0) & (t <= 40.0)
     error = np.sqrt(sum((d[f"plant.payload.{a}"] - d[f"mpc.ref.{a}"]) ** 2 for a in "xyz"))
     return {
         "max_error": float(error[window].max()),
         "rms_error": float(np.sqrt(np.mean(error[window] ** 2))),
         "max_swing": float(max(np.abs(d[f"plant.payload.d{a}"][window]).max() for a in ("phi", "theta"))),
-        "max_accel": float(max(np.abs(d[f"ugv{i}.applied_a{a}"]).max() for i in (1, 2, 3) for a in "xy")),
-        "min_tension": float(min(d[f"plant.tether{i}.tension"].min() for i in (1, 2, 3))),
+        "max_accel": float(max(np.abs(d[f"ugv{i}.applied_a{a}"]).max() for i in robots for a in "xy")),
+        "min_tension": float(min(d[f"plant.tether{i}.tension"].min() for i in robots)),
     }

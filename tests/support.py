@@ -74,15 +74,10 @@ def run_libcosim(fmu_path, instance: str, start_values: dict, outputs: list[str]
 
 
 def _fmu_build_module():
-    """fmus/build.py as a module (it is a script, not a package)."""
-    import importlib.util
-    from pathlib import Path
+    """fmus/build.py as a module."""
+    import importlib
 
-    path = Path(__file__).resolve().parent.parent / "fmus" / "build.py"
-    spec = importlib.util.spec_from_file_location("fmu_build", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return importlib.import_module("fmus.build")
 
 
 #: The FMUs `cosim build` makes as native C (fmus/build.py NATIVE), the one statement of that list.

@@ -4,7 +4,7 @@ A ``NativeModel`` names its variables (the same Variable list the Python FMU
 registers), the CasADi Functions its C model file calls, and that C file. This
 module writes:
 
-- ``<id>_generated.c/.h``: the Functions as C (CasADi's CodeGenerator), each
+- ``<model>_generated.c/.h`` (named after the C model file): the Functions as C (CasADi's CodeGenerator), each
   with a wrapper ``call_<name>(arg, res)`` whose work arrays are sized here;
 - ``model_variables.h``: the variable table and ``R_``/``I_``/``B_``/``S_``
   index macros (``ugv1.x`` -> ``R_UGV1_X``) the C model uses;
@@ -131,8 +131,9 @@ def densified(function: ca.Function) -> ca.Function:
 
 
 def generated_functions(model: NativeModel, folder: Path) -> tuple[str, str]:
-    """Write <id>_generated.c/.h with every Function and its call_<name> wrapper; returns the file names."""
-    base = f"{model.identifier.lower()}_generated"
+    """Write <model>_generated.c/.h (<model>.c the C model file, which includes the header) with every Function
+    and its call_<name> wrapper; returns the file names."""
+    base = f"{Path(model.c_file).stem}_generated"
     generator = ca.CodeGenerator(f"{base}.c", {"with_header": True, "casadi_int": "int"})
     for function in model.functions:
         generator.add(densified(function))

@@ -5,22 +5,22 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from cosim.fmi.plant_component import plant_variables
-from cosim.parameters import N_UGV
 from cosim.fmi.plant_functions import plant_fmu_functions, plant_fmu_parameters
 from cosim.fmi.profile_component import profile_variables
 from cosim.fmi.ugv_component import ugv_variables
 from cosim.fmi.wind_component import wind_variables
-from cosim.parameters import PlantParams
+from cosim.parameters import N_UGV, PlantParams, TetherParams
 from cosim.plant import WIND_NAMES, PlantModel, ugv_input_names
 from cosim.ugv import UGV_FMU_OUTPUTS, UGV_FMU_PARAMETERS, UGV_INPUT_NAMES, ugv_fmu_functions
-from cosim.profiles import MOVE_PARAMETERS, profile_fmu_functions
+from cosim.profiles import move_parameters, profile_fmu_functions
 from cosim.wheels import WHEEL_SUBSTEP, WHEELED_STATE_SIZE
 from cosim.wind import WIND_FMU_PARAMETERS, wind_fmu_functions
+from fmus.variants import fmu_identifier
 from generate import NativeModel
 
 
-def ugv_native() -> NativeModel:
-    """Ugv.fmu: cosim.ugv.ugv_fmu_functions compiled, over fmus/native/c/ugv.c."""
+def ugv_native(robots: int = N_UGV) -> NativeModel:
+    """Ugv.fmu: cosim.ugv.ugv_fmu_functions compiled, over fmus/native/c/ugv.c (one robot, whatever ``robots``)."""
     functions = ugv_fmu_functions()
     return NativeModel(
         identifier="Ugv",
@@ -36,25 +36,27 @@ def ugv_native() -> NativeModel:
     )
 
 
-def plant_native() -> NativeModel:
-    """BalloonPlant.fmu: cosim.fmi.plant_functions compiled, over fmus/native/c/plant.c."""
-    outputs = tuple(PlantModel(PlantParams()).output_names)
+def plant_native(robots: int = N_UGV) -> NativeModel:
+    """BalloonPlant.fmu for ``robots`` robots: cosim.fmi.plant_functions compiled, over fmus/native/c/plant.c."""
+    outputs = tuple(PlantModel(PlantParams(tethers=TetherParams(count=robots))).output_names)
     return NativeModel(
-        identifier="BalloonPlant",
-        description="Helium balloon with suspended payload held by three UGV tethers (native: generated C, "
+        identifier=fmu_identifier("BalloonPlant", robots),
+        description=f"Helium balloon with suspended payload held by {robots} UGV tethers (native: generated C, "
                     "RK4 sub-steps)",
-        variables=tuple(plant_variables()),
-        functions=tuple(plant_fmu_functions()),
+        variables=tuple(plant_variables(robots)),
+        functions=tuple(plant_fmu_functions(robots)),
         c_file="plant.c",
-        state_size=18 + 8 * N_UGV + 4,
-        constants={"N_ROBOTS": N_UGV, "Y_TETHER_TENSION": outputs.index("tether1.tension"),
+        state_size=18 + 8 * robots + 4,
+        constants={"N_ROBOTS": robots, "Y_TETHER_TENSION": outputs.index("tether1.tension"),
                    "Y_GROUND_NORMAL_FORCE": outputs.index("ground.normal_force")},
-        vectors={"P": plant_fmu_parameters(), "UGV": tuple(ugv_input_names(N_UGV)), "WIND": WIND_NAMES, "Y": outputs},
+        vectors={"P": plant_fmu_parameters(robots), "UGV": tuple(ugv_input_names(robots)), "WIND": WIND_NAMES,
+                 "Y": outputs},
     )
 
 
-def wind_native() -> NativeModel:
-    """Wind.fmu: cosim.wind.wind_fmu_functions compiled, over fmus/native/c/wind.c (its normal numbers too)."""
+def wind_native(robots: int = N_UGV) -> NativeModel:
+    """Wind.fmu: cosim.wind.wind_fmu_functions compiled, over fmus/native/c/wind.c (its normal numbers too; it has
+    no robots, whatever ``robots``)."""
     functions = wind_fmu_functions()
     return NativeModel(
         identifier="Wind",
@@ -67,18 +69,20 @@ def wind_native() -> NativeModel:
     )
 
 
-def profile_native() -> NativeModel:
-    """Profile.fmu: cosim.profiles.profile_fmu_functions compiled, and its table read, by fmus/native/c/profile.c."""
-    variables = tuple(profile_variables())
+def profile_native(robots: int = N_UGV) -> NativeModel:
+    """Profile.fmu for ``robots`` robots: cosim.profiles.profile_fmu_functions compiled, and its table read, by
+    fmus/native/c/profile.c."""
+    variables = tuple(profile_variables(robots))
     return NativeModel(
-        identifier="Profile",
-        description="Feed-forward UGV accelerations: the paper's rest-to-rest moves or a table (native: generated C)",
+        identifier=fmu_identifier("Profile", robots),
+        description=f"Feed-forward accelerations of {robots} UGVs: the paper's rest-to-rest moves or a table "
+                    "(native: generated C)",
         variables=variables,
-        functions=(profile_fmu_functions()["profile_moves"],),
+        functions=(profile_fmu_functions(robots)["profile_moves"],),
         c_file="profile.c",
         state_size=2,
-        constants={"COSIM_MAX_STRING": 1 << 20},  # the table is a whole log: up to 1 MiB of text
-        vectors={"P": MOVE_PARAMETERS, "Y": tuple(v.name for v in variables if v.causality == "output")},
+        constants={"COSIM_MAX_STRING": 1 << 20, "N_ROBOTS": robots},  # the table is a whole log: up to 1 MiB of text
+        vectors={"P": move_parameters(robots), "Y": tuple(v.name for v in variables if v.causality == "output")},
     )
 
 

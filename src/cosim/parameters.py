@@ -230,8 +230,18 @@ class TetherParams:
         raise_if_problems(problems)
 
 
-#: The number of robots (UGVs and tethers) the FMUs are built for: TetherParams.count's default, stated once.
+#: The number of robots (UGVs and tethers) the FMUs are built for by default: TetherParams.count's default, stated once.
 N_UGV: int = TetherParams().count
+#: The robot counts the FMUs can be built for (``cosim build --robots N``): three is the fewest that hold the
+#: balloon taut in every direction (the paper's); six, the most the tests and benches cover.
+ROBOT_COUNTS: tuple[int, ...] = (3, 4, 5, 6)
+
+
+def check_robot_count(robots: object) -> int:
+    """``robots`` as an int if it is one of ROBOT_COUNTS; ParameterError naming it otherwise."""
+    if isinstance(robots, bool) or not isinstance(robots, int) or robots not in ROBOT_COUNTS:
+        raise ParameterError([f"robots = {robots!r}: allowed: {', '.join(map(str, ROBOT_COUNTS))}"])
+    return robots
 
 
 @dataclass(frozen=True)

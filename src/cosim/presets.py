@@ -3,7 +3,7 @@
 A preset is a PlantParams; a scenario receives it as the values of the FMU
 parameters the plant and the controller's prediction model share (env.*,
 balloon.*, payload.mass/tether_length/diameter/drag_coefficient,
-tether.length/attach_elevation/azimuth_offset), bound to both, so the two can
+tether.length/stiffness/attach_elevation/azimuth_offset), bound to both, so the two can
 never describe different balloons unless a run asks for it
 (``--set plant.balloon.mass=...``).
 """

@@ -28,21 +28,24 @@ def move_sign(t, start, t_accel, t_coast):
     return ca.if_else(accelerating, 1.0, ca.if_else(decelerating, -1.0, 0.0))
 
 
-#: Profile.fmu's Real parameters of the moves, in the order of the input p of profile_fmu_functions.
-MOVE_PARAMETERS: tuple[str, ...] = ("amplitude", "start", "t_accel", "t_coast", "ugv1.direction_x",
-                                    "ugv1.direction_y", "ugv2.direction_x", "ugv2.direction_y", "ugv3.direction_x",
-                                    "ugv3.direction_y")
+#: The timing parameters of Profile.fmu's moves, shared by every UGV.
+MOVE_TIMING: tuple[str, ...] = ("amplitude", "start", "t_accel", "t_coast")
 
 
-def profile_fmu_functions() -> dict[str, ca.Function]:
+def move_parameters(robots: int = N_UGV) -> tuple[str, ...]:
+    """Profile.fmu's Real parameters of the moves, in the order of the input p of profile_fmu_functions."""
+    return MOVE_TIMING + tuple(f"ugv{i}.direction_{axis}" for i in range(1, robots + 1) for axis in "xy")
+
+
+def profile_fmu_functions(robots: int = N_UGV) -> dict[str, ca.Function]:
     """profile_moves(t, p) -> [ax, ay, alpha] per UGV (alpha = 0): every UGV's move of the shared timing
     along its direction (0, 0: it stays). The table mode is read by the C model (fmus/native/c/profile.c)
     as ProfileTable reads it."""
-    t, p = ca.SX.sym("t"), ca.SX.sym("p", len(MOVE_PARAMETERS))
+    t, p = ca.SX.sym("t"), ca.SX.sym("p", len(move_parameters(robots)))
     amplitude, start, t_accel, t_coast = p[0], p[1], p[2], p[3]
     sign = move_sign(t, start, t_accel, t_coast)
     outputs = []
-    for i in range(N_UGV):
+    for i in range(robots):
         outputs += [sign * amplitude * p[4 + 2 * i], sign * amplitude * p[5 + 2 * i], 0.0]
     return {"profile_moves": ca.Function("profile_moves", [t, p], [ca.vertcat(*outputs)], ["t", "p"], ["a"])}
 

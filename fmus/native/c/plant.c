@@ -12,8 +12,8 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "balloonplant_generated.h"
 #include "cosim_fmu.h"
+#include "plant_generated.h"
 
 #define NQ 9
 #define NX 18

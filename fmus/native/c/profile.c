@@ -1,7 +1,7 @@
 /* Profile.fmu's model: feed-forward UGV accelerations at the FMU's time.
  *
  * mode 'moves': the generated function of cosim.profiles.profile_fmu_functions (every UGV's rest-to-rest
- * move). mode 'table': rows "t q1x q1y q2x q2y q3x q3y" read as cosim.profiles.ProfileTable reads them
+ * move). mode 'table': rows "t q1x q1y ... qnx qny" (n = N_ROBOTS) read as cosim.profiles.ProfileTable reads them
  * (';' or newlines between rows, spaces or commas between numbers, '#' comments), re-read at every output
  * (the table is a parameter: it never changes during a run). State: the mode and the table's quantity.
  */
@@ -14,11 +14,11 @@
 #include "cosim_fmu.h"
 #include "profile_generated.h"
 
-#define ROW 7 /* t and x, y per UGV */
+#define ROW (1 + 2 * N_ROBOTS) /* t and x, y per UGV */
 
 enum { STATE_TABLE_MODE = 0, STATE_VELOCITY = 1 };
 
-/* The next row of the table from *cursor: 1 with its numbers in row, 0 at the end, -1 if it is not seven finite
+/* The next row of the table from *cursor: 1 with its numbers in row, 0 at the end, -1 if it is not ROW finite
  * numbers (then text holds the row for the message). Blank rows and '#' comments are skipped. */
 static int next_row(const char **cursor, double *row, int *number, char *text, size_t size) {
     while (**cursor != '\0') {
@@ -73,8 +73,8 @@ static int check_table(Instance *instance) {
             if (used < sizeof message)
                 used += (size_t)snprintf(message + used, sizeof message - used, status == -2 ?
                                          "%stable row %d '%s': not numbers" :
-                                         "%stable row %d '%s': needs 7 finite numbers (t and x, y per UGV)",
-                                         problems ? "; " : "", number, text);
+                                         "%stable row %d '%s': needs %d finite numbers (t and x, y per UGV)",
+                                         problems ? "; " : "", number, text, ROW);
             problems++;
             continue;
         }
@@ -100,7 +100,7 @@ static int check_moves(Instance *instance) {
     char message[2048] = "";
     size_t used = 0;
     int problems = 0, i;
-    for (i = 0; i < 3; i++) {
+    for (i = 0; i < N_ROBOTS; i++) {
         double dx = instance->data.reals[P_INDEX[4 + 2 * i]], dy = instance->data.reals[P_INDEX[5 + 2 * i]];
         if (!(dx == 0.0 && dy == 0.0) && !(fabs(hypot(dx, dy) - 1.0) <= 1e-9)) {
             char x[40], y[40];
@@ -115,18 +115,18 @@ static int check_moves(Instance *instance) {
     return problems;
 }
 
-/* The accelerations a [3 x (ax, ay, alpha)] of the table at time t (cosim.profiles.ProfileTable.acceleration). */
+/* The accelerations a [N_ROBOTS x (ax, ay, alpha)] of the table at time t (cosim.profiles.ProfileTable.acceleration). */
 static void table_accelerations(const Instance *instance, double t, double *a) {
     const char *cursor = instance->data.strings[S_TABLE];
     double row[ROW], previous[ROW];
     char text[8];
     int number = 0, have_previous = 0, status, i, velocity = instance->data.state[STATE_VELOCITY] != 0.0;
-    memset(a, 0, sizeof(double) * 9);
+    memset(a, 0, sizeof(double) * N_Y);
     while ((status = next_row(&cursor, row, &number, text, sizeof text)) != 0) {
         if (status < 0) continue;
         if (row[0] > t) {
             if (velocity && have_previous) /* the segment that contains t: its slope */
-                for (i = 0; i < 3; i++) {
+                for (i = 0; i < N_ROBOTS; i++) {
                     a[3 * i] = (row[1 + 2 * i] - previous[1 + 2 * i]) / (row[0] - previous[0]);
                     a[3 * i + 1] = (row[2 + 2 * i] - previous[2 + 2 * i]) / (row[0] - previous[0]);
                 }
@@ -135,9 +135,9 @@ static void table_accelerations(const Instance *instance, double t, double *a) {
         memcpy(previous, row, sizeof row);
         have_previous = 1;
         if (!velocity)
-            for (i = 0; i < 3; i++) { a[3 * i] = row[1 + 2 * i]; a[3 * i + 1] = row[2 + 2 * i]; }
+            for (i = 0; i < N_ROBOTS; i++) { a[3 * i] = row[1 + 2 * i]; a[3 * i + 1] = row[2 + 2 * i]; }
     }
-    if (velocity) memset(a, 0, sizeof(double) * 9); /* after the last row */
+    if (velocity) memset(a, 0, sizeof(double) * N_Y); /* after the last row */
 }
 
 static int model_initial_outputs(Instance *instance) {

@@ -1,4 +1,4 @@
-"""Controller behind Mpc.fmu: computes the three UGVs' accelerations.
+"""Controller behind Mpc.fmu: computes the n UGVs' accelerations (n = 3, or the build's --robots).
 
 Inputs   balloon.x/y/z [m], balloon.phi/theta/psi [rad] and their rates, payload.x/y/z [m],
          payload.vx/vy/vz [m/s], payload.phi/theta [rad], payload.dphi/dtheta [rad/s];
@@ -39,7 +39,7 @@ from ..controllers.status import ControllerStatus, status_legend
 from ..mpc.controller import MpcSettings
 from ..mpc.prediction import DISTURBANCE_FIELDS
 from ..parameters import (ENV_FIELDS, EARTH_LAB, N_UGV, BalloonParams, PayloadParams, PlantParams, TetherParams,
-                          UgvParams, build_parameters)
+                          UgvParams, build_parameters, check_robot_count)
 from ..plant import WIND_NAMES
 from ..reference import PAPER_WAYPOINTS, WaypointTable
 from .component import Component, StepError
@@ -64,7 +64,7 @@ PAYLOAD_INPUTS = {
 UGV_INPUTS = dict(zip(UGV_FIELDS, ("m", "m", "rad", "m/s", "m/s", "rad/s")))
 MODEL_FIELDS = {
     "payload": ("mass", "tether_length", "diameter", "drag_coefficient"),
-    "tether": ("length", "attach_elevation", "azimuth_offset"),
+    "tether": ("length", "stiffness", "attach_elevation", "azimuth_offset"),  # stiffness: more than three tethers
 }
 
 
@@ -80,8 +80,8 @@ def model_parameter_variables(params: PlantParams) -> list[Variable]:
     return variables
 
 
-def controller_variables() -> list[Variable]:
-    """Every variable of Mpc.fmu (the names are a contract)."""
+def controller_variables(robots: int = N_UGV) -> list[Variable]:
+    """Every variable of Mpc.fmu for ``robots`` robots (the names are a contract)."""
     variables = [
         Variable("controller.kind", "parameter", "control law: " + ", ".join(CONTROLLERS), None, "ltv", "String"),
         Variable("reference.waypoints", "parameter", "payload reference rows 't x y z' [s, m], held between rows", None,
@@ -95,12 +95,12 @@ def controller_variables() -> list[Variable]:
         variables.append(Variable(name, "input", f"measured {name}", unit, 0.0))
     for name, unit in PAYLOAD_INPUTS.items():
         variables.append(Variable(name, "input", f"measured {name}", unit, 0.0))
-    for i in range(1, N_UGV + 1):
+    for i in range(1, robots + 1):
         for field_name, unit in UGV_INPUTS.items():
             variables.append(Variable(f"ugv{i}.{field_name}", "input", f"measured UGV {i} {field_name}", unit, 0.0))
     for name, axis in zip(WIND_NAMES, "xyz"):
         variables.append(Variable(name, "input", f"measured wind, inertial {axis} (held over the horizon)", "m/s", 0.0))
-    for i in range(1, N_UGV + 1):
+    for i in range(1, robots + 1):
         variables += [
             Variable(f"ugv{i}.ax", "output", f"UGV {i} commanded acceleration, inertial x", "m/s2"),
             Variable(f"ugv{i}.ay", "output", f"UGV {i} commanded acceleration, inertial y", "m/s2"),
@@ -124,9 +124,10 @@ def controller_variables() -> list[Variable]:
 class ControllerComponent(Component):
     """Mpc.fmu's core: reads measurements, runs the controller kind chosen, writes held UGV accelerations."""
 
-    def __init__(self) -> None:
-        super().__init__(controller_variables())
-        self._command = np.zeros((N_UGV, 3))
+    def __init__(self, robots: int = N_UGV) -> None:
+        self.robots = check_robot_count(robots)
+        super().__init__(controller_variables(robots))
+        self._command = np.zeros((robots, 3))
         self._reference = np.zeros(3)
         self._solve_time = 0.0
         self._status = ControllerStatus.OK
@@ -157,7 +158,8 @@ class ControllerComponent(Component):
                  lambda: BalloonParams(**{f.name: v[f"balloon.{f.name}"] for f in fields(BalloonParams)})),
                 ("PayloadParams", "payload", lambda: PayloadParams(**{n: v[f"payload.{n}"] for n in MODEL_FIELDS["payload"]})),
                 ("TetherParams", "tether",
-                 lambda: TetherParams(model="rigid", **{n: v[f"tether.{n}"] for n in MODEL_FIELDS["tether"]})),
+                 lambda: TetherParams(model="rigid", count=self.robots,
+                                      **{n: v[f"tether.{n}"] for n in MODEL_FIELDS["tether"]})),
             ]
         )
         (params,) = build_parameters([("BalloonParams", "balloon", lambda: PlantParams(env, balloon, payload, tethers))])
@@ -168,7 +170,7 @@ class ControllerComponent(Component):
         def read(*names: str) -> np.ndarray:
             return np.array(self.inputs(list(names)), dtype=float)
 
-        ugv = [f"ugv{i}.{f}" for i in range(1, N_UGV + 1) for f in UGV_FIELDS]
+        ugv = [f"ugv{i}.{f}" for i in range(1, self.robots + 1) for f in UGV_FIELDS]
         return Measurement(
             balloon_position=read("balloon.x", "balloon.y", "balloon.z"),
             balloon_attitude=read("balloon.phi", "balloon.theta", "balloon.psi"),
@@ -178,7 +180,7 @@ class ControllerComponent(Component):
             payload_velocity=read("payload.vx", "payload.vy", "payload.vz"),
             swing=read("payload.phi", "payload.theta"),
             swing_rates=read("payload.dphi", "payload.dtheta"),
-            ugv=read(*ugv).reshape(N_UGV, len(UGV_FIELDS)),
+            ugv=read(*ugv).reshape(self.robots, len(UGV_FIELDS)),
             wind=read(*WIND_NAMES),
         )
 
@@ -214,7 +216,7 @@ class ControllerComponent(Component):
     def compute_outputs(self) -> dict[str, Any]:
         """Accelerations per robot, the reference now, the solve time and the status."""
         outputs: dict[str, Any] = {}
-        for i in range(N_UGV):
+        for i in range(self.robots):
             for k, name in enumerate(UGV_COMMANDS):
                 outputs[f"ugv{i + 1}.{name}"] = float(self._command[i, k])
         outputs.update({"ref.x": self._reference[0], "ref.y": self._reference[1], "ref.z": self._reference[2]})

@@ -1,6 +1,6 @@
-"""BalloonPlant: balloon + payload + three robot tethers, as an FMU core.
+"""BalloonPlant: balloon + payload + n robot tethers (n = 3, or the build's --robots), as an FMU core.
 
-Inputs   ugv{i}.x, .y [m], .vx, .vy [m/s], .ax, .ay [m/s2] (i = 1..3), wind.vx/vy/vz [m/s]
+Inputs   ugv{i}.x, .y [m], .vx, .vy [m/s], .ax, .ay [m/s2] (i = 1..n), wind.vx/vy/vz [m/s]
 Outputs  every plant signal (cosim.plant.PlantModel.output_names): balloon and payload
          pose and rates, payload swing angles and rates, tensions, stretches
 Params   env.*, balloon.*, payload.*, tether.* (cosim.parameters), integrator.max_substep [s],
@@ -24,7 +24,8 @@ import numpy as np
 from ..equilibrium import EquilibriumSolver, limit_problems
 from ..errors import EquilibriumError, ParameterError
 from ..integrators import DEFAULT_MAX_SUBSTEP, Stepper, extrapolate_ugv
-from ..parameters import ENV_FIELDS, EARTH_LAB, N_UGV, BalloonParams, PayloadParams, PhysicalLimits, PlantParams, TetherParams
+from ..parameters import (ENV_FIELDS, EARTH_LAB, N_UGV, BalloonParams, PayloadParams, PhysicalLimits, PlantParams,
+                          TetherParams, check_robot_count)
 from ..plant import STATE_NAMES, UGV_FIELDS, WIND_NAMES, PlantModel, signal_info, ugv_input_names
 from ..simulate import ring_positions
 from ..parameters import build_parameters
@@ -41,16 +42,16 @@ POSITION_BOUND, SPEED_BOUND = 1e3, 1e2
 MAX_SUBSTEPS = 10_000
 
 
-def _output_names() -> list[str]:
+def _output_names(robots: int) -> list[str]:
     names = list(STATE_NAMES) + ["payload.phi", "payload.theta", "payload.dphi", "payload.dtheta"]
     names += ["payload.tension", "ground.normal_force"]
-    for i in range(1, N_UGV + 1):
+    for i in range(1, robots + 1):
         names += [f"tether{i}.tension", f"tether{i}.stretch"]
     return names
 
 
-def plant_variables() -> list[Variable]:
-    """Every variable of BalloonPlant.fmu (the names are a contract)."""
+def plant_variables(robots: int = N_UGV) -> list[Variable]:
+    """Every variable of BalloonPlant.fmu for ``robots`` robots (the names are a contract)."""
     variables = parameter_variables("env", EARTH_LAB, ENV_FIELDS)
     variables += parameter_variables("balloon", BalloonParams())
     variables += parameter_variables("payload", PayloadParams())
@@ -61,15 +62,15 @@ def plant_variables() -> list[Variable]:
         Variable("integrator.expected_step", "parameter", "communication step the integrator is built for at "
                  "initialisation (others work; their first step builds it, ~60 ms)", "s", EXPECTED_STEP),
     ]
-    ring = ring_positions(DEFAULT_RING_RADIUS, N_UGV)
-    ugv_inputs = ugv_input_names(N_UGV)
+    ring = ring_positions(DEFAULT_RING_RADIUS, robots)
+    ugv_inputs = ugv_input_names(robots)
     for name in ugv_inputs:
-        i, field_name = int(name[3]) - 1, name.split(".")[1]
+        i, field_name = int(name.split(".")[0][3:]) - 1, name.split(".")[1]
         start = {"x": ring[i, 0], "y": ring[i, 1]}.get(field_name, 0.0)
         variables.append(Variable(name, "input", signal_info(name)[1], signal_info(name)[0], float(start)))
     for name in WIND_NAMES:
         variables.append(Variable(name, "input", signal_info(name)[1], signal_info(name)[0], 0.0))
-    for name in _output_names():
+    for name in _output_names(robots):
         unit, text = signal_info(name)
         depends = tuple(ugv_inputs) if name.startswith("tether") else ()
         variables.append(Variable(name, "output", text, unit, depends_on=depends))
@@ -79,9 +80,10 @@ def plant_variables() -> list[Variable]:
 class PlantComponent(Component):
     """The plant behind BalloonPlant.fmu."""
 
-    def __init__(self) -> None:
-        super().__init__(plant_variables())
-        self._ugv_names = ugv_input_names(N_UGV)
+    def __init__(self, robots: int = N_UGV) -> None:
+        self.robots = check_robot_count(robots)
+        super().__init__(plant_variables(robots))
+        self._ugv_names = ugv_input_names(robots)
         self.model: PlantModel | None = None
         self._x: np.ndarray | None = None
         self._equilibrium_xy: np.ndarray | None = None
@@ -107,7 +109,7 @@ class PlantComponent(Component):
                 ("Environment", "env", lambda: replace(EARTH_LAB, name="fmu", **group("env"))),
                 ("BalloonParams", "balloon", lambda: BalloonParams(**group("balloon"))),
                 ("PayloadParams", "payload", lambda: PayloadParams(**group("payload"))),
-                ("TetherParams", "tether", lambda: TetherParams(**group("tether"))),
+                ("TetherParams", "tether", lambda: TetherParams(count=self.robots, **group("tether"))),
                 ("PhysicalLimits", "limits", lambda: PhysicalLimits(**group("limits"))),
                 ("integrator", "integrator", lambda: _positive("integrator.max_substep", v)),
                 ("integrator", "integrator", lambda: _positive("integrator.expected_step", v)),

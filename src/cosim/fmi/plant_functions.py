@@ -25,16 +25,16 @@ GROUPS: dict[str, str] = {"env": "environment", "balloon": "balloon", "payload":
                           "limits": "limits"}
 
 
-def plant_fmu_parameters() -> tuple[str, ...]:
+def plant_fmu_parameters(robots: int = N_UGV) -> tuple[str, ...]:
     """The Real model parameters of BalloonPlant.fmu (not integrator.*), in the order of the input p."""
-    return tuple(v.name for v in plant_variables()
+    return tuple(v.name for v in plant_variables(robots)
                  if v.causality == "parameter" and v.type == "Real" and v.name.split(".")[0] in GROUPS)
 
 
-def symbolic_plant(tether_model: str) -> tuple[PlantParams, ca.SX]:
-    """PlantParams with every FMU model parameter a symbol, and the vector p of those symbols."""
-    base = PlantParams(tethers=TetherParams(model=tether_model, count=N_UGV))
-    names = plant_fmu_parameters()
+def symbolic_plant(tether_model: str, robots: int = N_UGV) -> tuple[PlantParams, ca.SX]:
+    """PlantParams for ``robots`` tethers with every FMU model parameter a symbol, and the vector p of those symbols."""
+    base = PlantParams(tethers=TetherParams(model=tether_model, count=robots))
+    names = plant_fmu_parameters(robots)
     by_group: dict[str, list[str]] = {prefix: [] for prefix in GROUPS}
     for name in names:
         prefix, field_name = name.split(".", 1)
@@ -55,11 +55,12 @@ def renamed(function: ca.Function, name: str) -> ca.Function:
     return ca.Function(name, inputs, function.call(inputs), function.name_in(), function.name_out())
 
 
-def plant_fmu_functions() -> list[ca.Function]:
-    """Every Function the native BalloonPlant.fmu calls, for both tether models (names plant_<model>_*)."""
+def plant_fmu_functions(robots: int = N_UGV) -> list[ca.Function]:
+    """Every Function the native BalloonPlant.fmu for ``robots`` robots calls, for both tether models
+    (names plant_<model>_*)."""
     functions = []
     for variant in ("elastic", "rigid"):
-        params, p = symbolic_plant(variant)
+        params, p = symbolic_plant(variant, robots)
         model = PlantModel(params, p)
         solver = EquilibriumSolver(model)
         prefix = f"plant_{variant}"
@@ -73,6 +74,6 @@ def plant_fmu_functions() -> list[ca.Function]:
         ]
         if variant == "elastic":
             functions.append(renamed(model.start_geometry, "plant_start_geometry"))
-    ugv0, dt = ca.SX.sym("ugv0", 6 * N_UGV), ca.SX.sym("dt")
+    ugv0, dt = ca.SX.sym("ugv0", 6 * robots), ca.SX.sym("dt")
     functions.append(ca.Function("plant_extrapolate", [ugv0, dt], [extrapolate_ugv(ugv0, dt)], ["ugv0", "dt"], ["ugv"]))
     return functions

@@ -1,12 +1,13 @@
 """Profile: feed-forward UGV accelerations, from rest-to-rest moves or a table, as an FMU core.
 
-Outputs  ugv{i}.ax, ugv{i}.ay [m/s2], ugv{i}.alpha [rad/s2] (always 0), i = 1..3: the same names
+Outputs  ugv{i}.ax, ugv{i}.ay [m/s2], ugv{i}.alpha [rad/s2] (always 0), i = 1..n (n = 3, or the build's
+         --robots): the same names
          as Mpc.fmu's outputs, for the Ugv inputs ax, ay, alpha
 Params   mode: 'moves' or 'table'.
          moves (cosim.profiles.RestToRestMove, the paper's validation experiments): amplitude
          [m/s2], start, t_accel, t_coast [s] shared by all UGVs, ugv{i}.direction_x/_y (a unit
          vector, or 0, 0 for a UGV that stays);
-         table (cosim.profiles.ProfileTable): table (rows 't a1x a1y a2x a2y a3x a3y'),
+         table (cosim.profiles.ProfileTable): table (rows 't a1x a1y ... anx any'),
          table.quantity: 'acceleration' (held between rows) or 'velocity' (linear; its slope)
 
 The output published at the end of a step is the acceleration at that time, which a Jacobi
@@ -22,18 +23,19 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
-from ..parameters import N_UGV, NON_NEGATIVE, POSITIVE
-from ..profiles import MOVE_PARAMETERS, ProfileTable, RestToRestMove, profile_fmu_functions
+from ..parameters import N_UGV, NON_NEGATIVE, POSITIVE, check_robot_count
+from ..profiles import ProfileTable, RestToRestMove, move_parameters, profile_fmu_functions
 from ..parameters import build_parameters
 from .component import Component
 from .variables import Variable
 
 MODES = ("moves", "table")
-CASE1_DIRECTIONS = ((1.0, 0.0), (1.0, 0.0), (1.0, 0.0))
+#: Every UGV's default direction of motion (the paper's Case 1: all along +x).
+CASE1_DIRECTION = (1.0, 0.0)
 
 
-def profile_variables() -> list[Variable]:
-    """Every variable of Profile.fmu (the names are a contract)."""
+def profile_variables(robots: int = N_UGV) -> list[Variable]:
+    """Every variable of Profile.fmu for ``robots`` robots (the names are a contract)."""
     variables = [
         Variable("mode", "parameter", "'moves' (rest-to-rest moves) or 'table'", None, "moves", "String"),
         Variable("amplitude", "parameter", "acceleration magnitude of every move", "m/s2", 0.05, bounds=POSITIVE),
@@ -42,13 +44,15 @@ def profile_variables() -> list[Variable]:
                  bounds=POSITIVE),
         Variable("t_coast", "parameter", "duration of the constant-velocity phase between them", "s", 0.0,
                  bounds=NON_NEGATIVE),
-        Variable("table", "parameter", "rows 't a1x a1y a2x a2y a3x a3y' (mode table)", None, "0 0 0 0 0 0 0", "String"),
+        Variable("table", "parameter", "rows 't a1x a1y ... anx any', n robots (mode table)", None,
+                 " ".join(["0"] * (1 + 2 * robots)), "String"),
         Variable("table.quantity", "parameter", "'acceleration' (held) or 'velocity' (linear)", None, "acceleration", "String"),
     ]
-    for i, (dx, dy) in enumerate(CASE1_DIRECTIONS, start=1):
+    dx, dy = CASE1_DIRECTION
+    for i in range(1, robots + 1):
         variables.append(Variable(f"ugv{i}.direction_x", "parameter", f"UGV {i} direction of motion, x", "1", dx))
         variables.append(Variable(f"ugv{i}.direction_y", "parameter", f"UGV {i} direction of motion, y", "1", dy))
-    for i in range(1, N_UGV + 1):
+    for i in range(1, robots + 1):
         variables += [
             Variable(f"ugv{i}.ax", "output", f"UGV {i} feed-forward acceleration, inertial x", "m/s2"),
             Variable(f"ugv{i}.ay", "output", f"UGV {i} feed-forward acceleration, inertial y", "m/s2"),
@@ -60,9 +64,10 @@ def profile_variables() -> list[Variable]:
 class ProfileComponent(Component):
     """The profile generator behind Profile.fmu."""
 
-    def __init__(self) -> None:
-        super().__init__(profile_variables())
-        self._accelerations = lambda t: np.zeros((N_UGV, 2))
+    def __init__(self, robots: int = N_UGV) -> None:
+        self.robots = check_robot_count(robots)
+        super().__init__(profile_variables(robots))
+        self._accelerations = lambda t: np.zeros((robots, 2))
 
     def setup(self) -> None:
         """Validate the parameters and build the model (ParameterError listing every problem)."""
@@ -71,18 +76,19 @@ class ProfileComponent(Component):
         if mode not in MODES:
             raise ParameterError([f"mode = {mode!r}: allowed: {', '.join(MODES)}"])
         if mode == "table":
-            (table,) = build_parameters([("table", "table", lambda: ProfileTable.parse(v["table"], N_UGV, v["table.quantity"]))])
+            (table,) = build_parameters([("table", "table",
+                                          lambda: ProfileTable.parse(v["table"], self.robots, v["table.quantity"]))])
             self._accelerations = table.acceleration
             return
         self._moves()  # every problem of the moves named at once
-        moves = profile_fmu_functions()["profile_moves"]
-        p = np.array([float(v[name]) for name in MOVE_PARAMETERS])
-        self._accelerations = lambda t: np.asarray(moves(t, p)).reshape(N_UGV, 3)[:, 0:2]
+        moves = profile_fmu_functions(self.robots)["profile_moves"]
+        p = np.array([float(v[name]) for name in move_parameters(self.robots)])
+        self._accelerations = lambda t: np.asarray(moves(t, p)).reshape(self.robots, 3)[:, 0:2]
 
     def _moves(self) -> list[RestToRestMove | None]:
         """One move per UGV (None: it stays); every problem named at once."""
         v, problems, directions = self.values, [], []
-        for i in range(1, N_UGV + 1):
+        for i in range(1, self.robots + 1):
             direction = (float(v[f"ugv{i}.direction_x"]), float(v[f"ugv{i}.direction_y"]))
             if direction != (0.0, 0.0) and not abs(np.hypot(*direction) - 1.0) <= 1e-9:
                 problems.append(f"ugv{i}.direction_x, ugv{i}.direction_y = {direction}: must be a unit vector, or 0, 0")
@@ -104,7 +110,7 @@ class ProfileComponent(Component):
         """The outputs at the current time, by FMU variable name."""
         a = self._accelerations(self.time)
         outputs: dict[str, Any] = {}
-        for i in range(N_UGV):
+        for i in range(self.robots):
             outputs.update({f"ugv{i + 1}.ax": float(a[i, 0]), f"ugv{i + 1}.ay": float(a[i, 1]), f"ugv{i + 1}.alpha": 0.0})
         return outputs
 

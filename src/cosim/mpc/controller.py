@@ -66,7 +66,7 @@ from ..controllers.status import ControllerStatus
 from .disturbance import RCOND as DISTURBANCE_RCOND
 from .disturbance import DisturbanceObserver
 from .formation import FormationReference, StateCost
-from .prediction import PredictionModel
+from .prediction import PredictionModel, taut_compliance
 from .qp import QP_SOLVERS, CondensedQp, apply_each, condense, difference_operator, eliminate_tensions, solve_qp
 
 Formulation = Literal["nmpc", "ltv"]
@@ -172,6 +172,7 @@ class MpcController:
         self.model = PredictionModel(plant, ugv, settings.sample_time, settings.substeps)
         self.n = self.model.n_ugv
         self.n_u = 3 * self.n  # tensions, then ax, ay per UGV
+        self.compliance = taut_compliance(plant)  # [m^2/N]; nonzero: more than three tethers share the load
         self._select = self._input_selection()
         self.kept = self._kept_states()
         self.n_kept, self.n_d = len(self.kept), self.model.n_d
@@ -522,7 +523,8 @@ class QpStage:
     def __init__(self, controller: MpcController, x0, refs, t_prev, wind):
         c = controller
         self.c, self.x0, self.refs, self.wind, self.t_prev = c, x0, refs, wind, t_prev
-        self.lengths_sq: np.ndarray | None = None  # K at x0 (at least L^2), from the first linearisation
+        # K the taut rows hold [m^2]: rigid tethers, at x0 (at least L^2, from the first linearisation); elastic, L^2
+        self.lengths_sq: np.ndarray | None = None
         self.transitions: np.ndarray | None = None  # dx_{k+1}/dx_k of the latest prediction, tensions eliminated
         self.N, self.k = c.settings.horizon, c.qp_constants
 
@@ -537,7 +539,8 @@ class QpStage:
         if shooting is not None:
             d = shooting - apply_each(a_d, points[:N]) - apply_each(b_d, u_nom)
         if self.lengths_sq is None:
-            self.lengths_sq = np.maximum(k[0, 0], self.c.plant.tethers.length**2)
+            natural = np.full(self.c.n, self.c.plant.tethers.length**2)
+            self.lengths_sq = natural if self.c.compliance.any() else np.maximum(k[0, 0], natural)
         return a_d, b_d, d, (y[1:, 0], yx[1:], k[1:, 0], kx[1:])
 
     def predict(self, u_nom, x_nom, shooting) -> _AffinePrediction:
@@ -545,7 +548,7 @@ class QpStage:
         c, n, N = self.c, self.c.n, self.N
         a_d, b_d, d, (y, yx, k, kx) = self._stage_models(u_nom, x_nom, shooting)
         taut_rhs = self.lengths_sq - k + apply_each(kx, x_nom)
-        elim = eliminate_tensions(a_d, b_d, d, kx, taut_rhs, n)
+        elim = eliminate_tensions(a_d, b_d, d, kx, taut_rhs, n, self.c.compliance)
         self.transitions = elim.a
         committed = c.committed
         x1 = elim.a[0] @ self.x0 + elim.b[0] @ committed + elim.d[0]

@@ -2,8 +2,9 @@
 
 Stage models x_{k+1} = A_k x_k + B_k u_k + d_k (k = 0..N-1, from the linearisation),
 u_k = [T_k (tensions), a_k (UGV accelerations)], and the taut tethers linearised at
-x_{k+1}, C_k x_{k+1} = h_k, fix the tensions of every stage: C_k B_T,k is square
-(one tether length per tension), so
+x_{k+1}, C_k x_{k+1} - E T_k = h_k (E = diag(e), each tether's compliance e_i >= 0 in
+its squared length, cosim.mpc.prediction.taut_compliance), fix the tensions of every
+stage: C_k B_T,k - E is square (one tether length per tension), so
 
     T_k = F_k x_k + J_k a_k + t_k                 (``eliminate_tensions``)
 
@@ -86,17 +87,21 @@ class TautElimination:
 
 
 def eliminate_tensions(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, taut_rows: np.ndarray,
-                       taut_rhs: np.ndarray, n_tensions: int) -> TautElimination:
-    """Solve C_k x_{k+1} = h_k for T_k, with x_{k+1} = A_k x_k + [B_T, B_a]_k [T_k; a_k] + d_k.
+                       taut_rhs: np.ndarray, n_tensions: int, compliance: np.ndarray | None = None) -> TautElimination:
+    """Solve C_k x_{k+1} - E T_k = h_k for T_k, with x_{k+1} = A_k x_k + [B_T, B_a]_k [T_k; a_k] + d_k.
 
-    C_k B_T,k T_k = h_k - C_k (A_k x_k + B_a,k a_k + d_k); raises numpy.linalg.LinAlgError
-    when C_k B_T,k is singular (a tension that changes no tether length).
+    (C_k B_T,k - E) T_k = h_k - C_k (A_k x_k + B_a,k a_k + d_k), E = diag(``compliance``) (default 0:
+    rigid tethers); raises numpy.linalg.LinAlgError when that matrix is singular (rigid tethers
+    with a tension pattern that changes no tether length: more than three of them, a self-stress).
     """
     nx = a_d.shape[-1]
     b_t, b_a = b_d[:, :, :n_tensions], b_d[:, :, n_tensions:]
     n_a = b_a.shape[-1]
     rhs = np.concatenate([taut_rows @ a_d, taut_rows @ b_a, (taut_rhs - apply_each(taut_rows, d))[:, :, None]], axis=2)
-    solved = np.linalg.solve(taut_rows @ b_t, rhs)
+    matrix = taut_rows @ b_t
+    if compliance is not None:
+        matrix = matrix - np.diag(compliance)[None, :, :]
+    solved = np.linalg.solve(matrix, rhs)
     f, j, t = -solved[:, :, :nx], -solved[:, :, nx:nx + n_a], solved[:, :, -1]
     return TautElimination(f, j, t, a_d + b_t @ f, b_a + b_t @ j, d + apply_each(b_t, t))
 

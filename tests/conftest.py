@@ -73,10 +73,32 @@ def built_fmus(tmp_path_factory) -> dict:
     from pathlib import Path
 
     out = tmp_path_factory.mktemp("fmus")
-    script = Path(__file__).resolve().parent.parent / "fmus" / "build.py"
-    completed = subprocess.run([sys.executable, str(script), "--out", str(out)], capture_output=True, text=True)
+    completed = subprocess.run([sys.executable, "-m", "fmus.build", "--out", str(out)], capture_output=True, text=True)
     assert completed.returncode == 0, completed.stderr
     return {Path(p).stem: Path(p) for p in completed.stdout.split()}
+
+
+@pytest.fixture(scope="session")
+def fmus_for_robots(built_fmus):
+    """build(n) -> {identifier: path}: the session's FMUs with those for n robots (fmus/variants.py), built on
+    first request into the same folder (as `cosim build --robots N` does)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from fmus.variants import PER_ROBOT_COUNT
+
+    folder, built = next(iter(built_fmus.values())).parent, {}
+
+    def build(robots: int) -> dict:
+        if robots not in built:
+            completed = subprocess.run([sys.executable, "-m", "fmus.build", "--out", str(folder), "--robots", str(robots),
+                                        *PER_ROBOT_COUNT], capture_output=True, text=True)
+            assert completed.returncode == 0, completed.stderr
+            built[robots] = {**built_fmus, **{Path(p).stem: Path(p) for p in completed.stdout.split()}}
+        return built[robots]
+
+    return build
 
 
 @pytest.fixture(scope="session")

@@ -1,0 +1,140 @@
+"""n robots (3 to 6): the FMUs built per robot count, the MPC sharing the load of more than three tethers as
+the elastic plant does, and the shipped four- and six-robot scenarios carrying the payload."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from cosim.equilibrium import EquilibriumSolver
+from cosim.mpc.controller import MpcController, MpcSettings
+from cosim.parameters import N_UGV, ROBOT_COUNTS, PlantParams, TetherParams, UgvParams
+from cosim.plant import PlantModel
+from cosim.simulate import ring_positions
+from fmus.build import FMU_NAMES
+from fmus.variants import PER_ROBOT_COUNT, fmu_identifier, robot_count_of
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios"
+#: The shipped scenario for each robot count beyond the paper's three.
+SHIPPED = {4: "paper_four_robots", 6: "paper_six_robots"}
+
+
+@pytest.mark.parametrize("robots", ROBOT_COUNTS)
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_every_fmu_name_gives_back_its_robot_count(name, robots):
+    identifier = fmu_identifier(name, robots)
+    if name in PER_ROBOT_COUNT:
+        assert robot_count_of(f"{identifier}.fmu") == robots
+        assert (identifier == name) == (robots == N_UGV)
+    else:
+        assert identifier == name and robot_count_of(f"{identifier}.fmu") is None
+
+
+@pytest.mark.parametrize("file_name", ["Mpc7.fmu", "Mpc2.fmu", "Mpc3.fmu", "BalloonPlant06.fmu", "Ugv4.fmu", "mpc4.fmu"])
+def test_a_name_no_build_makes_has_no_robot_count(file_name):
+    assert robot_count_of(file_name) is None
+
+
+@pytest.mark.parametrize("command", [["balloon_app", "build"], ["fmus.build"]])
+@pytest.mark.parametrize("robots", ["2", "7"])
+def test_a_robot_count_outside_3_to_6_is_refused_in_one_line(tmp_path, command, robots):
+    completed = subprocess.run([sys.executable, "-m", *command, "--out", str(tmp_path / "out"), "--robots", robots],
+                               capture_output=True, text=True, timeout=120)
+    assert completed.returncode != 0
+    assert "Traceback" not in completed.stderr and robots in completed.stderr
+    assert "3, 4, 5, 6" in completed.stderr
+    assert not (tmp_path / "out" / "fmus").exists() or not any((tmp_path / "out" / "fmus").iterdir())
+
+
+@pytest.mark.parametrize("robots", ROBOT_COUNTS)
+def test_the_fmus_for_n_robots_name_every_robot_and_no_other(fmus_for_robots, robots):
+    fmus = fmus_for_robots(robots)
+    expected = {f"ugv{i}" for i in range(1, robots + 1)}
+    for name in PER_ROBOT_COUNT:
+        md = read_model_description(str(fmus[fmu_identifier(name, robots)]))
+        assert md.coSimulation.modelIdentifier == fmu_identifier(name, robots)
+        named = {v.name.split(".")[0] for v in md.modelVariables if v.name.startswith("ugv")}
+        assert named == expected, name
+        outputs = {v.name for v in md.modelVariables if v.causality == "output"}
+        if name != "BalloonPlant":
+            assert {f"ugv{i}.{a}" for i in range(1, robots + 1) for a in ("ax", "ay", "alpha")} <= outputs
+        else:
+            assert {f"tether{i}.tension" for i in range(1, robots + 1)} <= outputs
+            assert f"tether{robots + 1}.tension" not in outputs
+
+
+@pytest.mark.parametrize("robots", [4, 5, 6])
+def test_a_profile_table_for_n_robots_drives_every_robot(fmus_for_robots, robots):
+    """The native Profile.fmu reads rows of 1 + 2n numbers: robot i gets the i-th pair (here i and -i / 10)."""
+    from fmpy import simulate_fmu
+
+    row = " ".join(f"{i / 100} {-i / 1000}" for i in range(1, robots + 1))
+    path = fmus_for_robots(robots)[fmu_identifier("Profile", robots)]
+    result = simulate_fmu(str(path), stop_time=1.0, output_interval=0.5,
+                          start_values={"mode": "table", "table": f"0 {row}"})
+    for i in range(1, robots + 1):
+        assert result[f"ugv{i}.ax"][-1] == pytest.approx(i / 100, abs=1e-12)
+        assert result[f"ugv{i}.ay"][-1] == pytest.approx(-i / 1000, abs=1e-12)
+
+
+def irregular_formation(robots: int) -> np.ndarray:
+    """Robots on a 3.5 m ring, every other one 1 mm further out and the first turned 10 deg off its place: no
+    symmetry, so the stiff tethers share the load unevenly (a few millimetres more slacken some)."""
+    ring = ring_positions(3.5, robots)
+    radii = 3.5 + 0.001 * (np.arange(robots) % 2)
+    angles = np.arctan2(ring[:, 1], ring[:, 0]) + np.radians(10.0) * (np.arange(robots) == 0)
+    return np.column_stack([radii * np.cos(angles), radii * np.sin(angles)])
+
+
+@pytest.mark.parametrize("robots", [4, 5, 6])
+def test_more_than_three_tethers_share_the_load_as_the_elastic_plant_does(robots):
+    """The MPC's first tensions at a rest state of the elastic plant are the plant's own tensions there (found
+    by its static equilibrium, not by the MPC), within 2 %: the model shares a statically indeterminate load
+    by the tethers' stiffness, as the plant does."""
+    xy = irregular_formation(robots)
+    plant = PlantParams(tethers=TetherParams(model="elastic", count=robots))
+    rest = EquilibriumSolver(PlantModel(plant)).solve(xy)
+    tensions = np.array([rest.outputs[f"tether{i}.tension"] for i in range(1, robots + 1)])
+    assert tensions.max() > 1.3 * tensions.min()  # an uneven share: the test can tell
+    controller = MpcController(PlantParams(tethers=TetherParams(model="rigid", count=robots)), UgvParams(),
+                               MpcSettings(disturbance_gain=0.0))
+    o = rest.outputs
+    ugv = np.zeros((robots, 6))
+    ugv[:, 0:2] = xy
+    x0 = controller.model.layout.assemble([o["balloon.x"], o["balloon.y"], o["balloon.z"]],
+                                          [o["balloon.phi"], o["balloon.theta"], o["balloon.psi"]],
+                                          [o["payload.phi"], o["payload.theta"]], np.zeros(3), np.zeros(3), np.zeros(2),
+                                          ugv)
+    payload = np.array([o["payload.x"], o["payload.y"], o["payload.z"]])
+    result = controller.solve(x0, np.tile(payload, (controller.settings.horizon, 1)), payload_position=payload)
+    assert result.status == 0, result.message
+    np.testing.assert_allclose(controller.previous_tensions, tensions, rtol=0.02)
+
+
+@pytest.mark.parametrize("robots, kind", [(4, "ltv"), (4, "nmpc"), (6, "ltv")])
+def test_n_robots_carry_the_payload_through_the_paper_waypoints(fmus_for_robots, tmp_path, robots, kind):
+    """The shipped scenario: within 1.5 cm at 30-40 s (the paper's 3 cm; 7.6 mm measured for four, 8.0 for six),
+    every tether taut, every solve a solution, every robot within a_max."""
+    from balloon_app.build import pack_source
+    from orchestrator.results import read_results
+    from orchestrator.run import RunOptions, run
+
+    fmus = fmus_for_robots(robots)
+    archive = pack_source(SCENARIOS / f"{SHIPPED[robots]}.toml", fmus["Ugv"].parent, tmp_path / "n.ssp")
+    result = run(archive, RunOptions(out=tmp_path / "run", overrides={"mpc.controller.kind": kind}))
+    assert result.status == "completed", result.error
+    d = read_results(tmp_path / "run")
+    t = d["time"]
+    error = np.sqrt(sum((d[f"plant.payload.{a}"] - d[f"mpc.ref.{a}"]) ** 2 for a in "xyz"))
+    assert error[(t >= 30.0) & (t <= 40.0)].max() < 0.015
+    assert np.linalg.norm([d["plant.payload.x"][-1] - 1.0, d["plant.payload.y"][-1] + 1.0]) < 0.015
+    assert min(d[f"plant.tether{i}.tension"].min() for i in range(1, robots + 1)) > 0.5
+    assert f"plant.tether{robots + 1}.tension" not in d
+    assert set(d["mpc.status"]) == {0.0}
+    a_max = UgvParams().a_max
+    assert max(np.abs(d[f"ugv{i}.applied_a{a}"]).max() for i in range(1, robots + 1) for a in "xy") <= a_max + 1e-12

@@ -14,7 +14,8 @@
 
 Actions: ``override`` (the value replaces the input), ``bias`` (the value is
 added to it), ``reset`` (back to the unmodified value). Only inputs can be
-modified (FMI forbids changing fixed parameters during a run).
+modified (FMI forbids changing fixed parameters during a run): Real and Integer
+ones with numbers, Boolean ones with true or false (override only).
 """
 
 from __future__ import annotations
@@ -110,14 +111,17 @@ def check_event_targets(events: EventFile, variables: dict[str, dict[str, Any]])
             problems.append(f"{where}: {e.target.component} has no variable {e.target.variable!r}")
         elif variable.causality != "input":
             problems.append(f"{where}: {e.target} is a {variable.causality}; only inputs can be modified")
-        elif e.action != "reset" and not _fits(variable.type, e.value):
+        elif e.action != "reset" and not _fits(variable.type, e.value, e.action):
             problems.append(f"{where}: {e.target} {e.action} value {e.value!r}: not a {variable.type} "
-                            "(events modify Real inputs with numbers)")
+                            "(events modify Real and Integer inputs with numbers, Boolean ones with an override "
+                            "of true or false)")
     if problems:
         raise ScenarioError("\n".join(problems))
 
 
-def _fits(kind: str, value: Any) -> bool:
+def _fits(kind: str, value: Any, action: str) -> bool:
+    if kind == "Boolean":
+        return action == "override" and isinstance(value, bool)
     if kind in ("Real", "Integer"):
         number_ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         return number_ok and (kind == "Real" or float(value).is_integer())

@@ -24,10 +24,12 @@ import numpy as np
 
 from .parameters import UgvParams
 from .symbolic import symbolic_copy
-from .wheels import WHEEL_FMU_FIELDS, WheelParams, wheeled_robot_expressions
+from .wheels import WHEEL_FMU_FIELDS, WheelParams, held_wheels, wheeled_robot_expressions
 
 UGV_STATE_NAMES: tuple[str, ...] = ("x", "y", "theta", "vx", "vy", "omega")
 UGV_INPUT_NAMES: tuple[str, ...] = ("ax", "ay", "alpha")
+#: Ugv.fmu's Boolean input that holds the wheels (a fault, or a brake): while true the robot stands where it is.
+HOLD_INPUT = "hold"
 WHEEL_NAMES: tuple[str, ...] = ("wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")
 
 
@@ -121,7 +123,10 @@ def ugv_fmu_functions(params: UgvParams | None = None) -> dict[str, ca.Function]
     commanded motion, and the applied (saturated, slipped) accelerations.
     drive = "wheels", state z = cosim.wheels.WHEELED_STATE: ugv_wheels_start(p) -> z0,
     ugv_wheels_substep(z, u, h, p) -> z after a sub-step h <= WHEEL_SUBSTEP, ugv_wheels_outputs(z, u, p)
-    (cosim.wheels.wheeled_robot_expressions). With ``params`` the UGV geometry is those numbers (pose,
+    (cosim.wheels.wheeled_robot_expressions).
+    Wheels held (HOLD_INPUT): ugv_hold(s) and ugv_wheels_hold(z) are the state stopped dead where it is
+    (every velocity, wheel speed, PI integral and reference zero, the poses kept); while held the
+    state stays there and the outputs are those of a zero command. With ``params`` the UGV geometry is those numbers (pose,
     slip and wheel.* stay in p); without, every entry of p is a symbol.
     """
     pose_slip = [ca.SX.sym(name) for name in UGV_FMU_PARAMETERS[:4]]
@@ -152,4 +157,6 @@ def ugv_fmu_functions(params: UgvParams | None = None) -> dict[str, ca.Function]
         "ugv_wheels_substep": ca.Function("ugv_wheels_substep", [z, zu, h, p], [substep], ["z", "u", "h", "p"],
                                           ["z_next"]),
         "ugv_wheels_outputs": ca.Function("ugv_wheels_outputs", [zo, zou, p], [wheeled_outputs], ["z", "u", "p"], ["y"]),
+        "ugv_hold": ca.Function("ugv_hold", [s], [ca.vertcat(s[0:3], ca.DM.zeros(3))], ["s"], ["s_held"]),
+        "ugv_wheels_hold": ca.Function("ugv_wheels_hold", [z], [held_wheels(z)], ["z"], ["z_held"]),
     }

@@ -156,6 +156,15 @@ def _parts(z):
     return parts
 
 
+def held_wheels(z: ca.SX) -> ca.SX:
+    """The wheeled robot's state z stopped dead: the commanded velocity, wheel speeds, PI integrals and held
+    references zero; the commanded, true and odometry poses and the command phase kept."""
+    x = _parts(z)
+    commanded = ca.vertcat(x["commanded"][0:3], ca.DM.zeros(3))
+    zeros4 = ca.DM.zeros(4)
+    return ca.vertcat(commanded, zeros4, zeros4, zeros4, x["phase"], x["true_pose"], x["odometry"])
+
+
 def wheeled_robot_expressions(model, ugv: UgvParams, wheels: WheelParams, slip, start, extra: list):
     """(z0, substep(z, u, h), outputs(z, u)) of the paper's chain on one robot, as CasADi expressions.
 

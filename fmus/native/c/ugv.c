@@ -4,6 +4,8 @@
  * ugv_step per doStep. drive = "wheels": the wheeled robot's state (cosim.wheels.WHEELED_STATE, N_STATE
  * doubles), ugv_wheels_substep on sub-steps of at most WHEEL_SUBSTEP.
  * Vectors (model_variables.h): P = UGV_FMU_PARAMETERS, U = ax, ay, alpha, Y = UGV_FMU_OUTPUTS.
+ * Input hold (Boolean) true: the state stopped dead (ugv_hold, ugv_wheels_hold) at every step, and the
+ * outputs those of a zero command.
  */
 #include <math.h>
 #include <string.h>
@@ -13,6 +15,8 @@
 
 static int wheeled(const Instance *instance) { return strcmp(instance->data.strings[S_DRIVE], "wheels") == 0; }
 
+static int held(const Instance *instance) { return instance->data.booleans[B_HOLD] != 0; }
+
 /* Outputs of the state s under the command (non-finite commands read as 0, as the Python Ugv.fmu); with
  * commanded = 0 under no command, as in initialisation mode: at rest, the command not yet applied. */
 static int write_outputs(Instance *instance, const double *s, int commanded) {
@@ -20,7 +24,7 @@ static int write_outputs(Instance *instance, const double *s, int commanded) {
     const double *arg[3];
     double *res[1];
     cosim_gather(instance, P_INDEX, N_P, p, 0);
-    if (commanded) cosim_gather(instance, U_INDEX, N_U, u, 1);
+    if (commanded && !held(instance)) cosim_gather(instance, U_INDEX, N_U, u, 1);
     arg[0] = s; arg[1] = u; arg[2] = p;
     res[0] = y;
     if ((wheeled(instance) ? call_ugv_wheels_outputs(arg, res) : call_ugv_outputs(arg, res)) != 0) return 1;
@@ -65,6 +69,13 @@ static int model_step(Instance *instance, double t, double h) {
     const double *arg[4];
     double *res[1];
     int k, n = 1, failed = 0;
+    if (held(instance)) {
+        double current[N_STATE];
+        memcpy(current, instance->data.state, sizeof current);
+        arg[0] = current;
+        res[0] = instance->data.state;
+        return (wheeled(instance) ? call_ugv_wheels_hold(arg, res) : call_ugv_hold(arg, res)) != 0;
+    }
     cosim_gather(instance, P_INDEX, N_P, p, 0);
     cosim_gather(instance, U_INDEX, N_U, u, 0);
     memcpy(next, instance->data.state, sizeof next);

@@ -11,8 +11,10 @@ class ControllerStatus(IntEnum):
     OK = 0  # the command is this sample's solution
     FALLBACK = 1  # the solve failed: the shifted previous plan is applied
     STOPPING = 2  # no plan to fall back on: the UGVs are braked to rest
+    ROBOT_STOPPED = 3  # the command is this sample's solution, with a robot that stopped following its commands
+    # planned standing still (cosim.mpc.stall)
 
 
 def status_legend() -> str:
-    """'0 ok, 1 fallback, 2 stopping': the codes as the FMU describes its status output."""
+    """'0 ok, 1 fallback, 2 stopping, ...': the codes as the FMU describes its status output."""
     return ", ".join(f"{s.value} {s.name.lower()}" for s in ControllerStatus)

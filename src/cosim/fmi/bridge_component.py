@@ -16,7 +16,8 @@ by the same CKM code as Ugv.fmu (T_kin R_0i) and sent as a COMMAND frame
 The robot's FEEDBACK (measured wheel speeds) gives the velocity through the
 forward kinematics; the pose is integrated from it (odometry, trapezoidal).
 No feedback within ``reply_timeout``, or a closed port, is a StepError naming
-the robot, the port and the time. Termination commands the wheels to stop.
+the robot, the port and the time. Termination commands the wheels to stop, and so does every
+step while the input ``hold`` is true (the velocity reference is then zero).
 """
 
 from __future__ import annotations
@@ -84,7 +85,7 @@ class BridgeComponent(UgvComponent):
         if self._last_command is None or not np.array_equal(u, self._last_command):
             self._velocity_reference = self._x[3:6].copy()  # re-anchor on the measured velocity
         self._last_command = u
-        self._velocity_reference = self._velocity_reference + u * dt
+        self._velocity_reference = np.zeros(3) if self.held() else self._velocity_reference + u * dt
         reference = self._x.copy()
         reference[3:6] = self._velocity_reference
         wheels = np.asarray(self.model.wheel_speeds(reference)).ravel()

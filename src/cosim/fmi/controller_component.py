@@ -20,7 +20,8 @@ t + h, when a Jacobi master publishes the step's outputs: that latency tau = h i
 what the MPC models (the previous command applies during [t, t + h]). With h = T_s
 (the paper's grid) the command waits a whole sample; with the base step of the
 paper's robots (0.05 s) it waits 50 ms, as on robots whose controller computes in
-milliseconds. Status: 0 ok, 1 fallback to the previous plan, 2 stopping the UGVs.
+milliseconds. Status: 0 ok, 1 fallback to the previous plan, 2 stopping the UGVs, 3 ok with a robot that
+stopped following its commands planned standing still (warned of once).
 """
 
 from __future__ import annotations
@@ -134,6 +135,7 @@ class ControllerComponent(Component):
         self._estimates: dict[str, float] = {}
         self._next_sample: float | None = None  # [s]: when the controller samples next (None: at the next doStep)
         self._latency: float | None = None  # [s]: the communication step, told to the law at the first sample
+        self._last_warning: tuple | None = None  # the (status, message) last warned of: each is warned of once in a row
         self.law: ControlLaw | None = None
 
     def setup(self) -> None:
@@ -199,8 +201,9 @@ class ControllerComponent(Component):
         preview = self.waypoints.at(t + dt + sample_time * np.arange(self.law.horizon))
         command = self.law.sample(t, self.measurement(), np.atleast_2d(preview))
         self._command, self._status, self._estimates = command.accelerations, command.status, dict(command.estimates)
-        if command.status != ControllerStatus.OK:
+        if command.status != ControllerStatus.OK and (command.status, command.message) != self._last_warning:
             self.warnings.append(f"t = {t:.6g} s: controller status {int(command.status)}: {command.message}")
+        self._last_warning = None if command.status == ControllerStatus.OK else (command.status, command.message)
         self._solve_time = time.perf_counter() - started
 
     def _check_step(self, t: float, dt: float, sample_time: float) -> None:

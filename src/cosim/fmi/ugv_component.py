@@ -1,6 +1,7 @@
 """Ugv: one mecanum UGV's configuration kinematic model, as an FMU core.
 
-Inputs   ax, ay [m/s2], alpha [rad/s2]: commanded inertial accelerations
+Inputs   ax, ay [m/s2], alpha [rad/s2]: commanded inertial accelerations; hold (Boolean, default false):
+         the wheels held (a fault or a brake): the robot stops dead where it is and ignores its commands
 Outputs  x, y [m], theta [rad], vx, vy [m/s], omega [rad/s]: the pose and velocity the robot reports;
          wheel_fl/fr/rl/rr [rad/s] (wheel speed references from T_kin); applied_ax/ay/alpha: the
          robot's acceleration; true_x ... true_omega: where it truly is and how it moves
@@ -29,6 +30,7 @@ from ..errors import ParameterError
 from ..parameters import UgvParams
 from ..ugv import (
     DRIVES,
+    HOLD_INPUT,
     TRUE_MOTION_NAMES,
     UGV_FMU_OUTPUTS,
     UGV_FMU_PARAMETERS,
@@ -72,6 +74,8 @@ def ugv_variables() -> list[Variable]:
     variables += parameter_variables("wheel", WheelParams(), WHEEL_FMU_FIELDS)
     for name in UGV_INPUT_NAMES:
         variables.append(Variable(name, "input", *reversed_info(_INPUT_INFO[name]), 0.0))
+    variables.append(Variable(HOLD_INPUT, "input", "wheels held: the robot stops dead where it is and ignores its "
+                              "commands while true", None, False, "Boolean"))
     for name in UGV_STATE_NAMES:
         variables.append(Variable(name, "output", *reversed_info(_STATE_INFO[name])))
     for name in WHEEL_NAMES:
@@ -79,8 +83,8 @@ def ugv_variables() -> list[Variable]:
     for name in UGV_INPUT_NAMES:
         unit, text = _INPUT_INFO[name]
         variables.append(Variable(f"applied_{name}", "output", f"{text.replace('commanded', 'the robot')}: the command "
-                                  "after saturation (drive kinematic), the wheels' (drive wheels)", unit,
-                                  depends_on=(name,)))
+                                  "after saturation (drive kinematic), the wheels' (drive wheels); 0 while held", unit,
+                                  depends_on=(name, HOLD_INPUT)))
     for name, true_name in zip(UGV_STATE_NAMES, TRUE_MOTION_NAMES):
         unit, text = _STATE_INFO[name]
         variables.append(Variable(true_name, "output", f"true {text} (drive wheels: not the odometry's)", unit))
@@ -124,9 +128,18 @@ class UgvComponent(Component):
     def _command(self) -> np.ndarray:
         return np.array(self.inputs(list(UGV_INPUT_NAMES)))
 
+    def held(self) -> bool:
+        """Whether the wheels are held (the input hold)."""
+        return bool(self.values[HOLD_INPUT])
+
     def advance(self, t: float, dt: float) -> None:
-        """Advance the model from t over dt [s] (Component.advance): one exact step, or wheel sub-steps."""
+        """Advance the model from t over dt [s] (Component.advance): one exact step, or wheel sub-steps; while
+        held, the state stopped dead where it is (cosim.ugv.ugv_fmu_functions)."""
         u = self._command()
+        if self.held():
+            hold = "ugv_wheels_hold" if self.drive == "wheels" else "ugv_hold"
+            self._x = np.asarray(self._functions[hold](self._x)).ravel()
+            return
         if self.drive != "wheels":
             self._x = np.asarray(self._functions["ugv_step"](self._x, u, dt, self._p)).ravel()
             return
@@ -150,7 +163,7 @@ class UgvComponent(Component):
 
     def compute_outputs(self) -> dict[str, float]:
         """The outputs at the current time, by FMU variable name."""
-        raw = np.nan_to_num([float(self.values[n]) for n in UGV_INPUT_NAMES])
+        raw = np.nan_to_num([0.0 if self.held() else float(self.values[n]) for n in UGV_INPUT_NAMES])
         outputs = "ugv_wheels_outputs" if self.drive == "wheels" else "ugv_outputs"
         values = np.asarray(self._functions[outputs](self._x, raw, self._p)).ravel()
         return dict(zip(UGV_FMU_OUTPUTS, values.tolist()))

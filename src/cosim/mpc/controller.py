@@ -46,7 +46,9 @@ The model functions are compiled to C once per machine (cosim.mpc.codegen,
 ``code_generation``); without a compiler they run in CasADi's virtual machine.
 
 A failed solve never yields NaN: the shifted previous plan is used (status 1),
-or, without one, the UGVs are braked to rest within a_max (status 2).
+or, without one, the UGVs are braked to rest within a_max (status 2). A robot that
+stops following its commands (cosim.mpc.stall: moving slower than planned by more
+than ``stall_speed``) is planned standing still from then on (status 3).
 """
 
 from __future__ import annotations
@@ -67,6 +69,7 @@ from .disturbance import RCOND as DISTURBANCE_RCOND
 from .disturbance import DisturbanceObserver
 from .formation import FormationReference, StateCost
 from .prediction import PredictionModel, taut_compliance
+from .stall import STALL_RESPONSES, StallMonitor, StallResponse
 from .qp import QP_SOLVERS, CondensedQp, apply_each, condense, difference_operator, eliminate_tensions, solve_qp
 
 Formulation = Literal["nmpc", "ltv"]
@@ -119,6 +122,11 @@ class MpcSettings:
     ground_clearance: float = quantity(0.05, "m", "the disturbance estimate is held while the payload is this "
                                        "close to the ground", NON_NEGATIVE)
     min_tension: float = quantity(1.0, "N", "lower bound of every tether tension (keeps them taut)", NON_NEGATIVE)
+    stall_speed: float = quantity(0.01, "m/s", "a robot moving slower than its plan by more than this at a sample "
+                                  "is taken as stopped and planned standing still (cosim.mpc.stall; 1e3: never)",
+                                  POSITIVE)
+    stall_response: StallResponse = quantity("hold", "", "once a robot is found stopped: 'hold' the payload where it "
+                                             "was (a safe stop) or 'continue' tracking as far as the plans reach")
     max_speed: float = quantity(0.5, "m/s", "bound of each UGV velocity component", POSITIVE)
     max_ugv_position: float = quantity(10.0, "m", "bound of each UGV position coordinate |x|, |y| (the workspace)", POSITIVE)
     max_payload_horizontal: float = quantity(10.0, "m", "bound of the payload's |x_P|, |y_P| (soft)", POSITIVE)
@@ -137,6 +145,8 @@ class MpcSettings:
         problems = []
         if self.formulation not in FORMULATIONS:
             problems.append(f"MpcSettings.formulation = {self.formulation!r}: allowed: {', '.join(FORMULATIONS)}")
+        if self.stall_response not in STALL_RESPONSES:
+            problems.append(f"MpcSettings.stall_response = {self.stall_response!r}: allowed: {', '.join(STALL_RESPONSES)}")
         if self.qp_solver not in QP_SOLVERS:
             problems.append(f"MpcSettings.qp_solver = {self.qp_solver!r}: allowed: {', '.join(QP_SOLVERS)}")
         for name in ("horizon", "substeps", "max_iterations", "blas_threads"):
@@ -178,6 +188,7 @@ class MpcController:
         self.n_kept, self.n_d = len(self.kept), self.model.n_d
         self.n_x = self.n_kept + self.n_d  # the kept model states, then the disturbances (cosim.mpc.disturbance)
         self.observer = DisturbanceObserver(settings.disturbance_gain, self.n_d)
+        self.stalls = StallMonitor(settings.stall_speed, self.n)
         self._functions = self._compile()
         self.qp_constants = _QpConstants.of(self)
         # the UGV rows after x_BP are double integrators
@@ -277,7 +288,7 @@ class MpcController:
                 "balancing": listed(self.zero_order_hold.state_scale),
                 "first_balancing": listed(self.first_hold.state_scale),
                 "formation": None if self.formation is None else self.formation.as_data(),
-                "disturbance": self.observer.as_data()}
+                "disturbance": self.observer.as_data(), "stalls": self.stalls.as_data()}
 
     def restore(self, memory: dict) -> None:
         """Continue from ``memory()``: the later samples give bit for bit the same results."""
@@ -289,6 +300,7 @@ class MpcController:
         self.zero_order_hold.state_scale = array(memory["balancing"])
         self.first_hold.state_scale = array(memory["first_balancing"])
         self.observer.restore(memory["disturbance"])
+        self.stalls.restore(memory["stalls"])
         formation = memory.get("formation")
         self.hold_formation(None if formation is None else FormationReference.from_data(formation))
 
@@ -332,6 +344,10 @@ class MpcController:
         model_payload = np.asarray(self.model.output(x0)).ravel()[0:3]  # the rigid pendulum's payload [m]
         self.output_offset = self._output_offset(model_payload, payload_position)
         measured_payload = model_payload + self.output_offset
+        self.stalls.check(self._robot_velocities(x0), measured_payload)
+        self.committed = self.committed * self.moving_axes()  # a stopped robot does not move under it
+        if self.stalls.hold_point is not None and s.stall_response == "hold":
+            references = np.tile(self.stalls.hold_point, (s.horizon, 1))
         refs = np.zeros((s.horizon, 5))
         refs[:, 0:3] = self._lift_off(measured_payload, np.asarray(references, dtype=float)) - self.output_offset
         if self.formation is None:
@@ -356,11 +372,32 @@ class MpcController:
             self._plan_u, self._plan_x = u_nom, x_nom
             self.previous_tensions = u_nom[0, 0:self.n].copy()
             self._expect(stage, u_nom, x_nom, wind)
-            result = self._result(ControllerStatus.OK, message, iterations)
+            result = self._result(*self._solved(message), iterations)
         else:
             self.observer.forget()
+            self.stalls.expect(None)
             result = self._fallback(x0, message, iterations)
         return self._finish(result, started)
+
+    def _robot_velocities(self, x0: np.ndarray) -> np.ndarray:
+        """(n, 2) [m/s]: each robot's measured velocity in a full state x0."""
+        at = self.model.layout
+        return np.array([[x0[at.ugv_index(i, "vx")], x0[at.ugv_index(i, "vy")]] for i in range(self.n)])
+
+    def moving_axes(self) -> np.ndarray:
+        """(2 n,) 1 for the ax, ay of a robot that follows its commands, 0 for one found stopped (cosim.mpc.stall)."""
+        return np.repeat(self.stalls.moving(), 2)
+
+    def _solved(self, message: str) -> tuple[ControllerStatus, str]:
+        """The status and message of a solved sample: ROBOT_STOPPED while a robot is planned standing still."""
+        if not self.stalls.stopped:
+            return ControllerStatus.OK, message
+        robots = ", ".join(f"ugv{i + 1}" for i in sorted(self.stalls.stopped))
+        then = ("holding the payload at " + ", ".join(f"{v:.3f}" for v in self.stalls.hold_point) + " m"
+                if self.settings.stall_response == "hold" else "tracking on")
+        return ControllerStatus.ROBOT_STOPPED, (f"{robots} stopped following the commands (slower than planned by "
+                                                f"more than {self.settings.stall_speed:g} m/s): planned standing "
+                                                f"still, {then}")
 
     def _lift_off(self, measured: np.ndarray, references: np.ndarray) -> np.ndarray:
         """The references (N, 3) [m], while the payload's string is slack (the measured payload above the model's
@@ -393,6 +430,11 @@ class MpcController:
             transition = stage.transitions[1] @ transition
         rows = self.model.layout.balloon_payload
         self.observer.remember(x_nom[node], u_nom[1] if node else None, wind, transition[rows, self.n_kept:])
+        # each robot's velocity at the next sample: at x_1 (t + tau), then under a_1 for T_s - tau
+        velocities = np.array([[x_nom[0, self.kept_index(i, f)] for f in ("vx", "vy")] for i in range(self.n)])
+        if node:
+            velocities += u_nom[1, self.n:].reshape(self.n, 2) * (self.settings.sample_time - self.settings.latency)
+        self.stalls.expect(velocities)
 
     def _start_estimate(self, x0: np.ndarray, trim: np.ndarray) -> None:
         """At the first sample, the disturbances that make a state at rest a rest state of the model (the trim
@@ -478,6 +520,7 @@ class MpcController:
         else:
             u = np.tile(np.concatenate([t_prev, np.zeros(2 * self.n)]), (N, 1))
             x = None
+        u[:, self.n:] *= self.moving_axes()[None, :]
         u[0, self.n:] = self.committed
         if x is None or self.settings.formulation == "nmpc":
             with np.errstate(over="ignore", invalid="ignore"):
@@ -590,9 +633,10 @@ class QpStage:
             gradient -= 2.0 * mu * u_nom[1:, n:].ravel()
         hessian = 0.5 * (hessian + hessian.T) / scale + 1e-9 * np.eye(len(gradient))
         groups = self._bound_rows(p, u_nom, x_nom)
+        moving = np.tile(self.c.moving_axes(), self.N - 1)  # a robot found stopped: a = 0 (cosim.mpc.stall)
         qp = CondensedQp(hessian, gradient / scale, np.vstack([g.rows for g in groups]),
-                         np.concatenate([q.lower, *(g.lower for g in groups)]),
-                         np.concatenate([q.upper, *(g.upper for g in groups)]),
+                         np.concatenate([q.lower * moving, *(g.lower for g in groups)]),
+                         np.concatenate([q.upper * moving, *(g.upper for g in groups)]),
                          np.concatenate([np.full(len(g.rows), g.soft) for g in groups]))
         return qp, p, np.concatenate([g.near for g in groups])
 
@@ -624,7 +668,9 @@ class QpStage:
         lazily: the QP is solved with the acceleration bounds and the rows whose
         nominal value is near a bound (``_bound_rows``); if that solution breaks a
         row left out, again with every row. A solution that keeps every bound is
-        the optimum of the whole QP.
+        the optimum of the whole QP. If none keeps them (with daqp), the tension bounds
+        become soft: the plan that comes nearest to them (after a robot stopped dead,
+        some tethers may have gone slack).
         """
         qp, p, near = self.build(u_nom, x_nom, shooting, damping)
         solver = self.c.settings.qp_solver
@@ -632,6 +678,10 @@ class QpStage:
         if w is not None and np.any(qp.row_violation(w)[~near] > 1e-9):
             w, message = solve_qp(qp, solver, warm_start=w)
             message += " (all bounds)"
+        if w is None and solver == "daqp":  # no plan keeps every tether above T_min: the one nearest to it
+            tension_rows = np.arange(len(qp.soft)) < (self.N - 1) * self.c.n  # _bound_rows' first group
+            w, retried = solve_qp(replace(qp, soft=qp.soft | tension_rows), solver)
+            message = f"{message}; {retried} with the tension bounds soft" if w is not None else message
         if w is None:
             return None, None, message
         accelerations = np.vstack([self.c.committed, w.reshape(self.N - 1, 2 * self.c.n)])

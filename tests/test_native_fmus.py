@@ -222,3 +222,27 @@ def test_native_and_pythonfmu_ugv_agree_in_both_drives(built_fmus, python_fmus, 
                           start_values=values)
     for column in native.dtype.names:
         assert np.abs(native[column] - python[column]).max() <= 1e-9, column
+
+
+@pytest.mark.parametrize("drive", ["kinematic", "wheels"])
+@pytest.mark.parametrize("build", ["native", "python"])
+def test_a_held_ugv_stops_dead_and_stays_whatever_it_is_commanded(built_fmus, python_fmus, drive, build):
+    """hold true from 1 s: the robot stands where it was at 1 s, every velocity and applied acceleration zero;
+    before it, the kinematic robot moved as the double integrator does (x = a t^2 / 2)."""
+    from fmpy import simulate_fmu
+
+    path = built_fmus["Ugv"] if build == "native" else python_fmus / "Ugv.fmu"
+    held = np.array([(0.0, False), (0.999, False), (1.0, True)], dtype=[("time", float), ("hold", np.bool_)])
+    values = {"drive": drive, "ax": 0.08, "ay": -0.05, "x0": 1.0}
+    result = simulate_fmu(str(path), stop_time=3.0, step_size=0.05, output_interval=0.05, start_values=values,
+                          input=held)
+    t = result["time"]
+    after = t >= 1.05 - 1e-9
+    at_stop = np.argmin(np.abs(t - 1.0))
+    for name in ("true_x", "true_y", "x", "y"):
+        assert np.abs(result[name][after] - result[name][at_stop]).max() <= 1e-12, name
+    for name in ("vx", "vy", "true_vx", "true_vy", "applied_ax", "applied_ay"):
+        assert np.abs(result[name][after]).max() <= 1e-12, name
+    assert np.abs(result["true_vx"][t < 1.0 - 1e-9]).max() > 0.02  # it moved before
+    if drive == "kinematic":
+        assert result["x"][at_stop] == pytest.approx(1.0 + 0.5 * 0.08 * 1.0**2, abs=1e-12)

@@ -1,0 +1,157 @@
+"""A robot that stops dead (Ugv.fmu's input hold, set by an event): the event in both masters, the MPC finding
+the robot and planning around it, and the shipped six-robot scenario keeping its payload aloft."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.mpc.stall import StallMonitor
+from orchestrator.master import Simulation
+
+from .test_master import scenario as mock_scenario
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios"
+STOP_EVENTS = SCENARIOS / "events" / "one_robot_stops.yaml"
+HOLD_EVENTS = """
+defaults:
+  model: ugv
+  action: override
+events:
+  - time: 0.0
+    variable: ax
+    value: 0.08
+  - time: 1.0
+    variable: hold
+    value: true
+end: 2.0
+"""
+
+
+def test_a_hold_event_stops_a_ugv_in_our_master_and_in_libcosim_alike(built_fmus, tmp_path):
+    """x = a t^2 / 2 until the hold at 1 s (0.04 m), then no motion, the same in both masters."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    from orchestrator.events import EventPlayer, load_events
+
+    events_file = tmp_path / "hold.yaml"
+    events_file.write_text(HOLD_EVENTS)
+    sim = Simulation(mock_scenario({"Ugv": built_fmus["Ugv"]}, {"ugv": ("Ugv", None, {})}))
+    sim.add_manipulator(EventPlayer(load_events(events_file)))
+    sim.initialize()
+    ours = []
+    for _ in range(40):
+        sim.step()
+        ours.append(sim.get("ugv", "x"))
+    sim.close()
+
+    execution = CosimExecution.from_step_size(int(0.05e9))
+    ugv = execution.add_local_slave(CosimLocalSlave(fmu_path=str(built_fmus["Ugv"]), instance_name="ugv"))
+    refs = {v.name.decode(): v.reference for v in execution.slave_variables(ugv)}
+    manager = CosimManipulator.create_scenario_manager()
+    execution.add_manipulator(manager)
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    execution.load_scenario(manager, str(events_file))
+    theirs = []
+    for _ in range(40):
+        execution.step()
+        theirs.append(observer.last_real_values(ugv, [refs["x"]])[0])
+    assert ours == pytest.approx(theirs, abs=1e-12)
+    assert ours[19] == pytest.approx(0.5 * 0.08 * 1.0**2, abs=1e-12)  # at 1 s
+    assert max(ours[19:]) - min(ours[19:]) <= 1e-12  # held from 1 s
+
+
+@pytest.mark.parametrize("value, action", [(1, "override"), ("yes", "override"), (True, "bias")])
+def test_a_hold_event_needs_an_override_with_true_or_false(built_fmus, value, action):
+    from orchestrator.errors import ScenarioError
+    from orchestrator.events import Event, EventFile, check_event_targets
+    from orchestrator.scenario import Endpoint
+
+    from fmpy import read_model_description
+
+    variables = {v.name: v for v in read_model_description(str(built_fmus["Ugv"])).modelVariables}
+    events = EventFile((Event(0, Endpoint("ugv", "hold"), action, value),), None)
+    with pytest.raises(ScenarioError, match="ugv.hold .*Boolean"):
+        check_event_targets(events, {"ugv": variables})
+    check_event_targets(EventFile((Event(0, Endpoint("ugv", "hold"), "override", True),), None), {"ugv": variables})
+
+
+@pytest.mark.parametrize("measured, found", [
+    ([[0.05, 0.0], [0.0, 0.0], [0.0, 0.04]], [1]),  # robot 2 planned at 0.05 m/s, standing
+    ([[0.05, 0.0], [0.045, 0.0], [0.0, 0.04]], []),  # within 0.01 m/s of the plan
+    ([[0.0, 0.0], [0.05, 0.0], [0.0, 0.0]], [0, 2]),  # two stopped
+    ([[0.08, 0.0], [0.05, 0.0], [0.0, 0.06]], []),  # faster than planned: not a stop
+])
+def test_a_robot_slower_than_its_plan_is_found_stopped_and_the_payload_held_there(measured, found):
+    monitor = StallMonitor(stall_speed=0.01, count=3)
+    assert monitor.check(np.zeros((3, 2)), np.zeros(3)) == []  # no plan yet: nothing to compare
+    monitor.expect(np.array([[0.05, 0.0], [0.0, 0.05], [0.0, 0.04]]))
+    payload = np.array([0.4, -0.4, 0.35])
+    assert monitor.check(np.array(measured), payload) == found
+    assert sorted(monitor.stopped) == found
+    np.testing.assert_array_equal(monitor.moving(), [0.0 if i in found else 1.0 for i in range(3)])
+    if found:
+        np.testing.assert_array_equal(monitor.hold_point, payload)
+        monitor.expect(np.zeros((3, 2)))
+        assert monitor.check(np.zeros((3, 2)), payload + 1.0) == [] and sorted(monitor.stopped) == found  # latched
+        np.testing.assert_array_equal(monitor.hold_point, payload)  # the first finding's
+    else:
+        assert monitor.hold_point is None
+
+
+def run_six_with_a_stop(fmus_for_robots, folder: Path, **overrides):
+    from balloon_app.build import pack_source
+    from orchestrator.run import RunOptions, run
+
+    fmus = fmus_for_robots(6)
+    archive = pack_source(SCENARIOS / "paper_six_robots.toml", fmus["Ugv"].parent, folder / "six.ssp")
+    return run(archive, RunOptions(out=folder / "run", overrides=overrides, events=STOP_EVENTS))
+
+
+def test_one_robot_of_six_stopping_dead_does_not_drop_the_payload(fmus_for_robots, tmp_path):
+    """ugv4's wheels held from 12 s: the MPC finds it at the next sample and holds the payload where it was then;
+    the payload never comes back to the ground, its string stays taut, no tether pulls more than twice the
+    payload's weight, the held robot does not move; the payload stays within 0.45 m of the hold point (measured:
+    at most 0.38 m; the five others do not bring it to rest, docs/results.md)."""
+    from orchestrator.results import read_results
+
+    result = run_six_with_a_stop(fmus_for_robots, tmp_path)
+    assert result.status == "completed", result.error
+    d = read_results(tmp_path / "run")
+    t = d["time"]
+    found = t[np.argmax(d["mpc.status"] == 3)]
+    assert set(d["mpc.status"]) == {0.0, 3.0} and 12.0 < found <= 13.05 + 1e-9
+    assert np.all(d["mpc.status"][t > found] == 3)
+    after = t >= 12.0
+    assert np.all(d["plant.ground.normal_force"][after] == 0.0) and d["plant.payload.z"][after].min() > 0.2
+    assert d["plant.payload.tension"][after].min() > 5.0  # the string carries the payload (9.8 N at rest)
+    assert max(d[f"plant.tether{i}.tension"].max() for i in range(1, 7)) < 2 * 9.81
+    assert np.ptp(d["ugv4.true_x"][after]) <= 1e-12 and np.ptp(d["ugv4.true_y"][after]) <= 1e-12
+    at_finding = np.argmin(np.abs(t - np.floor(found)))
+    hold = np.array([d[f"plant.payload.{a}"][at_finding] for a in "xyz"])
+    distance = np.linalg.norm(np.column_stack([d[f"plant.payload.{a}"] for a in "xyz"]) - hold, axis=1)
+    assert distance[t >= found].max() < 0.45
+
+
+@pytest.mark.parametrize("setting, failure", [("stall_speed=1000.0", "failed"), ("stall_response=continue", None)])
+def test_without_the_safe_stop_the_payload_comes_down(fmus_for_robots, tmp_path, setting, failure):
+    """Not finding the stopped robot (stall_speed 1e3): the others drag the balloon to the ground (the run stops
+    non-physical). Finding it but tracking on (continue): the rest of the task is out of reach, and the payload is
+    set down on the ground."""
+    from orchestrator.results import read_results
+
+    name, value = setting.split("=")
+    result = run_six_with_a_stop(fmus_for_robots, tmp_path, **{f"mpc.mpc.{name}": float(value) if name == "stall_speed"
+                                                               else value})
+    d = read_results(tmp_path / "run")
+    if failure:
+        assert result.status == failure and "balloon below the ground" in str(result.error)
+    else:
+        assert result.status == "completed", result.error
+        assert d["plant.ground.normal_force"][d["time"] >= 12.0].max() > 5.0

@@ -42,12 +42,14 @@ def quiet_libcosim() -> None:
 
 
 def run_variants(scenario: str, variants: dict[str, dict], stop_time: float | None = None,
-                 steps: dict[str, dict[str, float]] | None = None) -> dict[str, dict]:
+                 steps: dict[str, dict[str, float]] | None = None, events: Path | None = None,
+                 allow_failure: bool = False) -> dict:
     """Results (orchestrator.results.read_results) of ``scenario`` under each variant's overrides, by label.
 
-    ``steps`` gives, per label, components' communication steps [s] other than the scenario's.
-    Each run goes to a folder of its own in a scratch folder removed afterwards; a run that does
-    not complete ends the benchmark with its error (SystemExit).
+    ``steps`` gives, per label, components' communication steps [s] other than the scenario's; ``events``
+    an event file for every run. Each run goes to a folder of its own in a scratch folder removed
+    afterwards; a run that does not complete ends the benchmark with its error (SystemExit), unless
+    ``allow_failure``: then each label gives (results up to the failure, "completed" or the failure).
     """
     import tempfile
     from dataclasses import replace
@@ -65,7 +67,12 @@ def run_variants(scenario: str, variants: dict[str, dict], stop_time: float | No
             loaded = replace(loaded, components=[
                 replace(c, step_ns=seconds_to_ns(changed[c.name])) if c.name in changed else c for c in loaded.components])
             out = Path(scratch) / f"run{k}"
-            result = run_scenario(loaded, RunOptions(out=out, overrides=overrides, stop_time=stop_time), archive)
+            options = RunOptions(out=out, overrides=overrides, stop_time=stop_time, events=events)
+            result = run_scenario(loaded, options, archive)
+            if allow_failure:
+                ending = "completed" if result.status == "completed" else f"{result.status}: {result.error}"
+                runs[label] = (read_results(out), ending)
+                continue
             if result.status != "completed":
                 raise SystemExit(f"{scenario}, {label}: {result.status}: {result.error}")
             runs[label] = read_results(out)

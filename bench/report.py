@@ -311,6 +311,18 @@ def main() -> int:
               "tethers it then assumes do not match the measured balloon: at 2 % and 5 % slip the runs end",
               "non-physical (the plant refuses: a tether above its 200 N limit, or the balloon on the ground). Fed",
               "the true pose (a motion-capture system), it tracks.", ""]
+    lines += ["## Four and six robots", "",
+              "`paper_four_robots` and `paper_six_robots` (BalloonPlant4/6.fmu, Mpc4/6.fmu, `cosim build`): the paper's",
+              "task with the robots on the same 3.95 m ring. With more than three tethers the MPC shares the load by the",
+              "tethers' stiffness (docs/model.md). Solve times are Mpc.fmu's `solve_time` at its 40 samples on this",
+              "machine; the last column is the median against three robots'. Then ugv4 of six has its wheels held",
+              "from 12 s (`events/one_robot_stops.yaml`). `python bench/robot_count.py`:", "",
+              bench("robot_count.py"), "",
+              "Holding the payload, the five robots keep it aloft, its string taut and every tether under 11 N, but",
+              "they do not bring it to rest: tethers go slack and taut in turn and the payload wanders about the",
+              "hold point. Tracking on drags the balloon down the sphere the held tether allows, and the payload is",
+              "set on the ground; not looking for the stop, the planned motions of the held robot never happen and",
+              "the balloon is pulled to the ground.", ""]
     lines += ["## Formation, heading and rest over 120 s", "",
               "The MPC's formation, heading and rest terms (docs/model.md) against the paper's cost (their weights 0),",
               "120 s of the paper's task, and of the gusty `paper_wind`. `python bench/formation_hold.py`:", "",

@@ -1,5 +1,6 @@
 """The paper's task with 3, 4 and 6 robots: tracking, and the MPC's solve times (median and worst) per robot
-count for ltv and nmpc, with their ratio to three robots, in one run of the shipped scenarios.
+count for ltv and nmpc, with their ratio to three robots, in one run of the shipped scenarios; then one robot
+of six stopping dead at 12 s (balloon_app/scenarios/events/one_robot_stops.yaml) under each stall response.
 
     python bench/robot_count.py
 
@@ -14,11 +15,15 @@ import statistics
 
 import numpy as np
 
-from common import robot_numbers, run_variants, tracking_row
+from common import REPO, robot_numbers, run_variants, tracking_row
 
 #: The shipped scenario of each robot count.
 SCENARIOS = {3: "paper_closed_loop", 4: "paper_four_robots", 6: "paper_six_robots"}
 KINDS = ("ltv", "nmpc")
+STOP_EVENTS = REPO / "balloon_app" / "scenarios" / "events" / "one_robot_stops.yaml"
+#: The MPC's responses to a robot stopping dead, as Mpc.fmu overrides.
+STOP_VARIANTS = {"found, payload held (default)": {}, "found, tracking on": {"mpc.mpc.stall_response": "continue"},
+                 "not looked for (stall_speed 1e3)": {"mpc.mpc.stall_speed": 1e3}}
 
 
 def solve_times(d) -> np.ndarray:
@@ -26,6 +31,26 @@ def solve_times(d) -> np.ndarray:
     t = d["time"]
     sampled = np.isclose(np.mod(t - 0.05 + 1e-9, 1.0), 0.0, atol=1e-6)
     return d["mpc.solve_time"][sampled]
+
+
+def stop_table() -> list[str]:
+    """One robot of six stopping dead: what the payload and the tethers do after 12 s, per response."""
+    lines = ["| response | run | found at | payload z min | ground force max | string min | tether max | "
+             "payload from the hold point (max, RMS after 20 s) |", "|---|---|---|---|---|---|---|---|"]
+    for label, overrides in STOP_VARIANTS.items():
+        d, status = run_variants("paper_six_robots", {label: overrides}, events=STOP_EVENTS, allow_failure=True)[label]
+        t = d["time"]
+        after = t >= 12.0
+        stopped = np.flatnonzero(d["mpc.status"] == 3)
+        found = f"{t[stopped[0]]:.2f} s" if len(stopped) else "never"
+        hold = np.array([d[f"plant.payload.{a}"][np.argmin(np.abs(t - 13.0))] for a in "xyz"])
+        distance = np.linalg.norm(np.column_stack([d[f"plant.payload.{a}"] for a in "xyz"]) - hold, axis=1)[t >= 20.0]
+        spread = f"{distance.max() * 1e3:.0f} mm, {np.sqrt(np.mean(distance ** 2)) * 1e3:.0f} mm" if len(distance) else "-"
+        tethers = max(d[f"plant.tether{i}.tension"][after].max() for i in robot_numbers(d))
+        lines.append(f"| {label} | {status} | {found} | {d['plant.payload.z'][after].min():.3f} m | "
+                     f"{d['plant.ground.normal_force'][after].max():.2f} N | {d['plant.payload.tension'][after].min():.2f} N | "
+                     f"{tethers:.1f} N | {spread} |")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -44,6 +69,10 @@ def main(argv: list[str] | None = None) -> int:
             base.setdefault(kind, median)
             print(f"| {robots} | {kind} | {row['max_error'] * 1e3:.1f} mm | {row['min_tension']:.2f} N | "
                   f"{median * 1e3:.1f} ms | {times.max() * 1e3:.1f} ms | {median / base[kind]:.2f} |")
+    print()
+    print("One robot of six (ugv4) stopping dead at 12 s, ltv (the hold point: the payload measured at 13 s):")
+    print()
+    print("\n".join(stop_table()))
     return 0
 
 

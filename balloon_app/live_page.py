@@ -10,16 +10,17 @@ from __future__ import annotations
 
 from orchestrator.live import LivePage
 
-from cosim.parameters import N_UGV
+from cosim.parameters import ROBOT_COUNTS
 
 ROBOT_FIELDS = ("vx", "vy", "wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr", "link.round_trip", "link.frames_dropped")
 
 
 def live_endpoints() -> tuple[str, ...]:
-    """The values the page shows."""
+    """The values the page shows, for up to the most robots a build makes (those a run lacks are left out)."""
     names = [f"plant.payload.{a}" for a in ("x", "y", "z", "dphi", "dtheta")] + [f"mpc.ref.{a}" for a in "xyz"]
-    names += [f"plant.tether{i}.tension" for i in range(1, N_UGV + 1)] + ["plant.payload.tension"]
-    names += [f"ugv{i}.{f}" for i in range(1, N_UGV + 1) for f in ROBOT_FIELDS]
+    robots = range(1, max(ROBOT_COUNTS) + 1)
+    names += [f"plant.tether{i}.tension" for i in robots] + ["plant.payload.tension"]
+    names += [f"ugv{i}.{f}" for i in robots for f in ROBOT_FIELDS]
     return tuple(names)
 
 

@@ -668,9 +668,10 @@ class QpStage:
         lazily: the QP is solved with the acceleration bounds and the rows whose
         nominal value is near a bound (``_bound_rows``); if that solution breaks a
         row left out, again with every row. A solution that keeps every bound is
-        the optimum of the whole QP. If none keeps them (with daqp), the tension bounds
-        become soft: the plan that comes nearest to them (after a robot stopped dead,
-        some tethers may have gone slack).
+        the optimum of the whole QP. If none keeps them after a robot was found stopped
+        (cosim.mpc.stall; some tethers may have gone slack), with daqp the tension bounds
+        become soft: the plan that comes nearest to them. Otherwise a QP without a
+        solution is a failed solve (the controller falls back).
         """
         qp, p, near = self.build(u_nom, x_nom, shooting, damping)
         solver = self.c.settings.qp_solver
@@ -678,7 +679,8 @@ class QpStage:
         if w is not None and np.any(qp.row_violation(w)[~near] > 1e-9):
             w, message = solve_qp(qp, solver, warm_start=w)
             message += " (all bounds)"
-        if w is None and solver == "daqp":  # no plan keeps every tether above T_min: the one nearest to it
+        if w is None and solver == "daqp" and self.c.stalls.stopped:  # tethers went slack about a stopped robot:
+            # no plan keeps every tether above T_min, the one nearest to it
             tension_rows = np.arange(len(qp.soft)) < (self.N - 1) * self.c.n  # _bound_rows' first group
             w, retried = solve_qp(replace(qp, soft=qp.soft | tension_rows), solver)
             message = f"{message}; {retried} with the tension bounds soft" if w is not None else message

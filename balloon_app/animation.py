@@ -73,9 +73,9 @@ def load_scene(folder: Path) -> Scene:
         raise ScenarioError(f"{folder}: results.csv lacks what the animation draws: {', '.join(missing) or 'ugv*.theta'} "
                             "(record every output, the default of `cosim run`)")
     meta = read_metadata(folder)
-    params = _plant_params(meta)
+    params = _plant_params(meta, len(robots))
     balloon = np.column_stack([d[c] for c in balloon_columns])
-    anchors, payload_anchor = _anchors(params, balloon, len(robots))
+    anchors, payload_anchor = _anchors(params, balloon)
     tensions = np.column_stack([d.get(f"plant.tether{i + 1}.tension", np.full(len(d["time"]), np.nan))
                                 for i in range(len(robots))])
     reference = np.column_stack([d[f"mpc.ref.{a}"] for a in "xyz"]) if all(f"mpc.ref.{a}" in d for a in "xyz") else None
@@ -84,8 +84,8 @@ def load_scene(folder: Path) -> Scene:
                  tensions, anchors, payload_anchor, params.balloon.radius, run_label(folder, meta, None))
 
 
-def _plant_params(meta: dict):
-    """The plant's geometry: cosim.parameters defaults with the plant parameters the run set."""
+def _plant_params(meta: dict, robots: int):
+    """The plant's geometry for ``robots`` tethers: cosim.parameters defaults with the plant parameters the run set."""
     from dataclasses import replace
 
     from cosim.parameters import PlantParams
@@ -94,20 +94,22 @@ def _plant_params(meta: dict):
     p = PlantParams()
     balloon = replace(p.balloon, **{k.split(".", 1)[1]: float(v) for k, v in set_values.items()
                                     if k in ("balloon.diameter",)})
-    tethers = replace(p.tethers, **{k.split(".", 1)[1]: float(v) for k, v in set_values.items()
+    tethers = replace(p.tethers, count=robots, **{k.split(".", 1)[1]: float(v) for k, v in set_values.items()
                                     if k in ("tether.attach_elevation", "tether.azimuth_offset", "tether.length")})
     return replace(p, balloon=balloon, tethers=tethers)
 
 
-def _anchors(params, balloon: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Tether anchors (K, n, 3) and the payload anchor (K, 3) from the balloon's pose, through cosim.bodies."""
+def _anchors(params, balloon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tether anchors (K, n, 3), n = params.tethers.count, and the payload anchor (K, 3) from the balloon's pose,
+    through cosim.bodies."""
     import casadi as ca
 
     from cosim import bodies
 
     r_b, euler = ca.SX.sym("r", 3), ca.SX.sym("e", 3)
     points = bodies.balloon_points(params, r_b, euler)
-    where = ca.Function("points", [r_b, euler], [ca.horzcat(*points["anchors"][:n]), points["payload_anchor"]])
+    n = params.tethers.count
+    where = ca.Function("points", [r_b, euler], [ca.horzcat(*points["anchors"]), points["payload_anchor"]])
     many = where.map(len(balloon))
     anchors, payload = many(balloon[:, 0:3].T, balloon[:, 3:6].T)
     return np.array(anchors).T.reshape(len(balloon), n, 3), np.array(payload).T

@@ -138,3 +138,25 @@ def test_n_robots_carry_the_payload_through_the_paper_waypoints(fmus_for_robots,
     assert set(d["mpc.status"]) == {0.0}
     a_max = UgvParams().a_max
     assert max(np.abs(d[f"ugv{i}.applied_a{a}"]).max() for i in range(1, robots + 1) for a in "xy") <= a_max + 1e-12
+
+
+def test_the_pictures_of_a_six_robot_run_draw_six_robots_and_their_tethers(fmus_for_robots, tmp_path):
+    """The animation's scene has six robots, and six tether anchors 60 deg apart about the balloon's centre at the
+    elevation the plant uses; the figures are written."""
+    from balloon_app.animation import load_scene
+    from balloon_app.build import pack_source
+    from balloon_app.figures import plot_results
+    from orchestrator.run import RunOptions, run
+
+    fmus = fmus_for_robots(6)
+    archive = pack_source(SCENARIOS / "paper_six_robots.toml", fmus["Ugv"].parent, tmp_path / "n.ssp")
+    assert run(archive, RunOptions(out=tmp_path / "run", stop_time=1.0)).status == "completed"
+    scene = load_scene(tmp_path / "run")
+    assert scene.robots.shape[1:] == (6, 3) and scene.anchors.shape[1:] == (6, 3) and scene.tensions.shape[1] == 6
+    offsets = scene.anchors[0] - scene.balloon[0, 0:3]
+    azimuths = np.degrees(np.unwrap(np.arctan2(offsets[:, 1], offsets[:, 0])))
+    np.testing.assert_allclose(np.diff(azimuths), 60.0, atol=0.5)  # the balloon barely turns in 1 s
+    elevation = TetherParams().attach_elevation
+    np.testing.assert_allclose(offsets[:, 2] / np.linalg.norm(offsets, axis=1), np.sin(elevation), atol=1e-3)
+    written = plot_results(tmp_path / "run")
+    assert written and all(Path(p).stat().st_size > 0 for p in written)

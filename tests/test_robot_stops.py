@@ -84,12 +84,15 @@ def test_a_hold_event_needs_an_override_with_true_or_false(built_fmus, value, ac
 
 @pytest.mark.parametrize("measured, found", [
     ([[0.05, 0.0], [0.0, 0.0], [0.0, 0.04]], [1]),  # robot 2 planned at 0.05 m/s, standing
-    ([[0.05, 0.0], [0.045, 0.0], [0.0, 0.04]], []),  # within 0.01 m/s of the plan
-    ([[0.0, 0.0], [0.05, 0.0], [0.0, 0.0]], [0, 2]),  # two stopped
-    ([[0.08, 0.0], [0.05, 0.0], [0.0, 0.06]], []),  # faster than planned: not a stop
+    ([[0.05, 0.0], [0.0, 0.031], [0.0, 0.04]], []),  # 0.019 m/s slow: within stall_speed of the plan
+    ([[0.05, 0.0], [0.0, 0.024], [0.0, 0.04]], [1]),  # 0.026 m/s slow, under half the plan
+    ([[0.0, 0.0], [0.0, 0.05], [0.0, 0.0]], [0, 2]),  # two stopped
+    ([[0.08, 0.0], [0.0, 0.05], [0.0, 0.06]], []),  # faster than planned: not a stop
+    ([[0.02, 0.0], [0.0, 0.05], [0.0, 0.04]], [0]),  # 0.03 m/s slow, under half the plan
+    ([[0.05, 0.0], [0.0, 0.05], [0.0, 0.0]], [2]),  # standing still where the plan had 0.04 m/s
 ])
 def test_a_robot_slower_than_its_plan_is_found_stopped_and_the_payload_held_there(measured, found):
-    monitor = StallMonitor(stall_speed=0.01, count=3)
+    monitor = StallMonitor(stall_speed=0.02, count=3)
     assert monitor.check(np.zeros((3, 2)), np.zeros(3)) == []  # no plan yet: nothing to compare
     monitor.expect(np.array([[0.05, 0.0], [0.0, 0.05], [0.0, 0.04]]))
     payload = np.array([0.4, -0.4, 0.35])

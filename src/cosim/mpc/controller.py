@@ -122,8 +122,9 @@ class MpcSettings:
     ground_clearance: float = quantity(0.05, "m", "the disturbance estimate is held while the payload is this "
                                        "close to the ground", NON_NEGATIVE)
     min_tension: float = quantity(1.0, "N", "lower bound of every tether tension (keeps them taut)", NON_NEGATIVE)
-    stall_speed: float = quantity(0.01, "m/s", "a robot moving slower than its plan by more than this at a sample "
-                                  "is taken as stopped and planned standing still (cosim.mpc.stall; 1e3: never)",
+    stall_speed: float = quantity(0.02, "m/s", "a robot moving slower than its plan by more than this and than half "
+                                  "of it at a sample is taken as stopped and planned standing still (cosim.mpc.stall; "
+                                  "1e3: never)",
                                   POSITIVE)
     stall_response: StallResponse = quantity("hold", "", "once a robot is found stopped: 'hold' the payload where it "
                                              "was (a safe stop) or 'continue' tracking as far as the plans reach")
@@ -395,9 +396,9 @@ class MpcController:
         robots = ", ".join(f"ugv{i + 1}" for i in sorted(self.stalls.stopped))
         then = ("holding the payload at " + ", ".join(f"{v:.3f}" for v in self.stalls.hold_point) + " m"
                 if self.settings.stall_response == "hold" else "tracking on")
-        return ControllerStatus.ROBOT_STOPPED, (f"{robots} stopped following the commands (slower than planned by "
-                                                f"more than {self.settings.stall_speed:g} m/s): planned standing "
-                                                f"still, {then}")
+        return ControllerStatus.ROBOT_STOPPED, (f"{robots} stopped following the commands (slower than half the "
+                                                f"planned speed and by more than {self.settings.stall_speed:g} m/s): "
+                                                f"planned standing still, {then}")
 
     def _lift_off(self, measured: np.ndarray, references: np.ndarray) -> np.ndarray:
         """The references (N, 3) [m], while the payload's string is slack (the measured payload above the model's

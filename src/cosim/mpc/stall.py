@@ -3,9 +3,11 @@ at a sample and planned as standing still from then on.
 
 Every sample the plan says how fast each robot will move at the next one (its velocity at t + tau under
 the committed command, then the plan's next acceleration over T_s - tau; the robots are double
-integrators, so this is exact for a robot that follows its commands). A robot whose measured velocity
-there falls short of it by more than ``stall_speed`` [m/s] (|v_planned| - |v_measured| > stall_speed)
-is taken as stopped: its accelerations are held at zero in every later plan (bounds a = 0), so the
+integrators, so this is exact for a robot that follows its commands). A robot whose measured speed
+there falls short of it by more than ``stall_speed`` [m/s] and is less than half of it
+(|v_planned| - |v_measured| > max(stall_speed, |v_planned| / 2)) is taken as stopped; a robot
+that only lags (its wheel loops) or slips (5 %: 5 % slower) is not (tests/test_wheels_in_loop.py).
+A stopped robot's accelerations are held at zero in every later plan (bounds a = 0), so the
 others plan around it, with its tether taut to where it stands. The finding is kept for the rest of
 the run (a controller restart clears it): a robot that stopped once is not trusted again. Found by
 speed, so a robot that stops while standing still is found once a plan moves it.
@@ -44,8 +46,10 @@ class StallMonitor:
         and the first one found sets ``hold_point`` to the measured ``payload`` position [m]."""
         if self.expected is None:
             return []
-        shortfall = np.linalg.norm(self.expected, axis=1) - np.linalg.norm(np.asarray(measured, dtype=float), axis=1)
-        found = [i for i in range(self.count) if shortfall[i] > self.stall_speed and i not in self.stopped]
+        planned = np.linalg.norm(self.expected, axis=1)
+        shortfall = planned - np.linalg.norm(np.asarray(measured, dtype=float), axis=1)
+        found = [i for i in range(self.count)
+                 if shortfall[i] > max(self.stall_speed, 0.5 * planned[i]) and i not in self.stopped]
         if found and self.hold_point is None:
             self.hold_point = np.asarray(payload, dtype=float).copy()
         self.stopped.update(found)

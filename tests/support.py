@@ -94,3 +94,47 @@ def build_folder(built_fmus: dict, where):
     if not link.exists():
         link.symlink_to(next(iter(built_fmus.values())).parent)
     return folder
+
+
+def both_masters_with_events(fmus: dict, connections: list[tuple[str, str]], events_file, steps: int,
+                             probe: tuple[str, str]) -> tuple[list[float], list[float]]:
+    """One Real output, ``probe`` = (instance, variable), after each of ``steps`` base steps of 0.05 s, under our
+    master and under libcosim, each playing ``events_file``; ``fmus``: instance name -> FMU path, Jacobi with
+    ``connections`` ('a.y', 'b.u')."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    from orchestrator.events import EventPlayer, load_events
+    from orchestrator.master import Simulation
+
+    from .test_master import scenario
+
+    sim = Simulation(scenario(fmus, {name: (name, None, {}) for name in fmus}, connections))
+    sim.add_manipulator(EventPlayer(load_events(events_file)))
+    sim.initialize()
+    ours = []
+    for _ in range(steps):
+        sim.step()
+        ours.append(sim.get(*probe))
+    sim.close()
+
+    execution = CosimExecution.from_step_size(int(0.05e9))
+    slaves = {name: execution.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name=name))
+              for name, path in fmus.items()}
+    refs = {name: {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+            for name, index in slaves.items()}
+    for source, target in connections:
+        (a, y), (b, u) = source.split(".", 1), target.split(".", 1)
+        execution.connect_real_variables(slaves[a], refs[a][y], slaves[b], refs[b][u])
+    manager = CosimManipulator.create_scenario_manager()
+    execution.add_manipulator(manager)
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    execution.load_scenario(manager, str(events_file))
+    theirs = []
+    for _ in range(steps):
+        execution.step()
+        theirs.append(observer.last_real_values(slaves[probe[0]], [refs[probe[0]][probe[1]]])[0])
+    return ours, theirs

@@ -9,9 +9,7 @@ import numpy as np
 import pytest
 
 from cosim.mpc.stall import StallMonitor
-from orchestrator.master import Simulation
-
-from .test_master import scenario as mock_scenario
+from .support import both_masters_with_events
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios"
 STOP_EVENTS = SCENARIOS / "events" / "one_robot_stops.yaml"
@@ -32,36 +30,9 @@ end: 2.0
 
 def test_a_hold_event_stops_a_ugv_in_our_master_and_in_libcosim_alike(built_fmus, tmp_path):
     """x = a t^2 / 2 until the hold at 1 s (0.04 m), then no motion, the same in both masters."""
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimManipulator import CosimManipulator
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy.CosimSlave import CosimLocalSlave
-
-    from orchestrator.events import EventPlayer, load_events
-
     events_file = tmp_path / "hold.yaml"
     events_file.write_text(HOLD_EVENTS)
-    sim = Simulation(mock_scenario({"Ugv": built_fmus["Ugv"]}, {"ugv": ("Ugv", None, {})}))
-    sim.add_manipulator(EventPlayer(load_events(events_file)))
-    sim.initialize()
-    ours = []
-    for _ in range(40):
-        sim.step()
-        ours.append(sim.get("ugv", "x"))
-    sim.close()
-
-    execution = CosimExecution.from_step_size(int(0.05e9))
-    ugv = execution.add_local_slave(CosimLocalSlave(fmu_path=str(built_fmus["Ugv"]), instance_name="ugv"))
-    refs = {v.name.decode(): v.reference for v in execution.slave_variables(ugv)}
-    manager = CosimManipulator.create_scenario_manager()
-    execution.add_manipulator(manager)
-    observer = CosimObserver.create_last_value()
-    execution.add_observer(observer)
-    execution.load_scenario(manager, str(events_file))
-    theirs = []
-    for _ in range(40):
-        execution.step()
-        theirs.append(observer.last_real_values(ugv, [refs["x"]])[0])
+    ours, theirs = both_masters_with_events({"ugv": built_fmus["Ugv"]}, [], events_file, 40, ("ugv", "x"))
     assert ours == pytest.approx(theirs, abs=1e-12)
     assert ours[19] == pytest.approx(0.5 * 0.08 * 1.0**2, abs=1e-12)  # at 1 s
     assert max(ours[19:]) - min(ours[19:]) <= 1e-12  # held from 1 s

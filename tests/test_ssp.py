@@ -10,7 +10,7 @@ from orchestrator.run import load_scenario
 from orchestrator.ssp import locate_ssd, read_ssd
 from orchestrator.toml_scenario import load_toml_scenario
 
-from .test_master import scenario as mock_scenario
+from .support import both_masters_with_events
 
 PAPER = __import__("pathlib").Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
 
@@ -112,39 +112,9 @@ end: 1.0
 
 
 def test_event_file_drives_our_master_and_libcosim_alike(mock_fmus, tmp_path):
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimManipulator import CosimManipulator
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy.CosimSlave import CosimLocalSlave
-
-    from orchestrator.events import EventPlayer, load_events
-
     events_file = tmp_path / "events.yaml"
     events_file.write_text(EVENTS)
-    sc = mock_scenario(mock_fmus, {"ramp": ("Ramp", None, {}), "c": ("Counter", None, {})}, [("ramp.y", "c.u")])
-    sim = Simulation(sc)
-    sim.add_manipulator(EventPlayer(load_events(events_file)))
-    sim.initialize()
-    ours = []
-    for _ in range(20):
-        sim.step()
-        ours.append(sim.get("c", "last_u"))
-    sim.close()
-
-    execution = CosimExecution.from_step_size(int(0.05e9))
-    ramp = execution.add_local_slave(CosimLocalSlave(fmu_path=str(mock_fmus["Ramp"]), instance_name="ramp"))
-    counter = execution.add_local_slave(CosimLocalSlave(fmu_path=str(mock_fmus["Counter"]), instance_name="c"))
-    ramp_refs = {v.name.decode(): v.reference for v in execution.slave_variables(ramp)}
-    counter_refs = {v.name.decode(): v.reference for v in execution.slave_variables(counter)}
-    execution.connect_real_variables(ramp, ramp_refs["y"], counter, counter_refs["u"])
-    manager = CosimManipulator.create_scenario_manager()
-    execution.add_manipulator(manager)
-    observer = CosimObserver.create_last_value()
-    execution.add_observer(observer)
-    execution.load_scenario(manager, str(events_file))
-    theirs = []
-    for _ in range(20):
-        execution.step()
-        theirs.append(observer.last_real_values(counter, [counter_refs["last_u"]])[0])
+    fmus = {"ramp": mock_fmus["Ramp"], "c": mock_fmus["Counter"]}
+    ours, theirs = both_masters_with_events(fmus, [("ramp.y", "c.u")], events_file, 20, ("c", "last_u"))
     assert ours == pytest.approx(theirs, abs=1e-12)
     assert 7.0 in ours and any(u > 100 for u in ours)  # the events took effect

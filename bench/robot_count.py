@@ -2,10 +2,10 @@
 count for ltv and nmpc, with their ratio to three robots, in one run of the shipped scenarios; then one robot
 of six stopping dead at 12 s (balloon_app/scenarios/events/one_robot_stops.yaml) under each stall response.
 
-    python bench/robot_count.py
+    python bench/robot_count.py [--repeats 5] [--part solve-times|stop|both]
 
-Solve times are Mpc.fmu's ``solve_time`` output at each sample (every 1 s of the 40 s task): the wall time of
-one controller computation on this machine. Tracking is the paper's figures (bench/common.py tracking_row).
+Solve times are Mpc.fmu's ``solve_time`` output at each sample (every 1 s of the 40 s task, ``--repeats`` runs):
+the wall time of one controller computation on this machine. Tracking is the paper's figures (bench/common.py tracking_row).
 """
 
 from __future__ import annotations
@@ -53,26 +53,37 @@ def stop_table() -> list[str]:
     return lines
 
 
+def solve_time_table(repeats: int) -> list[str]:
+    """Tracking and solve times per robot count and formulation, over ``repeats`` runs of each (interleaved:
+    3, 4, 6, 3, 4, 6, ..., so the machine's load falls on every count alike)."""
+    lines = ["| robots | MPC | error 30-40 s (max) | min tension | solve median | solve worst | median / 3 robots |",
+             "|---|---|---|---|---|---|---|"]
+    rows, times = {}, {}
+    for _ in range(repeats):
+        for robots, scenario in SCENARIOS.items():
+            for kind, d in run_variants(scenario, {kind: {"mpc.controller.kind": kind} for kind in KINDS}).items():
+                if len(robot_numbers(d)) != robots:
+                    raise SystemExit(f"{scenario}: {len(robot_numbers(d))} robots, expected {robots}")
+                rows[robots, kind] = tracking_row(d)  # the same every run: the simulation is deterministic
+                times.setdefault((robots, kind), []).append(solve_times(d))
+    for (robots, kind), row in rows.items():
+        samples = np.concatenate(times[robots, kind])
+        median = statistics.median(samples)
+        base = statistics.median(np.concatenate(times[3, kind]))
+        lines.append(f"| {robots} | {kind} | {row['max_error'] * 1e3:.1f} mm | {row['min_tension']:.2f} N | "
+                     f"{median * 1e3:.1f} ms | {samples.max() * 1e3:.1f} ms | {median / base:.2f} |")
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.parse_args(argv)
-    print("| robots | MPC | error 30-40 s (max) | min tension | solve median | solve worst | median / 3 robots |")
-    print("|---|---|---|---|---|---|---|")
-    base = {}
-    for robots, scenario in SCENARIOS.items():
-        runs = run_variants(scenario, {kind: {"mpc.controller.kind": kind} for kind in KINDS})
-        for kind, d in runs.items():
-            if len(robot_numbers(d)) != robots:
-                raise SystemExit(f"{scenario}: {len(robot_numbers(d))} robots, expected {robots}")
-            row, times = tracking_row(d), solve_times(d)
-            median = statistics.median(times)
-            base.setdefault(kind, median)
-            print(f"| {robots} | {kind} | {row['max_error'] * 1e3:.1f} mm | {row['min_tension']:.2f} N | "
-                  f"{median * 1e3:.1f} ms | {times.max() * 1e3:.1f} ms | {median / base[kind]:.2f} |")
-    print()
-    print("One robot of six (ugv4) stopping dead at 12 s, ltv (the hold point: the payload measured at 13 s):")
-    print()
-    print("\n".join(stop_table()))
+    parser.add_argument("--repeats", type=int, default=5, help="runs of each scenario and formulation (solve times)")
+    parser.add_argument("--part", choices=("solve-times", "stop", "both"), default="both")
+    args = parser.parse_args(argv)
+    if args.part in ("solve-times", "both"):
+        print("\n".join(solve_time_table(args.repeats)))
+    if args.part in ("stop", "both"):
+        print("\n".join(stop_table()))
     return 0
 
 

@@ -321,9 +321,9 @@ def main() -> int:
               "Then ugv4 of six has its wheels held from 12 s (`events/one_robot_stops.yaml`), ltv; the hold",
               "point is the payload measured at 13 s. `python bench/robot_count.py --part stop`:", "",
               bench("robot_count.py", "--part", "stop"), "",
-              "Holding the payload, the five robots keep it aloft, its string taut and every tether under 11 N, but",
-              "they do not bring it to rest: tethers go slack and taut in turn and the payload wanders about the",
-              "hold point. Tracking on drags the balloon down the sphere the held tether allows, and the payload is",
+              "Holding the payload, the MPC lets the held robot's tether go slack and the five others keep the",
+              "payload aloft, its string taut, every tether under 11 N; they do not quite bring it to rest (their",
+              "tensions swing, docs/model.md, \"Known limits\"). Tracking on drags the balloon down the sphere the held tether allows, and the payload is",
               "set on the ground; not looking for the stop, the planned motions of the held robot never happen and",
               "the balloon is pulled to the ground.", ""]
     lines += ["## Formation, heading and rest over 120 s", "",

@@ -91,8 +91,9 @@ def run_six_with_a_stop(fmus_for_robots, folder: Path, **overrides):
 def test_one_robot_of_six_stopping_dead_does_not_drop_the_payload(fmus_for_robots, tmp_path):
     """ugv4's wheels held from 12 s: the MPC finds it at the next sample and holds the payload where it was then;
     the payload never comes back to the ground, its string stays taut, no tether pulls more than twice the
-    payload's weight, the held robot does not move; the payload stays within 0.45 m of the hold point (measured:
-    at most 0.38 m; the five others do not bring it to rest, docs/results.md)."""
+    payload's weight, the held robot does not move and its tether goes slack; the payload stays within 0.45 m of
+    the hold point (measured: at most 0.33 m, in the transient), within 0.15 m after 20 s (measured 0.10 m; the
+    five others do not quite bring it to rest, docs/results.md)."""
     from orchestrator.results import read_results
 
     result = run_six_with_a_stop(fmus_for_robots, tmp_path)
@@ -110,7 +111,8 @@ def test_one_robot_of_six_stopping_dead_does_not_drop_the_payload(fmus_for_robot
     at_finding = np.argmin(np.abs(t - np.floor(found)))
     hold = np.array([d[f"plant.payload.{a}"][at_finding] for a in "xyz"])
     distance = np.linalg.norm(np.column_stack([d[f"plant.payload.{a}"] for a in "xyz"]) - hold, axis=1)
-    assert distance[t >= found].max() < 0.45
+    assert distance[t >= found].max() < 0.45 and distance[t >= 20.0].max() < 0.15
+    assert np.all(d["plant.tether4.tension"][t >= 20.0] == 0.0)  # let go slack
 
 
 @pytest.mark.parametrize("setting, failure", [("stall_speed=1000.0", "failed"), ("stall_response=continue", None)])

@@ -48,7 +48,8 @@ The model functions are compiled to C once per machine (cosim.mpc.codegen,
 A failed solve never yields NaN: the shifted previous plan is used (status 1),
 or, without one, the UGVs are braked to rest within a_max (status 2). A robot that
 stops following its commands (cosim.mpc.stall: moving slower than planned by more
-than ``stall_speed``) is planned standing still from then on (status 3).
+than ``stall_speed``) is planned standing still from then on, its tether let go
+slack with more than three robots (status 3).
 """
 
 from __future__ import annotations
@@ -81,6 +82,8 @@ RUNAWAY = 1e3
 SLACK_OFFSET = 0.005
 #: Below this every balloon and payload rate [m/s, rad/s] counts as at rest (the first sample's trim).
 REST_RATE = 1e-3
+#: How much shorter than its length [m] a stopped robot's tether is held, with more than three (cosim.mpc.stall).
+SLACK_MARGIN = 0.01
 #: The robot states the optimisation keeps (heading and yaw rate evolve on their own: _kept_states).
 KEPT_UGV_FIELDS: tuple[str, ...] = ("x", "y", "vx", "vy")
 
@@ -587,12 +590,19 @@ class QpStage:
             self.lengths_sq = natural if self.c.compliance.any() else np.maximum(k[0, 0], natural)
         return a_d, b_d, d, (y[1:, 0], yx[1:], k[1:, 0], kx[1:])
 
+    def _slack_tethers(self) -> list[int]:
+        """The tethers let go slack: those of robots found stopped (cosim.mpc.stall), if the others are more than
+        three (they can carry the load; with three, each is needed)."""
+        return sorted(self.c.stalls.stopped) if self.c.compliance.any() else []
+
     def predict(self, u_nom, x_nom, shooting) -> _AffinePrediction:
         """States x_1..x_N and tensions T_0..T_{N-1} as affine functions of the free accelerations."""
         c, n, N = self.c, self.c.n, self.N
         a_d, b_d, d, (y, yx, k, kx) = self._stage_models(u_nom, x_nom, shooting)
         taut_rhs = self.lengths_sq - k + apply_each(kx, x_nom)
-        elim = eliminate_tensions(a_d, b_d, d, kx, taut_rhs, n, self.c.compliance)
+        slack = np.zeros((N, n), dtype=bool)
+        slack[:, self._slack_tethers()] = True  # T = 0
+        elim = eliminate_tensions(a_d, b_d, d, kx, taut_rhs, n, self.c.compliance, slack)
         self.transitions = elim.a
         committed = c.committed
         x1 = elim.a[0] @ self.x0 + elim.b[0] @ committed + elim.d[0]
@@ -608,7 +618,7 @@ class QpStage:
             blocks = tension_rows[1:].reshape(N - 1, n, N - 1, 2 * n)  # a view: (stage, tension, a_j, axis)
             stages = np.arange(N - 1)
             blocks[stages, :, stages, :] += elim.tension_accel[1:]  # a_k's own term in T_k
-        return _AffinePrediction(gamma, offset, tension_rows, tension_offset, y, yx)
+        return _AffinePrediction(gamma, offset, tension_rows, tension_offset, y, yx, k, kx)
 
     def build(self, u_nom, x_nom, shooting, damping: float = 0.0) -> tuple[CondensedQp, _AffinePrediction, np.ndarray]:
         """The QP in w = [a_1..a_{N-1}] (cosim.mpc.qp), the prediction it was built from, and
@@ -645,7 +655,10 @@ class QpStage:
         """The general rows of the QP, for T_1..T_{N-1} and x_2..x_N (T_0 and x_1 are fixed by
         the committed command: no decision changes them), each with its nominal value's nearness."""
         s, q = self.c.settings, self.k
-        tensions = _RowGroup.of(p.tension_rows[1:], p.tension_offset[1:], s.min_tension, np.inf,
+        slack = self._slack_tethers()
+        low = np.full(self.c.n, s.min_tension)
+        low[slack] = -np.inf
+        tensions = _RowGroup.of(p.tension_rows[1:], p.tension_offset[1:], low, np.inf,
                                 u_nom[1:, 0:self.c.n] < 1.5 * s.min_tension)
         speeds = _RowGroup.of(p.gamma[1:, q.speed_index], p.offset[1:, q.speed_index], -s.max_speed, s.max_speed,
                               np.abs(x_nom[1:, q.speed_index]) > 0.5 * s.max_speed)
@@ -660,7 +673,13 @@ class QpStage:
         high = np.array([s.max_payload_horizontal, s.max_payload_horizontal, s.payload_max_z]) - offset
         payload = _RowGroup.of(c_y @ p.gamma[1:], nominal + apply_each(c_y, p.offset[1:] - x_nom[1:]), low, high,
                                np.minimum(nominal - low, high - nominal) < 0.25 * (high - low), soft=True)
-        return [tensions, speeds, positions, payload]
+        # a slack tether stays slack: K_i(x) <= (L - SLACK_MARGIN)^2 at x_2..x_N (soft)
+        kx = p.kx[1:][:, slack]
+        slack_rows = kx @ p.gamma[1:]
+        slack_offset = p.k[1:][:, slack] + (kx @ (p.offset[1:] - x_nom[1:])[:, :, None])[:, :, 0]
+        inside = _RowGroup.of(slack_rows, slack_offset, -np.inf, (self.c.plant.tethers.length - SLACK_MARGIN) ** 2,
+                              np.ones(slack_offset.shape, dtype=bool), soft=True)
+        return [tensions, speeds, positions, payload, inside]
 
     def solve(self, u_nom, x_nom, shooting, damping: float = 0.0):
         """(U (N, nu), X (N, nx), message), or (None, None, message) when the QP has no solution.
@@ -725,6 +744,8 @@ class _AffinePrediction:
     tension_offset: np.ndarray  # p (N, n_T)
     y: np.ndarray  # y_k^nom at x_1..x_N (N, 5)
     yx: np.ndarray  # dy/dx there (N, 5, nx)
+    k: np.ndarray  # K_i^nom, squared tether lengths at x_1..x_N (N, n) [m^2]
+    kx: np.ndarray  # dK/dx there (N, n, nx)
 
     @property
     def n_free(self) -> int:

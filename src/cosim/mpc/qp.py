@@ -87,11 +87,13 @@ class TautElimination:
 
 
 def eliminate_tensions(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, taut_rows: np.ndarray,
-                       taut_rhs: np.ndarray, n_tensions: int, compliance: np.ndarray | None = None) -> TautElimination:
+                       taut_rhs: np.ndarray, n_tensions: int, compliance: np.ndarray | None = None,
+                       slack: np.ndarray | None = None) -> TautElimination:
     """Solve C_k x_{k+1} - E T_k = h_k for T_k, with x_{k+1} = A_k x_k + [B_T, B_a]_k [T_k; a_k] + d_k.
 
     (C_k B_T,k - E) T_k = h_k - C_k (A_k x_k + B_a,k a_k + d_k), E = diag(``compliance``) (default 0:
-    rigid tethers); raises numpy.linalg.LinAlgError when that matrix is singular (rigid tethers
+    rigid tethers), except that a tether marked in ``slack`` (N, n_T) has T_k,i = 0 at that stage
+    (its row replaced). Raises numpy.linalg.LinAlgError when the matrix is singular (rigid tethers
     with a tension pattern that changes no tether length: more than three of them, a self-stress).
     """
     nx = a_d.shape[-1]
@@ -101,6 +103,10 @@ def eliminate_tensions(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, taut_row
     matrix = taut_rows @ b_t
     if compliance is not None:
         matrix = matrix - np.diag(compliance)[None, :, :]
+    if slack is not None and slack.any():
+        stages, tethers = np.nonzero(slack)
+        matrix[stages, tethers, :] = np.eye(n_tensions)[tethers]
+        rhs[stages, tethers, :] = 0.0
     solved = np.linalg.solve(matrix, rhs)
     f, j, t = -solved[:, :, :nx], -solved[:, :, nx:nx + n_a], solved[:, :, -1]
     return TautElimination(f, j, t, a_d + b_t @ f, b_a + b_t @ j, d + apply_each(b_t, t))

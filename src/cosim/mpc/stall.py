@@ -7,8 +7,12 @@ integrators, so this is exact for a robot that follows its commands). A robot wh
 there falls short of it by more than ``stall_speed`` [m/s] and is less than half of it
 (|v_planned| - |v_measured| > max(stall_speed, |v_planned| / 2)) is taken as stopped; a robot
 that only lags (its wheel loops) or slips (5 %: 5 % slower) is not (tests/test_wheels_in_loop.py).
-A stopped robot's accelerations are held at zero in every later plan (bounds a = 0), so the
-others plan around it, with its tether taut to where it stands. The finding is kept for the rest of
+A stopped robot's accelerations are held at zero in every later plan (bounds a = 0), and, with more
+than three robots (the others can carry the load; with three each is needed), its tether is let go
+slack: its tension is 0 in the prediction, and the balloon is kept inside the sphere the tether
+allows, K_i <= (L - SLACK_MARGIN)^2 (a soft bound; MpcController). The others carry the load
+(measured: the payload held within 0.1 m, RMS 0.04 m, where a taut tether to the stopped robot
+left it wandering 0.28 m, RMS 0.09 m; docs/results.md). The finding is kept for the rest of
 the run (a controller restart clears it): a robot that stopped once is not trusted again. Found by
 speed, so a robot that stops while standing still is found once a plan moves it.
 

@@ -323,7 +323,8 @@ def main() -> int:
               bench("robot_count.py", "--part", "stop"), "",
               "Holding the payload, the MPC lets the held robot's tether go slack and the five others keep the",
               "payload aloft, its string taut, every tether under 11 N; they do not quite bring it to rest (their",
-              "tensions swing, docs/model.md, \"Known limits\"). Tracking on drags the balloon down the sphere the held tether allows, and the payload is",
+              "tensions swing, docs/model.md, \"Known limits\"). Tracking on drags the balloon down the sphere",
+              "the held tether allows, and the payload is",
               "set on the ground; not looking for the stop, the planned motions of the held robot never happen and",
               "the balloon is pulled to the ground.", ""]
     lines += ["## Formation, heading and rest over 120 s", "",

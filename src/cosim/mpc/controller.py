@@ -47,9 +47,9 @@ The model functions are compiled to C once per machine (cosim.mpc.codegen,
 
 A failed solve never yields NaN: the shifted previous plan is used (status 1),
 or, without one, the UGVs are braked to rest within a_max (status 2). A robot that
-stops following its commands (cosim.mpc.stall: moving slower than planned by more
-than ``stall_speed``) is planned standing still from then on, its tether let go
-slack with more than three robots (status 3).
+stops following its commands (cosim.mpc.stall: slower than half its planned speed
+and by more than ``stall_speed``) is planned standing still from then on, its tether
+let go slack with more than three robots (status 3).
 """
 
 from __future__ import annotations
@@ -591,8 +591,8 @@ class QpStage:
         return a_d, b_d, d, (y[1:, 0], yx[1:], k[1:, 0], kx[1:])
 
     def _slack_tethers(self) -> list[int]:
-        """The tethers let go slack: those of robots found stopped (cosim.mpc.stall), if the others are more than
-        three (they can carry the load; with three, each is needed)."""
+        """The tethers let go slack: those of robots found stopped (cosim.mpc.stall), if the robots are more than
+        three (the others can carry the load; with three, each is needed)."""
         return sorted(self.c.stalls.stopped) if self.c.compliance.any() else []
 
     def predict(self, u_nom, x_nom, shooting) -> _AffinePrediction:

@@ -92,7 +92,7 @@ def test_one_robot_of_six_stopping_dead_does_not_drop_the_payload(fmus_for_robot
     """ugv4's wheels held from 12 s: the MPC finds it at the next sample and holds the payload where it was then;
     the payload never comes back to the ground, its string stays taut, no tether pulls more than twice the
     payload's weight, the held robot does not move and its tether goes slack; the payload stays within 0.45 m of
-    the hold point (measured: at most 0.33 m, in the transient), within 0.15 m after 20 s (measured 0.10 m; the
+    the hold point, within 0.15 m after 20 s (bench/robot_count.py --part stop measures 0.10 m there; the
     five others do not quite bring it to rest, docs/results.md)."""
     from orchestrator.results import read_results
 

@@ -12,9 +12,9 @@ than three robots (the others can carry the load; with three each is needed), it
 slack: its tension is 0 in the prediction, and the balloon is kept inside the sphere the tether
 allows, K_i <= (L - SLACK_MARGIN)^2 (a soft bound; MpcController). The others carry the load
 (measured: the payload held within 0.1 m, RMS 0.04 m, where a taut tether to the stopped robot
-left it wandering 0.28 m, RMS 0.09 m; docs/results.md). The finding is kept for the rest of
-the run (a controller restart clears it): a robot that stopped once is not trusted again. Found by
-speed, so a robot that stops while standing still is found once a plan moves it.
+left it wandering 0.28 m, RMS 0.09 m: bench/robot_count.py, now and at commit ebf7559). The finding
+is kept for the rest of the run (a controller restart clears it): a robot that stopped once is not
+trusted again. Found by speed, so a robot that stops while standing still is found once a plan moves it.
 
 What the others do then (``stall_response``): "hold" (default) holds the payload where it was measured
 when the robot was found stopped, a safe stop: with one tether anchored to a fixed point the balloon

@@ -14,6 +14,8 @@ from pathlib import Path
 
 from orchestrator.application import HardwareBridge, ModelLibrary
 
+from .verdict import CRITERIA, judge_run
+
 PACKAGE = Path(__file__).resolve().parent
 SCENARIO_SOURCES = PACKAGE / "scenarios"
 SYNTHETIC_LOGS = PACKAGE / "data" / "synthetic"
@@ -53,4 +55,5 @@ def model_library(build: Path | None = None) -> ModelLibrary:
 
     build = Path(build) if build is not None else default_build_folder()
     return ModelLibrary(presets={name: partial(preset, name) for name in PRESETS}, fmu_folders=(build / "fmus",),
-                        scenario_folders=(build / "scenarios",), hardware=HARDWARE_BRIDGE)
+                        scenario_folders=(build / "scenarios",), hardware=HARDWARE_BRIDGE, judge=judge_run,
+                        task_criteria=tuple(CRITERIA))

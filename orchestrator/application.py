@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ScenarioError
+from .verdict import Judge, no_judge
 
 
 @dataclass(frozen=True)
@@ -69,13 +70,17 @@ class ModelLibrary:
     presets: name -> function returning shared-parameter values (``preset = "NAME"`` in a scenario);
     fmu_folders: where FMU files a scenario names are looked for after its own folder;
     scenario_folders: where scenarios given by name (``cosim run NAME``) are found, as NAME.ssp;
-    hardware: the bridge ``--hil`` uses, if any.
+    hardware: the bridge ``--hil`` uses, if any;
+    judge: whether a finished run did its task (orchestrator.verdict; default: always);
+    task_criteria: the names a scenario's [task] table may use (the judge's; others are refused).
     """
 
     presets: Mapping[str, Callable[[], Mapping[str, Any]]] = field(default_factory=dict)
     fmu_folders: tuple[Path, ...] = ()
     scenario_folders: tuple[Path, ...] = ()
     hardware: HardwareBridge | None = None
+    judge: Judge = no_judge
+    task_criteria: tuple[str, ...] = ()
 
     def preset(self, name: str, where: str) -> dict[str, Any]:
         """The values of preset ``name`` (ScenarioError naming the known ones)."""

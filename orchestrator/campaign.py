@@ -43,7 +43,7 @@ from .master import load_fmus
 from .outputs import prepare_output, writable_folder
 from .recording import write_json_atomically
 from .results import read_results
-from .run import RunOptions, load_scenario, run
+from .run import FINISHED, RunOptions, load_scenario, run
 from .shared import with_parameters
 
 PARAMETER_PREFIX = "param."
@@ -87,7 +87,8 @@ def run_one(task: RunTask) -> dict[str, Any]:
     try:
         result = run(Path(task.scenario), RunOptions(out=folder, stop_time=task.stop_time, overrides=task.parameters,
                                                      library=task.library))
-        row.update(status=result.status, error=result.error, stopped_at_s=result.stopped_at)
+        row.update(status=result.status, error=result.verdict.reason if result.verdict.degraded else result.error,
+                   stopped_at_s=result.stopped_at)
         if (folder / "results.csv").exists():
             row.update(task.metrics.compute(read_results(folder), task.metric_options, task.settle_time))
     except ScenarioError as error:
@@ -145,7 +146,7 @@ class CampaignStore:
 
     def finished(self, keep_failed: bool = False) -> set[int]:
         """Runs whose rows are stored: the completed ones, and the failed ones too with ``keep_failed``."""
-        return {row["run"] for row in self.rows() if keep_failed or row.get("status") == "completed"}
+        return {row["run"] for row in self.rows() if keep_failed or row.get("status") in FINISHED}
 
     def save(self, row: dict[str, Any]) -> None:
         """Store one finished run's row (atomically)."""
@@ -272,23 +273,29 @@ def _unit(scenario, descriptions: dict, name: str) -> str:
     return (found[0].unit or "") if found else ""
 
 
-def failure_summary(rows: list[dict[str, Any]]) -> list[tuple[int, str]]:
-    """(count, error message) of the failed rows, most frequent first; times are taken out of the messages."""
+def failure_summary(rows: list[dict[str, Any]], status: str = "failed") -> list[tuple[int, str]]:
+    """(count, message) of the rows of ``status`` ('failed': the error; 'degraded': the verdict's reasons), most
+    frequent first; times and the numbers of a verdict are taken out of the messages so that alike runs group."""
     counts: dict[str, int] = {}
     for row in rows:
-        if row.get("status") != "completed":
+        if row.get("status") == status or (status == "failed" and row.get("status") not in FINISHED):
             message = re.sub(r"\s*\(?at t = [-+0-9.e]+ s\)?", "", str(row.get("error")))
+            if status == "degraded":
+                message = re.sub(r"[-+]?\d+\.?\d*(?:e[-+]?\d+)?", "#", message)
             counts[message] = counts.get(message, 0) + 1
     return sorted(((n, m) for m, n in counts.items()), key=lambda item: (-item[0], item[1]))
 
 
 def _write_metadata(store: CampaignStore, rows: list[dict[str, Any]], status: str, error: str | None,
                     wall: float) -> None:
-    failed = [r for r in rows if r.get("status") != "completed"]
+    failed = [r for r in rows if r.get("status") not in FINISHED]
+    degraded = [r for r in rows if r.get("status") == "degraded"]
     write_json_atomically(store.out / "metadata.json", {
         "command": "campaign", "status": status, "error": error, "spec": str(store.spec.scenario),
         "campaign": store.spec.name, "runs": store.spec.runs, "finished": len(rows), "failed": len(failed),
-        "failures": [{"count": n, "error": m} for n, m in failure_summary(rows)], "wall_time": wall})
+        "failures": [{"count": n, "error": m} for n, m in failure_summary(rows)],
+        "degraded": len(degraded),
+        "degradations": [{"count": n, "reasons": m} for n, m in failure_summary(rows, "degraded")], "wall_time": wall})
 
 
 def _task(spec: CampaignSpec, k: int, store: CampaignStore, options: CampaignOptions) -> RunTask:
@@ -345,7 +352,7 @@ def summary_plot(rows: list[dict], spec: CampaignSpec, path: Path, parameter: st
     import matplotlib.pyplot as plt
 
     x = np.array([float(r.get(PARAMETER_PREFIX + name, math.nan)) for r in rows])
-    ok = np.array([r["status"] == "completed" for r in rows])
+    ok = np.array([r["status"] in FINISHED for r in rows])
     headline = spec.metrics.headline
     figure, axes = plt.subplots(2 if headline else 1, 1, figsize=(7, 5.5 if headline else 3.2), sharex=True,
                                 squeeze=False)

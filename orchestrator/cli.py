@@ -7,8 +7,9 @@ whole command line.
 
 Exit codes: 0 success; 1 a run failed (an FMU error: its message, the time and
 the component are printed, the results so far are kept); 2 a user error (bad
-file, unknown variable, bad value: one line, no traceback); 130 interrupted
-(143 by SIGTERM).
+file, unknown variable, bad value: one line, no traceback); 3 a run reached its
+stop time but failed its task (the application's verdict, orchestrator.verdict:
+the reasons in one line); 130 interrupted (143 by SIGTERM).
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from typing import TYPE_CHECKING
 from .application import ENGINE, Application, Command
 from .errors import OrchestratorError, ScenarioError
 from .interrupts import Interrupted, InterruptFlag, deferred_interrupts
+from .messages import summary_lines
+from .verdict import DEGRADED_EXIT
 
 if TYPE_CHECKING:
     from .run import RunOptions
@@ -206,13 +209,19 @@ def cmd_run(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     rtf = result.metadata.get("real_time_factor")
-    if result.status != "completed":
+    for line in summary_lines(result.metadata.get("fmu_messages", [])):
+        print(line, file=sys.stderr)
+    if not result.finished:
         kept = (f"results up to t = {result.stopped_at:g} s are in {args.out}" if result.metadata.get("rows_written")
                 else f"no results were written; {args.out}/metadata.json says why")
         print(f"{args.application.prog} run: failed: {result.error}; {kept}", file=sys.stderr)
         return 1
-    print(f"completed {result.stopped_at:g} s in {result.wall_time:.2f} s wall (real-time factor {rtf:.2f}); "
+    print(f"{result.status} {result.stopped_at:g} s in {result.wall_time:.2f} s wall (real-time factor {rtf:.2f}); "
           f"results in {args.out}")
+    for note in result.verdict.unjudged:
+        print(f"{args.application.prog} run: not judged: {note}", file=sys.stderr)
+    if result.verdict.degraded:
+        print(f"{args.application.prog} run: degraded: {result.verdict.reason}", file=sys.stderr)
     if args.plot:
         for path in plot_folder(args.application, args.out, None):
             print(path)
@@ -220,7 +229,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if getattr(args, product.flag.lstrip("-").replace("-", "_"), False):
             for path in product.make(args.out):
                 print(path)
-    return 0
+    return DEGRADED_EXIT if result.verdict.degraded else 0
 
 
 def _hil_assignment(text: str) -> tuple[str, str]:
@@ -293,7 +302,7 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
-    """``campaign``: many runs on Dask; exit 1 if any failed."""
+    """``campaign``: many runs on Dask; exit 1 if any failed, else 3 if any was degraded."""
     from .campaign import CampaignOptions, failure_summary, run_campaign
     from .campaign_spec import load_spec
 
@@ -318,15 +327,17 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    failures = failure_summary(result.rows)
-    failed = sum(n for n, _ in failures)
+    failures, degradations = failure_summary(result.rows), failure_summary(result.rows, "degraded")
+    failed, degraded = sum(n for n, _ in failures), sum(n for n, _ in degradations)
     print(f"campaign {spec.name}: {len(result.rows)} of {spec.runs} runs in {result.table} "
-          f"({result.executed} run now, {result.skipped} already finished), {failed} failed")
+          f"({result.executed} run now, {result.skipped} already finished), {failed} failed, {degraded} degraded")
     for count, message in failures[:5]:
-        print(f"  {count} run(s): {message}")
+        print(f"  {count} run(s) failed: {message}")
+    for count, message in degradations[:5]:
+        print(f"  {count} run(s) degraded: {message}")
     if result.summary_plot is not None:
         print(f"summary plot: {result.summary_plot}")
-    return 1 if failed else 0
+    return 1 if failed else DEGRADED_EXIT if degraded else 0
 
 
 def cmd_pack(args: argparse.Namespace) -> int:

@@ -32,7 +32,8 @@ from typing import Any, Protocol
 
 from .checks import CheckReport, check_scenario
 from .errors import FmuCallError, ScenarioError
-from .fmu import Fmu, FmuInstance
+from .fmu import Fmu, FmuInstance, LogMessage
+from .messages import MessageLog
 from .observation import Manipulable, Manipulator, Modifier, Observer
 from .scenario import Endpoint, Scenario
 from .timebase import ns_to_seconds
@@ -157,6 +158,7 @@ class Simulation:
         self._manipulators: list[Manipulator] = []
         self._view = SimulationView(self)
         self._initialized = False
+        self.messages = MessageLog()  # what the FMUs logged at warning level or above, with the time
 
     def model_description(self, component: str) -> Any:
         """The fmpy ModelDescription of a component's FMU."""
@@ -171,13 +173,16 @@ class Simulation:
         """Let ``manipulator`` change inputs before every step."""
         self._manipulators.append(manipulator)
 
+    def _keep_message(self, message: LogMessage) -> None:
+        self.messages.add(message, ns_to_seconds(self.time_ns))
+
     # -- life cycle ------------------------------------------------------------------------
     def initialize(self) -> None:
         """Instantiate, apply parameters, run initialisation mode with the connections settled."""
         start = ns_to_seconds(self.scenario.start_ns)
         stop = None if self.scenario.stop_ns is None else ns_to_seconds(self.scenario.stop_ns)
         for component in self.scenario.components:
-            instance = self._fmus[component.name].instantiate(component.name)
+            instance = self._fmus[component.name].instantiate(component.name, self._keep_message)
             self.instances[component.name] = instance
             instance.set_values(component.parameters)
             instance.setup_experiment(start, stop)

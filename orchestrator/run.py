@@ -32,6 +32,11 @@ from .shared import parameter_record, with_parameters
 from .ssp import locate_ssd, read_ssd
 from .timebase import ns_to_seconds, seconds_to_ns
 from .toml_scenario import load_toml_scenario
+from .verdict import FinishedRun, Verdict
+
+
+#: The statuses of a run that reached its stop time.
+FINISHED = ("completed", "degraded")
 
 
 @dataclass
@@ -71,13 +76,20 @@ class RunOptions:
 
 @dataclass
 class RunResult:
-    """How a run ended: status 'completed' or 'failed', the simulated time reached [s], wall time [s]."""
+    """How a run ended: status 'completed', 'degraded' (it reached its stop time but the application's judge
+    found it failed its task: ``verdict``) or 'failed'; the simulated time reached [s], wall time [s]."""
 
     status: str
     stopped_at: float
     wall_time: float
     metadata: dict = field(default_factory=dict)
     error: str | None = None
+    verdict: Verdict = field(default_factory=Verdict)
+
+    @property
+    def finished(self) -> bool:
+        """Whether the run reached its stop time (completed or degraded)."""
+        return self.status in FINISHED
 
 
 def load_scenario(path: Path, library: ModelLibrary | None = None) -> Scenario:
@@ -188,6 +200,7 @@ def prepare(scenario_path: Path, options: RunOptions) -> tuple[Scenario, EventFi
 def prepare_scenario(scenario: Scenario, options: RunOptions) -> tuple[Scenario, EventFile | None, int]:
     """``scenario`` with the options' overrides, hardware and base step; its events and end time [ns]."""
     options.check()
+    check_task(scenario, options.library)
     scenario = with_hardware(with_parameters(scenario, options.overrides), options.hil, options.library)
     if options.base_step is not None:
         scenario = with_base_step(scenario, options.base_step)
@@ -199,6 +212,15 @@ def prepare_scenario(scenario: Scenario, options: RunOptions) -> tuple[Scenario,
     if events is not None:
         check_event_times(events, scenario.start_ns, end_ns)
     return scenario, events, end_ns
+
+
+def check_task(scenario: Scenario, library: ModelLibrary) -> None:
+    """ScenarioError for a [task] criterion the application's judge does not know (without an application's
+    judge the criteria are recorded, not judged: orchestrator.verdict.no_judge)."""
+    unknown = [name for name, _ in scenario.task if name not in library.task_criteria]
+    if unknown and library.task_criteria:
+        known = ", ".join(library.task_criteria)
+        raise ScenarioError(f"scenario {scenario.name!r}: task.{unknown[0]}: unknown criterion (known: {known})")
 
 
 def run(scenario_path: Path, options: RunOptions) -> RunResult:
@@ -227,7 +249,7 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
     live = _live_view(options, pacer)
     meta = _base_metadata(scenario, source, options, end_ns, sim)
     started = time.perf_counter()
-    state = {"status": "failed", "error": None}
+    state = {"status": "failed", "error": None, "verdict": Verdict()}
 
     def finish() -> dict:
         recorder.close()
@@ -236,7 +258,13 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
         meta.update(status=state["status"], error=state["error"], stopped_at=ns_to_seconds(sim.time_ns),
                     rows_written=recorder.rows_written, wall_time=wall,
                     real_time_factor=simulated / wall if wall > 0 else None, units=recorder.units,
-                    real_time=None if pacer is None else pacer.summary(), hil=options.hil)
+                    real_time=None if pacer is None else pacer.summary(), hil=options.hil,
+                    fmu_messages=sim.messages.as_data())
+        if state["status"] == "completed":
+            state["verdict"] = _judged(options, FinishedRun(out, dict(meta), scenario.task_criteria))
+            if state["verdict"].degraded:
+                state["status"] = "degraded"
+            meta.update(status=state["status"], verdict=state["verdict"].as_data())
         write_json_atomically(out / "metadata.json", meta)
         return meta
 
@@ -276,7 +304,15 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
     if interrupted is not None:
         where = f"; results up to then are in {out}" if recorder.rows_written else ""
         raise Interrupted(interrupted.signum, f"at t = {ns_to_seconds(sim.time_ns):g} s{where}")
-    return RunResult(state["status"], ns_to_seconds(sim.time_ns), meta["wall_time"], meta, state["error"])
+    return RunResult(state["status"], ns_to_seconds(sim.time_ns), meta["wall_time"], meta, state["error"], state["verdict"])
+
+
+def _judged(options: RunOptions, finished: FinishedRun) -> Verdict:
+    """The application's verdict on a finished run; a judge that raises leaves the run degraded, saying why."""
+    try:
+        return options.library.judge(finished)
+    except Exception as error:  # noqa: BLE001 - the application's code: its failure must not lose the run's record
+        return Verdict((f"not judged: the application's judge failed ({type(error).__name__}: {error})",))
 
 
 def _live_view(options: RunOptions, pacer: RealTimePacer | None) -> LiveView | None:

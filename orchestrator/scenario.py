@@ -60,6 +60,10 @@ class SharedParameter:
     bindings: tuple[Endpoint, ...]  # component parameters it sets
 
 
+#: A task criterion's value: a number, a flag or a word (orchestrator.verdict).
+TaskValue = float | int | bool | str
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A whole co-simulation: components, connections, time settings and the algorithm."""
@@ -76,6 +80,12 @@ class Scenario:
     shared: tuple[SharedParameter, ...] = ()  # values declared once, bound to several components
     preset: str | None = None  # the application's named parameter set the shared values started from
     description: str = ""  # one line: what the scenario shows
+    task: tuple[tuple[str, TaskValue], ...] = ()  # what a successful run achieves, for the application's judge
+
+    @property
+    def task_criteria(self) -> dict[str, TaskValue]:
+        """The ``[task]`` criteria by name (orchestrator.verdict): what the application's judge checks."""
+        return dict(self.task)
 
     def component(self, name: str) -> Component:
         """The component called ``name`` (KeyError if there is none)."""

@@ -36,6 +36,8 @@ NS = {
 }
 OSP_ANNOTATION = "com.opensimulationplatform"
 OWN_ANNOTATION = "org.cosim-orchestrator"
+#: The annotation of a scenario's [task] criteria (one element per ssc:Annotation, as the SSP schema wants).
+TASK_ANNOTATION = "org.cosim-orchestrator.task"
 SSD_NAME = "SystemStructure.ssd"
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)
@@ -88,6 +90,7 @@ def read_ssd(ssd: Path, label: Path | None = None) -> Scenario:
     experiment = root.find("ssd:DefaultExperiment", NS)
     base_step, start, stop, algorithm, order = _read_experiment(experiment, where)
     shared, preset = _read_shared(system, components, where)
+    task = _read_task(system, where)
     return Scenario(
         name=root.get("name") or system.get("name") or ssd.parent.name,
         components=components,
@@ -101,7 +104,22 @@ def read_ssd(ssd: Path, label: Path | None = None) -> Scenario:
         shared=shared,
         preset=preset,
         description=root.get("description", ""),
+        task=task,
     )
+
+
+def _read_task(system: ET.Element, where: "_Where") -> tuple[tuple[str, Any], ...]:
+    """The task criteria of our annotation (cx:Task/cx:Criterion name, type, value), in order."""
+    criteria = []
+    for block in system.findall(f"ssd:Annotations/ssc:Annotation[@type='{TASK_ANNOTATION}']/cx:Task", NS):
+        for element in block.findall("cx:Criterion", NS):
+            name, kind, text = (_required(element, key, where) for key in ("name", "type", "value"))
+            try:
+                value = {"Real": float, "Integer": int, "Boolean": _boolean, "String": str}[kind](text)
+            except (KeyError, ValueError):
+                raise ScenarioError(f"{where}: task criterion {name!r}: {kind} value {text!r} cannot be read") from None
+            criteria.append((name, value))
+    return tuple(criteria)
 
 
 def _read_shared(system: ET.Element, components: tuple[Component, ...],
@@ -270,10 +288,23 @@ def _write_component(parent: ET.Element, component: Component, source: str, scen
         ET.SubElement(annotation, _tag("osp", "StepSizeHint"), {"value": _format_seconds(component.step_ns)})
 
 
+def _write_task(annotations: ET.Element, scenario: Scenario) -> None:
+    own = ET.SubElement(annotations, _tag("ssc", "Annotation"), {"type": TASK_ANNOTATION})
+    block = ET.SubElement(own, _tag("cx", "Task"))
+    for name, value in scenario.task:
+        kind = "Boolean" if isinstance(value, bool) else "Integer" if isinstance(value, int) else \
+            "Real" if isinstance(value, float) else "String"
+        ET.SubElement(block, _tag("cx", "Criterion"), {"name": name, "type": kind, "value": _format_value(value)})
+
+
 def _write_shared(system: ET.Element, scenario: Scenario) -> None:
-    if not scenario.shared:
+    if not scenario.shared and not scenario.task:
         return
     annotations = ET.SubElement(system, _tag("ssd", "Annotations"))
+    if scenario.task:
+        _write_task(annotations, scenario)
+    if not scenario.shared:
+        return
     own = ET.SubElement(annotations, _tag("ssc", "Annotation"), {"type": OWN_ANNOTATION})
     block = ET.SubElement(own, _tag("cx", "SharedParameters"), {"preset": scenario.preset} if scenario.preset else {})
     for parameter in scenario.shared:

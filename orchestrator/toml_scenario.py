@@ -15,6 +15,9 @@
 
     [shared]                    # optional: values declared once for several components (orchestrator.shared)
 
+    [task]                      # optional: what a successful run achieves, judged by the application
+    tolerance = 0.03            # (orchestrator.verdict; names and meanings are the application's)
+
 An FMU file name is looked for in ``fmu_dir`` (default: this file's folder),
 then in the application's FMU folders (ModelLibrary.fmu_folders). ``cosim pack``
 turns the file into an .ssp archive (orchestrator.ssp) that libcosim and
@@ -29,12 +32,12 @@ from typing import Any
 
 from .application import ModelLibrary
 from .errors import ScenarioError
-from .scenario import ALGORITHMS, Component, Connection, Endpoint, Scenario
+from .scenario import ALGORITHMS, Component, Connection, Endpoint, Scenario, TaskValue
 from .shared import bind_shared, parse_shared
 from .timebase import seconds_to_ns
 
 TOP_KEYS = {"name", "description", "base_step", "stop_time", "start_time", "algorithm", "order", "fmu_dir", "connections",
-            "components", "shared"}
+            "components", "shared", "task"}
 COMPONENT_KEYS = {"fmu", "step", "parameters"}
 
 
@@ -92,7 +95,18 @@ def load_toml_scenario(path: Path, library: ModelLibrary | None = None) -> Scena
         shared=shared,
         preset=preset,
         description=str(data.get("description", "")),
+        task=parse_task(data.get("task", {}), str(path)),
     ))
+
+
+def parse_task(table: Any, where: str) -> tuple[tuple[str, TaskValue], ...]:
+    """The ``[task]`` table as (name, value) pairs; ScenarioError unless it maps names to numbers, flags or words."""
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{where}: task must be a table of name = value (numbers, true/false or strings)")
+    bad = [k for k, v in table.items() if not isinstance(v, (int, float, bool, str))]
+    if bad:
+        raise ScenarioError(f"{where}: task.{bad[0]} = {table[bad[0]]!r}: must be a number, true/false or a string")
+    return tuple((str(k), v) for k, v in table.items())
 
 
 def _component(name: str, spec: Any, folders: tuple[Path, ...], path: Path) -> Component:

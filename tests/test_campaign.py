@@ -132,7 +132,7 @@ def test_campaign_command_prints_the_summary_and_fails_when_a_run_failed(campaig
     assert main(["campaign", str(campaign), "--out", str(tmp_path / "cli"), "--workers", "2", "--quiet"]) == 1
     printed = capsys.readouterr().out
     assert "4 of 4 runs" in printed and "1 failed" in printed
-    assert "1 run(s): bad: fmi2DoStep returned discard: mock failure: cannot step past 0.5 s" in printed
+    assert "1 run(s) failed: bad: fmi2DoStep returned discard: mock failure: cannot step past 0.5 s" in printed
     meta = json.loads((tmp_path / "cli" / "metadata.json").read_text())
     assert meta["status"] == "completed" and meta["failed"] == 1 and meta["failures"][0]["count"] == 1
     assert (tmp_path / "cli" / "summary.png").stat().st_size > 1000

@@ -81,11 +81,13 @@ def test_a_robot_slower_than_its_plan_is_found_stopped_and_the_payload_held_ther
 
 def run_six_with_a_stop(fmus_for_robots, folder: Path, **overrides):
     from balloon_app.build import pack_source
+    from balloon_app.library import model_library
     from orchestrator.run import RunOptions, run
 
     fmus = fmus_for_robots(6)
     archive = pack_source(SCENARIOS / "paper_six_robots.toml", fmus["Ugv"].parent, folder / "six.ssp")
-    return run(archive, RunOptions(out=folder / "run", overrides=overrides, events=STOP_EVENTS))
+    options = RunOptions(out=folder / "run", overrides=overrides, events=STOP_EVENTS, library=model_library())
+    return run(archive, options)
 
 
 def test_one_robot_of_six_stopping_dead_does_not_drop_the_payload(fmus_for_robots, tmp_path):
@@ -97,7 +99,9 @@ def test_one_robot_of_six_stopping_dead_does_not_drop_the_payload(fmus_for_robot
     from orchestrator.results import read_results
 
     result = run_six_with_a_stop(fmus_for_robots, tmp_path)
-    assert result.status == "completed", result.error
+    # the run did not do its task (a robot stopped, the payload held short of the reference): an honest verdict
+    assert result.status == "degraded", result.error
+    assert "robot stopped" in result.verdict.reason and "from its reference" in result.verdict.reason
     d = read_results(tmp_path / "run")
     t = d["time"]
     found = t[np.argmax(d["mpc.status"] == 3)]
@@ -115,19 +119,18 @@ def test_one_robot_of_six_stopping_dead_does_not_drop_the_payload(fmus_for_robot
     assert np.all(d["plant.tether4.tension"][t >= 20.0] == 0.0)  # let go slack
 
 
-@pytest.mark.parametrize("setting, failure", [("stall_speed=1000.0", "failed"), ("stall_response=continue", None)])
-def test_without_the_safe_stop_the_payload_comes_down(fmus_for_robots, tmp_path, setting, failure):
-    """Not finding the stopped robot (stall_speed 1e3): the others drag the balloon to the ground (the run stops
-    non-physical). Finding it but tracking on (continue): the rest of the task is out of reach, and the payload is
-    set down on the ground."""
+@pytest.mark.parametrize("setting", ["stall_speed=1000.0", "stall_response=continue"])
+def test_without_the_safe_stop_the_payload_comes_down(fmus_for_robots, tmp_path, setting):
+    """Not finding the stopped robot (stall_speed 1e3): the others pull the payload down onto the ground (with the
+    tethers' measured lengths the balloon stays above it; with the model's it was dragged below the ground).
+    Finding it but tracking on (continue): the rest of the task is out of reach, and the payload is set down on
+    the ground. Both runs end degraded: the payload is far from its reference."""
     from orchestrator.results import read_results
 
     name, value = setting.split("=")
     result = run_six_with_a_stop(fmus_for_robots, tmp_path, **{f"mpc.mpc.{name}": float(value) if name == "stall_speed"
                                                                else value})
     d = read_results(tmp_path / "run")
-    if failure:
-        assert result.status == failure and "balloon below the ground" in str(result.error)
-    else:
-        assert result.status == "completed", result.error
-        assert d["plant.ground.normal_force"][d["time"] >= 12.0].max() > 5.0
+    assert result.status == "degraded", result.error
+    assert "from its reference" in result.verdict.reason
+    assert d["plant.ground.normal_force"][d["time"] >= 12.0].max() > 5.0

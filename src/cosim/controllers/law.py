@@ -29,6 +29,7 @@ class Measurement:
     Payload: position [m], velocity [m/s], swing phi_P, theta_P [rad], swing rates [rad/s].
     ugv: one row per robot, x, y [m], theta [rad], vx, vy [m/s], omega [rad/s].
     wind: vx, vy, vz [m/s] (assumed held over any prediction).
+    ground_force: the ground's normal force on the payload [N] (0 where not measured: the payload hangs).
     """
 
     balloon_position: np.ndarray
@@ -41,6 +42,7 @@ class Measurement:
     swing_rates: np.ndarray
     ugv: np.ndarray
     wind: np.ndarray
+    ground_force: float = 0.0
 
     def ugv_field(self, *names: str) -> np.ndarray:
         """Columns of ``ugv`` by field name (UGV_FIELDS), one row per robot."""

@@ -3,7 +3,8 @@
 Inputs   balloon.x/y/z [m], balloon.phi/theta/psi [rad] and their rates, payload.x/y/z [m],
          payload.vx/vy/vz [m/s], payload.phi/theta [rad], payload.dphi/dtheta [rad/s];
          ugv{i}.x/y [m], ugv{i}.theta [rad], ugv{i}.vx/vy [m/s], ugv{i}.omega [rad/s]
-         (names match the BalloonPlant and Ugv outputs); wind.vx/vy/vz [m/s], the measured
+         (names match the BalloonPlant and Ugv outputs); ground.normal_force [N] (the payload's string is
+         slack while the ground carries more than half its weight); wind.vx/vy/vz [m/s], the measured
          wind the prediction assumes over the horizon (default 0: calm air; Wind.fmu's outputs)
 Outputs  ugv{i}.ax/ay [m/s2], ugv{i}.alpha [rad/s2]; ref.x/y/z [m]; solve_time [s]; status;
          estimate.balloon.fx/fy/fz [N], .tx/ty/tz [N.m], estimate.payload.fx/fy/fz [N]: the offset-free MPC's disturbance
@@ -62,6 +63,8 @@ PAYLOAD_INPUTS = {
     "payload.phi": "rad", "payload.theta": "rad",
     "payload.dphi": "rad/s", "payload.dtheta": "rad/s",
 }
+#: The ground's measured normal force on the payload (BalloonPlant.fmu's output of that name).
+GROUND_FORCE = "ground.normal_force"
 UGV_INPUTS = dict(zip(UGV_FIELDS, ("m", "m", "rad", "m/s", "m/s", "rad/s")))
 MODEL_FIELDS = {
     "payload": ("mass", "tether_length", "diameter", "drag_coefficient"),
@@ -99,6 +102,8 @@ def controller_variables(robots: int = N_UGV) -> list[Variable]:
     for i in range(1, robots + 1):
         for field_name, unit in UGV_INPUTS.items():
             variables.append(Variable(f"ugv{i}.{field_name}", "input", f"measured UGV {i} {field_name}", unit, 0.0))
+    variables.append(Variable(GROUND_FORCE, "input", "measured normal force of the ground on the payload (0: not "
+                              "measured, the payload hangs; more than half its weight: its string is slack)", "N", 0.0))
     for name, axis in zip(WIND_NAMES, "xyz"):
         variables.append(Variable(name, "input", f"measured wind, inertial {axis} (held over the horizon)", "m/s", 0.0))
     for i in range(1, robots + 1):
@@ -184,6 +189,7 @@ class ControllerComponent(Component):
             swing_rates=read("payload.dphi", "payload.dtheta"),
             ugv=read(*ugv).reshape(self.robots, len(UGV_FIELDS)),
             wind=read(*WIND_NAMES),
+            ground_force=float(read(GROUND_FORCE)[0]),
         )
 
     def advance(self, t: float, dt: float) -> None:

@@ -2,7 +2,7 @@
 
     min  sum_k |C_y W_y (r_k - y(x_k))|^2 + |C_u W_du (u_k - u_{k-1})|^2 + |W_s (S x_k - s_ref)|^2
     s.t. x_{k+1} = F(x_k, u_k)      (prediction model, cosim.mpc.prediction)
-         K_i(x_k) = L_i^2           (taut tethers, eq. 7; L_i the measured tether length)
+         K_i(x_k) = L_i^2           (taut tethers, eq. 7; L_i the measured, effective tether length)
          u_v >= T_min, |u_R| <= a_max, |v_UGV| <= v_max, |p_UGV| <= p_max
          r_P in the payload box (soft: violated only where no plan keeps it)
 
@@ -78,8 +78,11 @@ Formulation = Literal["nmpc", "ltv"]
 FORMULATIONS = ("nmpc", "ltv")
 #: A nominal rollout departing further than this from its start (in any state, SI units) has run away.
 RUNAWAY = 1e3
-#: A measured payload this far above the model's hanging one [m] has a slack string (resting on the ground).
-SLACK_OFFSET = 0.005
+#: The payload's string is slack (the payload resting on the ground) while the ground carries more than this
+#: share of the model payload's weight (measured ground.normal_force).
+SLACK_GROUND_SHARE = 0.5
+#: A measured tether length within this fraction of the model's is the tether's effective length (beyond: the model's).
+LENGTH_BAND = 0.1
 #: Below this every balloon and payload rate [m/s, rad/s] counts as at rest (the first sample's trim).
 REST_RATE = 1e-3
 #: How much shorter than its length [m] a stopped robot's tether is held, with more than three (cosim.mpc.stall).
@@ -324,20 +327,21 @@ class MpcController:
 
     # -- one sample ------------------------------------------------------------------------
     def solve(self, x0: np.ndarray, references: np.ndarray, wind: np.ndarray | None = None,
-              payload_position: np.ndarray | None = None) -> MpcResult:
+              payload_position: np.ndarray | None = None, ground_force: float = 0.0) -> MpcResult:
         """Accelerations for the next sample from state x0 and previewed references (N x 3) [m].
 
         ``payload_position`` [m], if measured, sets the output disturbance: the difference between it and
         the model's payload (the rigid pendulum of x0) is added to the model's payload over the horizon,
         in the tracking and in the payload box. It is the payload's string stretch in flight (under a
         millimetre), and its slack while the payload rests on the ground (the model's payload hangs below
-        the ground; the real one is on it).
+        the ground; the real one is on it). ``ground_force`` [N], the ground's measured normal force on
+        the payload, tells a slack string (``string_slack``).
         """
         with self._blas.limit(limits=self.settings.blas_threads, user_api="blas"):
-            return self._solve(x0, references, wind, payload_position)
+            return self._solve(x0, references, wind, payload_position, ground_force)
 
     def _solve(self, x0: np.ndarray, references: np.ndarray, wind: np.ndarray | None,
-               payload_position: np.ndarray | None) -> MpcResult:
+               payload_position: np.ndarray | None, ground_force: float) -> MpcResult:
         started = time.perf_counter()
         s = self.settings
         wind = np.zeros(3) if wind is None else np.asarray(wind, dtype=float)
@@ -353,7 +357,8 @@ class MpcController:
         if self.stalls.hold_point is not None and s.stall_response == "hold":
             references = np.tile(self.stalls.hold_point, (s.horizon, 1))
         refs = np.zeros((s.horizon, 5))
-        refs[:, 0:3] = self._lift_off(measured_payload, np.asarray(references, dtype=float)) - self.output_offset
+        slack = self.string_slack(ground_force)
+        refs[:, 0:3] = self._lift_off(measured_payload, np.asarray(references, dtype=float), slack) - self.output_offset
         if self.formation is None:
             self.hold_formation(self.formation_of(x0))
         if self.previous_tensions is None:
@@ -383,6 +388,28 @@ class MpcController:
             result = self._fallback(x0, message, iterations)
         return self._finish(result, started)
 
+    def effective_lengths_sq(self, measured_sq: np.ndarray, tensions: np.ndarray) -> np.ndarray:
+        """The squared lengths L_i^2 [m^2] the taut rows hold, from the measured squared tether lengths
+        K_i(x0) [m^2] and the tensions T_i [N] of the plan now applying (cosim.mpc.prediction).
+
+        The tethers' effective lengths are measured, not taken from the model: a plant tether 1 % shorter
+        than ``tether.length`` made every rigid taut row ask for a 4 cm stretch at once (no plan had
+        non-negative tensions). Rigid rows (three tethers) hold K_i = K_i(x0); elastic rows (more than
+        three) K_i = L_i^2 + e_i T_i, so L_i = sqrt(K_i(x0)) - T_i / k. A length further than LENGTH_BAND
+        from the model's (a slack tether; a master's all-zero first measurement) and a tether let go slack
+        (cosim.mpc.stall) keep the model's length.
+        """
+        natural = np.full(self.n, self.plant.tethers.length)
+        lengths = np.sqrt(np.maximum(np.asarray(measured_sq, dtype=float), 0.0))
+        if self.compliance.any():
+            lengths = lengths - np.asarray(tensions, dtype=float) / self.plant.tethers.stiffness
+        implausible = ~(np.abs(lengths / natural - 1.0) <= LENGTH_BAND)
+        lengths[implausible] = natural[implausible]
+        if self.compliance.any():
+            released = sorted(self.stalls.stopped)
+            lengths[released] = natural[released]
+        return lengths**2
+
     def _robot_velocities(self, x0: np.ndarray) -> np.ndarray:
         """(n, 2) [m/s]: each robot's measured velocity in a full state x0."""
         at = self.model.layout
@@ -403,11 +430,18 @@ class MpcController:
                                                 f"planned speed and by more than {self.settings.stall_speed:g} m/s): "
                                                 f"planned standing still, {then}")
 
-    def _lift_off(self, measured: np.ndarray, references: np.ndarray) -> np.ndarray:
-        """The references (N, 3) [m], while the payload's string is slack (the measured payload above the model's
-        by more than SLACK_OFFSET): held over the measured payload, rising from it at ``liftoff_speed`` at most,
-        so that the string comes taut slowly and the snatch stays small (docs/model.md)."""
-        if self.output_offset[2] <= SLACK_OFFSET:
+    def string_slack(self, ground_force: float) -> bool:
+        """Whether the payload's string is slack: the ground carries more than SLACK_GROUND_SHARE of the model
+        payload's weight m_P g [N] (what the physics says; a payload string shorter than the model's lifts the
+        measured payload above the model's by as much as a slack one, so the height cannot tell)."""
+        weight = self.plant.payload.mass * self.plant.environment.g
+        return bool(np.isfinite(ground_force) and ground_force > SLACK_GROUND_SHARE * weight)
+
+    def _lift_off(self, measured: np.ndarray, references: np.ndarray, slack: bool) -> np.ndarray:
+        """The references (N, 3) [m], while the payload's string is ``slack``: held over the measured payload,
+        rising from it at ``liftoff_speed`` at most, so that the string comes taut slowly and the snatch stays
+        small (docs/model.md)."""
+        if not slack:
             return references
         times = self.durations.cumsum()  # [s] from now to each node
         lifted = references.copy()
@@ -586,8 +620,7 @@ class QpStage:
         if shooting is not None:
             d = shooting - apply_each(a_d, points[:N]) - apply_each(b_d, u_nom)
         if self.lengths_sq is None:
-            natural = np.full(self.c.n, self.c.plant.tethers.length**2)
-            self.lengths_sq = natural if self.c.compliance.any() else np.maximum(k[0, 0], natural)
+            self.lengths_sq = self.c.effective_lengths_sq(k[0, 0], self.t_prev)
         return a_d, b_d, d, (y[1:, 0], yx[1:], k[1:, 0], kx[1:])
 
     def _slack_tethers(self) -> list[int]:

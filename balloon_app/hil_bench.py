@@ -69,7 +69,7 @@ def _bench(scenario: Path, out: Path, stop_time: float, robot: str, rate: float,
         emulator.terminate()
         emulator.wait(timeout=10)
     simulated = run(scenario, RunOptions(out=out / "simulated", **common))
-    if hil.status != "completed" or simulated.status != "completed":
+    if not (hil.finished and simulated.finished):
         raise OrchestratorError(f"hil run {hil.status} ({hil.error}), simulated run {simulated.status} ({simulated.error})")
     a, b = read_results(out / "hil"), read_results(out / "simulated")
     n = min(len(a["time"]), len(b["time"]))

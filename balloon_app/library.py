@@ -21,6 +21,9 @@ SCENARIO_SOURCES = PACKAGE / "scenarios"
 SYNTHETIC_LOGS = PACKAGE / "data" / "synthetic"
 #: The distribution this application is installed as (its version goes into metadata.json).
 DISTRIBUTION = "balloon-cosim"
+#: In a run paced in real time (--real-time, --hil) the controller's command waits for its measured solve time
+#: (Mpc.fmu's timing.compute_time, cosim.controllers.timing), as on a real controller.
+PACED_PARAMETERS = {"timing.compute_time": "measured"}
 #: The serial-link bridge that stands in for a simulated robot (--hil), and the FMU it replaces.
 HARDWARE_BRIDGE = HardwareBridge(fmu="UgvSerialBridge.fmu", replaces=("Ugv.fmu",), port_parameter="port")
 
@@ -56,4 +59,4 @@ def model_library(build: Path | None = None) -> ModelLibrary:
     build = Path(build) if build is not None else default_build_folder()
     return ModelLibrary(presets={name: partial(preset, name) for name in PRESETS}, fmu_folders=(build / "fmus",),
                         scenario_folders=(build / "scenarios",), hardware=HARDWARE_BRIDGE, judge=judge_run,
-                        task_criteria=tuple(CRITERIA))
+                        task_criteria=tuple(CRITERIA), paced_parameters=PACED_PARAMETERS)

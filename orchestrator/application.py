@@ -72,7 +72,10 @@ class ModelLibrary:
     scenario_folders: where scenarios given by name (``cosim run NAME``) are found, as NAME.ssp;
     hardware: the bridge ``--hil`` uses, if any;
     judge: whether a finished run did its task (orchestrator.verdict; default: always);
-    task_criteria: the names a scenario's [task] table may use (the judge's; others are refused).
+    task_criteria: the names a scenario's [task] table may use (the judge's; others are refused);
+    paced_parameters: parameter values set in a run paced against the wall clock (``--real-time``, ``--hil``) on
+    every component whose FMU declares a parameter of that name, unless the run or the scenario sets it
+    (e.g. a controller's computation taking its measured time).
     """
 
     presets: Mapping[str, Callable[[], Mapping[str, Any]]] = field(default_factory=dict)
@@ -81,6 +84,7 @@ class ModelLibrary:
     hardware: HardwareBridge | None = None
     judge: Judge = no_judge
     task_criteria: tuple[str, ...] = ()
+    paced_parameters: Mapping[str, Any] = field(default_factory=dict)
 
     def preset(self, name: str, where: str) -> dict[str, Any]:
         """The values of preset ``name`` (ScenarioError naming the known ones)."""

@@ -201,7 +201,8 @@ def prepare_scenario(scenario: Scenario, options: RunOptions) -> tuple[Scenario,
     """``scenario`` with the options' overrides, hardware and base step; its events and end time [ns]."""
     options.check()
     check_task(scenario, options.library)
-    scenario = with_hardware(with_parameters(scenario, options.overrides), options.hil, options.library)
+    overrides = {**paced_overrides(scenario, options), **options.overrides}
+    scenario = with_hardware(with_parameters(scenario, overrides), options.hil, options.library)
     if options.base_step is not None:
         scenario = with_base_step(scenario, options.base_step)
     events = load_events(options.events) if options.events else None
@@ -221,6 +222,30 @@ def check_task(scenario: Scenario, library: ModelLibrary) -> None:
     if unknown and library.task_criteria:
         known = ", ".join(library.task_criteria)
         raise ScenarioError(f"scenario {scenario.name!r}: task.{unknown[0]}: unknown criterion (known: {known})")
+
+
+def is_paced(options: RunOptions) -> bool:
+    """Whether the run is paced against the wall clock (--real-time, or on by default with --hil)."""
+    return options.real_time is not None or bool(options.hil)
+
+
+def paced_overrides(scenario: Scenario, options: RunOptions) -> dict[str, object]:
+    """The library's paced_parameters for a paced run: 'component.parameter' for every component whose FMU
+    declares the parameter and whose scenario entry does not set it."""
+    wanted = options.library.paced_parameters
+    if not wanted or not is_paced(options):
+        return {}
+    from fmpy import read_model_description
+
+    found = {}
+    for c in scenario.components:
+        try:
+            declared = {v.name for v in read_model_description(str(c.fmu)).modelVariables if v.causality == "parameter"}
+        except Exception:  # noqa: BLE001 - an unreadable FMU is reported, naming it, when the run loads it
+            continue
+        found.update({f"{c.name}.{name}": value for name, value in wanted.items()
+                      if name in declared and name not in c.parameters})
+    return found
 
 
 def run(scenario_path: Path, options: RunOptions) -> RunResult:
@@ -243,7 +268,7 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
         check_event_targets(events, {c.name: {v.name: v for v in sim.model_description(c.name).modelVariables}
                                      for c in scenario.components})
     out = prepare_output(options.out, RUN_FILES, options.overwrite)
-    factor = options.real_time if options.real_time is not None else (1.0 if options.hil else None)
+    factor = options.real_time if options.real_time is not None else (1.0 if is_paced(options) else None)
     pacer = RealTimePacer(factor, ns_to_seconds(scenario.base_step_ns)) if factor else None
     recorder = CsvRecorder(out / "results.csv", options.record, options.record_every)
     live = _live_view(options, pacer)

@@ -1,7 +1,7 @@
 """Whether a run that finished did its task: the application's judge, called by the engine.
 
 A co-simulation can reach its stop time while the system failed at what it was for (a
-controller braking all along, a payload far from its reference). The engine cannot tell:
+controller that gave up, a quantity far from its target). The engine cannot tell:
 it knows no model. An application registers a ``Judge`` (ModelLibrary.judge); after every
 run that reaches its stop time the engine gives it the run (``FinishedRun``: its folder with
 results.csv, its metadata and the scenario's ``[task]`` criteria) and takes back a Verdict.

@@ -13,6 +13,8 @@ class ControllerStatus(IntEnum):
     STOPPING = 2  # no plan to fall back on: the UGVs are braked to rest
     ROBOT_STOPPED = 3  # the command is this sample's solution, with a robot that stopped following its commands
     # planned standing still (cosim.mpc.stall)
+    SOFT_BOUNDS = 4  # no plan kept every tether above its minimum tension: the plan nearest to it (bounds soft)
+    LATE = 5  # the command took effect after the sample's deadline: the solve took longer than the sample time
 
 
 def status_legend() -> str:

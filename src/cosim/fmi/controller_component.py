@@ -11,8 +11,10 @@ Outputs  ugv{i}.ax/ay [m/s2], ugv{i}.alpha [rad/s2]; ref.x/y/z [m]; solve_time [
          estimate (cosim.mpc.disturbance; 0 for kinds without one)
 Params   controller.kind: a kind of cosim.controllers.registry ('ltv' or 'nmpc': cosim.mpc; 'baseline':
          a PD law, not an MPC); reference.waypoints (rows 't x y z', held
-         between rows); the prediction model's env.*, balloon.*, payload.*, tether.* (they
-         must describe the plant); mpc.* settings; baseline.* gains
+         between rows); timing.compute_time, timing.compute_budget: when a command takes
+         effect (cosim.controllers.timing: at once, after the measured solve time, or a budget);
+         the prediction model's env.*, balloon.*, payload.*, tether.* (they must describe the
+         plant); mpc.* settings; baseline.* gains
 
 The controller samples every mpc.sample_time T_s (the first doStep, then the doStep
 starting T_s later) and holds its outputs in between; its communication step h
@@ -21,8 +23,11 @@ t + h, when a Jacobi master publishes the step's outputs: that latency tau = h i
 what the MPC models (the previous command applies during [t, t + h]). With h = T_s
 (the paper's grid) the command waits a whole sample; with the base step of the
 paper's robots (0.05 s) it waits 50 ms, as on robots whose controller computes in
-milliseconds. Status: 0 ok, 1 fallback to the previous plan, 2 stopping the UGVs, 3 ok with a robot that
-stopped following its commands planned standing still (warned of once).
+milliseconds. With timing.compute_time 'measured' or 'budget' it waits for its computation too, n
+steps (cosim.controllers.timing), and the law models that delay (the last sample's, at most T_s).
+Status (cosim.controllers.status): 0 ok, 1 fallback to the previous plan, 2 stopping the UGVs, 3 ok
+with a robot that stopped following its commands planned standing still, 4 the tension bounds soft (no
+plan kept them), 5 late (the solve overran its sample); each change is warned of once.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ from ..controllers.law import UGV_FIELDS, ControlLaw, ControllerSetup, Measureme
 from ..controllers.mpc_law import mpc_setting_names
 from ..controllers.registry import CONTROLLERS, build_controller, check_controllers
 from ..controllers.status import ControllerStatus, status_legend
+from ..controllers.timing import STEP_TOLERANCE, ComputeTiming
 from ..mpc.controller import MpcSettings
 from ..mpc.prediction import DISTURBANCE_FIELDS
 from ..parameters import (ENV_FIELDS, EARTH_LAB, N_UGV, BalloonParams, PayloadParams, PlantParams, TetherParams,
@@ -47,8 +53,6 @@ from ..reference import PAPER_WAYPOINTS, WaypointTable
 from .component import Component, StepError
 from .variables import Variable, parameter_variables
 
-#: Relative tolerance of the sample schedule's time comparisons.
-STEP_TOLERANCE = 1e-9
 #: What the controller commands each robot, in the order of a Command.accelerations row.
 UGV_COMMANDS: tuple[str, ...] = ("ax", "ay", "alpha")
 BALLOON_INPUTS = {
@@ -91,6 +95,7 @@ def controller_variables(robots: int = N_UGV) -> list[Variable]:
         Variable("reference.waypoints", "parameter", "payload reference rows 't x y z' [s, m], held between rows", None,
                  PAPER_WAYPOINTS, "String"),
     ]
+    variables += parameter_variables("timing", ComputeTiming())
     variables += parameter_variables("baseline", BaselineGains())
     variables += parameter_variables("mpc", MpcSettings(), tuple(mpc_setting_names()))
     variables += model_parameter_variables(PlantParams())
@@ -141,6 +146,9 @@ class ControllerComponent(Component):
         self._next_sample: float | None = None  # [s]: when the controller samples next (None: at the next doStep)
         self._latency: float | None = None  # [s]: the communication step, told to the law at the first sample
         self._last_warning: tuple | None = None  # the (status, message) last warned of: each is warned of once in a row
+        self._pending: dict | None = None  # a command waiting for its computation time (cosim.controllers.timing)
+        self._last_steps = 1  # communication steps the last sample's computation took
+        self._told_latency: float | None = None  # [s]: the delay the law models now
         self.law: ControlLaw | None = None
 
     def setup(self) -> None:
@@ -148,8 +156,9 @@ class ControllerComponent(Component):
         v = self.values
         setup = ControllerSetup(values=dict(v), model=self._model_params, ugv=UgvParams(a_max=v["a_max"]),
                                 sample_time=v["mpc.sample_time"])
-        self.waypoints, _, self.law = build_parameters([
+        self.waypoints, self.timing, _, self.law = build_parameters([
             ("reference", "reference", lambda: WaypointTable.parse(str(v["reference.waypoints"]))),
+            ("ComputeTiming", "timing", lambda: ComputeTiming(v["timing.compute_time"], v["timing.compute_budget"])),
             ("controllers", "", lambda: check_controllers(v)),
             ("controller", "controller", lambda: build_controller(v["controller.kind"], setup)),
         ])
@@ -193,24 +202,59 @@ class ControllerComponent(Component):
         )
 
     def advance(self, t: float, dt: float) -> None:
-        """A controller sample at t if one is due (the module docstring), else hold the outputs."""
+        """A controller sample at t if one is due (the module docstring), else hold the outputs; a command
+        computed earlier takes effect at the end of this step if its computation time has passed by then."""
         sample_time = float(self.values["mpc.sample_time"])
         self._check_step(t, dt, sample_time)
         self._reference = self.waypoints.at(t)
+        if self._pending is not None and t + dt >= self._pending["at"] - STEP_TOLERANCE * dt:
+            self._publish(**{k: v for k, v in self._pending.items() if k != "at"})
+            self._pending = None
         if self._next_sample is not None and t < self._next_sample - STEP_TOLERANCE * sample_time:
             return
         if self._latency is None:
             self._latency = dt
-            self.law.set_latency(dt)
         self._next_sample = t + sample_time
+        if self._pending is not None:  # still computing the previous sample's command: this sample is skipped
+            return
+        self._model_latency(dt, sample_time)
         started = time.perf_counter()
         preview = self.waypoints.at(t + dt + sample_time * np.arange(self.law.horizon))
         command = self.law.sample(t, self.measurement(), np.atleast_2d(preview))
-        self._command, self._status, self._estimates = command.accelerations, command.status, dict(command.estimates)
-        if command.status != ControllerStatus.OK and (command.status, command.message) != self._last_warning:
-            self.warnings.append(f"t = {t:.6g} s: controller status {int(command.status)}: {command.message}")
-        self._last_warning = None if command.status == ControllerStatus.OK else (command.status, command.message)
         self._solve_time = time.perf_counter() - started
+        steps = self.timing.steps(self._solve_time, dt)
+        self._last_steps = steps
+        status, message = command.status, command.message
+        if steps * dt > sample_time * (1.0 + STEP_TOLERANCE):
+            status = ControllerStatus.LATE
+            message = (f"the command took effect {steps * dt:.6g} s after its measurement, after the next sample "
+                       f"was due (solve {self.timing.delay(self._solve_time):.3g} s, timing.compute_time = "
+                       f"{self.timing.compute_time!r}); its own status {int(command.status)}: {command.message}")
+        taken = {"accelerations": command.accelerations, "status": status, "message": message,
+                 "estimates": dict(command.estimates), "t": t}
+        if steps == 1:
+            self._publish(**taken)
+        else:
+            self._pending = {**taken, "at": t + steps * dt}
+
+    def _model_latency(self, dt: float, sample_time: float) -> None:
+        """Tell the law the delay [s] from this measurement to its command, if it changed: the steps the
+        computation takes (its budget, or the last sample's measured time), at most one sample."""
+        steps = self.timing.steps(self.timing.compute_budget, dt) if self.timing.compute_time == "budget" \
+            else self._last_steps
+        latency = min(steps * dt, sample_time)
+        if latency != self._told_latency:
+            self.law.set_latency(latency)
+            self._told_latency = latency
+
+    def _publish(self, accelerations: np.ndarray, status: ControllerStatus, message: str, estimates: dict,
+                 t: float) -> None:
+        """Make a sample's command (computed from the measurement at ``t`` [s]) the outputs; warn of a status
+        other than ok once per change."""
+        self._command, self._status, self._estimates = np.asarray(accelerations), ControllerStatus(status), estimates
+        if status != ControllerStatus.OK and (status, message) != self._last_warning:
+            self.warnings.append(f"t = {t:.6g} s: controller status {int(status)}: {message}")
+        self._last_warning = None if status == ControllerStatus.OK else (status, message)
 
     def _check_step(self, t: float, dt: float, sample_time: float) -> None:
         """StepError for a communication step that does not divide the sample time, or differs from the first."""
@@ -244,6 +288,11 @@ class ControllerComponent(Component):
             "estimates": self._estimates,
             "next_sample": self._next_sample,
             "latency": self._latency,
+            "last_steps": self._last_steps,
+            "told_latency": self._told_latency,
+            "pending": None if self._pending is None else {**self._pending,
+                                                           "accelerations": np.asarray(self._pending["accelerations"]).tolist(),
+                                                           "status": int(self._pending["status"])},
         }
 
     def restore_internal(self, internal: Any) -> None:
@@ -256,5 +305,9 @@ class ControllerComponent(Component):
         self._status = ControllerStatus(internal["status"])
         self._estimates = dict(internal["estimates"])
         self._next_sample, self._latency = internal["next_sample"], internal["latency"]
+        self._pending = None if internal.get("pending") is None else dict(internal["pending"])
+        self._last_steps, self._told_latency = internal["last_steps"], internal["told_latency"]
+        if self.law is not None and self._told_latency is not None:
+            self.law.set_latency(self._told_latency)
 
 

@@ -381,7 +381,7 @@ class MpcController:
             self._plan_u, self._plan_x = u_nom, x_nom
             self.previous_tensions = u_nom[0, 0:self.n].copy()
             self._expect(stage, u_nom, x_nom, wind)
-            result = self._result(*self._solved(message), iterations)
+            result = self._result(*self._solved(message, stage.softened), iterations)
         else:
             self.observer.forget()
             self.stalls.expect(None)
@@ -400,15 +400,26 @@ class MpcController:
         (cosim.mpc.stall) keep the model's length.
         """
         natural = np.full(self.n, self.plant.tethers.length)
-        lengths = np.sqrt(np.maximum(np.asarray(measured_sq, dtype=float), 0.0))
-        if self.compliance.any():
-            lengths = lengths - np.asarray(tensions, dtype=float) / self.plant.tethers.stiffness
-        implausible = ~(np.abs(lengths / natural - 1.0) <= LENGTH_BAND)
+        lengths = self._measured_lengths(measured_sq, tensions)
+        implausible = ~self.plausible_lengths(measured_sq, tensions)
         lengths[implausible] = natural[implausible]
         if self.compliance.any():
             released = sorted(self.stalls.stopped)
             lengths[released] = natural[released]
         return lengths**2
+
+    def _measured_lengths(self, measured_sq: np.ndarray, tensions: np.ndarray) -> np.ndarray:
+        """Each tether's unstretched length [m] as measured: sqrt(K_i(x0)), less T_i / k for elastic rows."""
+        lengths = np.sqrt(np.maximum(np.asarray(measured_sq, dtype=float), 0.0))
+        if self.compliance.any():
+            lengths = lengths - np.asarray(tensions, dtype=float) / self.plant.tethers.stiffness
+        return lengths
+
+    def plausible_lengths(self, measured_sq: np.ndarray, tensions: np.ndarray) -> np.ndarray:
+        """(n,) whether each measured tether length is within LENGTH_BAND of the model's (a taut tether of a
+        plant this model describes; not a slack one, nor a master's all-zero first measurement)."""
+        lengths = self._measured_lengths(measured_sq, tensions)
+        return np.abs(lengths / self.plant.tethers.length - 1.0) <= LENGTH_BAND
 
     def _robot_velocities(self, x0: np.ndarray) -> np.ndarray:
         """(n, 2) [m/s]: each robot's measured velocity in a full state x0."""
@@ -419,10 +430,11 @@ class MpcController:
         """(2 n,) 1 for the ax, ay of a robot that follows its commands, 0 for one found stopped (cosim.mpc.stall)."""
         return np.repeat(self.stalls.moving(), 2)
 
-    def _solved(self, message: str) -> tuple[ControllerStatus, str]:
-        """The status and message of a solved sample: ROBOT_STOPPED while a robot is planned standing still."""
+    def _solved(self, message: str, softened: bool) -> tuple[ControllerStatus, str]:
+        """The status and message of a solved sample: ROBOT_STOPPED while a robot is planned standing still,
+        SOFT_BOUNDS if only a plan with the tension bounds soft was found (``softened``)."""
         if not self.stalls.stopped:
-            return ControllerStatus.OK, message
+            return (ControllerStatus.SOFT_BOUNDS if softened else ControllerStatus.OK), message
         robots = ", ".join(f"ugv{i + 1}" for i in sorted(self.stalls.stopped))
         then = ("holding the payload at " + ", ".join(f"{v:.3f}" for v in self.stalls.hold_point) + " m"
                 if self.settings.stall_response == "hold" else "tracking on")
@@ -607,6 +619,8 @@ class QpStage:
         # K the taut rows hold [m^2]: rigid tethers, at x0 (at least L^2, from the first linearisation); elastic, L^2
         self.lengths_sq: np.ndarray | None = None
         self.transitions: np.ndarray | None = None  # dx_{k+1}/dx_k of the latest prediction, tensions eliminated
+        self.plausible = False  # whether every measured tether length is near the model's (``_stage_models``)
+        self.softened = False  # whether the last solution needed the tension bounds soft (``solve``)
         self.N, self.k = c.settings.horizon, c.qp_constants
 
     def _stage_models(self, u_nom, x_nom, shooting):
@@ -621,6 +635,7 @@ class QpStage:
             d = shooting - apply_each(a_d, points[:N]) - apply_each(b_d, u_nom)
         if self.lengths_sq is None:
             self.lengths_sq = self.c.effective_lengths_sq(k[0, 0], self.t_prev)
+            self.plausible = bool(self.c.plausible_lengths(k[0, 0], self.t_prev).all())
         return a_d, b_d, d, (y[1:, 0], yx[1:], k[1:, 0], kx[1:])
 
     def _slack_tethers(self) -> list[int]:
@@ -721,10 +736,12 @@ class QpStage:
         lazily: the QP is solved with the acceleration bounds and the rows whose
         nominal value is near a bound (``_bound_rows``); if that solution breaks a
         row left out, again with every row. A solution that keeps every bound is
-        the optimum of the whole QP. If none keeps them after a robot was found stopped
-        (cosim.mpc.stall; some tethers may have gone slack), with daqp the tension bounds
-        become soft: the plan that comes nearest to them. Otherwise a QP without a
-        solution is a failed solve (the controller falls back).
+        the optimum of the whole QP. If none keeps them, with daqp the tension bounds become
+        soft (``softened``): the plan that comes nearest to them, recovering within the sample
+        (a plant that differs from the model, a robot found stopped whose tether goes slack).
+        Not from a measurement whose tether lengths are far from the model's (``plausible``:
+        a master's all-zero first values gave a plan that drove the robots inwards at a_max).
+        Otherwise a QP without a solution is a failed solve (the controller falls back).
         """
         qp, p, near = self.build(u_nom, x_nom, shooting, damping)
         solver = self.c.settings.qp_solver
@@ -732,10 +749,12 @@ class QpStage:
         if w is not None and np.any(qp.row_violation(w)[~near] > 1e-9):
             w, message = solve_qp(qp, solver, warm_start=w)
             message += " (all bounds)"
-        if w is None and solver == "daqp" and self.c.stalls.stopped:  # tethers went slack about a stopped robot:
-            # no plan keeps every tether above T_min, the one nearest to it
+        self.softened = False
+        if w is None and solver == "daqp" and (self.plausible or self.c.stalls.stopped):
+            # no plan keeps every tether above T_min: the one nearest to it
             tension_rows = np.arange(len(qp.soft)) < (self.N - 1) * self.c.n  # _bound_rows' first group
             w, retried = solve_qp(replace(qp, soft=qp.soft | tension_rows), solver)
+            self.softened = w is not None
             message = f"{message}; {retried} with the tension bounds soft" if w is not None else message
         if w is None:
             return None, None, message

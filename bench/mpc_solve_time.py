@@ -172,9 +172,10 @@ def convergence(samples: int) -> list[str]:
         result = controller.solve(state, table.at(t + np.arange(1, 16)))
         return result.accelerations[:, 0:2].ravel(), _gap(result.message)
 
-    variants = {"3 iterations (default)": {}, "3 iterations, full steps (step_damping 0)": {"step_damping": 0.0},
+    variants = {"3 iterations": {"max_iterations": 3},
+                "3 iterations, full steps (step_damping 0)": {"max_iterations": 3, "step_damping": 0.0},
                 "10 iterations": {"max_iterations": 10},
-                "10 iterations, full steps": {"max_iterations": 10, "step_damping": 0.0}}
+                "default (up to 60 iterations, gap 1e-8)": {}}
     gaps, errors, reference_gaps = {k: [] for k in variants}, {k: [] for k in variants}, []
     for t, state, memory in recorded[1:]:  # the first sample has no previous plan to restore
         reference, reference_gap = replay(t, state, memory, max_iterations=60, defect_tolerance=1e-10)

@@ -23,7 +23,8 @@ from .run import RunOptions, prepare
 
 @dataclass(frozen=True)
 class PreflightReport:
-    """What a valid scenario looks like: its size and the warnings (algebraic loops)."""
+    """What a valid scenario looks like: its size and the warnings (algebraic loops; what the FMUs warned of
+    during the dry initialisation)."""
 
     components: int
     connections: int
@@ -37,6 +38,7 @@ def preflight(scenario_path: Path, options: RunOptions, initialize: bool = True)
     report = check_scenario(scenario, {c.name: fmus[c.name].model_description for c in scenario.components})
     if events is not None:
         check_event_targets(events, {c.name: fmus[c.name].variables for c in scenario.components})
+    warnings = report.warnings
     if initialize:
         options.interrupt.raise_if_requested()
         sim = Simulation(scenario, fmus)
@@ -46,4 +48,6 @@ def preflight(scenario_path: Path, options: RunOptions, initialize: bool = True)
             raise ScenarioError(f"the dry initialisation failed: {refusal}") from None
         finally:
             sim.close()
-    return PreflightReport(len(scenario.components), len(scenario.connections), report.warnings)
+        warnings += tuple(f"{g['component']} (initialisation): {g['message']}" for g in sim.messages.as_data()
+                          if g["status"] == "warning")
+    return PreflightReport(len(scenario.components), len(scenario.connections), warnings)

@@ -20,8 +20,11 @@ def test_the_paper_balloon_cannot_fly_on_mars_and_the_preset_can():
     plant = mars_plant()
     lift = net_buoyancy(plant.balloon, plant.environment)
     payload_weight = plant.payload.mass * MARS.g
-    # by hand: (0.020 - 0.00146) kg/m^3 * pi/6 * 10^3 m^3 * 3.711 m/s^2 - 1390 kg/m^3 * 12e-6 m * pi * 100 m^2 * 3.711
-    assert lift == pytest.approx((0.020 - MARS.rho_gas) * np.pi / 6 * 1000 * 3.711 - 1390 * 12e-6 * np.pi * 100 * 3.711, rel=1e-9)
+    # by hand: CO2-rich air of 43.34 g/mol and helium at 636 Pa and 210 K, ideal gases (0.01579 and 0.001458 kg/m^3),
+    # (rho_a - rho_He) * pi/6 * 10^3 m^3 * 3.711 m/s^2 - 1390 kg/m^3 * 12e-6 m * pi * 100 m^2 * 3.711 m/s^2
+    rho_air, rho_he = 636 * 0.04334 / (8.314462618 * 210), 636 * 0.004002602 / (8.314462618 * 210)
+    assert MARS.rho_air == pytest.approx(0.01579, abs=1e-5) and MARS.rho_gas == pytest.approx(rho_he, rel=1e-12)
+    assert lift == pytest.approx((rho_air - rho_he) * np.pi / 6 * 1000 * 3.711 - 1390 * 12e-6 * np.pi * 100 * 3.711, rel=1e-9)
     assert lift > payload_weight + 3 * 1.0  # the tethers keep more than 1 N each
 
 

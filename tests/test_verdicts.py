@@ -13,9 +13,9 @@ from orchestrator.fmu import LogMessage
 from orchestrator.messages import MessageLog, summary_lines
 from orchestrator.verdict import DEGRADED_EXIT
 
-#: A minimum tension no plan of the paper's task can keep (each tether carries about 5 N): every QP is
-#: infeasible and the MPC brakes the robots for the whole run.
-IMPOSSIBLE_TENSION = "mpc.mpc.min_tension=20"
+#: A controller whose every command takes effect 1.5 s after its measurement, after the next 1 s sample was due
+#: (cosim.controllers.timing): every sample is late and the payload never reaches its reference.
+LATE = ("--set", "mpc.timing.compute_time=budget", "--set", "mpc.timing.compute_budget=1.5")
 
 
 def test_fmu_messages_are_grouped_by_component_status_and_text_less_its_numbers():
@@ -33,17 +33,18 @@ def test_fmu_messages_are_grouped_by_component_status_and_text_less_its_numbers(
     assert "plant: 1 x error" in lines[1] and "mpc: 3 x warning (t = 1 .. 5 s)" in lines[2]  # the worst first
 
 
-def test_a_run_whose_controller_brakes_throughout_is_degraded_with_exit_code_3(paper_ssp, tmp_path, capsys):
-    code = main(["run", str(paper_ssp), "--out", str(tmp_path / "run"), "--set", IMPOSSIBLE_TENSION, "--quiet"])
+def test_a_run_whose_controller_is_late_throughout_is_degraded_with_exit_code_3(paper_ssp, tmp_path, capsys):
+    code = main(["run", str(paper_ssp), "--out", str(tmp_path / "run"), *LATE, "--quiet"])
     captured = capsys.readouterr()
     assert code == DEGRADED_EXIT == 3
     meta = json.loads((tmp_path / "run" / "metadata.json").read_text())
     assert meta["status"] == "degraded" and meta["stopped_at"] == 40.0
     reasons = " ".join(meta["verdict"]["reasons"])
-    assert "status was not ok for 100 % of the run (stopping 100 %" in reasons
-    assert "from its reference" in reasons and meta["verdict"]["measured"]["tracking_max_settled_m"] > 1.0
+    assert "status was not ok for" in reasons and "late" in reasons
+    assert meta["verdict"]["measured"]["degraded_status_share"] > 0.9
+    assert "from its reference" in reasons and meta["verdict"]["measured"]["tracking_max_settled_m"] > 0.5
     mpc = [g for g in meta["fmu_messages"] if g["component"] == "mpc"]
-    assert mpc and sum(g["count"] for g in mpc) >= 1 and "braking to rest" in mpc[0]["message"]
+    assert mpc and sum(g["count"] for g in mpc) >= 1 and "controller status 5" in mpc[0]["message"]
     assert "degraded: the controller's status was not ok" in captured.err and "FMU messages:" in captured.err
     assert captured.out.startswith("degraded 40 s")
 
@@ -86,7 +87,8 @@ stop_time = 40.0
 settle_time = 30.0
 
 [parameters]
-"mpc.mpc.min_tension" = { distribution = "sequence", values = [1.0, 20.0] }
+"mpc.timing.compute_budget" = { distribution = "sequence", values = [0.05, 1.5] }
+"mpc.timing.compute_time" = { value = "budget" }
 """
 
 

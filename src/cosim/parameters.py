@@ -109,12 +109,22 @@ class Environment:
 ENV_FIELDS: tuple[str, ...] = ("rho_air", "rho_gas", "g")
 
 
-def helium_density(pressure: float, temperature: float) -> float:
-    """Ideal-gas density of helium [kg/m^3] at ``pressure`` [Pa] and ``temperature`` [K].
+#: The molar gas constant R [J/(mol K)] (CODATA, exact since 2019).
+GAS_CONSTANT = 8.314462618
+#: Molar mass of helium [kg/mol] (IUPAC standard atomic weight 4.002602).
+HELIUM_MOLAR_MASS = 4.002602e-3
+#: Mean molar mass of the Martian atmosphere [kg/mol] (NASA Mars Fact Sheet: 43.34 g/mol; 95 % CO2).
+MARS_AIR_MOLAR_MASS = 43.34e-3
 
-    rho = p M / (R T), M = 4.002602e-3 kg/mol, R = 8.314462618 J/(mol K).
-    """
-    return pressure * 4.002602e-3 / (8.314462618 * temperature)
+
+def ideal_gas_density(pressure: float, temperature: float, molar_mass: float) -> float:
+    """Ideal-gas density rho = p M / (R T) [kg/m^3] at ``pressure`` [Pa], ``temperature`` [K], molar mass [kg/mol]."""
+    return pressure * molar_mass / (GAS_CONSTANT * temperature)
+
+
+def helium_density(pressure: float, temperature: float) -> float:
+    """Ideal-gas density of helium [kg/m^3] at ``pressure`` [Pa] and ``temperature`` [K]."""
+    return ideal_gas_density(pressure, temperature, HELIUM_MOLAR_MASS)
 
 
 #: Laboratory on Earth (the paper's CAST arena): air at 20 degC, 1 atm.
@@ -127,10 +137,11 @@ EARTH_LAB = Environment(
     pressure=101325.0,
 )
 
-#: Mars surface, mean conditions (Mars Climate Database order of magnitude).
+#: Mars surface, mean conditions (NASA Mars Fact Sheet: surface pressure 6.36 mbar, mean temperature about
+#: 210 K, gravity 3.71 m/s^2): the atmosphere and the helium both ideal gases at that pressure and temperature.
 MARS = Environment(
     name="mars",
-    rho_air=0.020,
+    rho_air=ideal_gas_density(636.0, 210.0, MARS_AIR_MOLAR_MASS),
     rho_gas=helium_density(636.0, 210.0),
     g=3.711,
     temperature=210.0,

@@ -46,6 +46,8 @@ from ..controllers.status import ControllerStatus, status_legend
 from ..controllers.timing import STEP_TOLERANCE, ComputeTiming
 from ..mpc.controller import MpcSettings
 from ..mpc.prediction import DISTURBANCE_FIELDS
+from ..mpc.reach import reach_problems
+from ..errors import ParameterError
 from ..parameters import (ENV_FIELDS, EARTH_LAB, N_UGV, BalloonParams, PayloadParams, PlantParams, TetherParams,
                           UgvParams, build_parameters, check_robot_count)
 from ..plant import WIND_NAMES
@@ -164,6 +166,17 @@ class ControllerComponent(Component):
         ])
         self.kind = str(v["controller.kind"])
         self._reference = self.waypoints.at(self.time)
+        self._check_reach(setup)
+
+    def _check_reach(self, setup: ControllerSetup) -> None:
+        """Refuse waypoints the tethers or the workspace cannot reach (ParameterError), warn of marginal ones
+        (cosim.mpc.reach; the MPC's model geometry and bounds)."""
+        v = self.values
+        box = (v["mpc.max_payload_horizontal"], v["mpc.payload_min_z"], v["mpc.payload_max_z"])
+        refusals, warnings = reach_problems(setup.model(), self.waypoints, v["mpc.max_ugv_position"], box)
+        self.warnings += warnings
+        if refusals:
+            raise ParameterError(refusals)
 
     def _model_params(self) -> PlantParams:
         v = self.values
@@ -296,8 +309,11 @@ class ControllerComponent(Component):
         }
 
     def restore_internal(self, internal: Any) -> None:
-        """Back to a state internal_state gave."""
+        """Back to a state internal_state gave (the law's modelled delay first: restoring the law's memory
+        after it keeps what that memory holds of the delay's discretisation)."""
         if self.law is not None:
+            if internal["told_latency"] is not None:
+                self.law.set_latency(internal["told_latency"])
             self.law.restore(internal["law"])
         self._command = np.array(internal["command"])
         self._reference = np.array(internal["reference"])
@@ -307,7 +323,5 @@ class ControllerComponent(Component):
         self._next_sample, self._latency = internal["next_sample"], internal["latency"]
         self._pending = None if internal.get("pending") is None else dict(internal["pending"])
         self._last_steps, self._told_latency = internal["last_steps"], internal["told_latency"]
-        if self.law is not None and self._told_latency is not None:
-            self.law.set_latency(self._told_latency)
 
 

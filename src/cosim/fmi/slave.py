@@ -129,6 +129,15 @@ def initialize(slave: Any, component: Component) -> None:
         _fail(slave, component, f"cannot initialise: {error}")
     except Exception as error:  # a bug must not crash the host either
         _fail(slave, component, f"internal error during initialisation: {type(error).__name__}: {error}")
+    finally:
+        _log_warnings(slave, component)
+
+
+def _log_warnings(slave: Any, component: Component) -> None:
+    """Log what the component warned of (status warning) and forget it."""
+    for warning in component.warnings:
+        slave.log(f"{slave.instance_name}: {warning}", Fmi2Status.warning)
+    component.warnings.clear()
 
 
 def library_mismatch(resources: str | None) -> str | None:
@@ -187,9 +196,7 @@ def step(slave: Any, component: Component, t: float, dt: float) -> bool:
         _fail(slave, component, f"internal error at t = {t:.6g} s: {type(error).__name__}: {error}")
         return False
     finally:
-        for warning in component.warnings:
-            slave.log(f"{slave.instance_name}: {warning}", Fmi2Status.warning)
-        component.warnings.clear()
+        _log_warnings(slave, component)
     return True
 
 

@@ -12,6 +12,7 @@ from typing import Any
 
 from ..plant import WIND_NAMES
 from ..wind import GustGenerator, WindParams
+from ..errors import ParameterError
 from ..parameters import build_parameters
 from .component import Component
 from .variables import Variable, parameter_variables
@@ -47,8 +48,13 @@ class WindComponent(Component):
         return dict(zip(WIND_NAMES, self.generator.wind.tolist()))
 
     def initial_outputs(self) -> dict[str, Any]:
-        """Outputs available in initialisation mode."""
-        return {name: 0.0 for name in WIND_NAMES}
+        """Outputs available in initialisation mode: the wind at the start, from the parameters set so far (a plant
+        connected to it then starts at rest in that wind); calm air while they are not valid."""
+        try:
+            self.setup()
+        except ParameterError:
+            return {name: 0.0 for name in WIND_NAMES}
+        return self.compute_outputs()
 
     def internal_state(self) -> Any:
         """The model's own state, as plain data (for FMU get/set state)."""

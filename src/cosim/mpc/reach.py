@@ -1,0 +1,80 @@
+"""Which payload references the tethers and the workspace allow: checked when Mpc.fmu initialises.
+
+With the payload hanging straight below the balloon at height z_P, the tether anchors stand at
+h = z_P + l_P + R + R sin e above the ground (l_P the payload string, R the balloon's radius, e the
+anchors' elevation on the envelope, cosim.bodies), and a tether of length L reaches the ground
+rho = sqrt(L^2 - h^2) + R cos e from the balloon's axis: the robots' ring about the payload. So
+
+- z_P <= L - l_P - R - R sin e: above it no tether reaches the ground (the tethers would stand
+  vertical at it, and pull the balloon sideways as soon as it moves);
+- a tether steeper than STEEP_TETHER holds the balloon sideways only weakly (warned of);
+- the robots must stay in the workspace |x|, |y| <= mpc.max_ugv_position: an n-gon of radius rho
+  about (x_P, y_P) reaches at least rho cos(pi / n) further along any axis (refused beyond it) and
+  rho along some (warned of);
+- the payload box of the MPC (mpc.max_payload_horizontal, payload_min_z, payload_max_z).
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+from ..bodies import payload_anchor_body, tether_anchor_body
+from ..parameters import PlantParams
+from ..reference import WaypointTable
+
+#: A tether steeper than this elevation above the horizontal [rad] holds the balloon sideways only weakly.
+STEEP_TETHER = math.radians(75.0)
+
+
+def anchor_height_over_payload(params: PlantParams) -> float:
+    """h - z_P [m]: how far the tether anchors stand above a payload hanging straight below the balloon."""
+    anchor_z = float(ca.DM(tether_anchor_body(params, 0))[2])  # R sin e
+    payload_anchor_z = float(ca.DM(payload_anchor_body(params))[2])  # -R
+    return params.payload.tether_length - payload_anchor_z + anchor_z
+
+
+def highest_payload(params: PlantParams) -> float:
+    """The highest payload height [m] the tethers allow: L - l_P - R - R sin e."""
+    return params.tethers.length - anchor_height_over_payload(params)
+
+
+def ring_radius(params: PlantParams, payload_height: float) -> float:
+    """rho [m]: the robots' distance from the balloon's axis with the payload hanging at ``payload_height``."""
+    height = payload_height + anchor_height_over_payload(params)
+    anchor_r = float(np.hypot(*np.asarray(ca.DM(tether_anchor_body(params, 0))).ravel()[0:2]))  # R cos e
+    return math.sqrt(max(params.tethers.length**2 - height**2, 0.0)) + anchor_r
+
+
+def reach_problems(params: PlantParams, waypoints: WaypointTable, workspace: float, payload_box: tuple,
+                   name: str = "reference.waypoints") -> tuple[list[str], list[str]]:
+    """(refusals, warnings) of the waypoints, each naming its row; ``workspace`` [m] bounds |x|, |y| of every
+    robot, ``payload_box`` = (max |x_P|, |y_P|, lowest z_P, highest z_P) [m]."""
+    refusals, warnings = [], []
+    top = highest_payload(params)
+    n = params.tethers.count
+    horizontal, low, high = payload_box
+    for k, (t, (x, y, z)) in enumerate(zip(waypoints.times, waypoints.positions), start=1):
+        row = f"{name} row {k} (t = {t:g} s, payload at {x:g}, {y:g}, {z:g} m)"
+        if z > top:
+            refusals.append(f"{row}: above the highest the tethers reach, {top:.3f} m (tether.length "
+                            f"{params.tethers.length:g} m less the string, the balloon's radius and its anchors' height)")
+            continue
+        if not (low <= z <= high) or max(abs(x), abs(y)) > horizontal:
+            refusals.append(f"{row}: outside the MPC's payload box (|x|, |y| <= {horizontal:g} m, "
+                            f"{low:g} <= z <= {high:g} m)")
+            continue
+        elevation = math.asin(min((z + anchor_height_over_payload(params)) / params.tethers.length, 1.0))
+        if elevation > STEEP_TETHER:
+            warnings.append(f"{row}: the tethers stand at {math.degrees(elevation):.0f} deg, steeper than "
+                            f"{math.degrees(STEEP_TETHER):.0f} deg: they hold the balloon sideways only weakly")
+        rho, reach = ring_radius(params, z), max(abs(x), abs(y))
+        if reach + rho * math.cos(math.pi / n) > workspace:
+            refusals.append(f"{row}: the robots' ring (radius {rho:.2f} m) leaves the workspace |x|, |y| <= "
+                            f"{workspace:g} m (mpc.max_ugv_position)")
+        elif reach + rho > workspace:
+            warnings.append(f"{row}: a robot of the ring (radius {rho:.2f} m) may leave the workspace |x|, |y| <= "
+                            f"{workspace:g} m (mpc.max_ugv_position), as the formation is turned")
+    return refusals, warnings

@@ -1,0 +1,75 @@
+"""Every `cosim` command line README.md shows runs as written, except those that need hardware or never end.
+
+A command line is a line of a fenced code block that starts with ``cosim``, or an inline code span
+``cosim SUBCOMMAND ARG...``; one with a placeholder (an upper-case word such as DIR or SCENARIO, ``...``,
+``[``, ``|``) is a synopsis, not a command line. Each runs, in README order, from a scratch folder that
+sees the checkout's ``balloon_app/`` (the paths the README uses), with the build folder in that scratch
+folder (``cosim build`` first, as the Quickstart's ``make demo`` does), and must exit 0 with nothing on
+stderr that looks like a traceback.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+README = REPO / "README.md"
+PLACEHOLDER = re.compile(r"\b[A-Z][A-Z0-9_]*\b|\.\.\.|\[|\||<")
+#: Command lines not run here, and why (each must still be in the README: checked).
+NOT_RUN = {
+    "cosim robot-emulator": "a server: it serves a pty until stopped (tests/test_emulator.py runs it)",
+}
+#: The build every other command needs (the Quickstart's `make demo` runs it first): run first.
+FIRST = "cosim build"
+#: The build folder replaced by pythonfmu FMUs: run last, so that every other command runs the native build.
+LAST = "cosim build --python-fmus"
+
+
+def readme_command_lines(text: str) -> list[str]:
+    """The README's `cosim` command lines, whitespace normalised, in order, once each (the module docstring)."""
+    found, in_block = [], False
+    for line in text.splitlines():
+        if line.strip().startswith("```"):
+            in_block = not in_block
+        elif in_block and line.strip().startswith("cosim "):
+            found.append(line.split("  #")[0])
+    found += re.findall(r"`(cosim [^`]+)`", text)
+    lines = [" ".join(line.split()) for line in found]
+    return [line for line in dict.fromkeys(lines) if len(line.split()) > 2 or line in ("cosim build", "cosim scenarios")
+            if not PLACEHOLDER.search(line)]
+
+
+def test_the_readme_lists_what_this_test_runs():
+    lines = readme_command_lines(README.read_text())
+    assert "cosim build" in lines and LAST in lines and all(line in lines for line in NOT_RUN)
+    assert any(line.startswith("cosim run paper_closed_loop --out") for line in lines)
+    assert any(line.startswith("cosim campaign ") for line in lines)
+
+
+def test_every_readme_command_line_runs_as_written(tmp_path):
+    lines = [line for line in readme_command_lines(README.read_text()) if line not in NOT_RUN]
+    lines = sorted(lines, key=lambda line: (line != FIRST) + (line == LAST))  # stable: otherwise README order
+    (tmp_path / "balloon_app").symlink_to(REPO / "balloon_app")
+    env = {**os.environ, "COSIM_BUILD_DIR": str(tmp_path / "build"), "MPLBACKEND": "Agg"}
+    cosim = [sys.executable, "-m", "balloon_app"]
+    for line in lines:
+        completed = subprocess.run(cosim + shlex.split(line)[1:], cwd=tmp_path, env=env, capture_output=True, text=True,
+                                   timeout=900)
+        assert completed.returncode == 0, f"{line}\nexit {completed.returncode}\n{completed.stderr[-3000:]}"
+        assert "Traceback" not in completed.stderr, f"{line}\n{completed.stderr[-3000:]}"
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("```\ncosim run x --out y  # a comment\n```", ["cosim run x --out y"]),
+    ("see `cosim run SCENARIO --out DIR` and `cosim plot\n  out/a`", ["cosim plot out/a"]),
+    ("`cosim run` and `cosim build`", ["cosim build"]),
+])
+def test_command_lines_are_found_and_synopses_left_out(text, expected):
+    assert readme_command_lines(text) == expected

@@ -22,6 +22,8 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 README = REPO / "README.md"
 PLACEHOLDER = re.compile(r"\b[A-Z][A-Z0-9_]*\b|\.\.\.|\[|\||<")
+#: Commands that are whole command lines without arguments (elsewhere ``cosim run`` alone names a command).
+WITHOUT_ARGUMENTS = ("cosim build", "cosim scenarios", "cosim robot-emulator")
 #: Command lines not run here, and why (each must still be in the README: checked).
 NOT_RUN = {
     "cosim robot-emulator": "a server: it serves a pty until stopped (tests/test_emulator.py runs it)",
@@ -42,7 +44,7 @@ def readme_command_lines(text: str) -> list[str]:
             found.append(line.split("  #")[0])
     found += re.findall(r"`(cosim [^`]+)`", text)
     lines = [" ".join(line.split()) for line in found]
-    return [line for line in dict.fromkeys(lines) if len(line.split()) > 2 or line in ("cosim build", "cosim scenarios")
+    return [line for line in dict.fromkeys(lines) if len(line.split()) > 2 or line in WITHOUT_ARGUMENTS
             if not PLACEHOLDER.search(line)]
 
 

@@ -64,6 +64,9 @@ class NativeModel:
     #: Named vectors of Real variables, in the order a generated Function takes or returns them:
     #: model_variables.h defines N_<NAME> and <NAME>_INDEX[] (their indices in the reals array).
     vectors: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    #: C files of the model library (src/cosim/csrc) the model's C calls: copied into sources/ and compiled
+    #: with it, so that the FMU runs the very code cosim's Python runs (e.g. the rest-state search).
+    library_sources: tuple[Path, ...] = ()
 
 
 def c_identifier(name: str) -> str:
@@ -247,11 +250,13 @@ def build_native(model: NativeModel, out: Path) -> Path:
         sources_dir.mkdir()
         for name in (*COMMON_SOURCES, model.c_file):
             shutil.copy(C_SOURCES / name, sources_dir / name)
+        for path in model.library_sources:
+            shutil.copy(path, sources_dir / path.name)
         for name in FMI_HEADERS:
             shutil.copy(fmi_headers_folder() / name, sources_dir / name)
         (sources_dir / "model_variables.h").write_text(variables_header(model, guid))
         generated_c, _generated_h = generated_functions(model, sources_dir)
-        c_sources = ["fmi2_cs.c", model.c_file, generated_c]
+        c_sources = ["fmi2_cs.c", model.c_file, generated_c, *(p.name for p in model.library_sources if p.suffix == ".c")]
         ElementTree(build_description(model, c_sources)).write(sources_dir / "buildDescription.xml",
                                                                encoding="UTF-8", xml_declaration=True)
         ElementTree(model_description(model, guid, c_sources)).write(root / "modelDescription.xml",

@@ -13,10 +13,14 @@ from cosim.parameters import N_UGV, PlantParams, TetherParams
 from cosim.plant import WIND_NAMES, PlantModel, ugv_input_names
 from cosim.ugv import UGV_FMU_OUTPUTS, UGV_FMU_PARAMETERS, UGV_INPUT_NAMES, ugv_fmu_functions
 from cosim.profiles import move_parameters, profile_fmu_functions
+from cosim.rest_state import SOURCE_FOLDER as REST_STATE_FOLDER
 from cosim.wheels import WHEEL_SUBSTEP, WHEELED_STATE_SIZE
 from cosim.wind import WIND_FMU_PARAMETERS, wind_fmu_functions
 from fmus.variants import fmu_identifier
 from generate import NativeModel
+
+#: The rest-state search, written once in the model library (cosim.rest_state) and compiled into the plant.
+REST_STATE_SOURCES = (REST_STATE_FOLDER / "rest_state.c", REST_STATE_FOLDER / "rest_state.h")
 
 
 def ugv_native(robots: int = N_UGV) -> NativeModel:
@@ -47,6 +51,7 @@ def plant_native(robots: int = N_UGV) -> NativeModel:
         variables=tuple(plant_variables(robots)),
         functions=tuple(plant_fmu_functions(robots)),
         c_file="plant.c",
+        library_sources=REST_STATE_SOURCES,
         state_size=18 + 8 * robots + 4,
         constants={"N_ROBOTS": robots, "Y_TETHER_TENSION": outputs.index("tether1.tension"),
                    "Y_GROUND_NORMAL_FORCE": outputs.index("ground.normal_force")},

@@ -26,14 +26,11 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import least_squares
 
 from .errors import EquilibriumError
 from .parameters import PlantParams, net_buoyancy
 from .plant import N_Q, PlantModel
-
-#: A solution is accepted when every residual is below this (N, N m or m^2).
-RESIDUAL_TOLERANCE = 1e-8
+from .rest_state import find_root
 
 
 @dataclass(frozen=True)
@@ -112,18 +109,15 @@ class EquilibriumSolver:
         return np.asarray(self.guess(ugv, yaw_turns)).ravel()
 
     def _solve(self, name: str, guess: np.ndarray, ugv: np.ndarray, wind: np.ndarray) -> np.ndarray | None:
+        """The root of configuration ``name``'s residuals from ``guess`` (cosim.rest_state: the search the native
+        plant runs, written once in C), or None."""
         function = self.residuals[name]
 
         def residual(z):
-            return np.asarray(function(z, ugv, wind)[0]).ravel()
+            r, jacobian = function(z, ugv, wind)
+            return np.asarray(r).ravel(), np.asarray(jacobian)
 
-        def jacobian(z):
-            return np.asarray(function(z, ugv, wind)[1])
-
-        result = least_squares(residual, guess, jac=jacobian, xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
-        if np.max(np.abs(result.fun)) > RESIDUAL_TOLERANCE:
-            return None
-        return result.x
+        return find_root(residual, guess)
 
     def solve(self, ugv_xy: np.ndarray, wind: np.ndarray | None = None) -> Equilibrium:
         """Rest state for UGVs standing at ``ugv_xy`` (n x 2) [m] in a steady ``wind`` [m/s]."""

@@ -14,13 +14,13 @@
 
 #include "cosim_fmu.h"
 #include "plant_generated.h"
+#include "rest_state.h"
 
 #define NQ 9
 #define NX 18
 #define NU (6 * N_ROBOTS)
-#define NZ_MAX (NQ + N_ROBOTS)
+#define NZ_MAX REST_NZ_MAX
 #define MAX_SUBSTEPS 10000
-#define RESIDUAL_TOLERANCE 1e-8
 #define POSITION_BOUND 1e3
 #define SPEED_BOUND 1e2
 
@@ -44,104 +44,26 @@ static const Variant *variant(const Instance *instance) { return instance->data.
 
 static double real(const Instance *instance, unsigned int index) { return instance->data.reals[index]; }
 
-/* -- small dense linear algebra ------------------------------------------------------------- */
-/* Solve A x = b (n x n, column-major, overwritten) by Gaussian elimination with partial pivoting. */
-static int solve(int n, double *A, double *b) {
-    int i, j, k;
-    for (k = 0; k < n; k++) {
-        int pivot = k;
-        for (i = k + 1; i < n; i++)
-            if (fabs(A[i + k * n]) > fabs(A[pivot + k * n])) pivot = i;
-        if (A[pivot + k * n] == 0.0) return 1;
-        if (pivot != k) {
-            for (j = 0; j < n; j++) {
-                double t = A[k + j * n]; A[k + j * n] = A[pivot + j * n]; A[pivot + j * n] = t;
-            }
-            { double t = b[k]; b[k] = b[pivot]; b[pivot] = t; }
-        }
-        for (i = k + 1; i < n; i++) {
-            double f = A[i + k * n] / A[k + k * n];
-            for (j = k; j < n; j++) A[i + j * n] -= f * A[k + j * n];
-            b[i] -= f * b[k];
-        }
-    }
-    for (k = n - 1; k >= 0; k--) {
-        double s = b[k];
-        for (j = k + 1; j < n; j++) s -= A[k + j * n] * b[j];
-        b[k] = s / A[k + k * n];
-    }
-    return 0;
-}
+/* -- the rest-state search: csrc/rest_state.c of the model library, shared with cosim.equilibrium ------ */
+typedef struct {
+    Call residual;
+    const double *ugv, *wind, *p;
+} RestProblem;
 
-static double norm2(int n, const double *v) {
-    double s = 0.0;
-    int k;
-    for (k = 0; k < n; k++) s += v[k] * v[k];
-    return sqrt(s);
-}
-
-static double norm_inf(int n, const double *v) {
-    double s = 0.0;
-    int k;
-    for (k = 0; k < n; k++) s = fmax(s, fabs(v[k]));
-    return s;
-}
-
-/* Levenberg-Marquardt (Marquardt's scaling, Nielsen's damping update) on the square system r(z) = 0 with its
- * generated Jacobian; returns 0 if it ends with max|r| <= RESIDUAL_TOLERANCE. */
-static int find_root(Call residual, int nz, double *z, const double *ugv, const double *wind, const double *p) {
-    double r[NZ_MAX], J[NZ_MAX * NZ_MAX], trial[NZ_MAX], r_trial[NZ_MAX], J_trial[NZ_MAX * NZ_MAX];
-    double A[NZ_MAX * NZ_MAX], g[NZ_MAX], step[NZ_MAX], mu = -1.0;
+/* r(z) and J(z) of one configuration's generated residual Function (arguments z, ugv, wind, p). */
+static int rest_residual(void *context, const double *z, double *r, double *J) {
+    const RestProblem *problem = (const RestProblem *)context;
     const double *arg[4];
     double *res[2];
-    int iteration, i, j, k;
-    arg[1] = ugv; arg[2] = wind; arg[3] = p;
-    arg[0] = z; res[0] = r; res[1] = J;
-    if (residual(arg, res) != 0) return 1;
-    for (iteration = 0; iteration < 400 && norm_inf(nz, r) >= 1e-13; iteration++) {
-        double current = norm2(nz, r), largest = 0.0, predicted, actual, rho;
-        if (!isfinite(current)) return 1;
-        for (i = 0; i < nz; i++) {
-            for (j = 0; j < nz; j++) {
-                double sum = 0.0;
-                for (k = 0; k < nz; k++) sum += J[k + i * nz] * J[k + j * nz];
-                A[i + j * nz] = sum;
-            }
-            g[i] = 0.0;
-            for (k = 0; k < nz; k++) g[i] += J[k + i * nz] * r[k];
-            largest = fmax(largest, A[i + i * nz]);
-        }
-        if (mu < 0.0) mu = 1e-3 * largest;
-        for (i = 0; i < nz; i++) step[i] = -g[i];
-        {
-            double M[NZ_MAX * NZ_MAX];
-            memcpy(M, A, sizeof(double) * nz * nz);
-            for (i = 0; i < nz; i++) M[i + i * nz] += mu * fmax(A[i + i * nz], 1e-9 * largest);
-            if (solve(nz, M, step) != 0) return 1;
-        }
-        for (i = 0; i < nz; i++) trial[i] = z[i] + step[i];
-        arg[0] = trial; res[0] = r_trial; res[1] = J_trial;
-        if (residual(arg, res) != 0) return 1;
-        predicted = 0.0;
-        for (i = 0; i < nz; i++) {
-            double Astep = 0.0;
-            for (j = 0; j < nz; j++) Astep += A[i + j * nz] * step[j];
-            predicted -= 2.0 * step[i] * g[i] + step[i] * Astep;
-        }
-        actual = current * current - norm2(nz, r_trial) * norm2(nz, r_trial);
-        if (isfinite(actual) && norm2(nz, r_trial) < current) {
-            rho = actual / fmax(predicted, 1e-300);
-            memcpy(z, trial, sizeof(double) * nz);
-            memcpy(r, r_trial, sizeof(double) * nz);
-            memcpy(J, J_trial, sizeof(double) * nz * nz);
-            mu *= fmax(1.0 / 3.0, 1.0 - pow(2.0 * rho - 1.0, 3));
-            if (norm2(nz, step) <= 1e-15 * (1.0 + norm2(nz, z))) break;
-        } else {
-            mu *= 4.0;
-            if (mu > 1e30) break;
-        }
-    }
-    return norm_inf(nz, r) <= RESIDUAL_TOLERANCE ? 0 : 1;
+    arg[0] = z; arg[1] = problem->ugv; arg[2] = problem->wind; arg[3] = problem->p;
+    res[0] = r; res[1] = J;
+    return problem->residual(arg, res);
+}
+
+static int find_root(Call residual, int nz, double *z, const double *ugv, const double *wind, const double *p) {
+    RestProblem problem;
+    problem.residual = residual; problem.ugv = ugv; problem.wind = wind; problem.p = p;
+    return cosim_find_root(rest_residual, &problem, nz, z);
 }
 
 /* -- the start -------------------------------------------------------------------------------- */

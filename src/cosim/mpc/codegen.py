@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import shutil
-import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,8 +24,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ..clib import build_shared_library
+
 COMPILE_FLAGS = ("-O1", "-shared", "-fPIC")
-COMPILE_TIMEOUT_S = 600.0
 
 
 @dataclass(frozen=True)
@@ -71,7 +70,7 @@ def compiled(fn: ca.Function, folder: Path | None = None) -> tuple[ca.Function, 
     library = folder / f"{fn.name()}_{digest}.so"
     built = False
     if not library.exists():
-        reason = _build(generate_c(fn), library)
+        reason = build_shared_library(generate_c(fn), library, COMPILE_FLAGS)
         if reason:
             return fn, CompileReport(fn.name(), None, False, reason)
         built = True
@@ -79,26 +78,6 @@ def compiled(fn: ca.Function, folder: Path | None = None) -> tuple[ca.Function, 
         return ca.external(fn.name(), str(library)), CompileReport(fn.name(), library, built)
     except RuntimeError as error:
         return fn, CompileReport(fn.name(), None, False, f"loading {library} failed: {error}")
-
-
-def _build(source: str, library: Path) -> str:
-    """Compile ``source`` into ``library`` atomically; return '' or why it failed."""
-    compiler = os.environ.get("CC", "cc")
-    if shutil.which(compiler) is None:
-        return f"no C compiler ({compiler!r} not on PATH)"
-    try:
-        library.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=library.parent) as work:
-            c_file, so_file = Path(work, "f.c"), Path(work, "f.so")
-            c_file.write_text(source)
-            done = subprocess.run([compiler, *COMPILE_FLAGS, "-o", str(so_file), str(c_file)],
-                                  capture_output=True, text=True, timeout=COMPILE_TIMEOUT_S, check=False)
-            if done.returncode != 0:
-                return f"{compiler} failed: {done.stderr.strip()[-400:]}"
-            os.replace(so_file, library)  # atomic: a concurrent builder finds a whole library or none
-    except (OSError, subprocess.SubprocessError) as error:
-        return f"compiling into {library.parent} failed: {error}"
-    return ""
 
 
 class DenseCall:

@@ -103,6 +103,13 @@ def _summary(meta: dict, d: dict) -> str:
             ("wall time", f"{meta.get('wall_time', float('nan')):.2f} s"),
             ("real-time factor", f"{meta.get('real_time_factor') or float('nan'):.2f}"),
             ("scenario file", meta.get("scenario") or "(built in code)"), ("error", meta.get("error") or "none")]
+    verdict = meta.get("verdict") or {}
+    if verdict.get("reasons"):
+        rows.append(("degraded because", "; ".join(verdict["reasons"])))
+    messages = meta.get("fmu_messages") or []
+    if messages:
+        rows.append(("FMU messages", f"{sum(m['count'] for m in messages)} at warning level or above: " +
+                     "; ".join(f"{m['component']} {m['count']} x {m['message']}" for m in messages[:3])))
     return _table(rows, ("", ""))
 
 

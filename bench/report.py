@@ -18,6 +18,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import robustness  # noqa: E402
 from common import REPO, ensure_built  # noqa: E402
 
 DOCS = REPO / "docs"
@@ -326,7 +327,12 @@ def main() -> int:
               "tensions swing, docs/model.md, \"Known limits\"). Tracking on drags the balloon down the sphere",
               "the held tether allows, and the payload is",
               "set on the ground; not looking for the stop, the planned motions of the held robot never happen and",
-              "the balloon is pulled to the ground.", ""]
+              "the payload is pulled down to the ground.", "",
+              "The same stop with each command taking effect only once its measured solve time has passed",
+              "(`mpc.timing.compute_time = measured`: a co-simulation otherwise stops the clock while the MPC",
+              "solves) against the instant solver, ltv and nmpc; a command arriving after the next sample is",
+              "late (status 5). `python bench/robot_count.py --part stop-timed`:", "",
+              bench("robot_count.py", "--part", "stop-timed"), ""]
     lines += ["## Formation, heading and rest over 120 s", "",
               "The MPC's formation, heading and rest terms (docs/model.md) against the paper's cost (their weights 0),",
               "120 s of the paper's task, and of the gusty `paper_wind`. `python bench/formation_hold.py`:", "",
@@ -379,6 +385,7 @@ def main() -> int:
               "released, work the wall time of one step's computation; goal: p99 lateness below 2 ms, no missed",
               "deadline):", "", "```", hil_bench_output(20.0), "", hil_bench_output(50.0), "```", "",
               f"![HIL against simulated, 20 Hz]({hil_figure(20.0)})", ""]
+    lines += robustness.written_section()  # its 300 s grid takes ~20 min: `python bench/robustness.py --write`
     (DOCS / "results.md").write_text("\n".join(lines))
     print(f"wrote {DOCS / 'results.md'}")
     return 0

@@ -2,7 +2,10 @@
 count for ltv and nmpc, with their ratio to three robots, in one run of the shipped scenarios; then one robot
 of six stopping dead at 12 s (balloon_app/scenarios/events/one_robot_stops.yaml) under each stall response.
 
-    python bench/robot_count.py [--repeats 5] [--part solve-times|stop|both]
+    python bench/robot_count.py [--repeats 5] [--part solve-times|stop|stop-timed|both]
+
+``stop-timed``: the stop with ltv and nmpc, each command taking effect once its measured solve time has passed
+(Mpc.fmu timing.compute_time = measured, cosim.controllers.timing) against the instant solver.
 
 Solve times are Mpc.fmu's ``solve_time`` output at each sample (every 1 s of the 40 s task, ``--repeats`` runs):
 the wall time of one controller computation on this machine. Tracking is the paper's figures (bench/common.py tracking_row).
@@ -53,6 +56,27 @@ def stop_table() -> list[str]:
     return lines
 
 
+def timed_stop_table() -> list[str]:
+    """One robot of six stopping dead, ltv and nmpc, with each command taking effect once its measured solve time
+    has passed (Mpc.fmu timing.compute_time = measured) against the instant solver of the plain co-simulation."""
+    lines = ["| MPC | solve time | run | solves (median, worst) | time with a late command | payload z min after 12 s | "
+             "payload from the hold point after 20 s (max) |", "|---|---|---|---|---|---|---|"]
+    for kind in KINDS:
+        for timing in ("instant", "measured"):
+            label = f"{kind}, {timing}"
+            overrides = {"mpc.controller.kind": kind, "mpc.timing.compute_time": timing}
+            d, status = run_variants("paper_six_robots", {label: overrides}, events=STOP_EVENTS, allow_failure=True)[label]
+            t, step = d["time"], d["time"][1] - d["time"][0]
+            solves = np.unique(d["mpc.solve_time"][d["mpc.solve_time"] > 0])
+            late = np.count_nonzero(d["mpc.status"] == 5) * step
+            hold = np.array([d[f"plant.payload.{a}"][np.argmin(np.abs(t - 13.0))] for a in "xyz"])
+            distance = np.linalg.norm(np.column_stack([d[f"plant.payload.{a}"] for a in "xyz"]) - hold, axis=1)[t >= 20.0]
+            lines.append(f"| {kind} | {timing} | {status} | {np.median(solves) * 1e3:.0f} ms, {solves.max() * 1e3:.0f} ms | "
+                         f"{late:.1f} s of {t[-1]:g} s | {d['plant.payload.z'][t >= 12.0].min():.3f} m | "
+                         f"{distance.max() * 1e3:.0f} mm |" if len(distance) else f"| {kind} | {timing} | {status} | |||||")
+    return lines
+
+
 def solve_time_table(repeats: int) -> list[str]:
     """Tracking and solve times per robot count and formulation, over ``repeats`` runs of each (interleaved:
     3, 4, 6, 3, 4, 6, ..., so the machine's load falls on every count alike)."""
@@ -78,12 +102,14 @@ def solve_time_table(repeats: int) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5, help="runs of each scenario and formulation (solve times)")
-    parser.add_argument("--part", choices=("solve-times", "stop", "both"), default="both")
+    parser.add_argument("--part", choices=("solve-times", "stop", "stop-timed", "both"), default="both")
     args = parser.parse_args(argv)
     if args.part in ("solve-times", "both"):
         print("\n".join(solve_time_table(args.repeats)))
     if args.part in ("stop", "both"):
         print("\n".join(stop_table()))
+    if args.part in ("stop-timed", "both"):
+        print("\n".join(timed_stop_table()))
     return 0
 
 

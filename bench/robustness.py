@@ -53,6 +53,8 @@ PAIRS = [("tether -3%", "payload +30%"), ("tether +3%", "string -3%"), ("diamete
          ("wheels, slip 5%", "payload +30%"), ("wheels, slip 5%", "wind 0.3 m/s unmeasured"),
          ("structure -15%", "drag x0.5"), ("string +3%", "diameter -3%")]
 CONTROLLERS = ("ltv", "nmpc")
+RESULTS = REPO / "docs" / "results.md"
+START, END = "<!-- robustness: written by python bench/robustness.py --write -->", "<!-- robustness end -->"
 
 
 def cases() -> dict[str, dict]:
@@ -125,16 +127,23 @@ def table(rows: list[dict], stop_time: float) -> list[str]:
 
 def write_section(lines: list[str]) -> Path:
     """Put ``lines`` between the robustness markers of docs/results.md (appended if there are none)."""
-    path = REPO / "docs" / "results.md"
+    path = RESULTS
     text = path.read_text()
-    start, end = "<!-- robustness: written by python bench/robustness.py --write -->", "<!-- robustness end -->"
-    section = "\n".join([start, *lines, end])
-    if start in text and end in text:
-        text = text[:text.index(start)] + section + text[text.index(end) + len(end):]
+    section = "\n".join([START, *lines, END])
+    if START in text and END in text:
+        text = text[:text.index(START)] + section + text[text.index(END) + len(END):]
     else:
         text = text.rstrip("\n") + "\n\n## The robustness envelope\n\n" + section + "\n"
     path.write_text(text)
     return path
+
+
+def written_section() -> list[str]:
+    """The section as docs/results.md holds it now, markers included (bench/report.py keeps it; [] if none)."""
+    text = RESULTS.read_text() if RESULTS.exists() else ""
+    if START not in text or END not in text:
+        return []
+    return ["## The robustness envelope", "", *text[text.index(START):text.index(END) + len(END)].splitlines(), ""]
 
 
 def main() -> int:

@@ -4,8 +4,8 @@ A command line is a line of a fenced code block that starts with ``cosim``, or a
 ``cosim SUBCOMMAND ARG...``; one with a placeholder (an upper-case word such as DIR or SCENARIO, ``...``,
 ``[``, ``|``) is a synopsis, not a command line. Each runs, in README order, from a scratch folder that
 sees the checkout's ``balloon_app/`` (the paths the README uses), with the build folder in that scratch
-folder (``cosim build`` first, as the Quickstart's ``make demo`` does), and must exit 0 with nothing on
-stderr that looks like a traceback.
+folder (``cosim build`` first, as the Quickstart's ``make demo`` does), and must exit 0 (or the code its
+README comment states, '# ... exit 3') with nothing on stderr that looks like a traceback.
 """
 
 from __future__ import annotations
@@ -36,16 +36,26 @@ LAST = "cosim build --python-fmus"
 
 def readme_command_lines(text: str) -> list[str]:
     """The README's `cosim` command lines, whitespace normalised, in order, once each (the module docstring)."""
-    found, in_block = [], False
+    return list(expected_exit_codes(text))
+
+
+def expected_exit_codes(text: str) -> dict[str, int]:
+    """Each command line (``readme_command_lines``) and the exit code its README comment states ('# ... exit 3'),
+    0 where it states none."""
+    found, codes, in_block = [], {}, False
     for line in text.splitlines():
         if line.strip().startswith("```"):
             in_block = not in_block
         elif in_block and line.strip().startswith("cosim "):
-            found.append(line.split("  #")[0])
+            command, _, comment = line.partition("  #")
+            found.append(command)
+            stated = re.search(r"\bexit (\d+)", comment)
+            if stated:
+                codes[" ".join(command.split())] = int(stated.group(1))
     found += re.findall(r"`(cosim [^`]+)`", text)
     lines = [" ".join(line.split()) for line in found]
-    return [line for line in dict.fromkeys(lines) if len(line.split()) > 2 or line in WITHOUT_ARGUMENTS
-            if not PLACEHOLDER.search(line)]
+    return {line: codes.get(line, 0) for line in dict.fromkeys(lines)
+            if (len(line.split()) > 2 or line in WITHOUT_ARGUMENTS) and not PLACEHOLDER.search(line)}
 
 
 def test_the_readme_lists_what_this_test_runs():
@@ -56,22 +66,28 @@ def test_the_readme_lists_what_this_test_runs():
 
 
 def test_every_readme_command_line_runs_as_written(tmp_path):
-    lines = [line for line in readme_command_lines(README.read_text()) if line not in NOT_RUN]
-    lines = sorted(lines, key=lambda line: (line != FIRST) + (line == LAST))  # stable: otherwise README order
+    expected = expected_exit_codes(README.read_text())
+    lines = sorted((line for line in expected if line not in NOT_RUN), key=lambda line: (line != FIRST) + (line == LAST))
     (tmp_path / "balloon_app").symlink_to(REPO / "balloon_app")
     env = {**os.environ, "COSIM_BUILD_DIR": str(tmp_path / "build"), "MPLBACKEND": "Agg"}
     cosim = [sys.executable, "-m", "balloon_app"]
     for line in lines:
         completed = subprocess.run(cosim + shlex.split(line)[1:], cwd=tmp_path, env=env, capture_output=True, text=True,
                                    timeout=900)
-        assert completed.returncode == 0, f"{line}\nexit {completed.returncode}\n{completed.stderr[-3000:]}"
+        assert completed.returncode == expected[line], f"{line}\nexit {completed.returncode}\n{completed.stderr[-3000:]}"
         assert "Traceback" not in completed.stderr, f"{line}\n{completed.stderr[-3000:]}"
 
 
 @pytest.mark.parametrize("text, expected", [
     ("```\ncosim run x --out y  # a comment\n```", ["cosim run x --out y"]),
+    ("```\ncosim run x --out z  # degraded: exit 3\n```", ["cosim run x --out z"]),
     ("see `cosim run SCENARIO --out DIR` and `cosim plot\n  out/a`", ["cosim plot out/a"]),
     ("`cosim run` and `cosim build`", ["cosim build"]),
 ])
 def test_command_lines_are_found_and_synopses_left_out(text, expected):
     assert readme_command_lines(text) == expected
+
+
+def test_a_stated_exit_code_is_read_from_the_comment():
+    assert expected_exit_codes("```\ncosim run a --out b  # twice the gusts: exit 3\ncosim run c --out d\n```") == {
+        "cosim run a --out b": 3, "cosim run c --out d": 0}

@@ -1,0 +1,94 @@
+"""The closed loop when the plant is not the MPC's model: corners of the robustness envelope (bench/robustness.py
+runs the whole grid), each judged by the application's verdict against the scenario's [task] (3 cm after 30 s,
+tethers taut, the controller ok for 90 % of its samples); and the computation time of a solve taken into account.
+
+Expectations: a mismatch of the geometry the MPC measures (tether length, string length, balloon diameter) or
+of forces its disturbance observer estimates must leave the task done; what it cannot do must end degraded.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SCENARIO = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
+ROBOTS = (1, 2, 3)
+
+
+def judged_run(built_fmus, folder: Path, stop_time: float | None = None, **overrides):
+    """paper_closed_loop with ``overrides`` (plant.* only: the MPC keeps the nominal model), judged."""
+    from balloon_app.build import pack_source
+    from balloon_app.library import model_library
+    from orchestrator.results import read_results
+    from orchestrator.run import RunOptions, run
+
+    archive = pack_source(SCENARIO, built_fmus["BalloonPlant"].parent, folder / "paper.ssp")
+    result = run(archive, RunOptions(out=folder / "run", stop_time=stop_time, overrides=overrides,
+                                     library=model_library()))
+    return result, read_results(folder / "run") if (folder / "run" / "results.csv").exists() else None
+
+
+@pytest.mark.parametrize("mismatch", [
+    {"plant.tether.length": 3.88},  # 3 % short: every QP was infeasible at 1 % (braking all run, 1.4 m off)
+    {"plant.tether.length": 4.12},
+    {"plant.payload.tether_length": 0.97},  # 3 % short: read as a slack string at 1 % (pinned 1.4 m off)
+    {"plant.payload.tether_length": 1.03},
+    {"plant.balloon.diameter": 2.2 * 0.97},  # less lift: the payload rested on the ground and read as slack
+], ids=["tether-3%", "tether+3%", "string-3%", "string+3%", "diameter-3%"])
+def test_a_geometric_mismatch_leaves_the_task_done(built_fmus, tmp_path, mismatch):
+    result, d = judged_run(built_fmus, tmp_path, **mismatch)
+    assert result.status == "completed", (result.error, result.verdict.reasons)
+    measured = result.verdict.measured
+    assert measured["tracking_max_settled_m"] < 0.03 and measured["tension_min_settled_n"] > 0.0
+    assert set(np.unique(d["mpc.status"])) == {0.0}  # never braking, soft or on a previous plan
+
+
+def test_wheels_in_the_loop_with_slip_track(built_fmus, tmp_path):
+    """Every robot down to its wheels, 5 % slip, the MPC fed their odometry (which slips with them)."""
+    slip = {**{f"ugv{i}.drive": "wheels" for i in ROBOTS}, **{f"ugv{i}.slip": 0.05 for i in ROBOTS}}
+    result, d = judged_run(built_fmus, tmp_path, **slip)
+    assert result.status == "completed", (result.error, result.verdict.reasons)
+    assert result.verdict.measured["tracking_max_settled_m"] < 0.03
+
+
+def test_300_s_with_a_lighter_balloon_structure_stays_on_the_reference(built_fmus, tmp_path):
+    """15 % less structural mass (a limit cycle of 0.4-0.5 m appeared after about 60 s): 300 s, then the
+    payload still within 3 cm of its reference from 30 s on and the balloon's yaw within 1 degree after 60 s."""
+    result, d = judged_run(built_fmus, tmp_path, stop_time=300.0, **{"plant.balloon.mass": 3.6 * 0.85})
+    assert result.status == "completed", (result.error, result.verdict.reasons)
+    assert d["time"][-1] == pytest.approx(300.0)
+    assert result.verdict.measured["tracking_max_settled_m"] < 0.03
+    late = d["time"] >= 60.0
+    assert np.degrees(np.abs(d["plant.balloon.psi"][late])).max() < 1.0
+
+
+def test_a_commands_computation_time_delays_it_by_whole_steps(built_fmus, tmp_path):
+    """timing.compute_time = budget, 0.12 s at 0.05 s steps: each command takes effect 3 steps (0.15 s) after its
+    sample instead of one; the MPC models the delay, so the task is still done; a 1.5 s budget is late."""
+    from orchestrator.results import read_results
+
+    result, d = judged_run(built_fmus, tmp_path / "a", stop_time=40.0,
+                           **{"mpc.timing.compute_time": "budget", "mpc.timing.compute_budget": 0.12})
+    assert result.status == "completed", (result.error, result.verdict.reasons)
+    t, ax = d["time"], d["mpc.ugv1.ax"]
+    changed = t[1:][np.abs(np.diff(ax)) > 0]
+    assert len(changed) >= 5 and np.allclose(np.mod(changed, 1.0), 0.15, atol=1e-9), changed
+    late, _ = judged_run(built_fmus, tmp_path / "b", stop_time=12.0,
+                         **{"mpc.timing.compute_time": "budget", "mpc.timing.compute_budget": 1.5})
+    statuses = read_results(tmp_path / "b" / "run")["mpc.status"]
+    assert 5.0 in statuses and late.status == "degraded" and "late" in late.verdict.reason
+
+
+def test_a_reference_the_tethers_cannot_reach_is_refused_naming_the_waypoint(built_fmus, tmp_path):
+    """1.4 m is above the highest payload 4 m tethers allow: L - l_P - R - R sin e = 4 - 1 - 1.1 - 0.55 = 1.35 m."""
+    from cosim.parameters import PlantParams
+    from cosim.mpc.reach import highest_payload, ring_radius
+
+    assert highest_payload(PlantParams()) == pytest.approx(4.0 - 1.0 - 1.1 - 1.1 * 0.5, abs=1e-12)
+    # the robots' ring with the payload on the ground: the paper's start, 3.95 m (balloon_app/scenarios)
+    assert ring_radius(PlantParams(), 0.0) == pytest.approx(3.95, abs=0.005)
+    result, _ = judged_run(built_fmus, tmp_path, stop_time=5.0,
+                           **{"mpc.reference.waypoints": "0 0 0 0; 5 0.2 -0.2 0.4; 10 0 0 1.4"})
+    assert result.status == "failed" and "row 3 (t = 10 s" in result.error and "1.350 m" in result.error

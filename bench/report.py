@@ -308,10 +308,12 @@ def main() -> int:
               bench("wheels_in_loop.py"), "",
               "The wheels follow the commanded velocity one command period late (the references are taken every",
               "50 ms), which the MPC does not model: the error at 30-40 s triples but stays within 3 cm. With slip,",
-              "the odometry drifts from the truth; the MPC puts the robots where their odometry says, and the taut",
-              "tethers it then assumes do not match the measured balloon: at 2 % and 5 % slip the runs end",
-              "non-physical (the plant refuses: a tether above its 200 N limit, or the balloon on the ground). Fed",
-              "the true pose (a motion-capture system), it tracks.", ""]
+              "the odometry drifts from the truth (the largest gap in the last column). The MPC takes the tethers'",
+              "lengths from the measured geometry, odometry and balloon, at every sample (docs/model.md, \"Plant and",
+              "model differ\"), so the drift no longer breaks its taut model (with the model's lengths the runs at 2 %",
+              "and 5 % ended non-physical, a tether above 200 N); the payload trails the moving reference by about",
+              "the slip's share of the travel and settles later: at 5 % the error at 30-40 s is twice the 3 cm",
+              "goal. Fed the true pose (a motion-capture system), it tracks.", ""]
     lines += ["## Four and six robots", "",
               "`paper_four_robots` and `paper_six_robots` (BalloonPlant4/6.fmu, Mpc4/6.fmu, `cosim build`): the paper's",
               "task with the robots on the same 3.95 m ring. With more than three tethers the MPC shares the load by the",

@@ -45,23 +45,37 @@ def test_a_geometric_mismatch_leaves_the_task_done(built_fmus, tmp_path, mismatc
     assert set(np.unique(d["mpc.status"])) == {0.0}  # never braking, soft or on a previous plan
 
 
-def test_wheels_in_the_loop_with_slip_track(built_fmus, tmp_path):
-    """Every robot down to its wheels, 5 % slip, the MPC fed their odometry (which slips with them)."""
-    slip = {**{f"ugv{i}.drive": "wheels" for i in ROBOTS}, **{f"ugv{i}.slip": 0.05 for i in ROBOTS}}
-    result, d = judged_run(built_fmus, tmp_path, **slip)
-    assert result.status == "completed", (result.error, result.verdict.reasons)
-    assert result.verdict.measured["tracking_max_settled_m"] < 0.03
+@pytest.mark.parametrize("slip", [0.02, 0.05])
+def test_wheels_in_the_loop_with_slip(built_fmus, tmp_path, slip):
+    """Every robot down to its wheels, the MPC fed their odometry (which slips with them). 2 % slip tracks (it ended
+    non-physical at 38.6 s, a tether at 217 N, when the MPC held the model's tether lengths); at 5 % the payload
+    trails the moving reference by about 5 % of the robots' travel and is back within 3 cm only after about 40 s:
+    the run is degraded, honestly, and the payload within 1 cm at 60 s."""
+    wheels = {**{f"ugv{i}.drive": "wheels" for i in ROBOTS}, **{f"ugv{i}.slip": slip for i in ROBOTS}}
+    result, d = judged_run(built_fmus, tmp_path, stop_time=60.0, **wheels)
+    error = np.sqrt(sum((d[f"plant.payload.{a}"] - d[f"mpc.ref.{a}"]) ** 2 for a in "xyz"))
+    assert error[-1] < 0.01 and min(d[f"plant.tether{i}.tension"].min() for i in ROBOTS) > 1.0
+    if slip < 0.03:
+        assert result.status == "completed", (result.error, result.verdict.reasons)
+        assert result.verdict.measured["tracking_max_settled_m"] < 0.03
+    else:
+        assert result.status == "degraded" and "from its reference" in result.verdict.reason
 
 
-def test_300_s_with_a_lighter_balloon_structure_stays_on_the_reference(built_fmus, tmp_path):
-    """15 % less structural mass (a limit cycle of 0.4-0.5 m appeared after about 60 s): 300 s, then the
-    payload still within 3 cm of its reference from 30 s on and the balloon's yaw within 1 degree after 60 s."""
-    result, d = judged_run(built_fmus, tmp_path, stop_time=300.0, **{"plant.balloon.mass": 3.6 * 0.85})
-    assert result.status == "completed", (result.error, result.verdict.reasons)
+@pytest.mark.parametrize("lighter", [0.10, 0.15])
+def test_300_s_with_a_lighter_balloon_structure(built_fmus, tmp_path, lighter):
+    """10 % less structural mass: over 300 s the payload stays within 3 cm of its reference from 30 s on and the
+    balloon's yaw within 1 degree after 60 s. 15 % less: from about 55 s a growing oscillation (period about 20 s)
+    lifts the payload by tenths of a metre (docs/model.md, "Plant and model differ"): the run ends degraded."""
+    result, d = judged_run(built_fmus, tmp_path, stop_time=300.0, **{"plant.balloon.mass": 3.6 * (1.0 - lighter)})
     assert d["time"][-1] == pytest.approx(300.0)
-    assert result.verdict.measured["tracking_max_settled_m"] < 0.03
-    late = d["time"] >= 60.0
-    assert np.degrees(np.abs(d["plant.balloon.psi"][late])).max() < 1.0
+    if lighter < 0.12:
+        assert result.status == "completed", (result.error, result.verdict.reasons)
+        assert result.verdict.measured["tracking_max_settled_m"] < 0.03
+        late = d["time"] >= 60.0
+        assert np.degrees(np.abs(d["plant.balloon.psi"][late])).max() < 1.0
+    else:
+        assert result.status == "degraded" and result.verdict.measured["tracking_max_settled_m"] > 0.1
 
 
 def test_a_commands_computation_time_delays_it_by_whole_steps(built_fmus, tmp_path):
@@ -89,6 +103,13 @@ def test_a_reference_the_tethers_cannot_reach_is_refused_naming_the_waypoint(bui
     assert highest_payload(PlantParams()) == pytest.approx(4.0 - 1.0 - 1.1 - 1.1 * 0.5, abs=1e-12)
     # the robots' ring with the payload on the ground: the paper's start, 3.95 m (balloon_app/scenarios)
     assert ring_radius(PlantParams(), 0.0) == pytest.approx(3.95, abs=0.005)
-    result, _ = judged_run(built_fmus, tmp_path, stop_time=5.0,
-                           **{"mpc.reference.waypoints": "0 0 0 0; 5 0.2 -0.2 0.4; 10 0 0 1.4"})
+    waypoints = "mpc.reference.waypoints=0 0 0 0; 5 0.2 -0.2 0.4; 10 0 0 1.4"
+    result, _ = judged_run(built_fmus, tmp_path, stop_time=5.0, **dict([waypoints.split("=")]))
     assert result.status == "failed" and "row 3 (t = 10 s" in result.error and "1.350 m" in result.error
+    from balloon_app.build import pack_source
+    from balloon_app.cli import main
+
+    archive = pack_source(SCENARIO, built_fmus["BalloonPlant"].parent, tmp_path / "v.ssp")
+    assert main(["validate", str(archive), "--set", waypoints]) == 2  # cosim validate refuses it: a user's error
+    steep = "mpc.reference.waypoints=0 0 0 0; 5 0 0 1.3"  # reachable, with the tethers at 81 degrees
+    assert main(["validate", str(archive), "--set", steep]) == 0

@@ -119,3 +119,24 @@ def test_shipped_wind_scenario_runs_with_wind_into_plant_and_mpc(built_fmus, tmp
     settled = d["time"] >= 30.0
     error = np.sqrt(sum((d[f"plant.payload.{a}"] - d[f"mpc.ref.{a}"]) ** 2 for a in "xyz"))
     assert error[settled].max() < 0.1
+
+
+def test_paper_wind_starts_at_rest_in_its_wind(built_fmus, tmp_path):
+    """Wind.fmu gives its start wind in initialisation mode, so the plant's rest-state search sees it: the balloon
+    starts displaced downwind (+y, where paper_wind's 0.3 m/s blows) and at rest, and the MPC's first disturbance
+    estimate, the trim that makes that state a rest state of its model under the measured wind, is about zero
+    (from the calm-air rest state it was -0.05 N: the wrong sign)."""
+    from pathlib import Path
+
+    from balloon_app.build import pack_source
+    from orchestrator.results import read_results
+    from orchestrator.run import RunOptions, run
+
+    source = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_wind.toml"
+    archive = pack_source(source, built_fmus["BalloonPlant"].parent, tmp_path / "wind.ssp")
+    result = run(archive, RunOptions(out=tmp_path / "run", stop_time=2.0, overrides={"wind.intensity": 0.0}))
+    assert result.status == "completed", result.error
+    d = read_results(tmp_path / "run")
+    assert d["plant.balloon.y"][0] > 0.005 and abs(d["plant.balloon.x"][0]) < 1e-3
+    assert abs(d["plant.balloon.vy"][0]) < 1e-9 and abs(d["plant.balloon.vy"][10]) < 1e-3  # at rest, and stays
+    assert abs(d["mpc.estimate.balloon.fy"][1]) < 0.01

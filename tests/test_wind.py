@@ -56,8 +56,8 @@ def test_bad_wind_parameters_are_named_together():
 
 
 def test_wind_fmu_pushes_the_balloon_downwind(built_fmus, tmp_path):
-    """Plant, three UGVs standing still and Wind.fmu with a steady 0.5 m/s along +y: the balloon
-    and the payload drift towards +y, and with the wind reversed by the same amount towards -y."""
+    """Plant, three UGVs standing still and Wind.fmu with a steady 0.5 m/s along +y: the balloon and the payload
+    rest downwind, towards +y, and with the wind reversed by the same amount towards -y."""
     from orchestrator.results import read_results
     from orchestrator.run import RunOptions, run
 
@@ -96,7 +96,10 @@ parameters = {{ mean_y = MEAN }}
         assert result.status == "completed", result.error
         d = read_results(tmp_path / f"run_{mean}")
         assert d["wind.wind.vy"][-1] == mean
-        drift[mean] = (d["plant.balloon.y"][-1] - d["plant.balloon.y"][0], d["plant.payload.y"][-1] - d["plant.payload.y"][0])
+        # the robots' ring is centred on the origin, where the balloon rests in calm air (by symmetry): the start
+        # is the rest state in the start wind (Wind.fmu gives it in initialisation mode), held to the end
+        drift[mean] = (d["plant.balloon.y"][-1], d["plant.payload.y"][-1])
+        assert d["plant.balloon.y"][0] == pytest.approx(d["plant.balloon.y"][-1], abs=1e-6)
     assert drift[0.5][0] > 0.01 and drift[0.5][1] > 0.0
     assert drift[-0.5][0] == pytest.approx(-drift[0.5][0], rel=0.05)  # mirror symmetry of the formation
 
@@ -138,5 +141,6 @@ def test_paper_wind_starts_at_rest_in_its_wind(built_fmus, tmp_path):
     assert result.status == "completed", result.error
     d = read_results(tmp_path / "run")
     assert d["plant.balloon.y"][0] > 0.005 and abs(d["plant.balloon.x"][0]) < 1e-3
-    assert abs(d["plant.balloon.vy"][0]) < 1e-9 and abs(d["plant.balloon.vy"][10]) < 1e-3  # at rest, and stays
+    # at rest: unbalanced, the wind's 0.09 N of drag on about 8 kg would give 0.5 mm/s within the first step
+    assert abs(d["plant.balloon.vy"][0]) < 1e-9 and abs(d["plant.balloon.vy"][1]) < 1e-4
     assert abs(d["mpc.estimate.balloon.fy"][1]) < 0.01

@@ -10,7 +10,9 @@
 #define MAX_ITERATIONS 400
 #define DONE_TOLERANCE 1e-13
 /* The first damping mu, relative to the diagonal of J'J (Marquardt's scaling makes it dimensionless). */
-#define INITIAL_DAMPING 1e-3
+#define INITIAL_DAMPING 1e-2
+/* The largest change of any unknown in one iteration (m, rad, or N for a rigid tether's multiplier). */
+#define MAX_STEP 0.25
 
 /* Solve A x = b (n x n, column-major, overwritten) by Gaussian elimination with partial pivoting; 0 on success. */
 static int solve_dense(int n, double *A, double *b) {
@@ -101,6 +103,15 @@ static double predicted_decrease(int nz, const double *A, const double *g, const
     return predicted;
 }
 
+/* Scale ``step`` down to at most MAX_STEP in every unknown: a far leap lands on another root (the balloon
+ * under the ground, tethers pulling down) rather than the near one the guess is close to. */
+static void limit_step(int nz, double *step) {
+    double largest = norm_inf(nz, step);
+    int i;
+    if (largest <= MAX_STEP) return;
+    for (i = 0; i < nz; i++) step[i] *= MAX_STEP / largest;
+}
+
 int cosim_find_root(RestResidual residual, void *context, int nz, double *z) {
     double r[REST_NZ_MAX], J[REST_NZ_MAX * REST_NZ_MAX], trial[REST_NZ_MAX], r_trial[REST_NZ_MAX];
     double J_trial[REST_NZ_MAX * REST_NZ_MAX], A[REST_NZ_MAX * REST_NZ_MAX], g[REST_NZ_MAX], step[REST_NZ_MAX];
@@ -112,6 +123,7 @@ int cosim_find_root(RestResidual residual, void *context, int nz, double *z) {
         double current = norm2(nz, r), largest = normal_equations(nz, J, r, A, g), trial_norm;
         if (mu < 0.0) mu = INITIAL_DAMPING;
         if (damped_step(nz, A, g, mu, largest, step) != 0) return 1;
+        limit_step(nz, step);
         for (i = 0; i < nz; i++) trial[i] = z[i] + step[i];
         if (residual(context, trial, r_trial, J_trial) != 0) return 1;
         trial_norm = norm2(nz, r_trial);

@@ -167,7 +167,7 @@ def campaign_section() -> list[str]:
     completed = subprocess.run([sys.executable, "-m", "balloon_app", "campaign", str(spec), "--out", str(out), "--quiet"],
                                capture_output=True, text=True, cwd=REPO)
     wall = (datetime.datetime.now() - started).total_seconds()
-    if completed.returncode not in (0, 1):  # 1: some runs failed, which the table reports
+    if completed.returncode not in (0, 1, 3):  # 1: some runs failed, 3: some degraded, which the table reports
         return [f"(campaign failed: {completed.stderr.strip()[-500:]})", ""]
     rows = pq.read_table(out / "campaign.parquet").to_pylist()
     lines = ["## Campaign: robustness under wind", "",
@@ -175,18 +175,21 @@ def campaign_section() -> list[str]:
              "local Dask cluster of",
              f"one worker process per core, {wall:.0f} s wall): gust intensity uniform in [0, 0.4] m/s, a new gust seed",
              "per run, balloon drag coefficient N(0.47, 0.05), payload mass uniform in [0.9, 1.1] kg, wheel slip of",
-             "each UGV uniform in [0, 0.15]; the MPC keeps its nominal model.", "",
-             "| gust intensity [m/s] | runs | completed | median / max settled tracking error [m] "
+             "each UGV uniform in [0, 0.15]; the MPC keeps its nominal model. Each run is judged against",
+             "`paper_wind`'s task (within 0.15 m of the reference after 30 s, every tether taut): runs that finish",
+             "but miss it are degraded (`cosim campaign` then exits 3).", "",
+             "| gust intensity [m/s] | runs | finished | degraded | median / max settled tracking error [m] "
              "| max swing rate [rad/s] | min tension [N] | slack |",
-             "|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|"]
     edges = [0.0, 0.1, 0.2, 0.3, 0.4]
     for low, high in zip(edges[:-1], edges[1:]):
         group = [r for r in rows if low <= r["param.wind.intensity"] < high]
-        ok = [r for r in group if r["status"] == "completed"]
+        ok = [r for r in group if r["status"] in ("completed", "degraded")]
         if not group:
             continue
         errors = [r["tracking_max_settled_m"] for r in ok]
-        lines.append(f"| {low:.1f}-{high:.1f} | {len(group)} | {len(ok)} | "
+        degraded = sum(r["status"] == "degraded" for r in group)
+        lines.append(f"| {low:.1f}-{high:.1f} | {len(group)} | {len(ok)} | {degraded} | "
                      f"{np.median(errors):.3f} / {max(errors):.3f} | {max(r['swing_max_settled_rad_s'] for r in ok):.4f} | "
                      f"{min(r['tension_min_n'] for r in ok):.2f} | {sum(bool(r['slack']) for r in ok)} |")
     target = FIGURES / "campaign"

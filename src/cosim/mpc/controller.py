@@ -388,9 +388,10 @@ class MpcController:
             result = self._fallback(x0, message, iterations)
         return self._finish(result, started)
 
-    def effective_lengths_sq(self, measured_sq: np.ndarray, tensions: np.ndarray) -> np.ndarray:
+    def effective_lengths_sq(self, measured_sq: np.ndarray, tensions: np.ndarray) -> tuple[np.ndarray, bool]:
         """The squared lengths L_i^2 [m^2] the taut rows hold, from the measured squared tether lengths
-        K_i(x0) [m^2] and the tensions T_i [N] of the plan now applying (cosim.mpc.prediction).
+        K_i(x0) [m^2] and the tensions T_i [N] of the plan now applying (cosim.mpc.prediction), and whether
+        every measured length was plausible (within LENGTH_BAND of the model's).
 
         The tethers' effective lengths are measured, not taken from the model: a plant tether 1 % shorter
         than ``tether.length`` made every rigid taut row ask for a 4 cm stretch at once (no plan had
@@ -400,26 +401,15 @@ class MpcController:
         (cosim.mpc.stall) keep the model's length.
         """
         natural = np.full(self.n, self.plant.tethers.length)
-        lengths = self._measured_lengths(measured_sq, tensions)
-        implausible = ~self.plausible_lengths(measured_sq, tensions)
-        lengths[implausible] = natural[implausible]
-        if self.compliance.any():
-            released = sorted(self.stalls.stopped)
-            lengths[released] = natural[released]
-        return lengths**2
-
-    def _measured_lengths(self, measured_sq: np.ndarray, tensions: np.ndarray) -> np.ndarray:
-        """Each tether's unstretched length [m] as measured: sqrt(K_i(x0)), less T_i / k for elastic rows."""
         lengths = np.sqrt(np.maximum(np.asarray(measured_sq, dtype=float), 0.0))
         if self.compliance.any():
             lengths = lengths - np.asarray(tensions, dtype=float) / self.plant.tethers.stiffness
-        return lengths
-
-    def plausible_lengths(self, measured_sq: np.ndarray, tensions: np.ndarray) -> np.ndarray:
-        """(n,) whether each measured tether length is within LENGTH_BAND of the model's (a taut tether of a
-        plant this model describes; not a slack one, nor a master's all-zero first measurement)."""
-        lengths = self._measured_lengths(measured_sq, tensions)
-        return np.abs(lengths / self.plant.tethers.length - 1.0) <= LENGTH_BAND
+        plausible = np.abs(lengths / natural - 1.0) <= LENGTH_BAND
+        lengths[~plausible] = natural[~plausible]
+        if self.compliance.any():
+            released = sorted(self.stalls.stopped)
+            lengths[released] = natural[released]
+        return lengths**2, bool(plausible.all())
 
     def _robot_velocities(self, x0: np.ndarray) -> np.ndarray:
         """(n, 2) [m/s]: each robot's measured velocity in a full state x0."""
@@ -634,8 +624,7 @@ class QpStage:
         if shooting is not None:
             d = shooting - apply_each(a_d, points[:N]) - apply_each(b_d, u_nom)
         if self.lengths_sq is None:
-            self.lengths_sq = self.c.effective_lengths_sq(k[0, 0], self.t_prev)
-            self.plausible = bool(self.c.plausible_lengths(k[0, 0], self.t_prev).all())
+            self.lengths_sq, self.plausible = self.c.effective_lengths_sq(k[0, 0], self.t_prev)
         return a_d, b_d, d, (y[1:, 0], yx[1:], k[1:, 0], kx[1:])
 
     def _slack_tethers(self) -> list[int]:

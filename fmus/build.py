@@ -12,14 +12,19 @@ for six; the paper's three keep the plain names).
 from __future__ import annotations
 
 import argparse
+import hashlib
+import re
 import sys
 import tempfile
+import uuid
+import zipfile
 from pathlib import Path
 
 from cosim.parameters import N_UGV, ROBOT_COUNTS, check_robot_count
 from cosim.errors import ParameterError
 
 from fmus.variants import fmu_identifier
+from orchestrator.archives import write_reproducible_zip
 
 HERE = Path(__file__).resolve().parent
 FMU_NAMES = ("BalloonPlant", "Ugv", "Mpc", "UgvSerialBridge", "Wind", "Profile")
@@ -104,7 +109,21 @@ def build_python(names: list[str], out: Path, robots: int = N_UGV) -> list[Path]
                     canSerializeFMUstate=True,
                 )
             )
-    return [Path(p) for p in built]
+    return [reproducible_python_fmu(Path(p)) for p in built]
+
+
+def reproducible_python_fmu(path: Path) -> Path:
+    """Make a pythonfmu FMU byte-identical across rebuilds of the same sources: its modelDescription.xml
+    without the build's time, with a GUID derived from the description itself (pythonfmu draws a time-based
+    one), and the archive rewritten with fixed timestamps and sorted entries (orchestrator.archives)."""
+    with zipfile.ZipFile(path) as archive:
+        entries = {info.filename: archive.read(info) for info in archive.infolist() if not info.is_dir()}
+    text = entries["modelDescription.xml"].decode()
+    text = re.sub(r'\s+generationDateAndTime="[^"]*"', "", text)
+    unstamped = re.sub(r'guid="[^"]*"', 'guid=""', text)
+    guid = uuid.UUID(hashlib.sha256(unstamped.encode()).hexdigest()[:32])
+    entries["modelDescription.xml"] = re.sub(r'guid="[^"]*"', f'guid="{guid}"', text, count=1).encode()
+    return write_reproducible_zip(path, entries)
 
 
 def main(argv: list[str] | None = None) -> int:

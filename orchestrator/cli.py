@@ -1,6 +1,6 @@
 """The command frame: the engine's commands, plus whatever an Application registers.
 
-Engine commands: run, validate, info, plot, campaign, pack, scenarios. An
+Engine commands: run, validate, info, plot, campaign, pack, scenarios, cache. An
 application (orchestrator.application) adds its own and supplies presets,
 figures, metrics and a hardware bridge; ``main(argv, application)`` is the
 whole command line.
@@ -106,6 +106,14 @@ def add_pack_options(pack: argparse.ArgumentParser) -> None:
     pack.add_argument("--fmu-dir", type=Path, help="take the FMUs by file name from this folder")
 
 
+def add_cache_options(cache: argparse.ArgumentParser) -> None:
+    """The options of ``cache``."""
+    action = cache.add_mutually_exclusive_group()
+    action.add_argument("--prune", action="store_true",
+                        help="remove least recently used entries down to the bound (COSIM_CACHE_MAX_BYTES)")
+    action.add_argument("--clean", action="store_true", help="remove every entry (when no run is using them)")
+
+
 def no_options(parser: argparse.ArgumentParser) -> None:
     """A command without options."""
 
@@ -167,6 +175,7 @@ def engine_commands(application: Application) -> tuple[Command, ...]:
                 add_campaign_options, cmd_campaign),
         Command("pack", "pack a TOML scenario and its FMUs into an .ssp archive", add_pack_options, cmd_pack),
         Command("scenarios", "list the built scenarios that can be run by name", no_options, cmd_scenarios),
+        Command("cache", "list, size, prune or clean the cache of unpacked archives", add_cache_options, cmd_cache),
     ) if c.name not in own)
 
 
@@ -366,6 +375,26 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
         stop = "-" if scenario.stop_ns is None else f"{scenario.stop_ns / 1e9:g} s"
         print(f"{name:20s} {scenario.description or '(no description)'}; {len(scenario.components)} components, "
               f"stop {stop}; {path}")
+    return 0
+
+
+def cmd_cache(args: argparse.Namespace) -> int:
+    """``cache``: one line per unpacked archive (least recently used first) and the total against the bound."""
+    import time
+
+    from . import cache
+
+    bound = cache.max_cache_bytes()
+    if args.clean or args.prune:
+        removed = cache.clean() if args.clean else cache.prune(bound)
+        print(f"removed {len(removed)} entries ({sum(e.size for e in removed) / 1e6:.1f} MB) from {cache.cache_root()}")
+    listed = cache.entries()
+    for entry in listed:
+        used = time.strftime("%Y-%m-%d %H:%M", time.localtime(entry.last_used))
+        print(f"{entry.kind:4s} {entry.path.name}  {entry.size / 1e6:9.1f} MB  last used {used}")
+    total = sum(e.size for e in listed)
+    print(f"{cache.cache_root()}: {len(listed)} entries, {total / 1e6:.1f} MB of {bound / 1e6:.0f} MB "
+          "(COSIM_CACHE_MAX_BYTES)")
     return 0
 
 

@@ -14,7 +14,6 @@ component's ParameterBindings, where libcosim and fmpy.ssp read them.
 
 from __future__ import annotations
 
-import shutil
 import tempfile
 import zipfile
 from dataclasses import dataclass
@@ -22,6 +21,7 @@ from pathlib import Path
 from typing import Any, Callable
 from xml.etree import ElementTree as ET
 
+from .archives import write_reproducible_zip
 from .cache import extracted
 from .errors import ScenarioError
 from .scenario import ALGORITHMS, Component, Connection, Endpoint, Scenario, SharedParameter
@@ -349,13 +349,9 @@ def pack_ssp(scenario: Scenario, out: Path, variable_type: VariableType) -> Path
     with tempfile.TemporaryDirectory(prefix="cosim-pack-") as scratch:
         ssd = Path(scratch) / SSD_NAME
         write_ssd(scenario, ssd, sources, variable_type)
+        for fmu in files:
+            if not fmu.exists():
+                raise ScenarioError(f"{scenario.name}: FMU {fmu} of the scenario does not exist (run `cosim build`)")
         out.parent.mkdir(parents=True, exist_ok=True)
-        partial = out.with_suffix(".ssp.partial")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
-            archive.write(ssd, SSD_NAME)
-            for fmu, name in files.items():
-                if not fmu.exists():
-                    raise ScenarioError(f"{scenario.name}: FMU {fmu} of the scenario does not exist (run `cosim build`)")
-                archive.write(fmu, name)
-        shutil.move(partial, out)
+        write_reproducible_zip(out, {SSD_NAME: ssd.read_bytes(), **{name: fmu for fmu, name in files.items()}})
     return out

@@ -24,12 +24,13 @@ import subprocess
 import sys
 import tempfile
 import uuid
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree.ElementTree import Element, ElementTree, SubElement, indent
 
 import casadi as ca
+
+from orchestrator.archives import folder_entries, write_reproducible_zip
 
 from cosim.fmi.description import declare_range, write_model_structure, write_unit_definitions
 from cosim.fmi.variables import Variable
@@ -233,9 +234,9 @@ def compile_library(source_dir: Path, sources: list[str], library: Path) -> None
     if shutil.which(compiler) is None:
         raise NativeBuildError(f"no C compiler: {compiler!r} is not on PATH (set CC)")
     library.parent.mkdir(parents=True, exist_ok=True)
-    command = [compiler, *CFLAGS, "-I", str(source_dir), "-o", str(library),
-               *(str(source_dir / s) for s in sources), "-lm"]
-    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    # Compiled in the sources' folder with relative names: the binary holds no build path (reproducible builds).
+    command = [compiler, *CFLAGS, "-I", ".", "-o", str(Path(library).resolve()), *sources, "-lm"]
+    done = subprocess.run(command, capture_output=True, text=True, check=False, cwd=source_dir)
     if done.returncode != 0:
         raise NativeBuildError(f"{' '.join(command)}\n{done.stderr.strip()[-4000:]}")
 
@@ -264,12 +265,7 @@ def build_native(model: NativeModel, out: Path) -> Path:
         compile_library(sources_dir, c_sources, root / "binaries" / "linux64" / f"{model.identifier}.so")
         out.mkdir(parents=True, exist_ok=True)
         target = out / f"{model.identifier}.fmu"
-        partial = target.with_suffix(".fmu.partial")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
-            for path in sorted(root.rglob("*")):
-                if path.is_file():
-                    archive.write(path, path.relative_to(root).as_posix())
-        os.replace(partial, target)
+        write_reproducible_zip(target, folder_entries(root))
     return target
 
 

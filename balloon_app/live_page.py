@@ -8,7 +8,7 @@ the robots are commanded to stop, the results kept, exit 130).
 
 from __future__ import annotations
 
-from orchestrator.live import LivePage
+from orchestrator.live import LIVE_FETCH_SCRIPT, LivePage
 
 from cosim.parameters import ROBOT_COUNTS
 
@@ -45,7 +45,7 @@ button{font-size:1.2em;padding:.3em 1.2em;background:#c0392b;color:#fff;border:0
 <tr><th>lateness [ms]</th><td id="lateness" colspan="6">- (not paced)</td></tr></table>
 <table id="robots"><tr><th>robot</th><th>measured speed [m/s]</th><th>commanded wheel speeds FL FR RL RR [rad/s]</th>
 <th>link</th></tr></table>
-<script>
+""" + LIVE_FETCH_SCRIPT + """<script>
 const history = [];
 const v = (s, name) => (s.values || {})[name];
 const fmt = (x, d) => (x === undefined || x === null) ? '-' : Number(x).toFixed(d);
@@ -78,7 +78,7 @@ function plan() {
 }
 async function refresh() {
   let s;
-  try { s = await (await fetch('/state', {cache: 'no-store'})).json(); } catch (e) {
+  try { s = await (await liveFetch('/state')).json(); } catch (e) {
     document.getElementById('status').textContent = 'the run has ended (no server)'; return; }
   document.getElementById('clock').textContent = fmt(s.time, 2);
   document.getElementById('status').textContent = s.stop_requested && s.status === 'running' ? 'stopping' : s.status;
@@ -108,7 +108,7 @@ async function refresh() {
   plan();
 }
 document.getElementById('stop').onclick = async () => {
-  document.getElementById('stop').disabled = true; await fetch('/stop', {method: 'POST'}); };
+  document.getElementById('stop').disabled = true; await liveFetch('/stop', {method: 'POST'}); };
 setInterval(refresh, 200); refresh();
 </script></body></html>
 """

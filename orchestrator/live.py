@@ -4,18 +4,29 @@
 endpoints the page shows and swaps in a snapshot (time, step, values, the pacer's lateness). A server thread
 answers, on 127.0.0.1 only:
 
-    GET  /          the page (the application's LivePage, or a plain table of every value)
-    GET  /state     the latest snapshot, JSON
-    POST /stop      ends the run as Ctrl-C does (the interrupt flag is raised: exit 130, results kept)
+    GET  /?token=T  the page (the application's LivePage, or a plain table of every value)
+    GET  /state     the latest snapshot, JSON                      (header X-Live-Token: T)
+    POST /stop      ends the run as Ctrl-C does (exit 130, results kept)  (header X-Live-Token: T)
+
+Security: another web page open in the operator's browser can send requests to 127.0.0.1 (a text/plain
+POST needs no CORS preflight), and a DNS-rebinding page can read the answers under its own host name. So
+every request whose Host header is not this server's own address and port (127.0.0.1:PORT or
+localhost:PORT) is refused (403), and every request needs the run's secret token T (random, made for the
+run, printed in the URL at start): the page in its URL's query, the others in the X-Live-Token header, a
+custom header a foreign origin cannot send without a CORS preflight, which this server never grants. A
+request whose Origin header names another origin is refused too. Refusals are counted (``refused``, in metadata.json).
 
 The simulation never waits for the server: the observer only swaps a dictionary under a lock, and the server
-copies it out, so a slow or absent browser cannot slow the paced loop.
+(one thread per request, a listen backlog of ``BACKLOG``) copies it out, so a slow, absent or crowded browser
+cannot slow the paced loop.
 """
 
 from __future__ import annotations
 
+import hmac
 import json
 import math
+import secrets
 import signal
 import threading
 import time
@@ -28,6 +39,24 @@ from .observation import Observable
 from .scenario import Endpoint
 
 HOST = "127.0.0.1"
+BACKLOG = 128
+TOKEN_HEADER = "X-Live-Token"
+
+#: The pages' way to talk to the server: ``liveFetch(path, options)`` is fetch() with the run's token (taken
+#: from the page's own URL) in the X-Live-Token header. Every page includes it before its own script.
+LIVE_FETCH_SCRIPT = """<script>
+const LIVE_TOKEN = new URLSearchParams(location.search).get('token') || '';
+function liveFetch(path, options = {}) {
+  return fetch(path, {...options, cache: 'no-store', headers: {'X-Live-Token': LIVE_TOKEN}});
+}
+</script>"""
+
+
+class _Server(ThreadingHTTPServer):
+    """One thread per request and a listen backlog that holds many polling pages."""
+
+    request_queue_size = BACKLOG
+    daemon_threads = True
 
 
 @dataclass(frozen=True)
@@ -68,7 +97,8 @@ class Snapshot:
 
 
 class LiveView:
-    """Observer and server of the module docstring; ``start()`` returns the page's URL, ``close()`` stops it."""
+    """Observer and server of the module docstring; ``start()`` returns the page's URL (with the token),
+    ``close()`` stops it."""
 
     def __init__(self, page: LivePage | None, interrupt: InterruptFlag, lateness=None, interval: float = 0.1,
                  port: int = 0):
@@ -81,15 +111,24 @@ class LiveView:
         self._names: list[str] = []
         self._last = -math.inf
         self._page = (page.html if page is not None else GENERIC_PAGE).encode()
-        self._server = ThreadingHTTPServer((HOST, port), self._handler())
-        self._server.daemon_threads = True
+        self.token = secrets.token_urlsafe(24)
+        self.refused = 0  # requests refused for their Host, Origin or token
+        self._server = _Server((HOST, port), self._handler())
+        port = self._server.server_address[1]
+        self._hosts = {f"{HOST}:{port}", f"localhost:{port}"}
+        self._origins = {f"http://{h}" for h in self._hosts}
         self._thread = threading.Thread(target=self._server.serve_forever, kwargs={"poll_interval": 2.0},
                                         name="live-view", daemon=True)
 
     @property
-    def url(self) -> str:
-        """http://127.0.0.1:PORT/."""
+    def address(self) -> str:
+        """http://127.0.0.1:PORT/ (without the token: what metadata.json keeps)."""
         return f"http://{HOST}:{self._server.server_address[1]}/"
+
+    @property
+    def url(self) -> str:
+        """The page's URL with the run's token: http://127.0.0.1:PORT/?token=T."""
+        return f"{self.address}?token={self.token}"
 
     def start(self) -> str:
         """Serve from now on; the URL."""
@@ -134,16 +173,28 @@ class LiveView:
                            "stop_requested": self.interrupt.requested})
 
     # -- server -----------------------------------------------------------------------------------------
+    def allowed(self, host: str | None, origin: str | None, token: str | None, needs_token: bool) -> bool:
+        """Whether a request may be answered (module docstring); counts the refusals."""
+        ok = (host in self._hosts and (origin is None or origin in self._origins)
+              and (not needs_token or hmac.compare_digest(token or "", self.token)))
+        if not ok:
+            self.refused += 1
+        return ok
+
     def _handler(self) -> type:
         view = self
 
         class Handler(BaseHTTPRequestHandler):
             def do_GET(self) -> None:  # noqa: N802 - http.server's name
-                """The page, or the state."""
-                if self.path == "/state":
-                    self._send(200, "application/json", view.snapshot.json())
-                elif self.path in ("/", "/index.html"):
-                    self._send(200, "text/html; charset=utf-8", view._page)
+                """The page (token in the query), or the state (token in the header)."""
+                path, _, query = self.path.partition("?")
+                if path == "/state":
+                    if self._allowed(self.headers.get(TOKEN_HEADER)):
+                        self._send(200, "application/json", view.snapshot.json())
+                elif path in ("/", "/index.html"):
+                    token = next((v for k, _, v in (p.partition("=") for p in query.split("&")) if k == "token"), None)
+                    if self._allowed(token):
+                        self._send(200, "text/html; charset=utf-8", view._page)
                 else:
                     self._send(404, "text/plain", b"not found")
 
@@ -152,8 +203,15 @@ class LiveView:
                 if self.path != "/stop":
                     self._send(404, "text/plain", b"not found")
                     return
-                view.interrupt.request(signal.SIGINT, "the live page's Stop button")
-                self._send(200, "application/json", b'{"stopping": true}')
+                if self._allowed(self.headers.get(TOKEN_HEADER)):
+                    view.interrupt.request(signal.SIGINT, "the live page's Stop button")
+                    self._send(200, "application/json", b'{"stopping": true}')
+
+            def _allowed(self, token: str | None) -> bool:
+                if view.allowed(self.headers.get("Host"), self.headers.get("Origin"), token, needs_token=True):
+                    return True
+                self._send(403, "text/plain", b"forbidden: open the live view's URL the run printed")
+                return False
 
             def _send(self, code: int, kind: str, body: bytes) -> None:
                 self.send_response(code)
@@ -171,11 +229,11 @@ class LiveView:
 
 GENERIC_PAGE = """<!DOCTYPE html><html><head><meta charset="utf-8"><title>live</title></head><body>
 <h1>Live: <span id="clock">-</span> s <small id="status"></small></h1>
-<button id="stop" onclick="fetch('/stop', {method: 'POST'})">Stop</button>
+<button id="stop" onclick="liveFetch('/stop', {method: 'POST'})">Stop</button>
 <table id="values"></table>
-<script>
+""" + LIVE_FETCH_SCRIPT + """<script>
 async function refresh() {
-  const s = await (await fetch('/state')).json();
+  const s = await (await liveFetch('/state')).json();
   document.getElementById('clock').textContent = (s.time ?? 0).toFixed(2);
   document.getElementById('status').textContent = s.status;
   document.getElementById('values').innerHTML = Object.entries(s.values || {})

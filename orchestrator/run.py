@@ -302,9 +302,10 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
     interrupted: Interrupted | None = None
     if live is not None:
         sim.add_observer(live)
-        meta["live_view"] = live.start()
+        url = live.start()
+        meta["live_view"] = live.address  # without the run's token
         if options.announce is not None:
-            options.announce(meta["live_view"])
+            options.announce(url)
     try:
         _advance(sim, recorder, events, pacer, end_ns, options, started)
         state["status"] = "completed"
@@ -322,6 +323,8 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
     finally:
         unregister()
         sim.close()
+        if live is not None:
+            meta["live_view_refused"] = live.refused  # requests refused for their Host, Origin or token
         finish()
         if live is not None:
             live.finish(state["status"])

@@ -109,20 +109,68 @@ def test_the_report_is_one_file_whose_images_and_animation_load_in_chromium(shor
     assert "tracking error, RMS over the run" in metrics and "paper_closed_loop (ltv)" in metrics
 
 
-def test_the_live_view_shows_the_run_and_its_stop_button_ends_it_like_ctrl_c(paper_ssp, tmp_path):
+LIVE_URL = re.compile(r"live view: (http://127\.0\.0\.1:\d+/)\?token=([\w-]+)")
+
+
+def live_run(paper_ssp, out: Path, stop: float) -> tuple[subprocess.Popen, str, str]:
+    """A paced run with its live view: (process, address, token) once it serves."""
+    run = subprocess.Popen([*COSIM, "run", str(paper_ssp), "--out", str(out), "--stop-time", str(stop),
+                            "--real-time", "1", "--live", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True)
+    while True:
+        line = run.stderr.readline()
+        assert line, "the run ended before it served the live view"
+        found = LIVE_URL.search(line)
+        if found:
+            return run, found.group(1), found.group(2)
+
+
+FOREIGN_PAGE = """<!DOCTYPE html><html><body><iframe name="sink"></iframe>
+<form id="form" method="POST" action="TARGETstop" enctype="text/plain" target="sink"><input name="a" value="b"></form>
+<script>
+fetch('TARGETstop', {method: 'POST', mode: 'no-cors', headers: {'Content-Type': 'text/plain'}, body: 'stop'})
+  .finally(() => { document.getElementById('form').submit(); document.title = 'sent'; });
+fetch('TARGETstop', {method: 'POST', headers: {'X-Live-Token': 'guess'}}).catch(() => {});
+</script></body></html>"""
+
+
+def serve_foreign_page(target: str):
+    """Another origin (a server on another port) whose page tries to stop the run: (server, its URL)."""
+    import threading
+    from http.server import BaseHTTPRequestHandler, HTTPServer
+
+    body = FOREIGN_PAGE.replace("TARGET", target).encode()
+
+    class Page(BaseHTTPRequestHandler):
+        def do_GET(self):  # noqa: N802
+            self.send_response(200)
+            self.send_header("Content-Type", "text/html")
+            self.end_headers()
+            self.wfile.write(body)
+
+        def log_message(self, *args):
+            pass
+
+    server = HTTPServer(("127.0.0.1", 0), Page)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    return server, f"http://127.0.0.1:{server.server_address[1]}/"
+
+
+def test_a_foreign_page_cannot_stop_the_run_but_the_live_pages_stop_button_ends_it_like_ctrl_c(paper_ssp, tmp_path):
     out = tmp_path / "live"
-    run = subprocess.Popen([*COSIM, "run", str(paper_ssp), "--out", str(out), "--stop-time", "20", "--real-time", "1",
-                            "--live", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run, address, token = live_run(paper_ssp, out, 25)
+    foreign, foreign_url = serve_foreign_page(address)
     try:
-        url = None
-        while url is None:
-            line = run.stderr.readline()
-            assert line, "the run ended before it served the live view"
-            found = re.search(r"live view: (http://127\.0\.0\.1:\d+/)", line)
-            url = found.group(1) if found else None
         driver = browser()
         try:
-            driver.get(url)
+            driver.get(foreign_url)  # its POSTs reach the server (counted as refused below)
+            deadline = time.monotonic() + 20
+            while driver.title != "sent":
+                assert time.monotonic() < deadline, "the foreign page did not send its requests"
+                time.sleep(0.1)
+            time.sleep(1.0)
+            assert run.poll() is None, "a foreign page stopped the run"
+            driver.get(f"{address}?token={token}")
             from selenium.webdriver.common.by import By
 
             def text(element_id: str) -> str:  # read in the page in one call: its script re-renders elements
@@ -138,11 +186,13 @@ def test_the_live_view_shows_the_run_and_its_stop_button_ends_it_like_ctrl_c(pap
             second = float(text("clock"))
             height = float(text("payload.z"))
             speed = text("ugv1.speed")
+            assert text("status") == "running"
             driver.find_element(By.ID, "stop").click()
             code = run.wait(timeout=60)
         finally:
             driver.quit()
     finally:
+        foreign.shutdown()
         if run.poll() is None:
             run.kill()
     err = run.stderr.read()
@@ -151,28 +201,56 @@ def test_the_live_view_shows_the_run_and_its_stop_button_ends_it_like_ctrl_c(pap
     assert code == 130, err
     meta = json.loads((out / "metadata.json").read_text())
     assert meta["status"] == "interrupted" and meta["rows_written"] > 20
-    assert meta["live_view"] == url and "live page's Stop button" in err
+    assert meta["live_view"] == address and token not in json.dumps(meta) and "live page's Stop button" in err
+    assert meta["live_view_refused"] >= 2  # the foreign page's no-cors POST and its form (the guess: preflighted)
 
 
-def test_the_live_view_serves_loopback_only_and_refuses_unknown_paths(paper_ssp, tmp_path):
-    from urllib.error import HTTPError
-    from urllib.request import urlopen
+def request(url: str, method: str = "GET", headers: dict | None = None, host: str | None = None) -> int:
+    """The HTTP status of one request (``host``: a forged Host header, as a DNS-rebinding page sends)."""
+    import http.client
+    from urllib.parse import urlsplit
 
-    run = subprocess.Popen([*COSIM, "run", str(paper_ssp), "--out", str(tmp_path / "o"), "--stop-time", "6",
-                            "--real-time", "1", "--live", "--quiet"], stderr=subprocess.PIPE, text=True)
+    parts = urlsplit(url)
+    connection = http.client.HTTPConnection(parts.hostname, parts.port, timeout=5)
+    path = parts.path + (f"?{parts.query}" if parts.query else "")
+    connection.putrequest(method, path, skip_host=host is not None)
+    if host is not None:
+        connection.putheader("Host", host)
+    for key, value in (headers or {}).items():
+        connection.putheader(key, value)
+    connection.putheader("Content-Length", "4" if method == "POST" else "0")
+    connection.endheaders(b"stop" if method == "POST" else None)
+    status = connection.getresponse().status
+    connection.close()
+    return status
+
+
+def test_the_live_view_refuses_foreign_hosts_origins_and_requests_without_the_token(paper_ssp, tmp_path):
+    run, address, token = live_run(paper_ssp, tmp_path / "o", 8)
+    port = address.rsplit(":", 1)[1].rstrip("/")
+    good = {"X-Live-Token": token}
     try:
-        url = None
-        while url is None:
-            found = re.search(r"live view: (\S+)", run.stderr.readline())
-            url = found.group(1) if found else None
-        assert url.startswith("http://127.0.0.1:")
-        state = json.loads(urlopen(url + "state", timeout=5).read())
-        assert state["status"] in ("starting", "running") and "plant.payload.z" in state.get("values", {"plant.payload.z": 0})
-        with pytest.raises(HTTPError):
-            urlopen(url + "secrets", timeout=5)
+        assert address.startswith("http://127.0.0.1:")
+        assert request(f"{address}?token={token}") == 200
+        assert request(address) == 403  # the page without its token
+        assert request(f"{address}?token=guess") == 403
+        assert request(address + "state") == 403
+        assert request(address + "state", headers=good) == 200
+        assert request(address + "state", headers=good, host=f"localhost:{port}") == 200
+        assert request(address + "state", headers=good, host=f"rebound.example:{port}") == 403  # DNS rebinding
+        assert request(address + "state", headers=good, host="127.0.0.1:1") == 403
+        assert request(address + "stop", "POST", {"Content-Type": "text/plain"}) == 403
+        assert request(address + "stop", "POST", {**good, "Origin": "http://evil.example"}) == 403
+        assert request(address + "stop", "POST", {**good, "Origin": f"http://evil.example:{port}"}) == 403
+        assert request(address + "secrets", headers=good) == 404
+        assert run.poll() is None  # nothing above stopped it
+        code = run.wait(timeout=120)
     finally:
-        run.terminate()
-        run.wait(timeout=60)
+        if run.poll() is None:
+            run.kill()
+    assert code == 0, run.stderr.read()
+    meta = json.loads((tmp_path / "o" / "metadata.json").read_text())
+    assert meta["status"] == "completed" and meta["live_view_refused"] == 8
 
 
 def test_ctrl_c_stops_animate_and_leaves_no_partial_clip(short_run, tmp_path):

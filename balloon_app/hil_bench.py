@@ -19,7 +19,7 @@ import numpy as np
 from orchestrator.application import ModelLibrary
 from orchestrator.errors import OrchestratorError, ScenarioError
 from orchestrator.interrupts import InterruptFlag
-from orchestrator.outputs import prepare_output
+from orchestrator.outputs import claimed_folder
 from orchestrator.results import read_results
 from orchestrator.recording import recorded_command
 from orchestrator.run import RunOptions, run
@@ -48,13 +48,13 @@ def hil_bench(scenario: Path, out: Path, stop_time: float, robot: str = "ugv2", 
     if not (rate > 0 and math.isfinite(rate)):
         raise ScenarioError(f"--rate {rate!r}: must be a finite number > 0 Hz")
     interrupt = interrupt or InterruptFlag()
-    out = prepare_output(Path(out), BENCH_FILES, overwrite)
-    record = {"command": "hil-bench", "scenario": str(Path(scenario).resolve()), "robot": robot, "rate_hz": rate,
-              "program": program, "link": link}
-    with recorded_command(out / "metadata.json", record):
-        record["results"] = _bench(scenario, out, stop_time, robot, rate, interrupt, library or model_library(),
-                                   program, link)
-    return record["results"]
+    with claimed_folder(Path(out), BENCH_FILES, overwrite) as out:
+        record = {"command": "hil-bench", "scenario": str(Path(scenario).resolve()), "robot": robot, "rate_hz": rate,
+                  "program": program, "link": link}
+        with recorded_command(out / "metadata.json", record):
+            record["results"] = _bench(scenario, out, stop_time, robot, rate, interrupt, library or model_library(),
+                                       program, link)
+        return record["results"]
 
 
 def _bench(scenario: Path, out: Path, stop_time: float, robot: str, rate: float, interrupt: InterruptFlag,
@@ -68,9 +68,11 @@ def _bench(scenario: Path, out: Path, stop_time: float, robot: str, rate: float,
     finally:
         emulator.terminate()
         emulator.wait(timeout=10)
+    if not hil.finished:  # a lost link: nothing to compare the simulated half with
+        raise OrchestratorError(f"the hil run {hil.status} ({hil.error}); the simulated run was not started")
     simulated = run(scenario, RunOptions(out=out / "simulated", **common))
-    if not (hil.finished and simulated.finished):
-        raise OrchestratorError(f"hil run {hil.status} ({hil.error}), simulated run {simulated.status} ({simulated.error})")
+    if not simulated.finished:
+        raise OrchestratorError(f"the simulated run {simulated.status} ({simulated.error})")
     a, b = read_results(out / "hil"), read_results(out / "simulated")
     n = min(len(a["time"]), len(b["time"]))
     difference = np.sqrt(sum((a[f"plant.payload.{x}"][:n] - b[f"plant.payload.{x}"][:n]) ** 2 for x in "xyz"))

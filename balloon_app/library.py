@@ -24,6 +24,8 @@ DISTRIBUTION = "balloon-cosim"
 #: In a run paced in real time (--real-time, --hil) the controller's command waits for its measured solve time
 #: (Mpc.fmu's timing.compute_time, cosim.controllers.timing), as on a real controller.
 PACED_PARAMETERS = {"timing.compute_time": "measured"}
+#: The controller's sample period: Mpc.fmu's communication step must divide it.
+SAMPLE_PARAMETERS = ("mpc.sample_time",)
 #: The serial-link bridge that stands in for a simulated robot (--hil), and the FMU it replaces.
 HARDWARE_BRIDGE = HardwareBridge(fmu="UgvSerialBridge.fmu", replaces=("Ugv.fmu",), port_parameter="port")
 
@@ -59,4 +61,5 @@ def model_library(build: Path | None = None) -> ModelLibrary:
     build = Path(build) if build is not None else default_build_folder()
     return ModelLibrary(presets={name: partial(preset, name) for name in PRESETS}, fmu_folders=(build / "fmus",),
                         scenario_folders=(build / "scenarios",), hardware=HARDWARE_BRIDGE, judge=judge_run,
-                        task_criteria=tuple(CRITERIA), paced_parameters=PACED_PARAMETERS)
+                        task_criteria=tuple(CRITERIA), paced_parameters=PACED_PARAMETERS,
+                        sample_parameters=SAMPLE_PARAMETERS)

@@ -75,7 +75,9 @@ class ModelLibrary:
     task_criteria: the names a scenario's [task] table may use (the judge's; others are refused);
     paced_parameters: parameter values set in a run paced against the wall clock (``--real-time``, ``--hil``) on
     every component whose FMU declares a parameter of that name, unless the run or the scenario sets it
-    (e.g. a controller's computation taking its measured time).
+    (e.g. a controller's computation taking its measured time);
+    sample_parameters: parameter names that are a sample period [s]: a component whose FMU declares one must
+    have a communication step that divides its value (checked before time 0; the FMU refuses the step anyway).
     """
 
     presets: Mapping[str, Callable[[], Mapping[str, Any]]] = field(default_factory=dict)
@@ -85,6 +87,7 @@ class ModelLibrary:
     judge: Judge = no_judge
     task_criteria: tuple[str, ...] = ()
     paced_parameters: Mapping[str, Any] = field(default_factory=dict)
+    sample_parameters: tuple[str, ...] = ()
 
     def preset(self, name: str, where: str) -> dict[str, Any]:
         """The values of preset ``name`` (ScenarioError naming the known ones)."""

@@ -40,7 +40,7 @@ from .checks import check_parameters, parameter_name_problem
 from .errors import ScenarioError
 from .interrupts import Interrupted, InterruptFlag
 from .master import load_fmus
-from .outputs import prepare_output, writable_folder
+from .outputs import locked_folder, prepare_output, writable_folder
 from .recording import write_json_atomically
 from .results import read_results
 from .run import FINISHED, RunOptions, load_scenario, run
@@ -194,7 +194,13 @@ def run_campaign(spec: CampaignSpec, out: Path, options: CampaignOptions | None 
     """
     options = options or CampaignOptions()
     units = check_spec_against_scenario(spec, options.library)
-    store = CampaignStore(out, spec)
+    with locked_folder(out):
+        return _run_locked(spec, CampaignStore(out, spec), options, units)
+
+
+def _run_locked(spec: CampaignSpec, store: "CampaignStore", options: CampaignOptions, units: dict[str, str]
+                ) -> CampaignResult:
+    """run_campaign in its locked folder."""
     store.open(options.overwrite)
     done = store.finished(options.keep_failed)
     tasks = [_task(spec, k, store, options) for k in range(spec.runs) if k not in done]

@@ -10,11 +10,13 @@ feedthrough through connections) are returned as warnings.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from .errors import ScenarioError
 from .scenario import Connection, Endpoint, Scenario
+from .timebase import seconds_to_ns
 
 BASE_UNIT_FIELDS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
 
@@ -169,6 +171,30 @@ def check_parameters(scenario: Scenario, descriptions: dict[str, Any]) -> list[s
             else:
                 problems += _outside_bounds(f"parameter {c.name}.{name}", variable, value)
     return problems
+
+
+def check_sample_periods(scenario: Scenario, descriptions: dict[str, Any], sample_parameters: Sequence[str]) -> None:
+    """ScenarioError if a component declaring one of ``sample_parameters`` (a sample period [s]: the application's
+    ModelLibrary.sample_parameters) has a communication step that does not divide that period's value; the FMU
+    would refuse its first step."""
+    problems = []
+    for c in scenario.components:
+        declared = {v.name: v for v in descriptions[c.name].modelVariables}
+        for name in sample_parameters:
+            if name not in declared:
+                continue
+            value = c.parameters.get(name, declared[name].start)
+            try:
+                period_ns = seconds_to_ns(float(value), f"{c.name}.{name}")
+            except (TypeError, ValueError, ScenarioError):
+                continue  # a bad value: check_parameters or the FMU names it
+            step_ns = scenario.step_of(c.name)
+            if period_ns > 0 and period_ns % step_ns:
+                problems.append(f"{c.name}: communication step {step_ns / 1e9:g} s must divide {c.name}.{name} = "
+                                f"{period_ns / 1e9:g} s (the component samples every {name}); choose a step that "
+                                "divides it")
+    if problems:
+        raise ScenarioError("; ".join(problems))
 
 
 def _outside_bounds(label: str, variable, value: Any) -> list[str]:

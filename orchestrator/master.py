@@ -165,6 +165,11 @@ class Simulation:
         return self._fmus[component].model_description
 
     # -- configuration ---------------------------------------------------------------------
+    @property
+    def view(self) -> "SimulationView":
+        """What observers see of this simulation (its variables once the components are instantiated)."""
+        return self._view
+
     def add_observer(self, observer: Observer) -> None:
         """Observe the run from the next initialisation or step on."""
         self._observers.append(observer)
@@ -178,7 +183,16 @@ class Simulation:
 
     # -- life cycle ------------------------------------------------------------------------
     def initialize(self) -> None:
-        """Instantiate, apply parameters, run initialisation mode with the connections settled."""
+        """initialize_components (unless done), then tell the observers: the simulation stands at its start."""
+        if self._exchange is None:
+            self.initialize_components()
+        self._initialized = True
+        for observer in self._observers:
+            observer.simulation_initialized(self._view)
+
+    def initialize_components(self) -> None:
+        """Instantiate, apply parameters, run initialisation mode with the connections settled (FmuCallError
+        naming the component that refused; ``initialization_refusal`` makes it the user's error)."""
         start = ns_to_seconds(self.scenario.start_ns)
         stop = None if self.scenario.stop_ns is None else ns_to_seconds(self.scenario.stop_ns)
         for component in self.scenario.components:
@@ -196,9 +210,13 @@ class Simulation:
         for instance in self.instances.values():
             instance.exit_initialization_mode()
         self._exchange.publish(list(self.instances))
-        self._initialized = True
-        for observer in self._observers:
-            observer.simulation_initialized(self._view)
+
+    def first_error(self) -> tuple[str, str] | None:
+        """(component, text) of the first error-level message any FMU logged (None if none did)."""
+        for group in self.messages.as_data():
+            if group["status"] in ("error", "fatal"):
+                return group["component"], group["message"]
+        return None
 
     def step(self) -> None:
         """Advance by one base step (raises FmuCallError naming the component and the time)."""
@@ -309,6 +327,20 @@ class EndpointReader:
             for k, value in zip(ks, block.read()):
                 values[k] = value
         return values
+
+
+def initialization_refusal(sim: Simulation, refusal: FmuCallError) -> ScenarioError:
+    """An FMU that refused to initialise refused the scenario's values (nothing has run yet): a user's error
+    (exit 2) that names the first error any FMU logged (where the refused value is named; a later component
+    may fail only because of it), then the call that failed."""
+    first = sim.first_error()
+    if first is None or first[0] == refusal.instance:
+        cause = str(refusal)
+    else:
+        component, text = first
+        named = text if text.startswith(f"{component}:") else f"{component}: {text}"
+        cause = f"{named} (then {refusal})"
+    return ScenarioError(f"refused at initialisation, before time 0: {cause}")
 
 
 def load_fmus(scenario: Scenario) -> dict[str, Fmu]:

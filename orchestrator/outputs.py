@@ -1,20 +1,28 @@
-"""Output folders: a command never mixes its files with an earlier command's.
+"""Output folders: a command never mixes its files with an earlier command's, nor with a running one's.
 
-``prepare_output`` is called before anything runs. A folder holding files a
-command writes (``owned`` patterns) is refused (ScenarioError, exit code 2)
-unless ``overwrite`` is given, which removes those files first. A path that is
-a file, cannot be created or cannot be written is refused with one line.
+``claimed_folder`` (a context manager) takes an exclusive lock on the folder (``LOCK_NAME``, an advisory
+``flock`` held for as long as the command writes), then calls ``prepare_output``. A second command into a
+folder whose lock is held, with or without ``overwrite``, is refused (ScenarioError, exit code 2) naming the
+holder (process id, command, start time). ``prepare_output``: a folder holding files a command writes
+(``owned`` patterns) is refused unless ``overwrite`` is given, which removes those files first. A path that
+is a file, cannot be created or cannot be written is refused with one line.
 """
 
 from __future__ import annotations
 
+import fcntl
+import json
 import os
 import shutil
-from collections.abc import Iterable
+import sys
+import time
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from .errors import ScenarioError
 
+LOCK_NAME = ".cosim-lock"
 #: What `cosim run` writes into its folder.
 RUN_FILES = ("results.csv", "metadata.json", "metadata.json.partial", "*.png")
 
@@ -56,3 +64,41 @@ def prepare_output(folder: Path, owned: Iterable[str], overwrite: bool, option: 
         except OSError as error:
             raise ScenarioError(f"{option} {folder}: cannot remove the earlier {path.name}: {error.strerror}") from None
     return folder
+
+
+@contextmanager
+def claimed_folder(folder: Path, owned: Iterable[str], overwrite: bool, option: str = "--out") -> Iterator[Path]:
+    """The folder, locked for this process and prepared (module docstring); the lock is released on exit."""
+    with locked_folder(folder, option) as locked:
+        yield prepare_output(locked, owned, overwrite, option)
+
+
+@contextmanager
+def locked_folder(folder: Path, option: str = "--out") -> Iterator[Path]:
+    """The folder (created), under this process's exclusive lock until exit; ScenarioError naming the holder
+    if another process holds it."""
+    folder = writable_folder(folder, option)
+    handle = open(folder / LOCK_NAME, "a+")
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            raise ScenarioError(f"{option} {folder}: in use by another run ({_holder(handle.read())}); wait for it "
+                                "to end or give another folder") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(json.dumps({"pid": os.getpid(), "command": " ".join(sys.argv) or "python",
+                                 "started": time.strftime("%Y-%m-%d %H:%M:%S")}))
+        handle.flush()
+        yield folder
+    finally:
+        handle.close()  # releases the lock
+
+
+def _holder(text: str) -> str:
+    try:
+        holder = json.loads(text)
+        return f"process {holder['pid']}, {holder['command']!r}, started {holder['started']}"
+    except (ValueError, KeyError, TypeError):
+        return "a process that has not said which"

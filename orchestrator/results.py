@@ -17,7 +17,12 @@ from .outputs import writable_folder
 
 
 def read_results(folder: Path) -> dict[str, np.ndarray]:
-    """results.csv of a run folder as {column: values} (empty cells become NaN)."""
+    """results.csv of a run folder as {column: values} (empty cells become NaN).
+
+    ScenarioError naming the file if it was cut (a last row cut short, or fewer rows or fields than
+    metadata.json says were written) or corrupted (a row whose field count is not the header's, as when two
+    processes wrote into one file): a reader never plots part of a run as if it were all of it.
+    """
     folder = Path(folder)
     if not folder.is_dir():
         raise ScenarioError(f"{folder}: not a folder (give the results folder of `cosim run`, which holds results.csv)")
@@ -25,20 +30,41 @@ def read_results(folder: Path) -> dict[str, np.ndarray]:
     if not path.exists():
         raise ScenarioError(f"{folder}: no results.csv (is it a results folder of `cosim run`?)")
     try:
-        with open(path, newline="") as handle:
-            reader = csv.reader(handle)
-            header = next(reader, None)
-            rows = [row for row in reader if len(row) == len(header or ())]
+        text = path.read_text()
+        rows = list(csv.reader(text.splitlines()))
     except (OSError, UnicodeDecodeError, csv.Error) as error:
         raise ScenarioError(f"{path}: not a results file ({error})") from None
+    header, rows = (rows[0], rows[1:]) if rows else (None, [])
     if not header or header[0] != "time":
         raise ScenarioError(f"{path}: not a results file of `cosim run` (its first column must be 'time')")
+    check_results_shape(path, header, rows, text.endswith("\n"), read_metadata(folder))
     try:
         table = np.array([[float(v) if v not in ("", "None") else np.nan for v in row] for row in rows])
     except ValueError as error:
         raise ScenarioError(f"{path}: not a results file of `cosim run` (a cell is not a number: {error})") from None
     table = table.reshape(-1, len(header))
     return {name: table[:, k] for k, name in enumerate(header)}
+
+
+def check_results_shape(path: Path, header: list[str], rows: list[list[str]], whole_last_line: bool,
+                        metadata: dict) -> None:
+    """ScenarioError if the rows do not all have the header's field count, or if metadata.json (when the run
+    wrote one) records another row or column count (see read_results)."""
+    fields = len(header)
+    uneven = [k for k, row in enumerate(rows) if len(row) != fields]
+    if uneven == [len(rows) - 1] and not whole_last_line:
+        raise ScenarioError(f"{path}: cut mid-row after {len(rows) - 1} whole rows (the last has "
+                            f"{len(rows[-1])} of {fields} fields); the file is incomplete")
+    if uneven:
+        k = uneven[0]
+        raise ScenarioError(f"{path}: corrupted: {len(uneven)} rows do not have the header's {fields} fields (row "
+                            f"{k + 1} has {len(rows[k])}); did two runs write into this folder?")
+    written, columns = metadata.get("rows_written"), metadata.get("results_columns")
+    if columns is not None and columns != fields:
+        raise ScenarioError(f"{path}: corrupted: {fields} columns, but metadata.json says the run wrote {columns}")
+    if written is not None and written != len(rows):
+        raise ScenarioError(f"{path}: holds {len(rows)} rows, but metadata.json says the run wrote {written}; "
+                            "the file was cut or written by another run")
 
 
 def read_metadata(folder: Path) -> dict:

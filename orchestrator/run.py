@@ -23,10 +23,11 @@ from .errors import FmuCallError, ScenarioError
 from .events import EventFile, EventPlayer, check_event_targets, check_event_times, load_events
 from .interrupts import Interrupted, InterruptFlag
 from .live import LivePage, LiveView
-from .master import Simulation
-from .outputs import RUN_FILES, prepare_output
+from .checks import check_sample_periods
+from .master import Simulation, initialization_refusal
+from .outputs import RUN_FILES, claimed_folder
 from .pacing import RealTimePacer
-from .recording import CsvRecorder, write_json_atomically
+from .recording import CsvRecorder, resolve_recorded, write_json_atomically
 from .scenario import Endpoint, Scenario
 from .shared import parameter_record, with_parameters
 from .ssp import locate_ssd, read_ssd
@@ -264,10 +265,40 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
     the file it came from, recorded with its checksum in metadata.json."""
     scenario, events, end_ns = prepare_scenario(scenario, options)
     sim = Simulation(scenario)  # loads and checks the FMUs: a refused scenario leaves the folder as it was
+    descriptions = {c.name: sim.model_description(c.name) for c in scenario.components}
     if events is not None:
-        check_event_targets(events, {c.name: {v.name: v for v in sim.model_description(c.name).modelVariables}
-                                     for c in scenario.components})
-    out = prepare_output(options.out, RUN_FILES, options.overwrite)
+        check_event_targets(events, {name: {v.name: v for v in md.modelVariables} for name, md in descriptions.items()})
+    check_sample_periods(scenario, descriptions, options.library.sample_parameters)
+    initialize_or_refuse(sim, options.interrupt)
+    try:
+        resolve_recorded(sim.view, options.record)  # unknown names: before time 0, the folder untouched
+    except ScenarioError:
+        sim.close()
+        raise
+    with claimed_folder(options.out, RUN_FILES, options.overwrite) as out:
+        return _execute(scenario, options, source, sim, events, end_ns, out)
+
+
+def initialize_or_refuse(sim: Simulation, interrupt: InterruptFlag) -> None:
+    """Take every FMU through initialisation before the output folder is touched: an FMU that refuses the
+    scenario's values is the user's error (ScenarioError, exit 2: orchestrator.master.initialization_refusal),
+    the FMUs freed; an interrupt meanwhile is Interrupted."""
+    try:
+        sim.initialize_components()
+    except FmuCallError as refusal:
+        error = initialization_refusal(sim, refusal)
+        sim.close()
+        if interrupt.requested:
+            raise Interrupted(interrupt.signum, "during the initialisation") from None
+        raise error from None
+    except BaseException:
+        sim.close()
+        raise
+
+
+def _execute(scenario: Scenario, options: RunOptions, source: Path | None, sim: Simulation, events: EventFile | None, end_ns: int,
+             out: Path) -> RunResult:
+    """The run itself, into the claimed folder ``out``: record, pace, serve, judge, write metadata.json."""
     factor = options.real_time if options.real_time is not None else (1.0 if is_paced(options) else None)
     pacer = RealTimePacer(factor, ns_to_seconds(scenario.base_step_ns)) if factor else None
     recorder = CsvRecorder(out / "results.csv", options.record, options.record_every)
@@ -281,7 +312,7 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
         wall = time.perf_counter() - started
         simulated = ns_to_seconds(sim.time_ns - scenario.start_ns)
         meta.update(status=state["status"], error=state["error"], stopped_at=ns_to_seconds(sim.time_ns),
-                    rows_written=recorder.rows_written, wall_time=wall,
+                    rows_written=recorder.rows_written, results_columns=1 + len(recorder.columns), wall_time=wall,
                     real_time_factor=simulated / wall if wall > 0 else None, units=recorder.units,
                     real_time=None if pacer is None else pacer.summary(), hil=options.hil,
                     fmu_messages=sim.messages.as_data())

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import math
 import shutil
+import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +22,7 @@ import numpy as np
 
 from orchestrator.errors import OrchestratorError, ScenarioError
 from orchestrator.interrupts import Interrupted, InterruptFlag
+from orchestrator.outputs import writable_file
 from orchestrator.results import read_metadata, read_results
 
 from .figures import run_label
@@ -121,8 +124,21 @@ def frame_times(time: np.ndarray, options: AnimationOptions) -> np.ndarray:
     return time[0] + np.arange(count) * options.speed / options.fps
 
 
+#: ``progress(frame, frames)``: told after each frame is drawn.
+FrameProgress = Callable[[int, int], None]
+
+
+def clip_options() -> AnimationOptions:
+    """The default clip: an MP4, or, without ffmpeg, a GIF (said on stderr: slower and larger)."""
+    if shutil.which("ffmpeg") is not None:
+        return AnimationOptions()
+    print("ffmpeg is not installed: making the animation as a GIF (slower and larger than an MP4; "
+          "Debian: apt-get install ffmpeg)", file=sys.stderr)
+    return AnimationOptions(gif=True)
+
+
 def animate(folder: Path, out: Path | None = None, options: AnimationOptions | None = None,
-            interrupt: InterruptFlag | None = None) -> Path:
+            interrupt: InterruptFlag | None = None, progress: FrameProgress | None = None) -> Path:
     """Write the clip of ``folder`` (default: animation.mp4 or .gif inside it); returns its path.
 
     An interrupt (checked between frames) raises Interrupted and leaves no partial clip.
@@ -131,7 +147,7 @@ def animate(folder: Path, out: Path | None = None, options: AnimationOptions | N
     options.check()
     scene = load_scene(Path(folder))
     suffix = ".gif" if options.gif else ".mp4"
-    out = Path(out) if out is not None else Path(folder) / f"animation{suffix}"
+    out = writable_file(Path(out) if out is not None else Path(folder) / f"animation{suffix}")
     if not options.gif and shutil.which("ffmpeg") is None:
         raise ScenarioError("an MP4 needs ffmpeg (Debian: apt-get install ffmpeg); or make a GIF with --gif")
     import matplotlib
@@ -153,12 +169,16 @@ def animate(folder: Path, out: Path | None = None, options: AnimationOptions | N
                     interrupt.raise_if_requested(f"at frame {k} of {len(times)}; no clip was written")
                 painter.draw(int(np.searchsorted(scene.time, t - 1e-9)))
                 writer.grab_frame()
-    except (OSError, RuntimeError, ValueError) as error:
-        partial.unlink(missing_ok=True)
-        raise OrchestratorError(f"the animation could not be written to {out}: {error}") from None
+                if progress is not None:
+                    progress(k + 1, len(times))
     except Interrupted:
         partial.unlink(missing_ok=True)
         raise
+    except (OSError, RuntimeError, ValueError, IndexError) as error:
+        partial.unlink(missing_ok=True)
+        if interrupt is not None and interrupt.requested:  # the writer failed to finish an interrupted clip
+            raise Interrupted(interrupt.signum, "before the clip was finished; no clip was written") from None
+        raise OrchestratorError(f"the animation could not be written to {out}: {error}") from None
     finally:
         plt.close(figure)
     partial.replace(out)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from orchestrator.application import Application, Command, RunProduct
@@ -183,7 +185,9 @@ def cmd_animate(args: argparse.Namespace) -> int:
     """``animate``: the 3D clip of a results folder."""
     from .animation import AnimationOptions, animate
 
-    print(animate(args.results, args.out, AnimationOptions(fps=args.fps, speed=args.speed, gif=args.gif), args.interrupt))
+    with frame_progress("animate") as progress:
+        print(animate(args.results, args.out, AnimationOptions(fps=args.fps, speed=args.speed, gif=args.gif),
+                      args.interrupt, progress))
     return 0
 
 
@@ -198,17 +202,43 @@ def cmd_report(args: argparse.Namespace) -> int:
     """``report``: one self-contained HTML page of a results folder."""
     from .report import write_report
 
-    print(write_report(args.results, args.out, animation=not args.no_animation, interrupt=args.interrupt))
+    with frame_progress("report: animation") as progress:
+        print(write_report(args.results, args.out, animation=not args.no_animation, interrupt=args.interrupt,
+                           progress=progress))
     return 0
 
 
+@contextmanager
+def frame_progress(label: str) -> Iterator[Callable[[int, int], None]]:
+    """A progress callback for an animation's frames: a bar on a terminal, a line every 10 % otherwise."""
+    bar, shown = None, [-1]
+
+    def progress(frame: int, frames: int) -> None:
+        nonlocal bar
+        if sys.stderr.isatty():
+            if bar is None:
+                from tqdm import tqdm
+
+                bar = tqdm(total=frames, unit="frame", desc=label)
+            bar.n = frame
+            bar.refresh()
+        elif frame * 10 // frames > shown[0]:
+            shown[0] = frame * 10 // frames
+            print(f"{label}: frame {frame} of {frames}", file=sys.stderr, flush=True)
+
+    try:
+        yield progress
+    finally:
+        if bar is not None:
+            bar.close()
+
+
 def animate_run(results: Path) -> list[Path]:
-    """``run --animate``: the MP4 of the run (a GIF without ffmpeg)."""
-    import shutil
+    """``run --animate``: the MP4 of the run (a GIF without ffmpeg, said so)."""
+    from .animation import animate, clip_options
 
-    from .animation import AnimationOptions, animate
-
-    return [animate(results, None, AnimationOptions(gif=shutil.which("ffmpeg") is None))]
+    with frame_progress("animation") as progress:
+        return [animate(results, None, clip_options(), None, progress)]
 
 
 def plot_figures(results: Path, out: Path | None) -> list[Path]:

@@ -11,14 +11,14 @@ import base64
 import html
 import json
 import math
-import shutil
 from pathlib import Path
 
 from orchestrator.errors import ScenarioError
 from orchestrator.interrupts import InterruptFlag
-from orchestrator.outputs import writable_folder
+from orchestrator.outputs import writable_file
 from orchestrator.results import read_metadata, read_results
 
+from .animation import FrameProgress, animate, clip_options
 from .figures import plot_results, run_label
 from .metrics import TRACKING_OPTIONS, tracking_metrics
 
@@ -34,15 +34,16 @@ METRIC_LABELS = {
 
 
 def write_report(folder: Path, out: Path | None = None, animation: bool = True,
-                 interrupt: InterruptFlag | None = None) -> Path:
-    """Write the page (default DIR/report.html); returns its path (an interrupt stops it, nothing written)."""
+                 interrupt: InterruptFlag | None = None, progress: FrameProgress | None = None) -> Path:
+    """Write the page (default DIR/report.html); returns its path (an interrupt stops it, nothing written).
+
+    ``progress(frame, frames)``: told after each frame of an animation this makes."""
     folder = Path(folder)
     d = read_results(folder)
     meta = read_metadata(folder)
-    out = Path(out) if out is not None else folder / "report.html"
-    writable_folder(out.parent)
+    out = writable_file(Path(out) if out is not None else folder / "report.html")
     figures = plot_results(folder)
-    clip = _animation(folder, animation, interrupt)
+    clip = _animation(folder, animation, interrupt, progress)
     label = run_label(folder, meta, None)
     parts = [f"<h1>{html.escape(label)}</h1>", _summary(meta, d), _metrics_table(d)]
     if clip is not None:
@@ -54,8 +55,12 @@ def write_report(folder: Path, out: Path | None = None, animation: bool = True,
             f"<title>{html.escape(label)}</title><style>{STYLE}</style></head><body>"
             + "\n".join(parts) + "</body></html>\n")
     partial = out.with_suffix(".partial.html")
-    partial.write_text(page)
-    partial.replace(out)
+    try:
+        partial.write_text(page)
+        partial.replace(out)
+    except OSError as error:
+        partial.unlink(missing_ok=True)
+        raise ScenarioError(f"--out {out}: cannot be written: {error.strerror}") from None
     return out
 
 
@@ -69,16 +74,15 @@ def _b64(path: Path) -> str:
     return base64.b64encode(Path(path).read_bytes()).decode("ascii")
 
 
-def _animation(folder: Path, make: bool, interrupt: InterruptFlag | None) -> Path | None:
+def _animation(folder: Path, make: bool, interrupt: InterruptFlag | None,
+               progress: FrameProgress | None) -> Path | None:
     for name in ("animation.mp4", "animation.gif"):
         if (folder / name).exists():
             return folder / name
     if not make:
         return None
-    from .animation import AnimationOptions, animate
-
     try:
-        return animate(folder, None, AnimationOptions(gif=shutil.which("ffmpeg") is None), interrupt)
+        return animate(folder, None, clip_options(), interrupt, progress)
     except ScenarioError:
         return None  # results without the columns the animation draws (a replay, a feed-forward case part)
 

@@ -41,6 +41,22 @@ def writable_folder(folder: Path, option: str = "--out") -> Path:
     return folder
 
 
+def writable_file(path: Path, option: str = "--out") -> Path:
+    """``path`` as a file this command can write (its folder created if needed): ScenarioError in one line if
+    it is a folder or cannot be created there (tried with a probe file, removed at once)."""
+    path = Path(path)
+    if path.is_dir():
+        raise ScenarioError(f"{option} {path}: is a folder; give a file name")
+    writable_folder(path.parent, option)
+    probe = path.with_name(f".{path.name}.{os.getpid()}.probe")
+    try:
+        probe.open("w").close()
+        probe.unlink()
+    except OSError as error:
+        raise ScenarioError(f"{option} {path}: cannot be written: {error.strerror}") from None
+    return path
+
+
 def earlier_files(folder: Path, owned: Iterable[str]) -> list[Path]:
     """The entries of ``folder`` matching the ``owned`` glob patterns, sorted."""
     folder = Path(folder)

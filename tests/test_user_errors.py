@@ -216,7 +216,8 @@ def test_validate_refuses_values_outside_the_declared_range_and_what_the_fmu_ref
     assert "parameter plant.balloon.mass = -1 kg: outside the FMU's declared range [0, inf]" in capsys.readouterr().err
     code = main(["validate", str(paper_ssp), "--set", "plant.balloon.mass=0"])  # in range, but the FMU needs > 0
     err = capsys.readouterr().err
-    assert code == 2 and "refused at initialisation, before time 0" in err and "balloon.mass = 0.0: must be a finite number > 0" in err
+    assert code == 2 and "refused at initialisation, before time 0" in err
+    assert "balloon.mass = 0.0: must be a finite number > 0" in err
     code = main(["validate", str(paper_ssp), "--set", "plant.payload.mass=3"])  # no equilibrium: what run would refuse
     err = capsys.readouterr().err
     assert code == 2 and "is not less than the balloon's net lift" in err

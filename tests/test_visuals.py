@@ -253,14 +253,47 @@ def test_the_live_view_refuses_foreign_hosts_origins_and_requests_without_the_to
     assert meta["status"] == "completed" and meta["live_view_refused"] == 8
 
 
-def test_ctrl_c_stops_animate_and_leaves_no_partial_clip(short_run, tmp_path):
+def interrupted_at(command: list[str], moment: str, env: dict | None = None) -> tuple[int, str]:
+    """Run ``command`` (a clip or report that prints frame progress) and send SIGINT at ``moment``: 'loading'
+    (0.3 s after the start, before any frame), 'first' (after the first frame) or 'middle' (after half of them)."""
     import signal
 
-    clip = tmp_path / "slow.mp4"
-    process = subprocess.Popen([*COSIM, "animate", str(short_run), "--fps", "60", "--out", str(clip)],
-                               stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)  # loading, then rendering 121 frames
+    process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, env=env,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    lines = []
+    if moment == "loading":
+        time.sleep(0.3)
+    else:
+        while True:
+            line = process.stderr.readline()
+            assert line, f"ended before the moment {moment!r}: {''.join(lines)}"
+            lines.append(line)
+            found = re.search(r"frame (\d+) of (\d+)", line)
+            if found and (moment == "first" or int(found.group(1)) * 2 >= int(found.group(2))):
+                break
     process.send_signal(signal.SIGINT)
-    _, err = process.communicate(timeout=60)
-    assert process.returncode == 130, err
+    _, err = process.communicate(timeout=120)
+    return process.returncode, "".join(lines) + err
+
+
+@pytest.mark.parametrize("moment", ["loading", "first", "middle"])
+@pytest.mark.parametrize("kind", ["mp4", "gif"])
+def test_ctrl_c_stops_animate_at_any_frame_with_130_and_no_partial_clip(short_run, tmp_path, moment, kind):
+    clip = tmp_path / f"slow.{kind}"
+    code, err = interrupted_at([*COSIM, "animate", str(short_run), "--fps", "60", "--out", str(clip),
+                                *(["--gif"] if kind == "gif" else [])], moment)
+    assert code == 130, err
     assert not clip.exists() and not list(tmp_path.glob("*.partial*")) and "Traceback" not in err
+
+
+@pytest.mark.parametrize("moment", ["loading", "first", "middle"])
+def test_report_without_ffmpeg_says_it_makes_a_gif_shows_progress_and_stops_at_ctrl_c(short_run, tmp_path, moment):
+    results = tmp_path / "results"
+    shutil.copytree(short_run, results, ignore=shutil.ignore_patterns("animation.*"))
+    no_ffmpeg = {**os.environ, "PATH": str(Path(sys.executable).parent)}
+    code, err = interrupted_at([*COSIM, "report", str(results), "--out", str(tmp_path / "page.html")], moment,
+                               no_ffmpeg)
+    assert code == 130, err
+    assert not (tmp_path / "page.html").exists() and not list(results.glob("*.partial*")) and "Traceback" not in err
+    if moment != "loading":
+        assert "ffmpeg is not installed: making the animation as a GIF" in err and "frame 1 of " in err

@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import math
+import re
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,7 +45,9 @@ from orchestrator.run import RunOptions, run_scenario
 from orchestrator.scenario import Component, Connection, Endpoint, Scenario
 from orchestrator.timebase import seconds_to_ns
 
-from cosim.parameters import N_UGV
+from cosim.errors import ParameterError
+from cosim.parameters import N_UGV, check_robot_count
+from fmus.variants import fmu_identifier, robot_count_of
 
 AXES = "xyz"
 REPLAY_A_MAX = 10.0  # [m/s^2]: the replayed UGVs must not saturate what was measured
@@ -54,8 +57,8 @@ REPLAY_A_MAX = 10.0  # [m/s^2]: the replayed UGVs must not saturate what was mea
 class MeasuredLog:
     """A measured log: times [s], robot positions and velocities, measured payload positions."""
     time: np.ndarray  # (K,)
-    ugv_xy: np.ndarray  # (K, 3, 2)
-    ugv_velocity: np.ndarray | None  # (K, 3, 2) or None
+    ugv_xy: np.ndarray  # (K, N robots, 2)
+    ugv_velocity: np.ndarray | None  # (K, N robots, 2) or None
     payload: np.ndarray  # (K, 3)
     comments: list[str] = field(default_factory=list)
 
@@ -72,7 +75,8 @@ def read_log(path: Path) -> MeasuredLog:
     if not rows:
         raise ScenarioError(f"{path}: no header row")
     header = [name.strip() for name in rows[0]]
-    positions = [f"ugv{i}.{a}" for i in range(1, N_UGV + 1) for a in "xy"]
+    robots = log_robot_count(path, header)
+    positions = [f"ugv{i}.{a}" for i in range(1, robots + 1) for a in "xy"]
     required = ["time", *positions, "payload.x", "payload.y", "payload.z"]
     problems = [f"missing column {name!r}" for name in required if name not in header]
     data = []
@@ -94,14 +98,26 @@ def read_log(path: Path) -> MeasuredLog:
     column = {name: table[:, k] for k, name in enumerate(header)}
     if not np.all(np.diff(column["time"]) > 0):
         raise ScenarioError(f"{path}: time must increase strictly from row to row")
-    velocities = [f"ugv{i}.{a}" for i in range(1, N_UGV + 1) for a in ("vx", "vy")]
+    velocities = [f"ugv{i}.{a}" for i in range(1, robots + 1) for a in ("vx", "vy")]
     return MeasuredLog(
         column["time"] - column["time"][0],
-        np.stack([column[n] for n in positions], axis=1).reshape(-1, N_UGV, 2),
-        np.stack([column[n] for n in velocities], axis=1).reshape(-1, N_UGV, 2) if all(n in column for n in velocities) else None,
+        np.stack([column[n] for n in positions], axis=1).reshape(-1, robots, 2),
+        np.stack([column[n] for n in velocities], axis=1).reshape(-1, robots, 2) if all(n in column for n in velocities) else None,
         np.stack([column[f"payload.{a}"] for a in AXES], axis=1),
         comments,
     )
+
+
+def log_robot_count(path: Path, header: list[str]) -> int:
+    """How many robots a log's columns name (ugv1 .. ugvN; at least the paper's three, whose missing columns
+    read_log lists); ScenarioError for a count no build makes."""
+    numbered = {int(m.group(1)) for name in header for m in [re.fullmatch(r"ugv(\d+)\.\w+", name)] if m}
+    robots = max(numbered | {N_UGV})
+    try:
+        check_robot_count(robots)
+    except ParameterError as error:
+        raise ScenarioError(f"{path}: columns for {robots} robots: {error}") from None
+    return robots
 
 
 def _numbers(row: list[str], header: list[str]) -> tuple[list[float], str]:
@@ -149,7 +165,7 @@ class ReplayFilter:
 
 
 def replay_velocities(log: MeasuredLog, cutoff: float, source: str = "positions") -> np.ndarray:
-    """Filtered UGV velocities (K, 3, 2) [m/s] to replay (``ReplayFilter``).
+    """Filtered UGV velocities (K, N robots, 2) [m/s] to replay (``ReplayFilter``).
 
     ``positions``: the derivative of the zero-phase filtered measured positions, so that the
     replayed UGVs follow the measured positions without drift; ``velocities``: the filtered
@@ -172,19 +188,20 @@ def replay_scenario(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, pla
     table[0] = 0.0  # the UGVs start at rest
     rows = "; ".join(f"{t:.6f} " + " ".join(f"{v:.6g}" for v in row) for t, row in zip(log.time, table))
     fmu_dir = Path(fmu_dir).resolve()
+    robots = log.ugv_xy.shape[1]
     connections = []
-    for i in range(1, N_UGV + 1):
+    for i in range(1, robots + 1):
         robot = f"ugv{i}"
         pairs = [(f"profile.{robot}.{a}", f"{robot}.{a}") for a in ("ax", "ay", "alpha")]
         pairs += [(f"{robot}.{a}", f"plant.{robot}.{a}") for a in ("x", "y", "vx", "vy")]
         pairs += [(f"{robot}.applied_{a}", f"plant.{robot}.{a}") for a in ("ax", "ay")]
         connections += [Connection(Endpoint(*a.split(".", 1)), Endpoint(*b.split(".", 1))) for a, b in pairs]
-    components = [Component("plant", fmu_dir / "BalloonPlant.fmu", parameters=dict(plant))]
+    components = [Component("plant", plant_fmu(fmu_dir, robots), parameters=dict(plant))]
     components += [Component(f"ugv{i}", fmu_dir / "Ugv.fmu",
                              parameters={"x0": float(log.ugv_xy[0, i - 1, 0]), "y0": float(log.ugv_xy[0, i - 1, 1]),
                                          "a_max": REPLAY_A_MAX})
-                   for i in range(1, N_UGV + 1)]
-    components.append(Component("profile", fmu_dir / "Profile.fmu",
+                   for i in range(1, robots + 1)]
+    components.append(Component("profile", fmu_dir / f"{fmu_identifier('Profile', robots)}.fmu",
                                 parameters={"mode": "table", "table.quantity": "velocity", "table": rows}))
     return Scenario(name="replay", components=tuple(components), connections=tuple(connections),
                     base_step_ns=seconds_to_ns(step), stop_ns=seconds_to_ns(float(log.time[-1])))
@@ -309,7 +326,7 @@ def validate_model(log_path: Path, out: Path, fmu_dir: Path, fit: list[str] | No
     interrupt = interrupt or InterruptFlag()
     log = read_log(log_path)
     plant = dict(plant or {})
-    starts = plant_start_values(Path(fmu_dir) / "BalloonPlant.fmu")
+    starts = plant_start_values(plant_fmu(Path(fmu_dir), log.ugv_xy.shape[1]))
     for name in fit or []:
         if not isinstance(starts.get(name), float):
             real = sorted(k for k, v in starts.items() if isinstance(v, float))
@@ -328,6 +345,7 @@ def _compare(log: MeasuredLog, log_path: Path, velocities: np.ndarray, fmu_dir: 
              interrupt: InterruptFlag) -> dict:
     nominal = simulate_payload(log, velocities, fmu_dir, plant, step, keep=out / "replay", interrupt=interrupt)
     report: dict[str, Any] = {"log": str(log_path), "synthetic": any("SYNTHETIC" in c for c in log.comments),
+                              "robots": log.ugv_xy.shape[1],
                               "samples": len(log.time), "cutoff_hz": cutoff, "replay": replay, "plant_parameters": plant,
                               "errors": error_table(log.payload, nominal)}
     curves = {"simulated": nominal}
@@ -345,12 +363,19 @@ def _compare(log: MeasuredLog, log_path: Path, velocities: np.ndarray, fmu_dir: 
     return report
 
 
+def plant_fmu(fmu_dir: Path, robots: int) -> Path:
+    """The plant FMU for ``robots`` robots in ``fmu_dir`` (BalloonPlant.fmu for the paper's three)."""
+    return Path(fmu_dir) / f"{fmu_identifier('BalloonPlant', robots)}.fmu"
+
+
 def plant_start_values(fmu: Path) -> dict[str, Any]:
     """The parameters of the plant FMU and their start values, from its modelDescription.xml."""
     from fmpy import read_model_description
 
     if not fmu.exists():
-        raise ScenarioError(f"{fmu} not found: run `cosim build` or give --fmu-dir")
+        robots = robot_count_of(fmu.name)
+        hint = f"cosim build --robots {robots}" if robots not in (None, N_UGV) else "cosim build"
+        raise ScenarioError(f"{fmu} not found: run `{hint}` or give --fmu-dir")
     values: dict[str, Any] = {}
     for variable in read_model_description(str(fmu)).modelVariables:
         if variable.causality == "parameter":

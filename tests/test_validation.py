@@ -79,3 +79,27 @@ def test_fits_of_synthetic_logs_with_known_truths_are_unbiased_and_their_sigma_c
                 scores.append(abs(value - truth) / sigma)
     assert np.mean(np.array(scores) < 2.0) >= 0.9
     assert np.abs(errors).max() < 0.02 and abs(np.mean(errors)) < 0.01  # each within 2 %, on average within 1 %
+
+
+def test_a_four_robot_log_is_replayed_with_all_four_robots(fmus_for_robots, tmp_path):
+    """A log made from the four-robot closed loop (its true robot and payload motion, 20 s): the replay with
+    BalloonPlant4 and Profile4 (all four robots moved) follows it within 1 cm RMS on every axis."""
+    from balloon_app.build import pack_source
+    from balloon_app.library import SCENARIO_SOURCES
+    from orchestrator.results import read_results
+    from orchestrator.run import RunOptions, run
+
+    folder = next(iter(fmus_for_robots(4).values())).parent
+    ssp = pack_source(SCENARIO_SOURCES / "paper_four_robots.toml", folder, tmp_path / "four.ssp")
+    run(ssp, RunOptions(out=tmp_path / "run", stop_time=20.0, record_every=2))
+    d = read_results(tmp_path / "run")
+    columns = ["time", *(f"ugv{i}.{a}" for i in range(1, 5) for a in "xy"), "payload.x", "payload.y", "payload.z"]
+    sources = ["time", *(f"ugv{i}.true_{a}" for i in range(1, 5) for a in "xy"),
+               *(f"plant.payload.{a}" for a in "xyz")]
+    log = tmp_path / "four.csv"
+    log.write_text(",".join(columns) + "\n" + "\n".join(",".join(repr(float(d[s][k])) for s in sources)
+                                                      for k in range(len(d["time"]))) + "\n")
+    report = validate_model(log, tmp_path / "v", folder)
+    assert report["robots"] == 4
+    for axis in "xyz":
+        assert report["errors"][axis]["rms_m"] < 0.01, report["errors"]

@@ -22,6 +22,8 @@ from dataclasses import dataclass, field
 from orchestrator.errors import OrchestratorError, ScenarioError
 from orchestrator.interrupts import InterruptFlag
 
+from cosim.wire import baud_problem
+
 WHEELS = ("FL", "FR", "RL", "RR")
 
 
@@ -113,6 +115,8 @@ def check_robot(port: str, options: CheckOptions, interrupt: InterruptFlag | Non
         raise ScenarioError("--pings must be >= 1, --interval >= 0, --timeout and --spin-time > 0 s")
     if not (math.isfinite(options.spin_speed) and 0 < options.spin_speed <= 20.0):
         raise ScenarioError(f"--spin-speed {options.spin_speed!r} rad/s: must be in (0, 20]")
+    if baud_problem(options.baud):
+        raise ScenarioError(f"--baud {options.baud}: {baud_problem(options.baud)}")
     link = Link(port, options.baud, interrupt or InterruptFlag())
     report = CheckReport([f"robot on {port}:"])
     try:

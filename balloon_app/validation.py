@@ -102,7 +102,8 @@ def read_log(path: Path) -> MeasuredLog:
     return MeasuredLog(
         column["time"] - column["time"][0],
         np.stack([column[n] for n in positions], axis=1).reshape(-1, robots, 2),
-        np.stack([column[n] for n in velocities], axis=1).reshape(-1, robots, 2) if all(n in column for n in velocities) else None,
+        (np.stack([column[n] for n in velocities], axis=1).reshape(-1, robots, 2)
+         if all(n in column for n in velocities) else None),
         np.stack([column[f"payload.{a}"] for a in AXES], axis=1),
         comments,
     )

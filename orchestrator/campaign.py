@@ -44,7 +44,9 @@ from .outputs import locked_folder, prepare_output, writable_folder
 from .recording import write_json_atomically
 from .results import read_results
 from .run import FINISHED, RunOptions, load_scenario, run
+from .scenario import Scenario
 from .shared import with_parameters
+from .timebase import ns_to_seconds
 
 PARAMETER_PREFIX = "param."
 #: What a campaign writes into its folder (removed by --overwrite when the folder holds another campaign).
@@ -250,10 +252,20 @@ def _results(client: Any, spec: CampaignSpec, tasks: list[RunTask], interrupt: I
             client.cancel(list(pending))
 
 
+def check_settle_time(spec: CampaignSpec, scenario: Scenario) -> None:
+    """ScenarioError if the settled metrics' window would be empty: settle_time at or after the runs' end."""
+    stop = spec.stop_time if spec.stop_time is not None else (
+        None if scenario.stop_ns is None else ns_to_seconds(scenario.stop_ns))
+    if spec.settle_time is not None and stop is not None and spec.settle_time >= stop:
+        raise ScenarioError(f"{spec.name}: settle_time = {spec.settle_time:g} s: must be before the runs' stop time "
+                            f"{stop:g} s (the settled metrics would have no samples)")
+
+
 def check_spec_against_scenario(spec: CampaignSpec, library: ModelLibrary | None = None) -> dict[str, str]:
     """ScenarioError (one line) if any run's parameters name an unknown component or parameter,
     or hold a value the FMU's declared type or range refuses; else the unit of each sampled parameter."""
     scenario = load_scenario(spec.scenario, library)
+    check_settle_time(spec, scenario)
     fmus = load_fmus(scenario)
     descriptions = {c.name: fmus[c.name].model_description for c in scenario.components}
     unknown = [f"{name!r}: {problem}" for name in sorted(spec.parameters)

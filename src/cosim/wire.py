@@ -47,6 +47,17 @@ DELIMITER = b"\x00"
 MAX_FRAME = 128
 
 
+#: The fastest serial rate a robot link is allowed [bit/s] (USB serial adapters reach a few Mbit/s).
+MAX_BAUD = 12_000_000
+
+
+def baud_problem(baud: object) -> str | None:
+    """Why ``baud`` [bit/s] cannot be a link's rate (None if it can): a whole number in 1 .. MAX_BAUD."""
+    if isinstance(baud, bool) or not isinstance(baud, int) or not 1 <= baud <= MAX_BAUD:
+        return f"must be a whole number of bit/s in 1 .. {MAX_BAUD} (the robots use 115200)"
+    return None
+
+
 def crc16_ccitt_false(data: bytes) -> int:
     """CRC-16/CCITT-FALSE of ``data`` (check value 0x29B1 on b"123456789")."""
     return binascii.crc_hqx(data, 0xFFFF)

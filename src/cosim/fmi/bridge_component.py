@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import CosimError
 from ..ugv import WHEEL_NAMES
-from ..wire import Command, Feedback, FrameDecoder, encode
+from ..wire import Command, Feedback, FrameDecoder, baud_problem, encode
 from .component import StepError
 from .ugv_component import UgvComponent
 from .variables import Variable
@@ -69,6 +69,9 @@ class BridgeComponent(UgvComponent):
             raise CosimError("port is empty: give the robot's serial device or pyserial URL")
         if not timeout > 0:
             raise CosimError(f"reply_timeout = {timeout!r} s: must be > 0")
+        baud = int(self.values["baud"])
+        if baud_problem(baud):
+            raise CosimError(f"baud = {baud}: {baud_problem(baud)}")
         import serial
 
         try:

@@ -47,6 +47,7 @@ typedef struct {
 /* Everything that makes up the FMU state: copied by fmi2GetFMUstate, serialised as bytes. */
 typedef struct {
     double time;
+    double last_step; /* [s] the last communication step size (0 before the first): see cosim_event_time */
     int phase;
     int outputs_valid;
     double reals[N_REALS > 0 ? N_REALS : 1];
@@ -71,6 +72,15 @@ typedef struct {
 } ModelDefinition;
 
 extern const ModelDefinition MODEL;
+
+/* The time a model compares its switching times with (a table row, a move's start): the FMU's time plus
+   EVENT_TOLERANCE of the last communication step. A host that accumulates t += h in floating point
+   (4.99999999999999 for 5) then switches at the same step as one that passes exact multiples of the step
+   (cosim.fmi.component.event_time is the same rule for the Python FMUs). */
+#define EVENT_TOLERANCE 1e-6
+static inline double cosim_event_time(const Instance *instance) {
+    return instance->data.time + EVENT_TOLERANCE * instance->data.last_step;
+}
 
 /* out[k] = the Real at index[k] (k < n); with finite_only, a non-finite value reads as 0. */
 void cosim_gather(const Instance *instance, const unsigned int *index, int n, double *out, int finite_only);

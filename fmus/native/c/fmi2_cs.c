@@ -111,6 +111,7 @@ static void set_start_values(Instance *instance) {
     }
     memset(instance->data.state, 0, sizeof instance->data.state);
     instance->data.time = 0.0;
+    instance->data.last_step = 0.0;
     instance->data.outputs_valid = 0;
 }
 
@@ -198,6 +199,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
         return fmi2Error;
     }
     instance->data.time = startTime;
+    instance->data.last_step = 0.0;
     return fmi2OK;
 }
 
@@ -457,6 +459,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         return fmi2Error;
     }
     instance->data.time = t + h;
+    instance->data.last_step = h;
     instance->data.outputs_valid = 0;
     return fmi2OK;
 }

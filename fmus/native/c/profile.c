@@ -161,7 +161,7 @@ static int model_setup(Instance *instance) {
 }
 
 static int model_outputs(Instance *instance) {
-    double a[N_Y], p[N_P], t = instance->data.time;
+    double a[N_Y], p[N_P], t = cosim_event_time(instance); /* piecewise constant in time: switch within tolerance */
     if (instance->data.state[STATE_TABLE_MODE] != 0.0) {
         table_accelerations(instance, t, a);
     } else {

@@ -21,6 +21,9 @@ from .variables import Variable
 
 #: A doStep must start within this fraction of the FMU's time (at least 1 s x this) of where the last one ended.
 TIME_TOLERANCE = 1e-9
+#: Switching times are compared with the FMU's time plus this share of the last communication step
+#: (event_time; fmus/native/c/cosim_fmu.h's cosim_event_time is the same rule for the native FMUs).
+EVENT_TOLERANCE = 1e-6
 
 
 class StepError(CosimError):
@@ -37,6 +40,7 @@ class Component:
             raise ValueError("duplicate variable names")
         self.values: dict[str, Any] = {v.name: v.start for v in self.variables if v.start is not None}
         self.time = 0.0
+        self.last_step = 0.0  # [s] the last communication step size (0 before the first)
         self.initialized = False
         self.failure: str | None = None  # why the component cannot run (set by the slave glue)
         self.warnings: list[str] = []  # drained and logged with status warning by the slave glue
@@ -108,13 +112,20 @@ class Component:
         self.time = t
         self.advance(t, dt)
         self.time = t + dt
+        self.last_step = dt
         self._outputs_stale = True
+
+    def event_time(self) -> float:
+        """The time to compare switching times with [s]: the FMU's time plus EVENT_TOLERANCE of the last step, so
+        that a host accumulating t += h in floating point (4.99999999999999 for 5) switches at the same step."""
+        return self.time + EVENT_TOLERANCE * self.last_step
 
     def state(self) -> dict[str, Any]:
         """The whole state (values, time, internal state) as JSON-compatible data."""
         return {
             "values": copy.deepcopy(self.values),
             "time": self.time,
+            "last_step": self.last_step,
             "initialized": self.initialized,
             "internal": self.internal_state(),
         }
@@ -123,6 +134,7 @@ class Component:
         """Go back to a state that ``state`` returned."""
         self.values = copy.deepcopy(state["values"])
         self.time = state["time"]
+        self.last_step = state.get("last_step", 0.0)
         if state["initialized"] and not self.initialized:
             self.initialize()
         self.restore_internal(state["internal"])

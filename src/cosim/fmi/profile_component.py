@@ -108,7 +108,7 @@ class ProfileComponent(Component):
 
     def compute_outputs(self) -> dict[str, Any]:
         """The outputs at the current time, by FMU variable name."""
-        a = self._accelerations(self.time)
+        a = self._accelerations(self.event_time())  # piecewise constant: switch within tolerance
         outputs: dict[str, Any] = {}
         for i in range(self.robots):
             outputs.update({f"ugv{i + 1}.ax": float(a[i, 0]), f"ugv{i + 1}.ay": float(a[i, 1]), f"ugv{i + 1}.alpha": 0.0})

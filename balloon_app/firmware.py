@@ -10,7 +10,9 @@ not with the wheel.
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -49,6 +51,28 @@ def make_firmware(targets: tuple[str, ...], out: Path | None = None) -> Path:
 def firmware_sim(out: Path | None = None) -> Path:
     """The host simulation's executable, built if it is missing or older than its sources."""
     return make_firmware(("sim",), out) / "ugv-firmware-sim"
+
+
+#: How long a robot program gets to end after SIGTERM before it is killed [s].
+STOP_GRACE_S = 5.0
+
+
+def stop_robot(process: subprocess.Popen) -> None:
+    """End a robot program started by start_robot: SIGTERM, then, if it has not ended within STOP_GRACE_S (a
+    stopped or hung process), SIGKILL to its whole process group (its own session). Never raises."""
+    if process.poll() is None:
+        process.terminate()
+        try:
+            process.wait(timeout=STOP_GRACE_S)
+        except subprocess.TimeoutExpired:
+            try:
+                os.killpg(process.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                process.kill()
+            process.wait()
+    for stream in (process.stdout, process.stderr):
+        if stream is not None:
+            stream.close()
 
 
 def start_robot(program: str, link: str, duration: float, extra: list[str] = ()) -> tuple[subprocess.Popen, str]:

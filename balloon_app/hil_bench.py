@@ -24,7 +24,7 @@ from orchestrator.results import read_results
 from orchestrator.recording import recorded_command
 from orchestrator.run import RunOptions, run
 
-from .firmware import start_robot
+from .firmware import start_robot, stop_robot
 from .library import model_library
 
 
@@ -66,8 +66,7 @@ def _bench(scenario: Path, out: Path, stop_time: float, robot: str, rate: float,
     try:
         hil = run(scenario, RunOptions(out=out / "hil", hil={robot: port}, **common))
     finally:
-        emulator.terminate()
-        emulator.wait(timeout=10)
+        stop_robot(emulator)
     if not hil.finished:  # a lost link: nothing to compare the simulated half with
         raise OrchestratorError(f"the hil run {hil.status} ({hil.error}); the simulated run was not started")
     simulated = run(scenario, RunOptions(out=out / "simulated", **common))

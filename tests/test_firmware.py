@@ -307,3 +307,47 @@ def test_ctrl_c_stops_robot_check_and_its_wheels_at_once(bench_builds):
     assert check.returncode == 130, err
     assert stopped_in < 1.0  # not after the remaining wheels' 15 s of spinning
     assert "interrupted by SIGINT (the wheels were commanded to stop)" in err and "Traceback" not in err
+
+
+def children_of(pid: int) -> list[tuple[int, str]]:
+    """(pid, command line) of the live processes whose parent is ``pid`` (from /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+                if int(fields[1]) == pid and fields[0] != "Z":
+                    found.append((int(entry.name), (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()))
+            except (OSError, IndexError, ValueError):
+                continue
+    return found
+
+
+def test_a_stopped_firmware_ends_hil_bench_with_one_line_and_leaves_no_process(paper_archive, bench_builds, tmp_path):
+    """SIGSTOP the firmware sim mid-run: the bridge's reply timeout fails the hil run (exit 1, one line naming
+    the robot), the simulated half is not started, and the stopped program is killed, not left running."""
+    bench = subprocess.Popen([sys.executable, "-m", "balloon_app", "hil-bench", "--scenario", str(paper_archive),
+                              "--out", str(tmp_path / "bench"), "--stop-time", "20", "--robot", "firmware"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        robots = []
+        while not robots:
+            assert time.monotonic() < deadline and bench.poll() is None, "the bench did not start the firmware"
+            robots = [pid for pid, command in children_of(bench.pid) if "ugv-firmware-sim" in command]
+            time.sleep(0.1)
+        while not (tmp_path / "bench" / "hil" / "results.csv").exists():
+            assert time.monotonic() < deadline, "the hil run did not start"
+            time.sleep(0.1)
+        time.sleep(1.0)
+        os.kill(robots[0], signal.SIGSTOP)
+        out, err = bench.communicate(timeout=120)
+    finally:
+        if bench.poll() is None:
+            bench.kill()
+    assert bench.returncode == 1, err
+    lines = err.strip().splitlines()
+    assert "Traceback" not in err and len(lines) <= 4, err  # the FMU messages' summary, then one line
+    assert "the hil run failed" in lines[-1] and "ugv2" in lines[-1] and "simulated run was not started" in lines[-1]
+    assert not Path(f"/proc/{robots[0]}").exists() or "Z" in Path(f"/proc/{robots[0]}/stat").read_text().split()[2]
+    assert not (tmp_path / "bench" / "simulated").exists()

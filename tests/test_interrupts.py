@@ -32,11 +32,28 @@ def _default_signals() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
+def catches(pid: int, signum: int) -> bool:
+    """Whether process ``pid`` has installed a handler for ``signum`` (its SigCgt mask in /proc)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signum - 1) & 1)
+    return False
+
+
 def interrupted(command: list[str], delay: float, signum: int = signal.SIGINT,
-                cwd: Path | None = None) -> subprocess.CompletedProcess:
-    """Run ``command`` (in ``cwd``), send ``signum`` after ``delay`` seconds, wait for its end."""
+                cwd: Path | None = None, after_handlers: bool = False) -> subprocess.CompletedProcess:
+    """Run ``command`` (in ``cwd``), send ``signum`` after ``delay`` seconds, wait for its end.
+
+    ``after_handlers``: the delay counts from when the program has installed its SIGTERM handler (the entry
+    point's first act, which the interpreter does not do by itself), not from the start: on a loaded machine
+    the interpreter alone can take longer than the delay to start the program."""
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                preexec_fn=_default_signals, cwd=cwd)
+    if after_handlers:
+        deadline = time.monotonic() + 60
+        while not catches(process.pid, signal.SIGTERM):
+            assert process.poll() is None and time.monotonic() < deadline, "the program never installed its handlers"
+            time.sleep(0.002)
     time.sleep(delay)
     process.send_signal(signum)
     out, err = process.communicate(timeout=120)
@@ -155,11 +172,13 @@ def test_campaign_interrupted_keeps_finished_runs_and_resumes(mock_fmus, tmp_pat
     assert (out / "campaign.parquet").exists()
 
 
-@pytest.mark.parametrize("delay", [0.15, 0.25, 0.4])
+@pytest.mark.parametrize("delay", [0.0, 0.05, 0.25])
 def test_a_signal_while_the_libraries_load_is_taken_like_any_other(warm_paper, tmp_path, delay):
-    """The entry point (balloon_app.__main__) catches signals before it imports numpy, fmpy and casadi."""
+    """The entry point (balloon_app.__main__) catches signals before it imports numpy, fmpy and casadi: a signal
+    ``delay`` after that (the imports take about a second) ends the run like any other."""
     out = tmp_path / "o"
-    done = interrupted([*COSIM, "run", str(warm_paper), "--out", str(out), "--stop-time", "4", "--quiet"], delay=delay)
+    done = interrupted([*COSIM, "run", str(warm_paper), "--out", str(out), "--stop-time", "4", "--quiet"], delay=delay,
+                       after_handlers=True)
     assert done.returncode == 130, done.stderr[-1500:]
     assert "Traceback" not in done.stderr and "KeyboardInterrupt" not in done.stderr
     assert json.loads((out / "metadata.json").read_text())["status"] == "interrupted"

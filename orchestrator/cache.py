@@ -30,7 +30,7 @@ from .errors import ScenarioError
 
 DEFAULT_MAX_BYTES = 2 << 30
 IN_USE_S = 600.0
-KINDS = ("ssp", "fmu")
+KINDS = ("ssp", "fmu", "campaign")  # campaign: scenario archives sent to this machine by a campaign
 SCRATCH_PREFIX = ".unpacking-"
 _CHUNK = 1 << 20
 

@@ -12,20 +12,34 @@ Storage (``--out DIR``): every finished row is written at once to
 ``DIR/runs/run-NNNNN.json``; ``DIR/campaign.parquet`` is the table of all rows,
 written at the end (also after an interruption); ``DIR/campaign.json`` records
 the spec. Started again with the same spec and folder, a campaign skips the
-runs already finished (resume). Dask: a local cluster of worker processes by
-default, or the scheduler at ``scheduler`` (every worker must see the scenario
-and its FMUs at the same paths and have this package installed).
+runs already finished (resume).
+
+Dask (orchestrator.cluster): a local cluster over TLS with credentials made
+for the campaign, or the scheduler at ``scheduler``. Workers need no shared
+filesystem, only this package installed: the scenario travels as one archive
+(a TOML scenario is packed into DIR/scenario.ssp first), sent once to every
+worker and kept there content-addressed in the cache; each run works in a
+temporary folder of its worker, and its row (and with ``keep_results`` its
+results.csv and metadata.json) comes back through Dask.
+
+Time limits: each run ends as failed after ``run_timeout`` seconds of wall
+time (default: RUN_TIMEOUT_FACTOR times its simulated time, at least
+MIN_RUN_TIMEOUT_S); the campaign ends (exit 1, finished rows kept) when no run
+has finished for ``no_progress_timeout`` seconds (default: twice the run
+timeout plus a minute): a stuck or lost worker never leaves it waiting without
+a word. An interrupt always ends it as interrupted (exit 130), also when it
+arrives as the last runs finish.
 """
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import math
 import re
 import shlex
 import shutil
+import tempfile
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
@@ -37,13 +51,16 @@ import numpy as np
 from .application import MetricSet, ModelLibrary
 from .campaign_spec import CampaignSpec
 from .checks import check_parameters, parameter_name_problem
-from .errors import ScenarioError
+from .archives import folder_entries, write_reproducible_zip
+from .cluster import ArchiveShipment, ClusterOptions, ShippedArchive, dask_client, remote_security, shipped_archive
+from .errors import OrchestratorError, ScenarioError
 from .interrupts import Interrupted, InterruptFlag
 from .master import load_fmus
 from .outputs import locked_folder, prepare_output, writable_folder
 from .recording import write_json_atomically
 from .results import read_results
-from .run import FINISHED, RunOptions, load_scenario, run
+from .packing import pack_scenario
+from .run import FINISHED, RunOptions, find_scenario, load_scenario, run
 from .scenario import Scenario
 from .shared import with_parameters
 from .timebase import ns_to_seconds
@@ -60,15 +77,15 @@ class RunTask:
 
     index: int
     seed: int
-    scenario: str
+    scenario: str  # as the spec names it (for the row's command)
     parameters: dict[str, Any]
     stop_time: float | None
     settle_time: float | None
     metrics: MetricSet
     metric_options: dict[str, Any]
-    folder: str
     keep_results: bool
     library: ModelLibrary
+    run_timeout: float  # [s] of wall time
 
 
 @dataclass
@@ -81,27 +98,32 @@ class CampaignResult:
     summary_plot: Path | None
 
 
-def run_one(task: RunTask) -> dict[str, Any]:
-    """One run on a worker: its row (never raises for a failing run)."""
+def run_one(task: RunTask, digest: str) -> dict[str, Any]:
+    """One run on a worker, in a temporary folder there: its row (never raises for a failing run), with the
+    run's files under FILES_KEY when the task keeps results."""
     started = time.perf_counter()
     row = _row_template(task)
-    folder = Path(task.folder)
-    try:
-        result = run(Path(task.scenario), RunOptions(out=folder, stop_time=task.stop_time, overrides=task.parameters,
-                                                     library=task.library))
-        row.update(status=result.status, error=result.verdict.reason if result.verdict.degraded else result.error,
-                   stopped_at_s=result.stopped_at)
-        if (folder / "results.csv").exists():
-            row.update(task.metrics.compute(read_results(folder), task.metric_options, task.settle_time))
-    except ScenarioError as error:
-        row.update(status="failed", error=str(error))
-    except Exception as error:  # noqa: BLE001 - the boundary of a run: a failure becomes its row, never a lost campaign
-        row.update(status="failed", error=f"{type(error).__name__}: {error}")
-    finally:
-        if not task.keep_results:
-            shutil.rmtree(folder, ignore_errors=True)
+    with tempfile.TemporaryDirectory(prefix=f"cosim-campaign-run-{task.index}-") as scratch:
+        folder = Path(scratch) / "run"
+        try:
+            result = run(shipped_archive(digest), RunOptions(
+                out=folder, stop_time=task.stop_time, overrides=task.parameters, library=task.library,
+                wall_limit=task.run_timeout))
+            row.update(status=result.status, error=result.verdict.reason if result.verdict.degraded else result.error,
+                       stopped_at_s=result.stopped_at)
+            if (folder / "results.csv").exists():
+                row.update(task.metrics.compute(read_results(folder), task.metric_options, task.settle_time))
+        except ScenarioError as error:
+            row.update(status="failed", error=str(error))
+        except Exception as error:  # noqa: BLE001 - the boundary of a run: a failure becomes its row, never a lost campaign
+            row.update(status="failed", error=f"{type(error).__name__}: {error}")
+        if task.keep_results:
+            row[FILES_KEY] = {p.name: p.read_bytes() for p in sorted(folder.glob("*")) if p.is_file()}
     row["wall_time_s"] = time.perf_counter() - started
     return row
+
+
+FILES_KEY = "_files"  # a row's run files on their way back from the worker (written to OUT/runs/, not stored)
 
 
 def _row_template(task: RunTask) -> dict[str, Any]:
@@ -151,7 +173,13 @@ class CampaignStore:
         return {row["run"] for row in self.rows() if keep_failed or row.get("status") in FINISHED}
 
     def save(self, row: dict[str, Any]) -> None:
-        """Store one finished run's row (atomically)."""
+        """Store one finished run's row (atomically), and the run's files it brought back in OUT/runs/run-NNNNN/."""
+        files = row.pop(FILES_KEY, None)
+        if files is not None:
+            folder = self.runs / f"run-{row['run']:05d}"
+            folder.mkdir(parents=True, exist_ok=True)
+            for name, data in files.items():
+                (folder / name).write_bytes(data)
         write_json_atomically(self.runs / f"run-{row['run']:05d}.json", row)
 
     def rows(self) -> list[dict[str, Any]]:
@@ -185,6 +213,21 @@ class CampaignOptions:
     summary_parameter: str | None = None  # x axis of the summary plot
     interrupt: InterruptFlag = field(default_factory=InterruptFlag)
     library: ModelLibrary = field(default_factory=ModelLibrary)  # what the runs' scenarios may use
+    tls_ca_file: Path | None = None  # a tls:// scheduler's credentials (orchestrator.cluster)
+    tls_cert: Path | None = None
+    tls_key: Path | None = None
+    run_timeout: float | None = None  # [s] of wall time per run (None: from the scenario's stop time)
+    no_progress_timeout: float | None = None  # [s] without a finished run (None: twice the run timeout + 60 s)
+
+    def cluster(self) -> ClusterOptions:
+        """Where the runs go."""
+        return ClusterOptions(self.scheduler, self.workers, self.tls_ca_file, self.tls_cert, self.tls_key)
+
+    def check(self) -> None:
+        """ScenarioError for a timeout that is not a finite time > 0."""
+        for flag, value in (("--run-timeout", self.run_timeout), ("--no-progress-timeout", self.no_progress_timeout)):
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise ScenarioError(f"{flag} {value!r} s: must be a finite time > 0")
 
 
 def run_campaign(spec: CampaignSpec, out: Path, options: CampaignOptions | None = None) -> CampaignResult:
@@ -195,9 +238,29 @@ def run_campaign(spec: CampaignSpec, out: Path, options: CampaignOptions | None 
     finished row; OUT/metadata.json records how the campaign ended.
     """
     options = options or CampaignOptions()
+    options.check()
     units = check_spec_against_scenario(spec, options.library)
+    if options.scheduler:
+        remote_security(options.cluster())  # a bad address or missing credentials: before anything is written
     with locked_folder(out):
         return _run_locked(spec, CampaignStore(out, spec), options, units)
+
+
+#: The default per-run timeout: this many times the run's simulated time, at least MIN_RUN_TIMEOUT_S [s].
+RUN_TIMEOUT_FACTOR = 10.0
+MIN_RUN_TIMEOUT_S = 60.0
+
+
+def _timeouts(spec: CampaignSpec, options: CampaignOptions) -> tuple[float, float]:
+    """(per-run, no-progress) timeouts [s] of wall time (the module docstring)."""
+    if options.run_timeout is not None:
+        per_run = options.run_timeout
+    else:
+        scenario = load_scenario(spec.scenario, options.library)
+        stop = spec.stop_time if spec.stop_time is not None else (
+            ns_to_seconds(scenario.stop_ns - scenario.start_ns) if scenario.stop_ns is not None else 0.0)
+        per_run = max(MIN_RUN_TIMEOUT_S, RUN_TIMEOUT_FACTOR * stop)
+    return per_run, options.no_progress_timeout or 2.0 * per_run + 60.0
 
 
 def _run_locked(spec: CampaignSpec, store: "CampaignStore", options: CampaignOptions, units: dict[str, str]
@@ -205,21 +268,29 @@ def _run_locked(spec: CampaignSpec, store: "CampaignStore", options: CampaignOpt
     """run_campaign in its locked folder."""
     store.open(options.overwrite)
     done = store.finished(options.keep_failed)
-    tasks = [_task(spec, k, store, options) for k in range(spec.runs) if k not in done]
+    per_run, no_progress = _timeouts(spec, options)
+    tasks = [_task(spec, k, options, per_run) for k in range(spec.runs) if k not in done]
+    archive = ShippedArchive.of(_campaign_archive(spec, store, options.library))
     executed = 0
     started = time.perf_counter()
     try:
-        with _dask_client(options.scheduler, options.workers, store.out / DASK_SCRATCH) as client:
-            for row in _results(client, spec, tasks, options.interrupt):
+        with dask_client(options.cluster(), store.out / DASK_SCRATCH) as client:
+            for row in _results(client, spec, tasks, archive, options.interrupt, no_progress):
                 store.save(row)
                 executed += 1
                 if options.progress is not None:
                     options.progress(len(done) + executed, spec.runs)
+        options.interrupt.raise_if_requested()  # a signal as the last runs finished is still an interrupt
     except Interrupted as stop:
         rows = store.write_table()
         _write_metadata(store, rows, "interrupted", str(stop), time.perf_counter() - started)
         raise Interrupted(stop.signum, f"after {len(done) + executed} of {spec.runs} runs; the finished ones are in "
                                        f"{store.table}; run the same command again to resume") from None
+    except NoProgress as stuck:
+        rows = store.write_table()
+        _write_metadata(store, rows, "failed", str(stuck), time.perf_counter() - started)
+        raise OrchestratorError(f"{stuck}; the {len(done) + executed} finished runs are in {store.table}; run the "
+                                "same command again to resume") from None
     finally:
         shutil.rmtree(store.out / DASK_SCRATCH, ignore_errors=True)
     rows = store.write_table()
@@ -228,24 +299,50 @@ def _run_locked(spec: CampaignSpec, store: "CampaignStore", options: CampaignOpt
     return CampaignResult(rows, executed, len(done), store.table, plot)
 
 
+def _campaign_archive(spec: CampaignSpec, store: "CampaignStore", library: ModelLibrary) -> Path:
+    """The scenario as one archive for the workers: an .ssp as it is; a TOML scenario packed into
+    OUT/scenario.ssp with its FMUs; a folder (or a .ssd in one) zipped into OUT/scenario.ssp."""
+    path = find_scenario(Path(spec.scenario), library)
+    if path.suffix == ".ssp":
+        return path
+    target = store.out / "scenario.ssp"
+    if path.suffix == ".toml":
+        return pack_scenario(path, target, None, library)
+    folder = path if path.is_dir() else path.parent
+    return write_reproducible_zip(target, folder_entries(folder))
+
+
+class NoProgress(Exception):
+    """No run finished within the no-progress timeout."""
+
+
 POLL_INTERVAL_S = 0.2  # how often the wait for runs looks for an interrupt
 
 
-def _results(client: Any, spec: CampaignSpec, tasks: list[RunTask], interrupt: InterruptFlag) -> Iterator[dict[str, Any]]:
-    """The rows of ``tasks`` as they finish; Interrupted (remaining runs cancelled) once a signal arrives."""
+def _results(client: Any, spec: CampaignSpec, tasks: list[RunTask], archive: ShippedArchive,
+             interrupt: InterruptFlag, no_progress: float) -> Iterator[dict[str, Any]]:
+    """The rows of ``tasks`` as they finish; Interrupted (remaining runs cancelled) once a signal arrives,
+    NoProgress when none has finished for ``no_progress`` seconds."""
     from distributed import wait
 
-    futures = {client.submit(run_one, task, key=f"{spec.name}-run-{task.index}", pure=False): task for task in tasks}
+    client.register_plugin(ArchiveShipment(archive))  # once to every worker, also to those that join later
+    futures = {client.submit(run_one, task, archive.digest, key=f"{spec.name}-run-{task.index}", pure=False): task
+               for task in tasks}
     pending = set(futures)
+    last_progress = time.monotonic()
     try:
         while pending:
             interrupt.raise_if_requested()
+            if time.monotonic() - last_progress > no_progress:
+                raise NoProgress(f"no run finished in {no_progress:g} s ({len(pending)} waiting): the workers are "
+                                 "stuck, lost or too slow (--no-progress-timeout, --run-timeout)")
             try:
                 done, pending = wait(pending, timeout=POLL_INTERVAL_S, return_when="FIRST_COMPLETED")
             except TimeoutError:  # none finished within the poll interval (distributed raises, not returns)
                 continue
             for future in done:
                 interrupt.raise_if_requested()
+                last_progress = time.monotonic()
                 yield _result_of(future, futures[future])
     finally:
         if pending:
@@ -316,9 +413,9 @@ def _write_metadata(store: CampaignStore, rows: list[dict[str, Any]], status: st
         "degradations": [{"count": n, "reasons": m} for n, m in failure_summary(rows, "degraded")], "wall_time": wall})
 
 
-def _task(spec: CampaignSpec, k: int, store: CampaignStore, options: CampaignOptions) -> RunTask:
+def _task(spec: CampaignSpec, k: int, options: CampaignOptions, run_timeout: float) -> RunTask:
     return RunTask(k, spec.seed, str(spec.scenario), spec.draw(k), spec.stop_time, spec.settle_time, spec.metrics,
-                   dict(spec.metric_options), str(store.runs / f"run-{k:05d}"), options.keep_results, options.library)
+                   dict(spec.metric_options), options.keep_results, options.library, run_timeout)
 
 
 def _result_of(future, task: RunTask) -> dict[str, Any]:
@@ -332,28 +429,6 @@ def _result_of(future, task: RunTask) -> dict[str, Any]:
 
 
 DASK_SCRATCH = ".dask-scratch"  # the local cluster's spill folder, inside the campaign folder, removed after
-
-
-@contextlib.contextmanager
-def _dask_client(scheduler: str | None, workers: int | None, scratch: Path) -> Iterator[Any]:
-    from distributed import Client, LocalCluster
-
-    if scheduler:
-        try:
-            client = Client(scheduler, timeout=10)
-        except OSError as error:
-            raise ScenarioError(f"--scheduler {scheduler}: cannot connect: {error}") from None
-        with client:
-            yield client
-        return
-    import dask
-
-    # one thread per worker process: each run holds the GIL for most of its time
-    with dask.config.set({"temporary-directory": str(scratch)}):  # the cluster's spill folder: inside the campaign's
-        cluster = LocalCluster(n_workers=workers or None, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=40, local_directory=str(scratch))
-    with dask.config.set({"temporary-directory": str(scratch)}), cluster, Client(cluster) as client:
-        yield client
 
 
 def summary_plot(rows: list[dict], spec: CampaignSpec, path: Path, parameter: str | None = None,

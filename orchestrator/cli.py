@@ -89,7 +89,17 @@ def add_campaign_options(campaign: argparse.ArgumentParser) -> None:
     """The options of ``campaign``."""
     campaign.add_argument("spec", type=Path, help="campaign spec (TOML; see orchestrator/campaign_spec.py)")
     campaign.add_argument("--out", type=Path, required=True, help="campaign folder (resumed if it holds this campaign)")
-    campaign.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    campaign.add_argument("--scheduler", metavar="ADDRESS",
+                          help="an existing Dask scheduler: tcp://HOST:PORT, or tls://HOST:PORT with the --tls-* files "
+                               "or Dask's distributed.comm.tls.* configuration (default: a local cluster over TLS)")
+    campaign.add_argument("--tls-ca-file", type=Path, metavar="PEM", help="the CA of a tls:// scheduler's certificates")
+    campaign.add_argument("--tls-cert", type=Path, metavar="PEM", help="this client's certificate for a tls:// scheduler")
+    campaign.add_argument("--tls-key", type=Path, metavar="PEM", help="the key of --tls-cert")
+    campaign.add_argument("--run-timeout", type=float, metavar="SECONDS",
+                          help="wall time after which a run ends as failed (default: 10 x its simulated time, >= 60 s)")
+    campaign.add_argument("--no-progress-timeout", type=float, metavar="SECONDS",
+                          help="end the campaign (exit 1, rows kept) when no run finishes for this long "
+                               "(default: twice the run timeout + 60 s)")
     campaign.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
     campaign.add_argument("--keep-results", action="store_true", help="keep every run's results.csv in OUT/runs/")
     campaign.add_argument("--plot-against", metavar="COMPONENT.PARAMETER", help="x axis of the summary plot")
@@ -330,7 +340,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
             bar.refresh()
 
     options = CampaignOptions(args.scheduler, args.workers, args.keep_results, args.keep_failed, args.overwrite,
-                              progress, args.plot_against, args.interrupt, args.application.library)
+                              progress, args.plot_against, args.interrupt, args.application.library,
+                              args.tls_ca_file, args.tls_cert, args.tls_key, args.run_timeout, args.no_progress_timeout)
     try:
         result = run_campaign(spec, args.out, options)
     finally:

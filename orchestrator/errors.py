@@ -33,3 +33,7 @@ class FmuCallError(OrchestratorError):
 
 class FmuStepDiscarded(FmuCallError):
     """fmi2DoStep returned fmi2Discard: the instance could not complete the step."""
+
+
+class RunTimeout(OrchestratorError):
+    """A run took longer than its wall-time limit (RunOptions.wall_limit): it ends as failed (exit code 1)."""

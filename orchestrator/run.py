@@ -19,7 +19,7 @@ from pathlib import Path
 
 from .application import ModelLibrary
 from .cache import cache_root
-from .errors import FmuCallError, ScenarioError
+from .errors import FmuCallError, RunTimeout, ScenarioError
 from .events import EventFile, EventPlayer, check_event_targets, check_event_times, load_events
 from .interrupts import Interrupted, InterruptFlag
 from .live import LivePage, LiveView
@@ -61,6 +61,7 @@ class RunOptions:
     live_page: LivePage | None = None  # the application's page (None: a table of every value)
     announce: Callable[[str], None] | None = None  # told the live view's URL once it serves
     distribution: str | None = None  # the installed package whose version metadata.json records
+    wall_limit: float | None = None  # [s] of wall time after which the run ends as failed (checked between steps)
 
     def check(self) -> None:
         """ScenarioError naming every bad option at once."""
@@ -71,6 +72,8 @@ class RunOptions:
             problems.append(f"--real-time {self.real_time!r}: must be a finite factor > 0 (1: wall-clock speed)")
         if self.stop_time is not None and not math.isfinite(self.stop_time):
             problems.append(f"--stop-time {self.stop_time!r} s: must be a finite time")
+        if self.wall_limit is not None and not (math.isfinite(self.wall_limit) and self.wall_limit > 0):
+            problems.append(f"wall-time limit {self.wall_limit!r} s: must be a finite time > 0")
         if problems:
             raise ScenarioError("\n".join(problems))
 
@@ -349,7 +352,7 @@ def _execute(scenario: Scenario, options: RunOptions, source: Path | None, sim: 
     except Interrupted as stop:
         state.update(status="interrupted", error=f"{stop} at t = {ns_to_seconds(sim.time_ns):g} s")
         interrupted = stop
-    except ScenarioError as failure:
+    except (ScenarioError, RunTimeout) as failure:
         state["error"] = str(failure)
     finally:
         unregister()
@@ -397,6 +400,9 @@ def _advance(sim: Simulation, recorder: CsvRecorder, events: EventFile | None, p
     start_ns = sim.scenario.start_ns
     while sim.time_ns < end_ns:
         interrupt.raise_if_requested()
+        if options.wall_limit is not None and time.perf_counter() - started > options.wall_limit:
+            raise RunTimeout(f"the run took longer than its wall-time limit of {options.wall_limit:g} s "
+                             f"(at t = {ns_to_seconds(sim.time_ns):g} s)")
         sim.step()
         if pacer is not None:
             pacer.wait_for(ns_to_seconds(sim.time_ns - start_ns))

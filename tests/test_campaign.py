@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -151,3 +152,169 @@ def test_an_existing_scheduler_is_used_when_given(campaign, tmp_path):
 def test_an_unreachable_scheduler_is_a_user_error(campaign, tmp_path):
     with pytest.raises(Exception, match="cannot connect"):
         run_campaign(load_spec(campaign), tmp_path / "nowhere", CampaignOptions(scheduler="tcp://127.0.0.1:9"))
+
+
+MISBEHAVING = """
+name = "campaign_faults"
+base_step = 0.1
+stop_time = 2.0
+fmu_dir = "MOCKS"
+
+[components.m]
+fmu = "Misbehaving.fmu"
+parameters = PARAMETERS
+"""
+
+
+def fault_spec(tmp_path, mock_fmus, parameters: str, runs: int = 2) -> Path:
+    write_toml(tmp_path / "faults.toml", mock_fmus, MISBEHAVING.replace("PARAMETERS", parameters))
+    spec = tmp_path / "faults_spec.toml"
+    spec.write_text(f'name = "faults"\nscenario = "faults.toml"\nruns = {runs}\n')
+    return spec
+
+
+def test_a_run_whose_worker_dies_is_run_again_on_another_worker(tmp_path, mock_fmus):
+    marker = tmp_path / "exited-once"
+    spec = fault_spec(tmp_path, mock_fmus, f'{{ exit_at = 0.5, exit_marker = "{marker}" }}', runs=1)
+    result = run_campaign(load_spec(spec), tmp_path / "out", CampaignOptions(workers=2))
+    assert marker.exists()  # a worker did die in the run
+    assert [r["status"] for r in result.rows] == ["completed"]
+
+
+def test_a_run_over_its_wall_time_limit_is_a_failed_row(tmp_path, mock_fmus):
+    spec = fault_spec(tmp_path, mock_fmus, "{ sleep_per_step = 0.2 }")  # 20 steps: 4 s each run
+    result = run_campaign(load_spec(spec), tmp_path / "out", CampaignOptions(workers=2, run_timeout=1.0))
+    assert [r["status"] for r in result.rows] == ["failed", "failed"]
+    assert all("longer than its wall-time limit of 1 s" in r["error"] for r in result.rows)
+    assert all(r["stopped_at_s"] < 2.0 for r in result.rows)
+
+
+def test_a_campaign_whose_runs_never_finish_ends_at_its_no_progress_timeout(tmp_path, mock_fmus, capsys):
+    spec = fault_spec(tmp_path, mock_fmus, "{ sleep_per_step = 30.0 }")  # a run that would take 10 minutes
+    started = time.monotonic()
+    code = main(["campaign", str(spec), "--out", str(tmp_path / "out"), "--workers", "1", "--quiet",
+                 "--no-progress-timeout", "4"])
+    assert code == 1 and time.monotonic() - started < 60
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no run finished in 4 s (2 waiting)" in err[0] and "resume" in err[0]
+    assert json.loads((tmp_path / "out" / "metadata.json").read_text())["status"] == "failed"
+
+
+def test_an_interrupt_as_the_last_runs_finish_still_ends_as_interrupted(campaign, tmp_path):
+    from orchestrator.interrupts import Interrupted, InterruptFlag
+
+    flag = InterruptFlag()
+
+    def progress(finished: int, total: int) -> None:
+        if finished == total:  # the signal lands once every run is done, before the campaign ends
+            flag.request(2, "a test")
+
+    with pytest.raises(Interrupted):
+        run_campaign(load_spec(campaign), tmp_path / "late", CampaignOptions(workers=2, progress=progress,
+                                                                             interrupt=flag))
+    meta = json.loads((tmp_path / "late" / "metadata.json").read_text())
+    assert meta["status"] == "interrupted" and meta["finished"] == 4
+
+
+def test_the_local_cluster_refuses_a_process_without_its_credentials(tmp_path):
+    """`Client(address).run_on_scheduler(os.getpid)` from another process ran code inside the campaign; now
+    the local cluster speaks TLS with credentials made for it, and a stranger cannot connect at all."""
+    import subprocess
+    import sys
+
+    from orchestrator.cluster import ClusterOptions, dask_client
+
+    with dask_client(ClusterOptions(workers=1), tmp_path / "scratch") as client:
+        address = client.scheduler.address
+        assert address.startswith("tls://127.0.0.1:")
+        assert client.submit(sum, [1, 2], pure=False).result() == 3  # the campaign's own client works
+        for tried in (address, address.replace("tls://", "tcp://")):
+            stranger = subprocess.run([sys.executable, "-c", (
+                "import os, sys\nfrom distributed import Client\n"
+                "try:\n    c = Client(sys.argv[1], timeout=5)\n    print('RAN', c.run_on_scheduler(os.getpid))\n"
+                "except Exception as e:\n    print('REFUSED', type(e).__name__)\n"), tried],
+                capture_output=True, text=True, timeout=120)
+            assert "REFUSED" in stranger.stdout and "RAN" not in stranger.stdout, (tried, stranger.stdout, stranger.stderr)
+
+
+@pytest.mark.parametrize("options, expected", [
+    (["--scheduler", "foo://127.0.0.1:8786"], "--scheduler foo://127.0.0.1:8786: must be tcp://HOST:PORT or tls://HOST:PORT"),
+    (["--scheduler", "127.0.0.1:8786"], "must be tcp://HOST:PORT or tls://HOST:PORT"),
+    (["--scheduler", "tls://127.0.0.1:9"], "a TLS connection needs credentials: give --tls-ca-file"),
+    (["--scheduler", "tls://127.0.0.1:9", "--tls-cert", "nope.pem"], "--tls-cert nope.pem: no such file"),
+    (["--scheduler", "tcp://127.0.0.1:9", "--tls-key", "k.pem"], "--tls-key need a tls:// scheduler"),
+    (["--run-timeout", "0"], "--run-timeout 0.0 s: must be a finite time > 0"),
+    (["--no-progress-timeout", "nan"], "--no-progress-timeout nan s: must be a finite time > 0"),
+])
+def test_bad_cluster_options_are_one_line_before_anything_is_written(campaign, tmp_path, capsys, options, expected):
+    out = tmp_path / "never"
+    code = main(["campaign", str(campaign), "--out", str(out), "--quiet", *options])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and expected in err and "Traceback" not in err, err
+    assert not out.exists()
+
+
+def pem_files(security, folder: Path) -> dict[str, Path]:
+    """The temporary Security's PEM texts as files (as a cluster's administrator hands them out)."""
+    files = {}
+    for name, text in (("ca", security.tls_ca_file), ("cert", security.tls_client_cert),
+                       ("key", security.tls_client_key)):
+        files[name] = folder / f"{name}.pem"
+        files[name].write_text(text)
+    return files
+
+
+def test_a_tls_scheduler_is_reached_with_the_files_given(campaign, tmp_path, capsys):
+    from distributed import LocalCluster
+    from distributed.security import Security
+
+    security = Security.temporary()
+    files = pem_files(security, tmp_path)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None, protocol="tls://",
+                      host="127.0.0.1", security=security) as cluster:
+        code = main(["campaign", str(campaign), "--out", str(tmp_path / "tls"), "--quiet", "--scheduler",
+                     cluster.scheduler_address, "--tls-ca-file", str(files["ca"]), "--tls-cert", str(files["cert"]),
+                     "--tls-key", str(files["key"])])
+    assert code == 1  # one of the four runs fails by design (SPEC)
+    assert "4 of 4 runs" in capsys.readouterr().out
+
+
+def test_workers_need_no_shared_filesystem(campaign, tmp_path):
+    """A scheduler and a worker started in other working folders with another HOME: the scenario reaches the
+    worker as an archive, the results come back through Dask (--keep-results), and the worker's own cache
+    holds the archive under its HOME."""
+    import os
+    import socket
+    import subprocess
+    import sys
+
+    elsewhere, home = tmp_path / "elsewhere", tmp_path / "home"
+    elsewhere.mkdir()
+    home.mkdir()
+    env = {k: v for k, v in os.environ.items() if k not in ("COSIM_CACHE_DIR", "XDG_CACHE_HOME")}
+    env["HOME"] = str(home)
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                                  "--port", str(port), "--no-dashboard"], cwd=elsewhere, env=env,
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "1",
+                               "--nthreads", "1", "--no-dashboard"], cwd=elsewhere, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        from distributed import Client
+
+        with Client(address, timeout=60) as client:
+            client.wait_for_workers(1, timeout=120)
+        result = run_campaign(load_spec(campaign), tmp_path / "remote",
+                              CampaignOptions(scheduler=address, keep_results=True))
+    finally:
+        for process in (worker, scheduler):
+            process.terminate()
+            process.wait(timeout=60)
+    assert result.executed == 4 and [r["status"] for r in result.rows].count("completed") == 3
+    kept = sorted((tmp_path / "remote" / "runs").glob("run-*/results.csv"))
+    assert len(kept) == 4 and all(len(p.read_text().splitlines()) > 10 for p in kept[:1])
+    assert list((home / ".cache" / "cosim-orchestrator" / "campaign").glob("*/scenario.ssp"))

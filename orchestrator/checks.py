@@ -51,7 +51,9 @@ def check_scenario(scenario: Scenario, descriptions: dict[str, Any]) -> CheckRep
         problems += _check_order(scenario)
     if problems:
         source = f"{scenario.source}: " if scenario.source else ""
-        raise ScenarioError(f"{source}{len(problems)} problem(s) in scenario {scenario.name!r}:\n  " + "\n  ".join(problems))
+        if len(problems) == 1:  # one line
+            raise ScenarioError(f"{source}scenario {scenario.name!r}: {problems[0]}")
+        raise ScenarioError(f"{source}{len(problems)} problems in scenario {scenario.name!r}:\n  " + "\n  ".join(problems))
     if scenario.algorithm == "gauss-seidel":
         order = scenario.order or derive_order(scenario)
     return CheckReport(warnings=tuple(algebraic_loops(scenario, descriptions)), gauss_seidel_order=tuple(order))

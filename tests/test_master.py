@@ -99,7 +99,7 @@ def test_every_bad_connection_is_refused_at_once_naming_both_ends(mock_fmus):
     assert "a.length_in is a input, not an output" in text
     assert "component 'a' has no variable 'nothing'" in text
     assert "scenario has no component 'ghost'; 1 connection(s) name it" in text
-    assert "7 problem(s)" in text or "problem(s)" in text
+    assert "7 problems in scenario" in text
 
 
 def test_bad_parameters_and_steps_are_refused(mock_fmus):

@@ -160,7 +160,7 @@ def test_missing_components_are_one_line_each_not_one_per_connection(tmp_path, m
     main(["validate", str(scenario)])
     err = capsys.readouterr().err
     assert "scenario has no component 'ghost'; 3 connection(s) name it" in err
-    assert err.count("component 'ghost'") == 1 and len(err.strip().splitlines()) == 2
+    assert err.count("component 'ghost'") == 1 and len(err.strip().splitlines()) == 1
 
 
 def test_a_broken_archive_is_named_not_its_unpacked_description(tmp_path, capsys):

@@ -89,7 +89,10 @@ def visual_section(run_folder: Path) -> list[str]:
             "", "![case1 velocities](figures/visual/case1_ugv_velocities.png)",
             "![case1 payload](figures/visual/case1_payload_motion.png)", "",
             "The live view (`cosim run ... --live`) against the paced loop, `python bench/live_lateness.py`:", "",
-            bench("live_lateness.py"), ""]
+            bench("live_lateness.py"), "",
+            "The cache of unpacked archives over ten rebuilds from unchanged sources, each followed by a run "
+            "(`python bench/cache_growth.py`): rebuilt archives are byte-identical, so nothing is added:", "",
+            bench("cache_growth.py"), ""]
 
 
 def bench(script: str, *args: str) -> str:

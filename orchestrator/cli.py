@@ -311,9 +311,17 @@ def cmd_info(args: argparse.Namespace) -> int:
         print(f"shared parameters ({len(scenario.shared)}){preset}:")
         for p in scenario.shared:
             print(f"  {p.name} = {p.value!r} -> {', '.join(str(b) for b in p.bindings)}")
-        print(f"connections ({len(scenario.connections)}):")
-        for connection in scenario.connections:
+        templated = {c for _, expansion in scenario.templates for c in expansion}
+        written = [c for c in scenario.connections if c not in templated]
+        print(f"connections ({len(scenario.connections)}: {len(written)} written, {len(templated)} from templates):")
+        for connection in written:
             print(f"  {connection}")
+        if scenario.templates:
+            print(f"templates ({len(scenario.templates)}):")
+            for description, expansion in scenario.templates:
+                print(f"  {description}")
+                for connection in expansion:
+                    print(f"    {connection}")
     finally:
         for fmu in {id(f): f for f in fmus.values()}.values():
             fmu.cleanup()

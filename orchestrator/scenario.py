@@ -81,6 +81,9 @@ class Scenario:
     preset: str | None = None  # the application's named parameter set the shared values started from
     description: str = ""  # one line: what the scenario shows
     task: tuple[tuple[str, TaskValue], ...] = ()  # what a successful run achieves, for the application's judge
+    # the connection templates it was written with (orchestrator.templates): (description, expansion), for
+    # `cosim info`; their expansions are among ``connections``
+    templates: tuple[tuple[str, tuple[Connection, ...]], ...] = ()
 
     @property
     def task_criteria(self) -> dict[str, TaskValue]:

@@ -18,6 +18,20 @@
     [task]                      # optional: what a successful run achieves, judged by the application
     tolerance = 0.03            # (orchestrator.verdict; names and meanings are the application's)
 
+    counts = { vehicles = 3 }   # optional: named counts for templates (orchestrator.templates)
+    [[templates]]               # optional: connections written once for many components
+    for = { i = "1..vehicles" }
+    connections = ["vehicle{i}.x -> controller.vehicle{i}.x"]
+
+    [components."vehicle{i}"]   # a component written once for every index
+    for = { i = "1..vehicles" }
+    fmu = "Vehicle.fmu"
+
+    extends = "base"            # optional: start from another scenario source (a path relative to this
+                                # file, or a name: NAME.toml beside it), then override: tables merge key
+                                # by key, connections and templates add to the base's, other values replace
+
+
 An FMU file name is looked for in ``fmu_dir`` (default: this file's folder),
 then in the application's FMU folders (ModelLibrary.fmu_folders). ``cosim pack``
 turns the file into an .ssp archive (orchestrator.ssp) that libcosim and
@@ -34,11 +48,14 @@ from .application import ModelLibrary
 from .errors import ScenarioError
 from .scenario import ALGORITHMS, Component, Connection, Endpoint, Scenario, TaskValue
 from .shared import bind_shared, parse_shared
+from .templates import expand_templates, index_values, parse_counts
 from .timebase import seconds_to_ns
 
 TOP_KEYS = {"name", "description", "base_step", "stop_time", "start_time", "algorithm", "order", "fmu_dir", "connections",
-            "components", "shared", "task"}
-COMPONENT_KEYS = {"fmu", "step", "parameters"}
+            "components", "shared", "task", "counts", "templates", "extends"}
+COMPONENT_KEYS = {"fmu", "step", "parameters", "for"}
+#: Lists an extending scenario adds to its base's (the others replace the base's).
+ADDED_LISTS = ("connections", "templates")
 
 
 def parse_endpoint(text: str, where: str) -> Endpoint:
@@ -61,21 +78,19 @@ def load_toml_scenario(path: Path, library: ModelLibrary | None = None) -> Scena
     """Read a TOML scenario (presets and FMU folders from ``library``); every problem in one ScenarioError."""
     library = library or ModelLibrary()
     path = Path(path)
-    try:
-        data = tomllib.loads(Path(path).read_text())
-    except tomllib.TOMLDecodeError as error:
-        raise ScenarioError(f"{path}: malformed TOML: {error}") from None
-    except OSError as error:
-        raise ScenarioError(f"{path}: cannot be read: {error.strerror}") from None
-    problems = [f"{path}: unknown key {k!r} (allowed: {', '.join(sorted(TOP_KEYS))})" for k in data if k not in TOP_KEYS]
+    data = read_scenario_source(path)
     for key in ("base_step", "components"):
         if key not in data:
-            problems.append(f"{path}: missing required key {key!r}")
-    if problems:
-        raise ScenarioError("\n".join(problems))
+            raise ScenarioError(f"{path}: missing required key {key!r}")
     folders = ((path.parent / data.get("fmu_dir", ".")).resolve(), *library.fmu_folders)
-    components = tuple(_component(name, spec, folders, path) for name, spec in data["components"].items())
+    counts = parse_counts(data.get("counts"), f"{path}: counts")
+    components = _with_overrides(tuple(c for name, spec in data["components"].items() if _is_whole(spec)
+                                       for c in _components(name, spec, folders, path, counts)),
+                                 {name: spec for name, spec in data["components"].items() if not _is_whole(spec)},
+                                 path)
+    templates = expand_templates(data.get("templates"), counts, str(path), _interface_of(components, path))
     connections = tuple(parse_connection(c, str(path)) for c in data.get("connections", []))
+    connections += tuple(c for t in templates for c in t.expansion)
     algorithm = data.get("algorithm", "jacobi")
     if algorithm not in ALGORITHMS:
         raise ScenarioError(f"{path}: algorithm = {algorithm!r}: allowed: {', '.join(ALGORITHMS)}")
@@ -96,7 +111,80 @@ def load_toml_scenario(path: Path, library: ModelLibrary | None = None) -> Scena
         preset=preset,
         description=str(data.get("description", "")),
         task=parse_task(data.get("task", {}), str(path)),
+        templates=tuple((t.describe(), t.expansion) for t in templates),
     ))
+
+
+def read_scenario_source(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """The TOML data of ``path`` with its ``extends`` chain merged in (base first; module docstring)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{path}: malformed TOML: {error}") from None
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot be read: {error.strerror}") from None
+    unknown = [k for k in data if k not in TOP_KEYS]
+    if unknown:
+        raise ScenarioError(f"{path}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(TOP_KEYS))})")
+    if "extends" not in data:
+        return data
+    base = _base_source(path, data.pop("extends"))
+    if base.resolve() in seen or base.resolve() == path.resolve():
+        chain = " -> ".join(str(p) for p in (*seen, path.resolve(), base.resolve()))
+        raise ScenarioError(f"{path}: extends = {base.name!r} makes a circle: {chain}")
+    merged = merge_sources(read_scenario_source(base, (*seen, path.resolve())), data)
+    if "fmu_dir" not in data and "fmu_dir" in merged:  # the base's FMU folder, relative to the base's file
+        merged["fmu_dir"] = str((base.parent / merged["fmu_dir"]).resolve())
+    return merged
+
+
+def _base_source(path: Path, given: Any) -> Path:
+    if not isinstance(given, str) or not given:
+        raise ScenarioError(f"{path}: extends = {given!r}: must name a scenario source (a path or a name)")
+    candidate = path.parent / given
+    base = candidate if candidate.suffix == ".toml" else candidate.with_name(candidate.name + ".toml")
+    if not base.is_file():
+        raise ScenarioError(f"{path}: extends = {given!r}: no scenario source {base}")
+    return base
+
+
+def merge_sources(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
+    """``override`` on ``base``: tables merge key by key (recursively), ADDED_LISTS add to the base's, any other
+    value replaces the base's."""
+    merged = dict(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = merge_sources(merged[key], value)
+        elif key in ADDED_LISTS and isinstance(value, list) and isinstance(merged.get(key), list):
+            merged[key] = [*merged[key], *value]
+        else:
+            merged[key] = value
+    return merged
+
+
+def _interface_of(components: tuple[Component, ...], path: Path):
+    """outputs_inputs(component name) for the name-matching templates: from the FMU's model description."""
+    by_name = {c.name: c for c in components}
+    cache: dict[str, tuple[set[str], set[str]]] = {}
+
+    def outputs_inputs(name: str) -> tuple[set[str], set[str]]:
+        if name not in by_name:
+            raise ScenarioError(f"{path}: a template names component {name!r}, which the scenario does not have "
+                                f"(components: {', '.join(by_name)})")
+        if name not in cache:
+            from fmpy import read_model_description
+
+            fmu = by_name[name].fmu
+            try:
+                variables = read_model_description(str(fmu)).modelVariables
+            except Exception as error:  # noqa: BLE001 - a missing or broken FMU, named
+                raise ScenarioError(f"{path}: a name-matching template needs {fmu}'s variables: {error}") from None
+            cache[name] = ({v.name for v in variables if v.causality == "output"},
+                           {v.name for v in variables if v.causality == "input"})
+        return cache[name]
+
+    return outputs_inputs
 
 
 def parse_task(table: Any, where: str) -> tuple[tuple[str, TaskValue], ...]:
@@ -109,13 +197,61 @@ def parse_task(table: Any, where: str) -> tuple[tuple[str, TaskValue], ...]:
     return tuple((str(k), v) for k, v in table.items())
 
 
-def _component(name: str, spec: Any, folders: tuple[Path, ...], path: Path) -> Component:
+def _is_whole(spec: Any) -> bool:
+    """A component declared with its FMU (else: an override of one declared elsewhere, e.g. by a template)."""
+    return not isinstance(spec, dict) or "fmu" in spec or "for" in spec
+
+
+def _with_overrides(components: tuple[Component, ...], overrides: dict[str, dict], path: Path
+                    ) -> tuple[Component, ...]:
+    """``components`` with each override (a table without ``fmu``: parameters and step, merged key by key)
+    applied to the component of its name; ScenarioError naming an override of no component."""
+    by_name = {c.name: c for c in components}
+    for name, spec in overrides.items():
+        where = f"{path}: components.{name}"
+        if name not in by_name:
+            raise ScenarioError(f"{where}: has no 'fmu' and overrides no component (components: {', '.join(by_name)})")
+        unknown = sorted(set(spec) - {"parameters", "step"})
+        if unknown:
+            raise ScenarioError(f"{where}: an override may set parameters and step only, not {unknown[0]!r}")
+        base = by_name[name]
+        step = spec.get("step")
+        by_name[name] = Component(base.name, base.fmu, base.step_ns if step is None else seconds_to_ns(step, where),
+                                  {**base.parameters, **dict(spec.get("parameters", {}))})
+    return tuple(by_name.values())
+
+
+def _components(name: str, spec: Any, folders: tuple[Path, ...], path: Path,
+                counts: dict[str, int]) -> list[Component]:
+    """The component ``name``, or with ``for`` one per index value (``{i}`` replaced in its name, FMU file
+    name and string parameters)."""
     where = f"{path}: components.{name}"
     if not isinstance(spec, dict):
         raise ScenarioError(f"{where}: must be a table with at least 'fmu'")
     unknown = [k for k in spec if k not in COMPONENT_KEYS]
     if unknown or "fmu" not in spec:
         raise ScenarioError(f"{where}: keys {sorted(spec)}; required 'fmu', allowed {sorted(COMPONENT_KEYS)}")
+    if "for" not in spec:
+        return [_component(name, spec, folders, where)]
+    loops = spec["for"]
+    if not isinstance(loops, dict) or len(loops) != 1:
+        raise ScenarioError(f"{where}: for must name one index, e.g. {{ i = \"1..count\" }}")
+    (index, text), = loops.items()
+    found = []
+    for value in index_values(text, counts, f"{where}: for.{index}"):
+        names = {**counts, index: value}
+        try:
+            concrete = {k: (v.format_map(names) if isinstance(v, str) else v) for k, v in spec.items() if k != "for"}
+            concrete["parameters"] = {k: (v.format_map(names) if isinstance(v, str) else v)
+                                      for k, v in spec.get("parameters", {}).items()}
+            found.append(_component(name.format_map(names), concrete, folders, f"{where}, {index} = {value}"))
+        except KeyError as missing:
+            raise ScenarioError(f"{where}: names {{{missing.args[0]}}}, which is neither its index nor a count") \
+                from None
+    return found
+
+
+def _component(name: str, spec: dict, folders: tuple[Path, ...], where: str) -> Component:
     step = spec.get("step")
     return Component(
         name=name,

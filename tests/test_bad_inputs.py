@@ -6,7 +6,8 @@ A case is (id, command line, exit code, text the one line must hold). Placeholde
 scenario (.ssp), {simple} a small mock-FMU scenario, {results} a results folder of a 1 s run, {cut} and
 {corrupted} copies of it whose results.csv was cut mid-row or had rows of another run's width written into
 it, {spec} a campaign spec, {late_spec} one whose settle_time is after its runs' stop time, {log} a
-synthetic log, {tmp} this test's folder, {file} a plain file.
+synthetic log, {fmu_dir} the session's FMUs, {tmp} this test's folder, {file} a plain file. Nothing may
+depend on a build folder of the checkout (a clean clone has none).
 """
 
 from __future__ import annotations
@@ -89,14 +90,15 @@ CASES = [
     ("robot-check pings 0", "robot-check /dev/null --pings 0", 2, "--pings must be >= 1"),
     ("hil-bench rate 0", "hil-bench --scenario {paper} --out {tmp}/h --rate 0", 2, "--rate 0.0: must be a finite number > 0 Hz"),
     ("hil-bench missing scenario", "hil-bench --scenario {tmp}/none.ssp --out {tmp}/h --stop-time 1", 2, "none.ssp"),
-    ("validate-model unknown fit", "validate-model {log} --out {tmp}/v --fit balloon.colour", 2, "balloon.colour"),
+    ("validate-model unknown fit", "validate-model {log} --out {tmp}/v --fmu-dir {fmu_dir} --fit balloon.colour", 2,
+     "--fit balloon.colour: not a Real parameter of BalloonPlant.fmu"),
     ("validate-model missing log", "validate-model {tmp}/none.csv --out {tmp}/v", 2, "none.csv"),
     ("pack into a zip", "pack {simple} --out {tmp}/x.zip", 2, "--out {tmp}/x.zip: must name an .ssp file"),
 ]
 
 
 @pytest.fixture(scope="module")
-def places(paper_ssp, mock_fmus, tmp_path_factory) -> dict[str, str]:
+def places(paper_ssp, built_fmus, mock_fmus, tmp_path_factory) -> dict[str, str]:
     """The placeholders' values (module docstring)."""
     from orchestrator.run import RunOptions, run
 
@@ -118,7 +120,8 @@ def places(paper_ssp, mock_fmus, tmp_path_factory) -> dict[str, str]:
     (root / "plain.ssp").write_text("not a zip archive")
     return {"paper": str(paper_ssp), "simple": str(simple), "results": str(results), "cut": str(cut),
             "corrupted": str(corrupted), "spec": str(root / "spec.toml"), "late_spec": str(root / "late_spec.toml"),
-            "log": str(SYNTHETIC_LOGS / "case2_slip_drag0.6.csv"), "file": str(root / "plain.ssp")}
+            "log": str(SYNTHETIC_LOGS / "case2_slip_drag0.6.csv"), "file": str(root / "plain.ssp"),
+            "fmu_dir": str(built_fmus["BalloonPlant"].parent)}
 
 
 def without_fmu_summary(lines: list[str]) -> list[str]:

@@ -58,8 +58,11 @@ def model_library(build: Path | None = None) -> ModelLibrary:
     """The ModelLibrary the balloon scenarios run with: presets, FMU and scenario folders, the bridge."""
     from cosim.presets import PRESETS
 
+    from .formation import formation
+
     build = Path(build) if build is not None else default_build_folder()
     return ModelLibrary(presets={name: partial(preset, name) for name in PRESETS}, fmu_folders=(build / "fmus",),
                         scenario_folders=(build / "scenarios",), hardware=HARDWARE_BRIDGE, judge=judge_run,
                         task_criteria=tuple(CRITERIA), paced_parameters=PACED_PARAMETERS,
-                        sample_parameters=SAMPLE_PARAMETERS)
+                        sample_parameters=SAMPLE_PARAMETERS, component_generators={"formation": formation},
+                        source_folders=(SCENARIO_SOURCES,))

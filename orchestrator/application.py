@@ -63,6 +63,10 @@ class HardwareBridge:
     port_parameter: str = "port"
 
 
+#: generate(table, counts, where) -> {component name: TOML component table} (ModelLibrary.component_generators)
+ComponentGenerator = Callable[[Any, Mapping[str, int], str], dict[str, dict]]
+
+
 @dataclass(frozen=True)
 class ModelLibrary:
     """What an application offers the scenarios it runs.
@@ -70,6 +74,7 @@ class ModelLibrary:
     presets: name -> function returning shared-parameter values (``preset = "NAME"`` in a scenario);
     fmu_folders: where FMU files a scenario names are looked for after its own folder;
     scenario_folders: where scenarios given by name (``cosim run NAME``) are found, as NAME.ssp;
+    source_folders: where a TOML scenario's ``extends = "NAME"`` finds NAME.toml after the file's own folder;
     hardware: the bridge ``--hil`` uses, if any;
     judge: whether a finished run did its task (orchestrator.verdict; default: always);
     task_criteria: the names a scenario's [task] table may use (the judge's; others are refused);
@@ -77,17 +82,22 @@ class ModelLibrary:
     every component whose FMU declares a parameter of that name, unless the run or the scenario sets it
     (e.g. a controller's computation taking its measured time);
     sample_parameters: parameter names that are a sample period [s]: a component whose FMU declares one must
-    have a communication step that divides its value (checked before time 0; the FMU refuses the step anyway).
+    have a communication step that divides its value (checked before time 0; the FMU refuses the step anyway);
+    component_generators: top-level TOML tables the application turns into components (a formation of
+    vehicles from a few numbers): NAME -> generate(table, counts, where) returning {component name: {"fmu":
+    ..., "parameters": {...}}}, merged under the scenario's own [components] (which may override them).
     """
 
     presets: Mapping[str, Callable[[], Mapping[str, Any]]] = field(default_factory=dict)
     fmu_folders: tuple[Path, ...] = ()
     scenario_folders: tuple[Path, ...] = ()
+    source_folders: tuple[Path, ...] = ()
     hardware: HardwareBridge | None = None
     judge: Judge = no_judge
     task_criteria: tuple[str, ...] = ()
     paced_parameters: Mapping[str, Any] = field(default_factory=dict)
     sample_parameters: tuple[str, ...] = ()
+    component_generators: Mapping[str, ComponentGenerator] = field(default_factory=dict)
 
     def preset(self, name: str, where: str) -> dict[str, Any]:
         """The values of preset ``name`` (ScenarioError naming the known ones)."""

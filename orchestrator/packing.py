@@ -34,7 +34,11 @@ def variable_types(scenario: Scenario) -> VariableType:
 
 
 def pack_scenario(source: Path, out: Path, fmu_dir: Path | None = None, library: ModelLibrary | None = None) -> Path:
-    """Pack a TOML scenario into ``out`` (.ssp); ``fmu_dir``: take its FMUs by file name from there."""
+    """Pack a TOML scenario into ``out`` (.ssp); ``fmu_dir``: take its FMUs by file name from there (also the
+    ones its name-matching templates read while it loads)."""
+    library = library or ModelLibrary()
+    if fmu_dir is not None:
+        library = replace(library, fmu_folders=(Path(fmu_dir), *library.fmu_folders))
     scenario = load_toml_scenario(Path(source), library)
     if fmu_dir is not None:
         scenario = replace(scenario, components=tuple(replace(c, fmu=Path(fmu_dir) / c.fmu.name)

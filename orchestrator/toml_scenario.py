@@ -28,8 +28,10 @@
     fmu = "Vehicle.fmu"
 
     extends = "base"            # optional: start from another scenario source (a path relative to this
-                                # file, or a name: NAME.toml beside it), then override: tables merge key
+                                # file, or a name: NAME.toml beside it or in the application's
+                                # ModelLibrary.source_folders), then override: tables merge key
                                 # by key, connections and templates add to the base's, other values replace
+    replace = ["shared"]        # optional, with extends: tables given here whole, not merged (dotted keys)
 
 
 An FMU file name is looked for in ``fmu_dir`` (default: this file's folder),
@@ -52,7 +54,7 @@ from .templates import expand_templates, index_values, parse_counts
 from .timebase import seconds_to_ns
 
 TOP_KEYS = {"name", "description", "base_step", "stop_time", "start_time", "algorithm", "order", "fmu_dir", "connections",
-            "components", "shared", "task", "counts", "templates", "extends"}
+            "components", "shared", "task", "counts", "templates", "extends", "replace"}
 COMPONENT_KEYS = {"fmu", "step", "parameters", "for"}
 #: Lists an extending scenario adds to its base's (the others replace the base's).
 ADDED_LISTS = ("connections", "templates")
@@ -78,15 +80,16 @@ def load_toml_scenario(path: Path, library: ModelLibrary | None = None) -> Scena
     """Read a TOML scenario (presets and FMU folders from ``library``); every problem in one ScenarioError."""
     library = library or ModelLibrary()
     path = Path(path)
-    data = read_scenario_source(path)
+    data = read_scenario_source(path, allowed=frozenset(library.component_generators), search=library.source_folders)
     for key in ("base_step", "components"):
         if key not in data:
             raise ScenarioError(f"{path}: missing required key {key!r}")
     folders = ((path.parent / data.get("fmu_dir", ".")).resolve(), *library.fmu_folders)
     counts = parse_counts(data.get("counts"), f"{path}: counts")
-    components = _with_overrides(tuple(c for name, spec in data["components"].items() if _is_whole(spec)
+    declared = _generated(data, counts, library, path)
+    components = _with_overrides(tuple(c for name, spec in declared.items() if _is_whole(spec)
                                        for c in _components(name, spec, folders, path, counts)),
-                                 {name: spec for name, spec in data["components"].items() if not _is_whole(spec)},
+                                 {name: spec for name, spec in declared.items() if not _is_whole(spec)},
                                  path)
     templates = expand_templates(data.get("templates"), counts, str(path), _interface_of(components, path))
     connections = tuple(parse_connection(c, str(path)) for c in data.get("connections", []))
@@ -115,8 +118,20 @@ def load_toml_scenario(path: Path, library: ModelLibrary | None = None) -> Scena
     ))
 
 
-def read_scenario_source(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
-    """The TOML data of ``path`` with its ``extends`` chain merged in (base first; module docstring)."""
+def _generated(data: dict[str, Any], counts: dict[str, int], library: ModelLibrary, path: Path) -> dict[str, Any]:
+    """The [components] table under the components the application's generators make from their tables."""
+    generated: dict[str, Any] = {}
+    for key, generate in library.component_generators.items():
+        if key in data:
+            generated.update(generate(data[key], counts, f"{path}: {key}"))
+    return merge_sources(generated, data["components"])
+
+
+def read_scenario_source(path: Path, seen: tuple[Path, ...] = (), allowed: frozenset[str] = frozenset(),
+                         search: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """The TOML data of ``path`` with its ``extends`` chain merged in (base first; module docstring);
+    ``allowed``: top-level keys besides TOP_KEYS (the application's component generators); ``search``: folders
+    where a base named without a path is looked for after the file's own."""
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -124,38 +139,46 @@ def read_scenario_source(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, A
         raise ScenarioError(f"{path}: malformed TOML: {error}") from None
     except OSError as error:
         raise ScenarioError(f"{path}: cannot be read: {error.strerror}") from None
-    unknown = [k for k in data if k not in TOP_KEYS]
+    unknown = [k for k in data if k not in TOP_KEYS | allowed]
     if unknown:
-        raise ScenarioError(f"{path}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(TOP_KEYS))})")
+        raise ScenarioError(f"{path}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(TOP_KEYS | allowed))})")
     if "extends" not in data:
         return data
-    base = _base_source(path, data.pop("extends"))
+    base = _base_source(path, data.pop("extends"), search)
+    replaced = data.pop("replace", [])
+    if not (isinstance(replaced, list) and all(isinstance(k, str) for k in replaced)):
+        raise ScenarioError(f"{path}: replace = {replaced!r}: must list dotted table names, e.g. [\"shared\"]")
     if base.resolve() in seen or base.resolve() == path.resolve():
         chain = " -> ".join(str(p) for p in (*seen, path.resolve(), base.resolve()))
         raise ScenarioError(f"{path}: extends = {base.name!r} makes a circle: {chain}")
-    merged = merge_sources(read_scenario_source(base, (*seen, path.resolve())), data)
+    merged = merge_sources(read_scenario_source(base, (*seen, path.resolve()), allowed, search), data,
+                           frozenset(replaced))
     if "fmu_dir" not in data and "fmu_dir" in merged:  # the base's FMU folder, relative to the base's file
         merged["fmu_dir"] = str((base.parent / merged["fmu_dir"]).resolve())
     return merged
 
 
-def _base_source(path: Path, given: Any) -> Path:
+def _base_source(path: Path, given: Any, search: tuple[Path, ...]) -> Path:
     if not isinstance(given, str) or not given:
         raise ScenarioError(f"{path}: extends = {given!r}: must name a scenario source (a path or a name)")
-    candidate = path.parent / given
-    base = candidate if candidate.suffix == ".toml" else candidate.with_name(candidate.name + ".toml")
-    if not base.is_file():
-        raise ScenarioError(f"{path}: extends = {given!r}: no scenario source {base}")
-    return base
+    name = given if given.endswith(".toml") else f"{given}.toml"
+    candidates = [path.parent / name] + ([Path(folder) / name for folder in search] if "/" not in given else [])
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise ScenarioError(f"{path}: extends = {given!r}: no scenario source {name} in "
+                        f"{', '.join(str(c.parent) for c in candidates)}")
 
 
-def merge_sources(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
-    """``override`` on ``base``: tables merge key by key (recursively), ADDED_LISTS add to the base's, any other
-    value replaces the base's."""
+def merge_sources(base: dict[str, Any], override: dict[str, Any], replaced: frozenset[str] = frozenset(),
+                  prefix: str = "") -> dict[str, Any]:
+    """``override`` on ``base``: tables merge key by key (recursively) unless their dotted name is in
+    ``replaced``, ADDED_LISTS add to the base's, any other value replaces the base's."""
     merged = dict(base)
     for key, value in override.items():
-        if isinstance(value, dict) and isinstance(merged.get(key), dict):
-            merged[key] = merge_sources(merged[key], value)
+        dotted = f"{prefix}{key}"
+        if isinstance(value, dict) and isinstance(merged.get(key), dict) and dotted not in replaced:
+            merged[key] = merge_sources(merged[key], value, replaced, f"{dotted}.")
         elif key in ADDED_LISTS and isinstance(value, list) and isinstance(merged.get(key), list):
             merged[key] = [*merged[key], *value]
         else:

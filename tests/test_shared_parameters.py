@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import tomllib
 from pathlib import Path
 
 import pytest
@@ -11,22 +10,28 @@ import pytest
 from balloon_app.build import pack_source
 from balloon_app.cli import main
 from balloon_app.library import SCENARIO_SOURCES, model_library
+from orchestrator.toml_scenario import load_toml_scenario
+
+from .support import build_folder
 from orchestrator.run import load_scenario
 
 
-def test_no_shipped_scenario_writes_one_value_for_two_components():
+def test_no_shipped_scenario_writes_one_value_for_two_components(shipped_library):
     """A parameter set to one value in components of two different FMUs (two models of one quantity,
     such as the plant and the MPC's prediction model) must be a shared parameter. Components of one
     FMU (ugv2, ugv3) describe different things: their equal start coordinates are not a copy."""
     for source in sorted(SCENARIO_SOURCES.glob("*.toml")):
-        components = tomllib.loads(source.read_text())["components"]
+        read = load_toml_scenario(source, shipped_library)
+        bound = {str(b) for p in read.shared for b in p.bindings}
         seen: dict[tuple[str, str], tuple[str, str]] = {}
-        for name, spec in components.items():
-            for parameter, value in spec.get("parameters", {}).items():
+        for component in read.components:
+            for parameter, value in component.parameters.items():
+                if f"{component.name}.{parameter}" in bound:
+                    continue  # written once, as a shared parameter
                 key = (parameter, repr(value))
-                if key in seen and seen[key][1] != spec["fmu"]:
-                    pytest.fail(f"{source.name}: {parameter} = {value!r} in {seen[key][0]} and {name}")
-                seen.setdefault(key, (name, spec["fmu"]))
+                if key in seen and seen[key][1] != component.fmu.name:
+                    pytest.fail(f"{source.name}: {parameter} = {value!r} in {seen[key][0]} and {component.name}")
+                seen.setdefault(key, (component.name, component.fmu.name))
 
 
 def test_the_mars_preset_gives_plant_and_controller_the_model_librarys_mars_plant(built_fmus, tmp_path):
@@ -76,8 +81,19 @@ def test_an_unknown_name_for_set_lists_components_and_shared_parameters(paper_ss
     assert "or a shared parameter (tether.length, payload.tether_length)" in err
 
 
-def test_every_shipped_scenario_loads_with_the_applications_library():
-    library = model_library()
+@pytest.fixture
+def shipped_library(built_fmus, fmus_for_robots, tmp_path):
+    """The application's library on the session's FMUs (for every robot count a shipped scenario uses): a
+    scenario's name-matching templates read its FMUs when it loads."""
+    from balloon_app.build import robot_counts_used
+
+    for robots in robot_counts_used(sorted(SCENARIO_SOURCES.glob("*.toml"))):
+        fmus_for_robots(robots)
+    return model_library(build_folder(built_fmus, tmp_path))
+
+
+def test_every_shipped_scenario_loads_with_the_applications_library(shipped_library):
+    library = shipped_library
     for source in sorted(SCENARIO_SOURCES.glob("*.toml")):
         scenario = load_scenario(Path(source), library)
         assert scenario.components, source

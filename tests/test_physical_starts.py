@@ -103,13 +103,14 @@ def test_an_uneven_ring_starts_at_rest_with_every_tether_taut(fmu_dir, tmp_path)
      "the payload's weight 29.4 N is not less than the balloon's net lift 21.2 N"),
     ("robots too far apart", ring(9.0), "", "too far for tethers of length 4 m"),
 ])
-def test_starts_without_an_equilibrium_fail_at_initialisation(name, xy, plant, expected, fmu_dir, tmp_path):
+def test_starts_without_an_equilibrium_are_refused_before_time_0(name, xy, plant, expected, fmu_dir, tmp_path):
+    """The user's start (exit 2, one line naming why), found while the plant initialises: nothing is written."""
     done = cosim_run(rest_scenario(tmp_path / "s.toml", fmu_dir, xy, plant), tmp_path / "out")
-    assert done.returncode == 1, done.stderr
-    assert "fmi2ExitInitializationMode" in done.stderr and expected in done.stderr
+    assert done.returncode == 2, done.stderr
+    lines = [line for line in done.stderr.strip().splitlines() if not line.startswith(("FMU messages:", "  "))]
+    assert len(lines) == 1 and "refused at initialisation, before time 0" in lines[0] and expected in lines[0]
     assert "Traceback" not in done.stderr
-    meta = json.loads((tmp_path / "out" / "metadata.json").read_text())
-    assert meta["status"] == "failed" and expected in meta["error"]
+    assert not (tmp_path / "out" / "metadata.json").exists() and not (tmp_path / "out" / "results.csv").exists()
 
 
 @pytest.mark.parametrize("event, expected", [

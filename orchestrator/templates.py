@@ -15,11 +15,12 @@ In a TOML scenario (orchestrator.toml_scenario):
     match = "controller.vehicle{i}.* -> vehicle{i}.*"  # name matching: every output of controller named
         # vehicle{i}.NAME to the input NAME of vehicle{i}, for each NAME both FMUs declare (at least one must match)
 
-An indexed form writes its connections once for every value of its indices; ``{i}`` (and ``{vehicles}``, any
-count) are replaced in each. The name-matching form reads the two FMUs' model descriptions: every output of
-the source component whose name begins with the text before ``*`` is connected to the target's input named
-by the target's text before ``*`` plus the rest. Expansion errors name the template and the expansion
-(``template 'commands', i = 2: ...``). The expanded connections are plain ones: an .ssp written from the
+An indexed form writes its connections once for every value of its indices; ``{i}`` (and ``{vehicles}``,
+any count) are replaced in each, also with an offset: ``{i+1}``, ``{i-1}`` (neighbours in a chain). The
+name-matching form reads the two FMUs' model descriptions: every output of the source component whose name
+begins with the text before ``*`` is connected to the target's input named by the target's text before
+``*`` plus the rest. Expansion errors name the template and the expansion (``template 'commands', i = 2:
+...``). The expanded connections are plain ones: an .ssp written from the
 scenario (``cosim pack``) holds them flat, as every master reads them.
 """
 
@@ -114,7 +115,7 @@ def _expand(entry: dict, number: int, counts: Mapping[str, int], where: str,
         names = {**counts, **values}
         at = f"{label}, {', '.join(f'{k} = {v}' for k, v in values.items())}" if values else label
         for text in texts:
-            written = _substitute(text, names, at)
+            written = substitute(text, names, at)
             if "connections" in entry:
                 expansion.append(_connection(written, at))
             else:
@@ -128,14 +129,18 @@ def _combinations(indices: tuple[tuple[str, tuple[int, ...]], ...]) -> Iterator[
         yield dict(zip(names, values))
 
 
-def _substitute(text: str, names: Mapping[str, int], where: str) -> str:
-    try:
-        return text.format_map(names)
-    except KeyError as missing:
-        raise ScenarioError(f"{where}: {text!r} names {{{missing.args[0]}}}, which is neither an index nor a count")\
-            from None
-    except (ValueError, IndexError) as error:
-        raise ScenarioError(f"{where}: {text!r}: {error}") from None
+PLACEHOLDER = re.compile(r"\{\s*(\w+)\s*(?:([+-])\s*(\d+)\s*)?\}")
+
+
+def substitute(text: str, names: Mapping[str, int], where: str) -> str:
+    """``text`` with each ``{name}`` or ``{name+k}`` / ``{name-k}`` replaced by the index's or count's value."""
+    def value(match: re.Match) -> str:
+        name, sign, offset = match.groups()
+        if name not in names:
+            raise ScenarioError(f"{where}: {text!r} names {{{name}}}, which is neither an index nor a count")
+        return str(names[name] + (int(offset) if sign == "+" else -int(offset) if sign == "-" else 0))
+
+    return PLACEHOLDER.sub(value, text)
 
 
 def _connection(text: str, where: str) -> Connection:

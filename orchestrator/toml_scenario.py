@@ -50,7 +50,7 @@ from .application import ModelLibrary
 from .errors import ScenarioError
 from .scenario import ALGORITHMS, Component, Connection, Endpoint, Scenario, TaskValue
 from .shared import bind_shared, parse_shared
-from .templates import expand_templates, index_values, parse_counts
+from .templates import expand_templates, index_values, parse_counts, substitute
 from .timebase import seconds_to_ns
 
 TOP_KEYS = {"name", "description", "base_step", "stop_time", "start_time", "algorithm", "order", "fmu_dir", "connections",
@@ -263,14 +263,11 @@ def _components(name: str, spec: Any, folders: tuple[Path, ...], path: Path,
     found = []
     for value in index_values(text, counts, f"{where}: for.{index}"):
         names = {**counts, index: value}
-        try:
-            concrete = {k: (v.format_map(names) if isinstance(v, str) else v) for k, v in spec.items() if k != "for"}
-            concrete["parameters"] = {k: (v.format_map(names) if isinstance(v, str) else v)
-                                      for k, v in spec.get("parameters", {}).items()}
-            found.append(_component(name.format_map(names), concrete, folders, f"{where}, {index} = {value}"))
-        except KeyError as missing:
-            raise ScenarioError(f"{where}: names {{{missing.args[0]}}}, which is neither its index nor a count") \
-                from None
+        at = f"{where}, {index} = {value}"
+        concrete = {k: (substitute(v, names, at) if isinstance(v, str) else v) for k, v in spec.items() if k != "for"}
+        concrete["parameters"] = {k: (substitute(v, names, at) if isinstance(v, str) else v)
+                                  for k, v in spec.get("parameters", {}).items()}
+        found.append(_component(substitute(name, names, at), concrete, folders, at))
     return found
 
 

@@ -10,7 +10,6 @@ no taut rest state, and the run must say so at initialisation.
 
 from __future__ import annotations
 
-import json
 import math
 import subprocess
 import sys

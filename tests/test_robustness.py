@@ -104,8 +104,10 @@ def test_a_reference_the_tethers_cannot_reach_is_refused_naming_the_waypoint(bui
     # the robots' ring with the payload on the ground: the paper's start, 3.95 m (balloon_app/scenarios)
     assert ring_radius(PlantParams(), 0.0) == pytest.approx(3.95, abs=0.005)
     waypoints = "mpc.reference.waypoints=0 0 0 0; 5 0.2 -0.2 0.4; 10 0 0 1.4"
-    result, _ = judged_run(built_fmus, tmp_path, stop_time=5.0, **dict([waypoints.split("=")]))
-    assert result.status == "failed" and "row 3 (t = 10 s" in result.error and "1.350 m" in result.error
+    from orchestrator.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"refused at initialisation, before time 0: .*row 3 \(t = 10 s.*1\.350 m"):
+        judged_run(built_fmus, tmp_path, stop_time=5.0, **dict([waypoints.split("=")]))  # cosim run: exit 2
     from balloon_app.build import pack_source
     from balloon_app.cli import main
 

@@ -11,7 +11,6 @@ between a robot's odometry and its true position.
 
 from __future__ import annotations
 
-import re
 import sys
 import tempfile
 from pathlib import Path
@@ -32,7 +31,10 @@ def run_variant(scratch: Path, drive: str, slip: float, feedback: str):
 
     text = (REPO / "balloon_app" / "scenarios" / "paper_closed_loop.toml").read_text()
     if feedback == "true pose":
-        text = re.sub(r'"ugv(\d)\.(x|y|theta|vx|vy|omega) -> mpc\.', r'"ugv\1.true_\2 -> mpc.', text)
+        odometry = 'match = "ugv{i}.* -> mpc.ugv{i}.*"'  # the shipped template: the robots' reports
+        if odometry not in text:
+            raise AssertionError(f"{odometry} is not in the paper's scenario: the true-pose variant would not differ")
+        text = text.replace(odometry, 'match = "ugv{i}.true_* -> mpc.ugv{i}.*"')
     source = scratch / f"{drive}_{slip}_{feedback.replace(' ', '_')}.toml"
     source.write_text(text)
     overrides = {f"ugv{i}.{k}": v for i in ROBOTS for k, v in (("drive", drive), ("slip", slip))}

@@ -3,7 +3,6 @@ slip, odometry) against expectations derived from that chain, and in the paper's
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
@@ -63,7 +62,10 @@ def run_paper(built_fmus, folder: Path, slip: float, feedback: str, stop_time: f
 
     text = SCENARIO.read_text()
     if feedback == "true":
-        text = re.sub(r'"ugv(\d)\.(x|y|theta|vx|vy|omega) -> mpc\.', r'"ugv\1.true_\2 -> mpc.', text)
+        odometry = 'match = "ugv{i}.* -> mpc.ugv{i}.*"'  # the shipped template: the robots' reports
+        if odometry not in text:
+            raise AssertionError(f"{odometry} is not in the paper's scenario: the true-pose variant would not differ")
+        text = text.replace(odometry, 'match = "ugv{i}.true_* -> mpc.ugv{i}.*"')
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "paper.toml").write_text(text)
     archive = pack_source(folder / "paper.toml", built_fmus["BalloonPlant"].parent, folder / "paper.ssp")

@@ -334,12 +334,13 @@ def initialization_refusal(sim: Simulation, refusal: FmuCallError) -> ScenarioEr
     (exit 2) that names the first error any FMU logged (where the refused value is named; a later component
     may fail only because of it), then the call that failed."""
     first = sim.first_error()
-    if first is None or first[0] == refusal.instance:
+    if first is None:
         cause = str(refusal)
     else:
         component, text = first
         named = text if text.startswith(f"{component}:") else f"{component}: {text}"
-        cause = f"{named} (then {refusal})"
+        call = f"{refusal.function} returned {refusal.status}"
+        cause = f"{named} ({call})" if component == refusal.instance else f"{named} (then {refusal.instance}: {call})"
     return ScenarioError(f"refused at initialisation, before time 0: {cause}")
 
 

@@ -46,6 +46,7 @@ def test_restored_state_reproduces_the_continuation_exactly(built_fmus, case):
 
         # The serialized state moved into a fresh instance continues identically too.
         data = a.serialize_state(state)
+        a.free_state(state)  # a copied state is the host's to free (fmi2FreeFMUstate)
         b = started(fmu, "b", start_values)
         b.set_state(b.deserialize_state(data))
         moved = run_steps(b, inputs, saved_at, end, outputs, dt)

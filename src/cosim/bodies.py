@@ -28,11 +28,6 @@ def tether_anchor_body(params: PlantParams, i: int) -> ca.SX | ca.DM:
     return params.balloon.radius * ca.vertcat(ca.cos(e) * ca.cos(azimuth), ca.cos(e) * ca.sin(azimuth), ca.sin(e))
 
 
-def tether_anchors_body(params: PlantParams) -> np.ndarray:
-    """All tether attachment points r_Bi^b for numeric parameters, shape (n, 3) [m]."""
-    return np.array([np.asarray(ca.DM(tether_anchor_body(params, i))).ravel() for i in range(params.tethers.count)])
-
-
 def payload_anchor_body(params: PlantParams) -> ca.SX | ca.DM:
     """Payload tether attachment r_BP^b = [0, 0, -R]: the bottom of the envelope [m]."""
     return ca.vertcat(0.0, 0.0, -params.balloon.radius)

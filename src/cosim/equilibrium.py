@@ -169,12 +169,6 @@ def facing_yaw_expression(xy: list, params: PlantParams) -> ca.SX:
     return ca.atan2(sines, cosines)
 
 
-def facing_yaw(ugv_xy: np.ndarray, params: PlantParams) -> float:
-    """facing_yaw_expression for numeric positions (n x 2) [m] and parameters [rad]."""
-    xy = [ca.DM(row) for row in np.asarray(ugv_xy, dtype=float).reshape(-1, 2)]
-    return float(facing_yaw_expression(xy, params))
-
-
 def start_problems(model: PlantModel, ugv_xy: np.ndarray) -> list[str]:
     """Why robots at ``ugv_xy`` [m] (n x 2) cannot hold the balloon in a taut equilibrium (empty if they may).
 

@@ -45,7 +45,6 @@ class Bounds:
 
 POSITIVE = Bounds(0.0, low_open=True)
 NON_NEGATIVE = Bounds(0.0)
-AT_LEAST_ONE = Bounds(1.0)
 
 
 def quantity(default: object, unit: str, doc: str, bounds: Bounds | None = None) -> object:

@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from . import bodies, forces
-from .bodies import payload_anchor_body, tether_anchors_body  # noqa: F401 - part of this module's interface
+from .bodies import payload_anchor_body  # noqa: F401 - part of this module's interface
 from .mechanics import constrained_accelerations, generalized_force, lagrange_equations
 from .parameters import PlantParams, net_buoyancy
 from .rotations import euler_rate_matrix

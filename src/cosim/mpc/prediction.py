@@ -168,10 +168,6 @@ class PredictionModel:
         self.tether_lengths_sq = ca.Function("mpc_tether_K", [x], [k], ["x"], ["K"])
 
     # -- layout ----------------------------------------------------------------------------
-    def ugv_slice(self, i: int) -> slice:
-        """Robot i's block of x."""
-        return self.layout.ugv(i)
-
     def accel_slice(self, i: int) -> slice:
         """Robot i's accelerations in u."""
         return self.layout.accelerations(i)

@@ -15,8 +15,12 @@ from .support import both_masters_with_events
 PAPER = __import__("pathlib").Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
 
 
-def test_packed_archive_reads_back_as_the_same_scenario(paper_ssp):
-    source = load_toml_scenario(PAPER)
+def test_packed_archive_reads_back_as_the_same_scenario(paper_ssp, built_fmus, tmp_path):
+    from balloon_app.library import model_library
+
+    from .support import build_folder
+
+    source = load_toml_scenario(PAPER, model_library(build_folder(built_fmus, tmp_path)))  # its formation, templates
     ssd = locate_ssd(paper_ssp)
     packed = read_ssd(ssd)
     assert [c.name for c in packed.components] == [c.name for c in source.components]

@@ -65,10 +65,14 @@ def test_a_run_shorter_than_the_settling_says_what_it_could_not_judge(paper_ssp,
         capsys.readouterr().err
 
 
-def test_the_task_criteria_survive_the_archive_and_unknown_ones_are_refused(paper_ssp, tmp_path, capsys):
+def test_the_task_criteria_survive_the_archive_and_unknown_ones_are_refused(paper_ssp, built_fmus, tmp_path, capsys,
+                                                                           monkeypatch):
     from balloon_app.library import SCENARIO_SOURCES
     from orchestrator.run import load_scenario
 
+    from .support import build_folder
+
+    monkeypatch.setenv("COSIM_BUILD_DIR", str(build_folder(built_fmus, tmp_path)))  # its templates read the FMUs
     task = load_scenario(paper_ssp).task_criteria
     assert task == {"tolerance": 0.03, "settle_time": 30.0, "taut": True}
     source = tmp_path / "bad.toml"

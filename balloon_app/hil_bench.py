@@ -33,6 +33,8 @@ def start_emulator(duration: float, extra: list[str] = ()) -> tuple[subprocess.P
     return start_robot("emulator", "pty", duration, list(extra))
 
 
+#: The controller's timing in both halves of the bench (hil_bench's docstring).
+BENCH_TIMING = {"mpc.timing.compute_time": "instant"}
 #: What `cosim hil-bench` writes into its folder.
 BENCH_FILES = ("hil", "simulated", "metadata.json")
 
@@ -43,7 +45,10 @@ def hil_bench(scenario: Path, out: Path, stop_time: float, robot: str = "ugv2", 
     """Run both variants at ``rate`` [Hz] communication points; returns the numbers that are printed.
 
     Writes out/hil, out/simulated (each a `cosim run` folder) and out/metadata.json;
-    an interrupt stops the emulator, keeps what was written and raises Interrupted.
+    an interrupt stops the emulator, keeps what was written and raises Interrupted. Both runs take the
+    controller's commands at once (mpc timing.compute_time = "instant", BENCH_TIMING): the bench measures what
+    the link changes, and the measured computation time a paced run would otherwise wait for differs from
+    run to run and machine to machine (the simulated half is not paced).
     """
     if not (rate > 0 and math.isfinite(rate)):
         raise ScenarioError(f"--rate {rate!r}: must be a finite number > 0 Hz")
@@ -60,8 +65,8 @@ def hil_bench(scenario: Path, out: Path, stop_time: float, robot: str = "ugv2", 
 def _bench(scenario: Path, out: Path, stop_time: float, robot: str, rate: float, interrupt: InterruptFlag,
            library: ModelLibrary, program: str, link: str) -> dict:
     step = 1.0 / rate
-    common = dict(stop_time=stop_time, base_step=step, overrides={"plant.integrator.expected_step": step},
-                  interrupt=interrupt, library=library)
+    common = dict(stop_time=stop_time, base_step=step,
+                  overrides={"plant.integrator.expected_step": step, **BENCH_TIMING}, interrupt=interrupt, library=library)
     emulator, port = start_robot(program, link, stop_time + 10.0)
     try:
         hil = run(scenario, RunOptions(out=out / "hil", hil={robot: port}, **common))

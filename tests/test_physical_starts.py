@@ -19,6 +19,8 @@ import pytest
 
 from orchestrator.results import read_results
 
+from .test_bad_inputs import without_fmu_summary
+
 COSIM = [sys.executable, "-m", "balloon_app"]
 RADIUS = 3.5  # [m]: the default ring
 
@@ -106,7 +108,7 @@ def test_starts_without_an_equilibrium_are_refused_before_time_0(name, xy, plant
     """The user's start (exit 2, one line naming why), found while the plant initialises: nothing is written."""
     done = cosim_run(rest_scenario(tmp_path / "s.toml", fmu_dir, xy, plant), tmp_path / "out")
     assert done.returncode == 2, done.stderr
-    lines = [line for line in done.stderr.strip().splitlines() if not line.startswith(("FMU messages:", "  "))]
+    lines = without_fmu_summary(done.stderr.strip().splitlines())
     assert len(lines) == 1 and "refused at initialisation, before time 0" in lines[0] and expected in lines[0]
     assert "Traceback" not in done.stderr
     assert not (tmp_path / "out" / "metadata.json").exists() and not (tmp_path / "out" / "results.csv").exists()

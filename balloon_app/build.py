@@ -2,8 +2,9 @@
 source checkout, the robot firmware's host simulation (build/firmware/ugv-firmware-sim).
 
 The FMUs that name every robot (fmus/variants.py) are built for the paper's three robots, for
-every count a shipped scenario uses (its ``BalloonPlant6.fmu``), and for the counts ``--robots``
-asks for.
+every count a shipped scenario uses (its ``counts.robots``), each into its own folder
+(fmus.variants.variant_folder), and for the counts ``--robots`` asks for; a run builds the ones it lacks
+(balloon_app.variants).
 
 The FMU build runs in a subprocess because pythonfmu imports the model code
 to write the model descriptions; the engine never imports it. It works from
@@ -12,49 +13,26 @@ a source checkout and from an installed wheel alike (fmus/ is package data).
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
-from orchestrator.errors import OrchestratorError, ScenarioError
+from orchestrator.errors import ScenarioError
 from orchestrator.outputs import writable_folder
 from orchestrator.packing import pack_scenario
 
 from .firmware import firmware_sim
 from .library import SCENARIO_SOURCES, model_library, source_checkout
-
-
-def build_fmus(out: Path, python_fmus: bool = False, robots: int | None = None) -> list[Path]:
-    """Build FMUs into ``out`` (``python_fmus``: the native ones with pythonfmu too); returns their paths.
-
-    ``robots`` None: every FMU, for the default robot count; a count: only the FMUs that depend on it.
-    """
-    from fmus.variants import PER_ROBOT_COUNT
-
-    counted = [] if robots is None else ["--robots", str(robots), *PER_ROBOT_COUNT]
-    command = [sys.executable, "-m", "fmus.build", "--out", str(out), *(["--python"] if python_fmus else []), *counted]
-    try:
-        completed = subprocess.run(command, capture_output=True, text=True, check=False)
-    except OSError as error:
-        raise OrchestratorError(f"FMU build could not start: {error}") from None
-    if completed.returncode != 0:
-        raise OrchestratorError(f"FMU build failed:\n{completed.stderr.strip()[-3000:]}")
-    return [Path(line) for line in completed.stdout.split()]
+from .variants import build_fmus
 
 
 def robot_counts_used(sources: list[Path]) -> set[int]:
-    """The robot counts of the per-count FMUs (fmus/variants.py) the scenario sources name."""
-    import tomllib
+    """The robot counts (``counts.robots``, through their ``extends`` chains) of the scenario sources."""
+    from orchestrator.toml_scenario import read_scenario_source
 
-    from fmus.variants import robot_count_of
+    from .variants import scenario_robot_count
 
-    counts = set()
-    for source in sources:
-        for component in tomllib.loads(source.read_text()).get("components", {}).values():
-            count = robot_count_of(str(component.get("fmu", "")))
-            if count is not None:
-                counts.add(count)
-    return counts
+    allowed = frozenset(model_library().component_generators)
+    return {scenario_robot_count(read_scenario_source(source, allowed=allowed, search=(SCENARIO_SOURCES,))
+                                 .get("counts", {}), str(source)) for source in sources}
 
 
 def build_all(out: Path, python_fmus: bool = False, robots: tuple[int, ...] = ()) -> list[Path]:
@@ -62,6 +40,7 @@ def build_all(out: Path, python_fmus: bool = False, robots: tuple[int, ...] = ()
     shipped scenario (scenarios/*.toml) into out/scenarios/NAME.ssp."""
     from cosim.errors import ParameterError
     from cosim.parameters import N_UGV, check_robot_count
+    from fmus.variants import variant_folder
 
     out = Path(out)
     writable_folder(out)
@@ -73,7 +52,7 @@ def build_all(out: Path, python_fmus: bool = False, robots: tuple[int, ...] = ()
         raise ScenarioError(f"--robots: {error}") from None
     built = build_fmus(fmu_dir, python_fmus)
     for count in sorted(counts - {N_UGV}):
-        built += build_fmus(fmu_dir, python_fmus, count)
+        built += build_fmus(variant_folder(fmu_dir, count), python_fmus, count)
     library = model_library(out)
     for source in sources:
         built.append(pack_scenario(source, out / "scenarios" / f"{source.stem}.ssp", fmu_dir, library))

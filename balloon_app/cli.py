@@ -20,6 +20,8 @@ from orchestrator.cli import main as engine_main
 from orchestrator.cli import no_options
 from orchestrator.interrupts import InterruptFlag
 
+from cosim.parameters import ROBOT_COUNTS
+
 from .firmware import LINKS, ROBOT_PROGRAMS
 from .live_page import live_page
 from .library import DISTRIBUTION, default_build_folder, model_library
@@ -32,8 +34,9 @@ def add_build_options(build: argparse.ArgumentParser) -> None:
     build.add_argument("--python-fmus", action="store_true",
                        help="build BalloonPlant, Ugv, Wind and Profile with pythonfmu instead of as native C")
     build.add_argument("--robots", type=int, nargs="+", default=[], metavar="N",
-                       help="also build BalloonPlant, Mpc and Profile for N robots (3 to 6; named e.g. Mpc6.fmu); "
-                            "the paper's 3 and the shipped scenarios' counts are always built")
+                       help=f"also build BalloonPlant, Mpc and Profile for N robots ({ROBOT_COUNTS[0]} to {ROBOT_COUNTS[-1]}; "
+                            "into FMUS/robots-N); the paper's 3 and the shipped scenarios' counts are always built, "
+                            "and a run builds the count it needs")
 
 
 def cmd_build(args: argparse.Namespace) -> int:

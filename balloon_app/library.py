@@ -59,10 +59,12 @@ def model_library(build: Path | None = None) -> ModelLibrary:
     from cosim.presets import PRESETS
 
     from .formation import formation
+    from .variants import MISSING_FMU_HINT, robot_count_fmu
 
     build = Path(build) if build is not None else default_build_folder()
     return ModelLibrary(presets={name: partial(preset, name) for name in PRESETS}, fmu_folders=(build / "fmus",),
                         scenario_folders=(build / "scenarios",), hardware=HARDWARE_BRIDGE, judge=judge_run,
                         task_criteria=tuple(CRITERIA), paced_parameters=PACED_PARAMETERS,
                         sample_parameters=SAMPLE_PARAMETERS, component_generators={"formation": formation},
-                        source_folders=(SCENARIO_SOURCES,))
+                        source_folders=(SCENARIO_SOURCES,), fmu_provider=partial(robot_count_fmu, build / "fmus"),
+                        missing_fmu_hint=MISSING_FMU_HINT)

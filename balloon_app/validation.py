@@ -47,7 +47,8 @@ from orchestrator.timebase import seconds_to_ns
 
 from cosim.errors import ParameterError
 from cosim.parameters import N_UGV, check_robot_count
-from fmus.variants import fmu_identifier, robot_count_of
+
+from .variants import COUNT_NAME, MISSING_FMU_HINT, robot_count_fmu
 
 AXES = "xyz"
 REPLAY_A_MAX = 10.0  # [m/s^2]: the replayed UGVs must not saturate what was measured
@@ -197,12 +198,12 @@ def replay_scenario(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, pla
         pairs += [(f"{robot}.{a}", f"plant.{robot}.{a}") for a in ("x", "y", "vx", "vy")]
         pairs += [(f"{robot}.applied_{a}", f"plant.{robot}.{a}") for a in ("ax", "ay")]
         connections += [Connection(Endpoint(*a.split(".", 1)), Endpoint(*b.split(".", 1))) for a, b in pairs]
-    components = [Component("plant", plant_fmu(fmu_dir, robots), parameters=dict(plant))]
+    components = [Component("plant", robot_fmu(fmu_dir, "BalloonPlant.fmu", robots), parameters=dict(plant))]
     components += [Component(f"ugv{i}", fmu_dir / "Ugv.fmu",
                              parameters={"x0": float(log.ugv_xy[0, i - 1, 0]), "y0": float(log.ugv_xy[0, i - 1, 1]),
                                          "a_max": REPLAY_A_MAX})
                    for i in range(1, robots + 1)]
-    components.append(Component("profile", fmu_dir / f"{fmu_identifier('Profile', robots)}.fmu",
+    components.append(Component("profile", robot_fmu(fmu_dir, "Profile.fmu", robots),
                                 parameters={"mode": "table", "table.quantity": "velocity", "table": rows}))
     return Scenario(name="replay", components=tuple(components), connections=tuple(connections),
                     base_step_ns=seconds_to_ns(step), stop_ns=seconds_to_ns(float(log.time[-1])))
@@ -327,7 +328,7 @@ def validate_model(log_path: Path, out: Path, fmu_dir: Path, fit: list[str] | No
     interrupt = interrupt or InterruptFlag()
     log = read_log(log_path)
     plant = dict(plant or {})
-    starts = plant_start_values(plant_fmu(Path(fmu_dir), log.ugv_xy.shape[1]))
+    starts = plant_start_values(robot_fmu(Path(fmu_dir), "BalloonPlant.fmu", log.ugv_xy.shape[1]))
     for name in fit or []:
         if not isinstance(starts.get(name), float):
             real = sorted(k for k, v in starts.items() if isinstance(v, float))
@@ -364,9 +365,10 @@ def _compare(log: MeasuredLog, log_path: Path, velocities: np.ndarray, fmu_dir: 
     return report
 
 
-def plant_fmu(fmu_dir: Path, robots: int) -> Path:
-    """The plant FMU for ``robots`` robots in ``fmu_dir`` (BalloonPlant.fmu for the paper's three)."""
-    return Path(fmu_dir) / f"{fmu_identifier('BalloonPlant', robots)}.fmu"
+def robot_fmu(fmu_dir: Path, name: str, robots: int) -> Path:
+    """FMU file ``name`` built for ``robots`` robots, from ``fmu_dir`` or built there on first use
+    (balloon_app.variants)."""
+    return robot_count_fmu(Path(fmu_dir), name, {COUNT_NAME: robots}, (Path(fmu_dir),)) or Path(fmu_dir) / name
 
 
 def plant_start_values(fmu: Path) -> dict[str, Any]:
@@ -374,9 +376,7 @@ def plant_start_values(fmu: Path) -> dict[str, Any]:
     from fmpy import read_model_description
 
     if not fmu.exists():
-        robots = robot_count_of(fmu.name)
-        hint = f"cosim build --robots {robots}" if robots not in (None, N_UGV) else "cosim build"
-        raise ScenarioError(f"{fmu} not found: run `{hint}` or give --fmu-dir")
+        raise ScenarioError(f"{fmu} not found: {MISSING_FMU_HINT} or give --fmu-dir")
     values: dict[str, Any] = {}
     for variable in read_model_description(str(fmu)).modelVariables:
         if variable.causality == "parameter":

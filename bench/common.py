@@ -41,10 +41,11 @@ def quiet_libcosim() -> None:
     log_output_level(CosimLogLevel.WARNING)
 
 
-def run_variants(scenario: str, variants: dict[str, dict], stop_time: float | None = None,
+def run_variants(scenario: str | Path, variants: dict[str, dict], stop_time: float | None = None,
                  steps: dict[str, dict[str, float]] | None = None, events: Path | None = None,
                  allow_failure: bool = False) -> dict:
-    """Results (orchestrator.results.read_results) of ``scenario`` under each variant's overrides, by label.
+    """Results (orchestrator.results.read_results) of ``scenario`` (a shipped scenario's name, or a TOML
+    source's path) under each variant's overrides, by label.
 
     ``steps`` gives, per label, components' communication steps [s] other than the scenario's; ``events``
     an event file for every run. Each run goes to a folder of its own in a scratch folder removed
@@ -58,11 +59,14 @@ def run_variants(scenario: str, variants: dict[str, dict], stop_time: float | No
     from orchestrator.run import RunOptions, load_scenario, run_scenario
     from orchestrator.timebase import seconds_to_ns
 
-    archive = ensure_built(scenario) / "scenarios" / f"{scenario}.ssp"
+    from balloon_app.library import model_library
+
+    built = ensure_built(scenario if isinstance(scenario, str) else "paper_closed_loop")
+    archive = built / "scenarios" / f"{scenario}.ssp" if isinstance(scenario, str) else Path(scenario)
     runs = {}
     with tempfile.TemporaryDirectory(prefix="cosim-bench-") as scratch:
         for k, (label, overrides) in enumerate(variants.items()):
-            loaded = load_scenario(archive)
+            loaded = load_scenario(archive, model_library(built))
             changed = (steps or {}).get(label, {})
             loaded = replace(loaded, components=[
                 replace(c, step_ns=seconds_to_ns(changed[c.name])) if c.name in changed else c for c in loaded.components])

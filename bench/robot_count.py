@@ -1,6 +1,7 @@
-"""The paper's task with 3, 4 and 6 robots: tracking, and the MPC's solve times (median and worst) per robot
-count for ltv and nmpc, with their ratio to three robots, in one run of the shipped scenarios; then one robot
-of six stopping dead at 12 s (balloon_app/scenarios/events/one_robot_stops.yaml) under each stall response.
+"""The paper's task with 3, 4, 6, 8 and 12 robots: tracking, and the MPC's solve times (median and worst) per
+robot count for ltv and nmpc, with their ratio to three robots, in one run (the shipped scenarios; 8 and 12:
+paper_six_robots with counts.robots = N, its FMUs built on first use); then one robot of six stopping dead at
+12 s (balloon_app/scenarios/events/one_robot_stops.yaml) under each stall response.
 
     python bench/robot_count.py [--repeats 5] [--part solve-times|stop|stop-timed|both]
 
@@ -15,13 +16,15 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
 from common import REPO, robot_numbers, run_variants, tracking_row
 
-#: The shipped scenario of each robot count.
-SCENARIOS = {3: "paper_closed_loop", 4: "paper_four_robots", 6: "paper_six_robots"}
+#: The shipped scenario of each robot count (None: paper_six_robots extended with counts.robots = N).
+SCENARIOS = {3: "paper_closed_loop", 4: "paper_four_robots", 6: "paper_six_robots", 8: None, 12: None}
 KINDS = ("ltv", "nmpc")
 STOP_EVENTS = REPO / "balloon_app" / "scenarios" / "events" / "one_robot_stops.yaml"
 #: The MPC's responses to a robot stopping dead, as Mpc.fmu overrides.
@@ -77,19 +80,29 @@ def timed_stop_table() -> list[str]:
     return lines
 
 
+def counted_scenario(robots: int, folder: Path) -> Path:
+    """A TOML source in ``folder``: paper_six_robots with ``robots`` robots on its ring."""
+    source = folder / f"paper_{robots}_robots.toml"
+    source.write_text(f'extends = "paper_six_robots"\nname = "paper_{robots}_robots"\ncounts = {{ robots = {robots} }}\n')
+    return source
+
+
 def solve_time_table(repeats: int) -> list[str]:
     """Tracking and solve times per robot count and formulation, over ``repeats`` runs of each (interleaved:
     3, 4, 6, 3, 4, 6, ..., so the machine's load falls on every count alike)."""
     lines = ["| robots | MPC | error 30-40 s (max) | min tension | solve median | solve worst | median / 3 robots |",
              "|---|---|---|---|---|---|---|"]
     rows, times = {}, {}
-    for _ in range(repeats):
-        for robots, scenario in SCENARIOS.items():
-            for kind, d in run_variants(scenario, {kind: {"mpc.controller.kind": kind} for kind in KINDS}).items():
-                if len(robot_numbers(d)) != robots:
-                    raise SystemExit(f"{scenario}: {len(robot_numbers(d))} robots, expected {robots}")
-                rows[robots, kind] = tracking_row(d)  # the same every run: the simulation is deterministic
-                times.setdefault((robots, kind), []).append(solve_times(d))
+    with tempfile.TemporaryDirectory(prefix="cosim-bench-") as scratch:
+        sources = {robots: scenario or counted_scenario(robots, Path(scratch)) for robots, scenario in SCENARIOS.items()}
+        for _ in range(repeats):
+            for robots, scenario in sources.items():
+                variants = {kind: {"mpc.controller.kind": kind} for kind in KINDS}
+                for kind, d in run_variants(scenario, variants).items():
+                    if len(robot_numbers(d)) != robots:
+                        raise SystemExit(f"{scenario}: {len(robot_numbers(d))} robots, expected {robots}")
+                    rows[robots, kind] = tracking_row(d)  # the same every run: the simulation is deterministic
+                    times.setdefault((robots, kind), []).append(solve_times(d))
     for (robots, kind), row in rows.items():
         samples = np.concatenate(times[robots, kind])
         median = statistics.median(samples)

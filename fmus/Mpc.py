@@ -1,7 +1,7 @@
 """Mpc.fmu: the UGV acceleration controller (core: cosim.fmi.controller_component).
 
-ROBOTS is the robot count this FMU is built for: fmus/build.py writes a copy of this script
-with another count (and the class named for it, fmus/variants.py) for ``--robots N``.
+Built for one robot count, a build parameter: ``python -m fmus.build --robots N`` puts {"robots": N} in the
+FMU's resources/build.json (cosim.fmi.slave.build_parameters), which this script reads at build and at run time.
 """
 
 from pythonfmu import Fmi2Slave
@@ -11,15 +11,13 @@ from cosim.fmi.controller_component import ControllerComponent
 from cosim.fmi.slave import component_slave
 from cosim.parameters import N_UGV
 
-ROBOTS = N_UGV
 
-
-@component_slave(ControllerComponent)
+@component_slave
 class Mpc(Fmi2Slave):
     """Mpc.fmu (see the module docstring)."""
 
-    description = f"Payload controller computing the accelerations of {ROBOTS} UGVs (controller.kind selects the law)"
+    description = "Payload controller computing the accelerations of the UGVs (controller.kind selects the law)"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.component = glue.bind(self, ControllerComponent(ROBOTS))
+        self.component = glue.bind(self, ControllerComponent(glue.build_parameters(self).get("robots", N_UGV)))

@@ -1,7 +1,7 @@
 """Profile.fmu: feed-forward UGV accelerations from moves or a table (core: cosim.fmi.profile_component).
 
-ROBOTS is the robot count this FMU is built for: fmus/build.py writes a copy of this script
-with another count (and the class named for it, fmus/variants.py) for ``--robots N``.
+Built for one robot count, a build parameter: ``python -m fmus.build --robots N`` puts {"robots": N} in the
+FMU's resources/build.json (cosim.fmi.slave.build_parameters), which this script reads at build and at run time.
 """
 
 from pythonfmu import Fmi2Slave
@@ -11,16 +11,14 @@ from cosim.fmi.profile_component import ProfileComponent
 from cosim.fmi.slave import component_slave
 from cosim.parameters import N_UGV
 
-ROBOTS = N_UGV
 
-
-@component_slave(ProfileComponent)
+@component_slave
 class Profile(Fmi2Slave):
     """Profile.fmu (see the module docstring)."""
 
-    description = (f"Feed-forward accelerations of {ROBOTS} UGVs: the paper's rest-to-rest moves, or a table of "
-                   "accelerations or velocities")
+    description = ("Feed-forward accelerations of the UGVs: the paper's rest-to-rest moves, or a table of accelerations or "
+                   "velocities")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.component = glue.bind(self, ProfileComponent(ROBOTS))
+        self.component = glue.bind(self, ProfileComponent(glue.build_parameters(self).get("robots", N_UGV)))

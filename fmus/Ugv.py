@@ -7,7 +7,7 @@ from cosim.fmi.ugv_component import UgvComponent
 from cosim.fmi.slave import component_slave
 
 
-@component_slave(UgvComponent)
+@component_slave
 class Ugv(Fmi2Slave):
     """Ugv.fmu (see the module docstring)."""
 

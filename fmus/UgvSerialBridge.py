@@ -7,7 +7,7 @@ from cosim.fmi.bridge_component import BridgeComponent
 from cosim.fmi.slave import component_slave
 
 
-@component_slave(BridgeComponent)
+@component_slave
 class UgvSerialBridge(Fmi2Slave):
     """UgvSerialBridge.fmu (see the module docstring)."""
 

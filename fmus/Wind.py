@@ -7,7 +7,7 @@ from cosim.fmi.wind_component import WindComponent
 from cosim.fmi.slave import component_slave
 
 
-@component_slave(WindComponent)
+@component_slave
 class Wind(Fmi2Slave):
     """Wind.fmu (see the module docstring)."""
 

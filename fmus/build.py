@@ -5,14 +5,16 @@ and compiled here (fmus/native), no Python inside. The others are pythonfmu
 FMUs carrying the ``cosim`` package (src/cosim) in their resources and a
 requirements.txt naming the Python packages they need. ``--python`` builds
 BalloonPlant and Ugv with pythonfmu too, to compare the two. ``--robots N`` builds
-BalloonPlant, Mpc and Profile for N robots (fmus/variants.py: ``BalloonPlant6.fmu``
-for six; the paper's three keep the plain names).
+BalloonPlant, Mpc and Profile for N robots, with the count as a build parameter each FMU records
+(fmus/variants.py); the file names stay, so ``--out`` should be a folder of its own per count
+(fmus.variants.variant_folder, which ``cosim build`` uses).
 """
 
 from __future__ import annotations
 
 import argparse
 import hashlib
+import json
 import re
 import sys
 import tempfile
@@ -20,10 +22,11 @@ import uuid
 import zipfile
 from pathlib import Path
 
-from cosim.parameters import N_UGV, ROBOT_COUNTS, check_robot_count
 from cosim.errors import ParameterError
+from cosim.fmi.slave import BUILD_PARAMETERS_FILE
+from cosim.parameters import N_UGV, ROBOT_COUNTS, check_robot_count
 
-from fmus.variants import fmu_identifier
+from fmus.variants import PER_ROBOT_COUNT
 from orchestrator.archives import write_reproducible_zip
 
 HERE = Path(__file__).resolve().parent
@@ -51,8 +54,7 @@ def build(names: tuple[str, ...] = FMU_NAMES, out: Path = DEFAULT_OUT, python: b
     native = [n for n in names if n in NATIVE and not python]
     built = [build_native_fmu(name, out, robots) for name in native]
     built += build_python([n for n in names if n not in native], out, robots)
-    order = [fmu_identifier(n, robots) for n in names]
-    return sorted(built, key=lambda p: order.index(p.stem))
+    return sorted(built, key=lambda p: names.index(p.stem))
 
 
 def model_library() -> Path:
@@ -74,23 +76,6 @@ def build_native_fmu(name: str, out: Path, robots: int = N_UGV) -> Path:
         raise SystemExit(f"{name}: the native build failed: {error}") from None
 
 
-def slave_script(name: str, robots: int, folder: Path) -> Path:
-    """fmus/NAME.py, or for another robot count its copy in ``folder`` with ROBOTS and the class renamed
-    (fmus/variants.py); SystemExit if the script does not have the lines this replaces."""
-    source, identifier = HERE / f"{name}.py", fmu_identifier(name, robots)
-    if identifier == name:
-        return source
-    text = source.read_text()
-    for old, new in ((f"class {name}(Fmi2Slave):", f"class {identifier}(Fmi2Slave):"),
-                     ("\nROBOTS = N_UGV\n", f"\nROBOTS = {robots}\n")):
-        if text.count(old) != 1:
-            raise SystemExit(f"{source}: expected the line {old.strip()!r} once, to build it for {robots} robots")
-        text = text.replace(old, new)
-    script = folder / f"{identifier}.py"
-    script.write_text(text)
-    return script
-
-
 def build_python(names: list[str], out: Path, robots: int = N_UGV) -> list[Path]:
     """pythonfmu FMUs for ``robots`` robots, carrying the cosim package."""
     from pythonfmu.builder import FmuBuilder
@@ -99,12 +84,15 @@ def build_python(names: list[str], out: Path, robots: int = N_UGV) -> list[Path]
     with tempfile.TemporaryDirectory(prefix="cosim-build-") as scratch:
         requirements = Path(scratch) / "requirements.txt"
         requirements.write_text("\n".join(REQUIREMENTS) + "\n")
+        parameters = Path(scratch) / BUILD_PARAMETERS_FILE  # read by the slave scripts (cosim.fmi.slave)
+        parameters.write_text(json.dumps({"robots": robots}))
         for name in names:
+            counted = [parameters] if name in PER_ROBOT_COUNT else []
             built.append(
                 FmuBuilder.build_FMU(
-                    slave_script(name, robots, Path(scratch)),
+                    HERE / f"{name}.py",
                     dest=out,
-                    project_files=[model_library(), requirements],
+                    project_files=[model_library(), requirements, *counted],
                     canGetAndSetFMUstate=True,
                     canSerializeFMUstate=True,
                 )

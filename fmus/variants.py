@@ -1,35 +1,40 @@
-"""The FMUs built per robot count, and what a build for n robots calls them.
+"""The FMUs built per robot count, and where the build for n robots goes.
 
-BalloonPlant, Mpc and Profile have variables for every robot (ugv1.* .. ugvN.*), so
-their build is for one robot count n (``python -m fmus.build --robots N``, ``cosim
-build --robots N``). For the default count (cosim.parameters.N_UGV, the paper's
-three) they keep their names; for another n the count is appended to the model
-identifier and the file name (``BalloonPlant6.fmu``, ``Mpc6.fmu``), so FMUs for
-different counts can sit in one folder and a scenario names the one it needs.
+BalloonPlant, Mpc and Profile have variables for every robot (ugv1.* .. ugvN.*), so each build of them is for
+one robot count n, a build parameter (``python -m fmus.build --robots N``). The FMU records it: its
+modelDescription.xml holds ``<Build robots="n"/>`` under the tool BUILD_TOOL (written by
+cosim.fmi.description.write_build_parameters, read back by ``built_robot_count``). The file names do not
+change with the count (``Mpc.fmu`` for any n): the FMUs for the paper's three robots sit in the FMU folder, the
+ones for another n in its subfolder ``variant_folder(folder, n)``. Nothing reads a count from a name.
 Ugv, UgvSerialBridge and Wind do not depend on the count.
 """
 
 from __future__ import annotations
 
-import re
+import zipfile
+from pathlib import Path
+from xml.etree.ElementTree import ParseError, fromstring
 
-from cosim.parameters import N_UGV, ROBOT_COUNTS, check_robot_count
+from cosim.fmi.description import read_build_parameters
+from cosim.parameters import N_UGV, check_robot_count
 
 #: The FMUs whose variables name every robot: built for one robot count.
 PER_ROBOT_COUNT: tuple[str, ...] = ("BalloonPlant", "Mpc", "Profile")
 
 
-def fmu_identifier(name: str, robots: int = N_UGV) -> str:
-    """The model identifier (and file stem) of FMU ``name`` built for ``robots`` robots."""
+def variant_folder(fmu_dir: Path, robots: int = N_UGV) -> Path:
+    """Where the FMUs of PER_ROBOT_COUNT built for ``robots`` robots go under the FMU folder ``fmu_dir``:
+    ``fmu_dir`` itself for the paper's three, ``fmu_dir/robots-N`` for N robots."""
     check_robot_count(robots)
-    return name if name not in PER_ROBOT_COUNT or robots == N_UGV else f"{name}{robots}"
+    return Path(fmu_dir) if robots == N_UGV else Path(fmu_dir) / f"robots-{robots}"
 
 
-def robot_count_of(file_name: str) -> int | None:
-    """The robot count an FMU file name (``Mpc6.fmu``, ``BalloonPlant.fmu``) was built for; None for an FMU
-    that does not depend on the count, or a name no build of this project makes."""
-    match = re.fullmatch(r"(?P<name>[A-Za-z]+?)(?P<robots>\d*)\.fmu", file_name)
-    if match is None or match["name"] not in PER_ROBOT_COUNT:
+def built_robot_count(fmu: Path) -> int | None:
+    """The robot count FMU file ``fmu`` records it was built for; None if it records none (a count-independent
+    FMU, another tool's FMU) or cannot be read."""
+    try:
+        with zipfile.ZipFile(fmu) as archive:
+            root = fromstring(archive.read("modelDescription.xml"))
+    except (OSError, KeyError, zipfile.BadZipFile, ParseError):
         return None
-    robots = int(match["robots"]) if match["robots"] else N_UGV
-    return robots if robots in ROBOT_COUNTS and fmu_identifier(match["name"], robots) + ".fmu" == file_name else None
+    return read_build_parameters(root).get("robots")

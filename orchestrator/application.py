@@ -65,6 +65,8 @@ class HardwareBridge:
 
 #: generate(table, counts, where) -> {component name: TOML component table} (ModelLibrary.component_generators)
 ComponentGenerator = Callable[[Any, Mapping[str, int], str], dict[str, dict]]
+#: provide(file name, counts, folders) -> the FMU file to use, or None (ModelLibrary.fmu_provider)
+FmuProvider = Callable[[str, Mapping[str, int], tuple[Path, ...]], Path | None]
 
 
 @dataclass(frozen=True)
@@ -85,7 +87,12 @@ class ModelLibrary:
     have a communication step that divides its value (checked before time 0; the FMU refuses the step anyway);
     component_generators: top-level TOML tables the application turns into components (a formation of
     vehicles from a few numbers): NAME -> generate(table, counts, where) returning {component name: {"fmu":
-    ..., "parameters": {...}}}, merged under the scenario's own [components] (which may override them).
+    ..., "parameters": {...}}}, merged under the scenario's own [components] (which may override them);
+    fmu_provider: the application's choice of FMU file for a name a TOML scenario gives, for the scenario's
+    counts (e.g. a build for N vehicles, made on first use): provide(file name, counts, folders searched)
+    returns its path, or None to let the engine look in the folders; it raises ScenarioError for an FMU it
+    cannot provide;
+    missing_fmu_hint: what the user does about an FMU file that is not found (e.g. "run `mytool build`").
     """
 
     presets: Mapping[str, Callable[[], Mapping[str, Any]]] = field(default_factory=dict)
@@ -98,6 +105,8 @@ class ModelLibrary:
     paced_parameters: Mapping[str, Any] = field(default_factory=dict)
     sample_parameters: tuple[str, ...] = ()
     component_generators: Mapping[str, ComponentGenerator] = field(default_factory=dict)
+    fmu_provider: FmuProvider | None = None
+    missing_fmu_hint: str = "build it first"
 
     def preset(self, name: str, where: str) -> dict[str, Any]:
         """The values of preset ``name`` (ScenarioError naming the known ones)."""

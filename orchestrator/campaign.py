@@ -363,7 +363,7 @@ def check_spec_against_scenario(spec: CampaignSpec, library: ModelLibrary | None
     or hold a value the FMU's declared type or range refuses; else the unit of each sampled parameter."""
     scenario = load_scenario(spec.scenario, library)
     check_settle_time(spec, scenario)
-    fmus = load_fmus(scenario)
+    fmus = load_fmus(scenario, (library or ModelLibrary()).missing_fmu_hint)
     descriptions = {c.name: fmus[c.name].model_description for c in scenario.components}
     unknown = [f"{name!r}: {problem}" for name in sorted(spec.parameters)
                for problem in [parameter_name_problem(scenario, descriptions, name)] if problem]

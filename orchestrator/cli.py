@@ -292,7 +292,7 @@ def cmd_info(args: argparse.Namespace) -> int:
     from .run import load_scenario
 
     scenario = load_scenario(args.scenario, args.application.library)
-    fmus = load_fmus(scenario)
+    fmus = load_fmus(scenario, args.application.library.missing_fmu_hint)
     try:
         print(f"scenario {scenario.name}: base step {scenario.base_step_ns / 1e9:g} s, algorithm {scenario.algorithm}, "
               f"stop time {'-' if scenario.stop_ns is None else f'{scenario.stop_ns / 1e9:g} s'}")

@@ -344,11 +344,12 @@ def initialization_refusal(sim: Simulation, refusal: FmuCallError) -> ScenarioEr
     return ScenarioError(f"refused at initialisation, before time 0: {cause}")
 
 
-def load_fmus(scenario: Scenario) -> dict[str, Fmu]:
-    """One Fmu per distinct file, shared by the components that use it."""
+def load_fmus(scenario: Scenario, missing_hint: str = "build it first") -> dict[str, Fmu]:
+    """One Fmu per distinct file, shared by the components that use it; ``missing_hint``: what the user does
+    about a missing file (ModelLibrary.missing_fmu_hint)."""
     missing = sorted({str(c.fmu) for c in scenario.components if not c.fmu.exists()})
     if missing:
-        raise ScenarioError(f"scenario {scenario.name!r}: FMU file(s) not found: {', '.join(missing)} (run `cosim build`)")
+        raise ScenarioError(f"scenario {scenario.name!r}: FMU file(s) not found: {', '.join(missing)} ({missing_hint})")
     by_file: dict[str, Fmu] = {}
     result = {}
     for c in scenario.components:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 from .application import ModelLibrary
@@ -37,10 +36,5 @@ def pack_scenario(source: Path, out: Path, fmu_dir: Path | None = None, library:
     """Pack a TOML scenario into ``out`` (.ssp); ``fmu_dir``: take its FMUs by file name from there (also the
     ones its name-matching templates read while it loads)."""
     library = library or ModelLibrary()
-    if fmu_dir is not None:
-        library = replace(library, fmu_folders=(Path(fmu_dir), *library.fmu_folders))
-    scenario = load_toml_scenario(Path(source), library)
-    if fmu_dir is not None:
-        scenario = replace(scenario, components=tuple(replace(c, fmu=Path(fmu_dir) / c.fmu.name)
-                                                      for c in scenario.components))
-    return pack_ssp(scenario, Path(out), variable_types(scenario))
+    scenario = load_toml_scenario(Path(source), library, fmu_dir)
+    return pack_ssp(scenario, Path(out), variable_types(scenario), library.missing_fmu_hint)

@@ -52,7 +52,7 @@ def results_size_warnings(scenario, descriptions: dict, options: RunOptions, end
 def preflight(scenario_path: Path, options: RunOptions, initialize: bool = True) -> PreflightReport:
     """Raise ScenarioError (or FmuCallError from the dry initialisation) for anything a run would refuse."""
     scenario, events, _end_ns = prepare(Path(scenario_path), options)
-    fmus = load_fmus(scenario)
+    fmus = load_fmus(scenario, options.library.missing_fmu_hint)
     report = check_scenario(scenario, {c.name: fmus[c.name].model_description for c in scenario.components})
     if events is not None:
         check_event_targets(events, {c.name: fmus[c.name].variables for c in scenario.components})

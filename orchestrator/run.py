@@ -24,7 +24,7 @@ from .events import EventFile, EventPlayer, check_event_targets, check_event_tim
 from .interrupts import Interrupted, InterruptFlag
 from .live import LivePage, LiveView
 from .checks import check_sample_periods
-from .master import Simulation, initialization_refusal
+from .master import Simulation, initialization_refusal, load_fmus
 from .outputs import RUN_FILES, claimed_folder
 from .pacing import RealTimePacer
 from .recording import CsvRecorder, resolve_recorded, write_json_atomically
@@ -155,8 +155,9 @@ def with_hardware(scenario: Scenario, hil: dict[str, str], library: ModelLibrary
             candidates = [c.fmu.parent / bridge.fmu, *(Path(folder) / bridge.fmu for folder in library.fmu_folders)]
             found = next((p.resolve() for p in candidates if p.exists()), None)
             if found is None:
-                raise ScenarioError(f"--hil {c.name}: {bridge.fmu} not found beside {c.fmu.name} or in "
-                                    f"{', '.join(map(str, library.fmu_folders)) or 'the FMU folders'} (build it first)")
+                folders = ', '.join(map(str, library.fmu_folders)) or 'the FMU folders'
+                raise ScenarioError(f"--hil {c.name}: {bridge.fmu} not found beside {c.fmu.name} or in {folders} "
+                                    f"({library.missing_fmu_hint})")
             c = replace(c, fmu=found, parameters={**c.parameters, bridge.port_parameter: hil[c.name]})
         components.append(c)
     return replace(scenario, components=tuple(components))
@@ -267,7 +268,8 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
     """Run a Scenario (built in code or loaded) into ``options.out``, as ``run`` does; ``source``:
     the file it came from, recorded with its checksum in metadata.json."""
     scenario, events, end_ns = prepare_scenario(scenario, options)
-    sim = Simulation(scenario)  # loads and checks the FMUs: a refused scenario leaves the folder as it was
+    # loads and checks the FMUs: a refused scenario leaves the folder as it was
+    sim = Simulation(scenario, load_fmus(scenario, options.library.missing_fmu_hint))
     descriptions = {c.name: sim.model_description(c.name) for c in scenario.components}
     if events is not None:
         check_event_targets(events, {name: {v.name: v for v in md.modelVariables} for name, md in descriptions.items()})

@@ -338,8 +338,9 @@ def _format_value(value: Any) -> str:
     return str(value)
 
 
-def pack_ssp(scenario: Scenario, out: Path, variable_type: VariableType) -> Path:
-    """Write ``out`` (.ssp): SystemStructure.ssd at the root, each distinct FMU once under resources/."""
+def pack_ssp(scenario: Scenario, out: Path, variable_type: VariableType, missing_hint: str = "build it first") -> Path:
+    """Write ``out`` (.ssp): SystemStructure.ssd at the root, each distinct FMU once under resources/;
+    ``missing_hint``: what the user does about a missing FMU (ModelLibrary.missing_fmu_hint)."""
     sources: dict[str, str] = {}
     files: dict[Path, str] = {}
     for component in scenario.components:
@@ -351,7 +352,7 @@ def pack_ssp(scenario: Scenario, out: Path, variable_type: VariableType) -> Path
         write_ssd(scenario, ssd, sources, variable_type)
         for fmu in files:
             if not fmu.exists():
-                raise ScenarioError(f"{scenario.name}: FMU {fmu} of the scenario does not exist (run `cosim build`)")
+                raise ScenarioError(f"{scenario.name}: FMU {fmu} of the scenario does not exist ({missing_hint})")
         out.parent.mkdir(parents=True, exist_ok=True)
         write_reproducible_zip(out, {SSD_NAME: ssd.read_bytes(), **{name: fmu for fmu, name in files.items()}})
     return out

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import tomllib
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 from .application import ModelLibrary
@@ -76,19 +77,26 @@ def parse_connection(text: str, where: str) -> Connection:
     return Connection(parse_endpoint(source, where), parse_endpoint(target, where))
 
 
-def load_toml_scenario(path: Path, library: ModelLibrary | None = None) -> Scenario:
-    """Read a TOML scenario (presets and FMU folders from ``library``); every problem in one ScenarioError."""
+def load_toml_scenario(path: Path, library: ModelLibrary | None = None, fmu_dir: Path | None = None) -> Scenario:
+    """Read a TOML scenario (presets and FMU folders from ``library``; ``fmu_dir``: look for its FMUs there
+    first); every problem in one ScenarioError."""
     library = library or ModelLibrary()
     path = Path(path)
     data = read_scenario_source(path, allowed=frozenset(library.component_generators), search=library.source_folders)
     for key in ("base_step", "components"):
         if key not in data:
             raise ScenarioError(f"{path}: missing required key {key!r}")
-    folders = ((path.parent / data.get("fmu_dir", ".")).resolve(), *library.fmu_folders)
+    folders = (*([Path(fmu_dir).resolve()] if fmu_dir is not None else []),
+               (path.parent / data.get("fmu_dir", ".")).resolve(), *library.fmu_folders)
     counts = parse_counts(data.get("counts"), f"{path}: counts")
     declared = _generated(data, counts, library, path)
+
+    def find_fmu(name: str) -> Path:
+        provided = library.fmu_provider(name, counts, folders) if library.fmu_provider is not None else None
+        return Path(provided).resolve() if provided is not None else _find_fmu(name, folders)
+
     components = _with_overrides(tuple(c for name, spec in declared.items() if _is_whole(spec)
-                                       for c in _components(name, spec, folders, path, counts)),
+                                       for c in _components(name, spec, find_fmu, path, counts)),
                                  {name: spec for name, spec in declared.items() if not _is_whole(spec)},
                                  path)
     templates = expand_templates(data.get("templates"), counts, str(path), _interface_of(components, path))
@@ -244,7 +252,7 @@ def _with_overrides(components: tuple[Component, ...], overrides: dict[str, dict
     return tuple(by_name.values())
 
 
-def _components(name: str, spec: Any, folders: tuple[Path, ...], path: Path,
+def _components(name: str, spec: Any, find_fmu: Callable[[str], Path], path: Path,
                 counts: dict[str, int]) -> list[Component]:
     """The component ``name``, or with ``for`` one per index value (``{i}`` replaced in its name, FMU file
     name and string parameters)."""
@@ -255,7 +263,7 @@ def _components(name: str, spec: Any, folders: tuple[Path, ...], path: Path,
     if unknown or "fmu" not in spec:
         raise ScenarioError(f"{where}: keys {sorted(spec)}; required 'fmu', allowed {sorted(COMPONENT_KEYS)}")
     if "for" not in spec:
-        return [_component(name, spec, folders, where)]
+        return [_component(name, spec, find_fmu, where)]
     loops = spec["for"]
     if not isinstance(loops, dict) or len(loops) != 1:
         raise ScenarioError(f"{where}: for must name one index, e.g. {{ i = \"1..count\" }}")
@@ -267,15 +275,15 @@ def _components(name: str, spec: Any, folders: tuple[Path, ...], path: Path,
         concrete = {k: (substitute(v, names, at) if isinstance(v, str) else v) for k, v in spec.items() if k != "for"}
         concrete["parameters"] = {k: (substitute(v, names, at) if isinstance(v, str) else v)
                                   for k, v in spec.get("parameters", {}).items()}
-        found.append(_component(substitute(name, names, at), concrete, folders, at))
+        found.append(_component(substitute(name, names, at), concrete, find_fmu, at))
     return found
 
 
-def _component(name: str, spec: dict, folders: tuple[Path, ...], where: str) -> Component:
+def _component(name: str, spec: dict, find_fmu: Callable[[str], Path], where: str) -> Component:
     step = spec.get("step")
     return Component(
         name=name,
-        fmu=_find_fmu(str(spec["fmu"]), folders),
+        fmu=find_fmu(str(spec["fmu"])),
         step_ns=None if step is None else seconds_to_ns(step, f"{where}.step"),
         parameters=dict(spec.get("parameters", {})),
     )

@@ -80,20 +80,22 @@ def built_fmus(tmp_path_factory) -> dict:
 
 @pytest.fixture(scope="session")
 def fmus_for_robots(built_fmus):
-    """build(n) -> {identifier: path}: the session's FMUs with those for n robots (fmus/variants.py), built on
-    first request into the same folder (as `cosim build --robots N` does)."""
+    """build(n) -> {name: path}: the session's FMUs with BalloonPlant, Mpc and Profile for n robots, built on
+    first request into the session folder's variant subfolder (fmus.variants.variant_folder), as `cosim build
+    --robots N` does."""
     import subprocess
     import sys
     from pathlib import Path
 
-    from fmus.variants import PER_ROBOT_COUNT
+    from cosim.parameters import N_UGV
+    from fmus.variants import PER_ROBOT_COUNT, variant_folder
 
-    folder, built = next(iter(built_fmus.values())).parent, {}
+    folder, built = next(iter(built_fmus.values())).parent, {N_UGV: built_fmus}
 
     def build(robots: int) -> dict:
         if robots not in built:
-            completed = subprocess.run([sys.executable, "-m", "fmus.build", "--out", str(folder), "--robots", str(robots),
-                                        *PER_ROBOT_COUNT], capture_output=True, text=True)
+            completed = subprocess.run([sys.executable, "-m", "fmus.build", "--out", str(variant_folder(folder, robots)),
+                                        "--robots", str(robots), *PER_ROBOT_COUNT], capture_output=True, text=True)
             assert completed.returncode == 0, completed.stderr
             built[robots] = {**built_fmus, **{Path(p).stem: Path(p) for p in completed.stdout.split()}}
         return built[robots]

@@ -21,7 +21,6 @@ from cosim.errors import EquilibriumError
 from cosim.parameters import PayloadParams, PlantParams, TetherParams
 from cosim.plant import PlantModel
 from cosim.rest_state import find_root
-from fmus.variants import fmu_identifier
 from orchestrator.errors import FmuCallError
 from orchestrator.fmu import Fmu
 
@@ -68,7 +67,7 @@ def native_rest_state(fmu: Fmu, xy: np.ndarray, tether: float, string: float) ->
 
 @pytest.mark.parametrize("robots", [3, 4, 5, 6])
 def test_native_and_python_find_the_same_rest_states_on_the_grid(fmus_for_robots, robots):
-    fmu = Fmu(fmus_for_robots(robots)[fmu_identifier("BalloonPlant", robots)])
+    fmu = Fmu(fmus_for_robots(robots)["BalloonPlant"])
     found = refused = 0
     try:
         for tether, string in itertools.product(TETHERS, STRINGS):

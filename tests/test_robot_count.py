@@ -1,4 +1,4 @@
-"""n robots (3 to 6): the FMUs built per robot count, the MPC sharing the load of more than three tethers as
+"""n robots (3 to 12): the FMUs built per robot count, the MPC sharing the load of more than three tethers as
 the elastic plant does, and the shipped four- and six-robot scenarios carrying the payload."""
 
 from __future__ import annotations
@@ -13,51 +13,42 @@ from fmpy import read_model_description
 
 from cosim.equilibrium import EquilibriumSolver
 from cosim.mpc.controller import MpcController, MpcSettings
-from cosim.parameters import N_UGV, ROBOT_COUNTS, PlantParams, TetherParams, UgvParams
+from cosim.parameters import PlantParams, TetherParams, UgvParams
 from cosim.plant import PlantModel
 from cosim.simulate import ring_positions
 from fmus.build import FMU_NAMES
-from fmus.variants import PER_ROBOT_COUNT, fmu_identifier, robot_count_of
+from fmus.variants import PER_ROBOT_COUNT, built_robot_count, variant_folder
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios"
 #: The shipped scenario for each robot count beyond the paper's three.
 SHIPPED = {4: "paper_four_robots", 6: "paper_six_robots"}
 
 
-@pytest.mark.parametrize("robots", ROBOT_COUNTS)
-@pytest.mark.parametrize("name", FMU_NAMES)
-def test_every_fmu_name_gives_back_its_robot_count(name, robots):
-    identifier = fmu_identifier(name, robots)
-    if name in PER_ROBOT_COUNT:
-        assert robot_count_of(f"{identifier}.fmu") == robots
-        assert (identifier == name) == (robots == N_UGV)
-    else:
-        assert identifier == name and robot_count_of(f"{identifier}.fmu") is None
+@pytest.mark.parametrize("robots", [2, 13])
+def test_a_robot_count_outside_3_to_12_is_refused_in_one_line(tmp_path, robots):
+    for command in (["balloon_app", "build"], ["fmus.build"]):
+        completed = subprocess.run([sys.executable, "-m", *command, "--out", str(tmp_path / "out"), "--robots",
+                                    str(robots)], capture_output=True, text=True, timeout=120)
+        assert completed.returncode != 0
+        assert "Traceback" not in completed.stderr and str(robots) in completed.stderr
+        assert "3, 4, 5" in completed.stderr and "12" in completed.stderr
+        assert not (tmp_path / "out" / "fmus").exists() or not any((tmp_path / "out" / "fmus").iterdir())
 
 
-@pytest.mark.parametrize("file_name", ["Mpc7.fmu", "Mpc2.fmu", "Mpc3.fmu", "BalloonPlant06.fmu", "Ugv4.fmu", "mpc4.fmu"])
-def test_a_name_no_build_makes_has_no_robot_count(file_name):
-    assert robot_count_of(file_name) is None
-
-
-@pytest.mark.parametrize("command", [["balloon_app", "build"], ["fmus.build"]])
-@pytest.mark.parametrize("robots", ["2", "7"])
-def test_a_robot_count_outside_3_to_6_is_refused_in_one_line(tmp_path, command, robots):
-    completed = subprocess.run([sys.executable, "-m", *command, "--out", str(tmp_path / "out"), "--robots", robots],
-                               capture_output=True, text=True, timeout=120)
-    assert completed.returncode != 0
-    assert "Traceback" not in completed.stderr and robots in completed.stderr
-    assert "3, 4, 5, 6" in completed.stderr
-    assert not (tmp_path / "out" / "fmus").exists() or not any((tmp_path / "out" / "fmus").iterdir())
-
-
-@pytest.mark.parametrize("robots", ROBOT_COUNTS)
-def test_the_fmus_for_n_robots_name_every_robot_and_no_other(fmus_for_robots, robots):
+@pytest.mark.parametrize("robots", [3, 5, 12])
+def test_the_fmus_for_n_robots_name_every_robot_and_record_their_count(fmus_for_robots, robots):
+    """Built with the count as a build parameter: the same model identifiers and file names for every count, the
+    count recorded in the model description (read back without looking at the name), every robot's variables
+    and no other robot's; the count-independent FMUs record none."""
     fmus = fmus_for_robots(robots)
     expected = {f"ugv{i}" for i in range(1, robots + 1)}
-    for name in PER_ROBOT_COUNT:
-        md = read_model_description(str(fmus[fmu_identifier(name, robots)]))
-        assert md.coSimulation.modelIdentifier == fmu_identifier(name, robots)
+    for name in FMU_NAMES:
+        md = read_model_description(str(fmus[name]))
+        assert md.coSimulation.modelIdentifier == name and fmus[name].name == f"{name}.fmu"
+        assert built_robot_count(fmus[name]) == (robots if name in PER_ROBOT_COUNT else None), name
+        if name not in PER_ROBOT_COUNT:
+            continue
+        assert fmus[name].parent == variant_folder(fmus["Ugv"].parent, robots)
         named = {v.name.split(".")[0] for v in md.modelVariables if v.name.startswith("ugv")}
         assert named == expected, name
         outputs = {v.name for v in md.modelVariables if v.causality == "output"}
@@ -68,13 +59,19 @@ def test_the_fmus_for_n_robots_name_every_robot_and_no_other(fmus_for_robots, ro
             assert f"tether{robots + 1}.tension" not in outputs
 
 
+def test_fmpy_validates_a_model_description_with_the_build_record(fmus_for_robots):
+    """The VendorAnnotations entry sits where FMI 2.0's schema puts it: fmpy's schema validation passes."""
+    for name in PER_ROBOT_COUNT:
+        read_model_description(str(fmus_for_robots(5)[name]), validate=True)
+
+
 @pytest.mark.parametrize("robots", [4, 5, 6])
 def test_a_profile_table_for_n_robots_drives_every_robot(fmus_for_robots, robots):
     """The native Profile.fmu reads rows of 1 + 2n numbers: robot i gets the i-th pair (here i and -i / 10)."""
     from fmpy import simulate_fmu
 
     row = " ".join(f"{i / 100} {-i / 1000}" for i in range(1, robots + 1))
-    path = fmus_for_robots(robots)[fmu_identifier("Profile", robots)]
+    path = fmus_for_robots(robots)["Profile"]
     result = simulate_fmu(str(path), stop_time=1.0, output_interval=0.5,
                           start_values={"mode": "table", "table": f"0 {row}"})
     for i in range(1, robots + 1):
@@ -116,19 +113,9 @@ def test_more_than_three_tethers_share_the_load_as_the_elastic_plant_does(robots
     np.testing.assert_allclose(controller.previous_tensions, tensions, rtol=0.02)
 
 
-@pytest.mark.parametrize("robots, kind", [(4, "ltv"), (4, "nmpc"), (6, "ltv")])
-def test_n_robots_carry_the_payload_through_the_paper_waypoints(fmus_for_robots, tmp_path, robots, kind):
-    """The shipped scenario: within 1.5 cm at 30-40 s (the paper's 3 cm; 7.6 mm measured for four, 8.0 for six),
-    every tether taut, every solve a solution, every robot within a_max."""
-    from balloon_app.build import pack_source
-    from orchestrator.results import read_results
-    from orchestrator.run import RunOptions, run
-
-    fmus = fmus_for_robots(robots)
-    archive = pack_source(SCENARIOS / f"{SHIPPED[robots]}.toml", fmus["Ugv"].parent, tmp_path / "n.ssp")
-    result = run(archive, RunOptions(out=tmp_path / "run", overrides={"mpc.controller.kind": kind}))
-    assert result.status == "completed", result.error
-    d = read_results(tmp_path / "run")
+def assert_flies_the_paper_task(d: dict, robots: int) -> None:
+    """Within 1.5 cm of the reference at 30-40 s (the paper's 3 cm) and of the last waypoint at the end, every
+    tether taut, every solve a solution, every robot within a_max, no tether beyond the robot count."""
     t = d["time"]
     error = np.sqrt(sum((d[f"plant.payload.{a}"] - d[f"mpc.ref.{a}"]) ** 2 for a in "xyz"))
     assert error[(t >= 30.0) & (t <= 40.0)].max() < 0.015
@@ -138,6 +125,64 @@ def test_n_robots_carry_the_payload_through_the_paper_waypoints(fmus_for_robots,
     assert set(d["mpc.status"]) == {0.0}
     a_max = UgvParams().a_max
     assert max(np.abs(d[f"ugv{i}.applied_a{a}"]).max() for i in range(1, robots + 1) for a in "xy") <= a_max + 1e-12
+
+
+@pytest.mark.parametrize("robots, kind", [(4, "ltv"), (4, "nmpc"), (6, "ltv")])
+def test_n_robots_carry_the_payload_through_the_paper_waypoints(fmus_for_robots, tmp_path, robots, kind):
+    """The shipped scenario flies the paper's task (7.6 mm measured at 30-40 s for four, 8.0 for six)."""
+    from balloon_app.build import pack_source
+    from orchestrator.results import read_results
+    from orchestrator.run import RunOptions, run
+
+    fmus = fmus_for_robots(robots)
+    archive = pack_source(SCENARIOS / f"{SHIPPED[robots]}.toml", fmus["Ugv"].parent, tmp_path / "n.ssp")
+    result = run(archive, RunOptions(out=tmp_path / "run", overrides={"mpc.controller.kind": kind}))
+    assert result.status == "completed", result.error
+    assert_flies_the_paper_task(read_results(tmp_path / "run"), robots)
+
+
+def test_two_runs_of_an_eight_robot_scenario_build_its_fmus_once_and_fly_the_paper_task(built_fmus, tmp_path):
+    """A three-line scenario (paper_six_robots with counts.robots = 8) in a build folder that has no FMUs for
+    eight: two `cosim run`s started together build them once (the second waits for the first's build), and both
+    fly the paper's task (10.4 mm measured at 30-40 s), with a clean verdict."""
+    import os
+    import shutil
+
+    from orchestrator.results import read_results
+
+    fmu_dir = tmp_path / "build" / "fmus"
+    fmu_dir.mkdir(parents=True)
+    for path in built_fmus.values():
+        shutil.copy(path, fmu_dir)
+    source = tmp_path / "eight.toml"
+    source.write_text('extends = "paper_six_robots"\nname = "eight"\ncounts = { robots = 8 }\n')
+    env = {**os.environ, "COSIM_BUILD_DIR": str(tmp_path / "build")}
+    runs = [subprocess.Popen([sys.executable, "-m", "balloon_app", "run", str(source), "--out", str(tmp_path / f"run{k}")],
+                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for k in (1, 2)]
+    errors = [run.communicate(timeout=1200)[1] for run in runs]
+    assert [run.returncode for run in runs] == [0, 0], errors
+    assert sum(e.count("building BalloonPlant, Mpc, Profile for 8 robots") for e in errors) == 1, errors
+    assert all("Traceback" not in e for e in errors)
+    for k in (1, 2):
+        assert_flies_the_paper_task(read_results(tmp_path / f"run{k}"), 8)
+    assert {built_robot_count(fmu_dir / "robots-8" / f"{n}.fmu") for n in PER_ROBOT_COUNT} == {8}
+
+
+def test_twelve_robots_fly_the_paper_task(built_fmus, tmp_path):
+    """paper_six_robots with counts.robots = 12 (11.1 mm measured at 30-40 s): the FMUs for twelve are built when
+    the scenario loads."""
+    from balloon_app.library import model_library
+    from orchestrator.results import read_results
+    from orchestrator.run import RunOptions, run
+
+    from .support import build_folder
+
+    source = tmp_path / "twelve.toml"
+    source.write_text('extends = "paper_six_robots"\nname = "twelve"\ncounts = { robots = 12 }\n')
+    library = model_library(build_folder(built_fmus, tmp_path))
+    result = run(source, RunOptions(out=tmp_path / "run", library=library))
+    assert result.status == "completed", result.error
+    assert_flies_the_paper_task(read_results(tmp_path / "run"), 12)
 
 
 def test_the_pictures_of_a_six_robot_run_draw_six_robots_and_their_tethers(fmus_for_robots, tmp_path):

@@ -86,13 +86,13 @@ def test_fits_of_synthetic_logs_with_known_truths_are_unbiased_and_their_sigma_c
 
 def test_a_four_robot_log_is_replayed_with_all_four_robots(fmus_for_robots, tmp_path):
     """A log made from the four-robot closed loop (its true robot and payload motion, 20 s): the replay with
-    BalloonPlant4 and Profile4 (all four robots moved) follows it within 1 cm RMS on every axis."""
+    BalloonPlant and Profile built for four robots (all four moved) follows it within 1 cm RMS on every axis."""
     from balloon_app.build import pack_source
     from balloon_app.library import SCENARIO_SOURCES
     from orchestrator.results import read_results
     from orchestrator.run import RunOptions, run
 
-    folder = next(iter(fmus_for_robots(4).values())).parent
+    folder = fmus_for_robots(4)["Ugv"].parent
     ssp = pack_source(SCENARIO_SOURCES / "paper_four_robots.toml", folder, tmp_path / "four.ssp")
     run(ssp, RunOptions(out=tmp_path / "run", stop_time=20.0, record_every=2))
     d = read_results(tmp_path / "run")

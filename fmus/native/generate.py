@@ -32,7 +32,8 @@ import casadi as ca
 
 from orchestrator.archives import folder_entries, write_reproducible_zip
 
-from cosim.fmi.description import declare_range, write_model_structure, write_unit_definitions
+from cosim.fmi.description import (declare_range, write_build_parameters, write_model_structure,
+                                  write_unit_definitions)
 from cosim.fmi.variables import Variable
 
 HERE = Path(__file__).resolve().parent
@@ -68,6 +69,9 @@ class NativeModel:
     #: C files of the model library (src/cosim/csrc) the model's C calls: copied into sources/ and compiled
     #: with it, so that the FMU runs the very code cosim's Python runs (e.g. the rest-state search).
     library_sources: tuple[Path, ...] = ()
+    #: The parameters this build was made with (e.g. robots = 6), recorded in modelDescription.xml
+    #: (cosim.fmi.description.write_build_parameters).
+    build_parameters: dict[str, int] = field(default_factory=dict)
 
 
 def c_identifier(name: str) -> str:
@@ -198,6 +202,7 @@ def model_description(model: NativeModel, guid: str, sources: list[str]) -> Elem
         declare_range(typed, v)
         index[v.name] = vr + 1
     write_model_structure(SubElement(root, "ModelStructure"), model.variables, index)
+    write_build_parameters(root, model.build_parameters)
     indent(root, space="  ")
     return root
 

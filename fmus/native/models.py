@@ -16,7 +16,6 @@ from cosim.profiles import move_parameters, profile_fmu_functions
 from cosim.rest_state import SOURCE_FOLDER as REST_STATE_FOLDER
 from cosim.wheels import WHEEL_SUBSTEP, WHEELED_STATE_SIZE
 from cosim.wind import WIND_FMU_PARAMETERS, wind_fmu_functions
-from fmus.variants import fmu_identifier
 from generate import NativeModel
 
 #: The rest-state search, written once in the model library (cosim.rest_state) and compiled into the plant.
@@ -45,7 +44,7 @@ def plant_native(robots: int = N_UGV) -> NativeModel:
     """BalloonPlant.fmu for ``robots`` robots: cosim.fmi.plant_functions compiled, over fmus/native/c/plant.c."""
     outputs = tuple(PlantModel(PlantParams(tethers=TetherParams(count=robots))).output_names)
     return NativeModel(
-        identifier=fmu_identifier("BalloonPlant", robots),
+        identifier="BalloonPlant",
         description=f"Helium balloon with suspended payload held by {robots} UGV tethers (native: generated C, "
                     "RK4 sub-steps)",
         variables=tuple(plant_variables(robots)),
@@ -57,6 +56,7 @@ def plant_native(robots: int = N_UGV) -> NativeModel:
                    "Y_GROUND_NORMAL_FORCE": outputs.index("ground.normal_force")},
         vectors={"P": plant_fmu_parameters(robots), "UGV": tuple(ugv_input_names(robots)), "WIND": WIND_NAMES,
                  "Y": outputs},
+        build_parameters={"robots": robots},
     )
 
 
@@ -80,7 +80,7 @@ def profile_native(robots: int = N_UGV) -> NativeModel:
     fmus/native/c/profile.c."""
     variables = tuple(profile_variables(robots))
     return NativeModel(
-        identifier=fmu_identifier("Profile", robots),
+        identifier="Profile",
         description=f"Feed-forward accelerations of {robots} UGVs: the paper's rest-to-rest moves or a table "
                     "(native: generated C)",
         variables=variables,
@@ -89,6 +89,7 @@ def profile_native(robots: int = N_UGV) -> NativeModel:
         state_size=2,
         constants={"COSIM_MAX_STRING": 1 << 20, "N_ROBOTS": robots},  # the table is a whole log: up to 1 MiB of text
         vectors={"P": move_parameters(robots), "Y": tuple(v.name for v in variables if v.causality == "output")},
+        build_parameters={"robots": robots},
     )
 
 

@@ -243,8 +243,8 @@ class TetherParams:
 #: The number of robots (UGVs and tethers) the FMUs are built for by default: TetherParams.count's default, stated once.
 N_UGV: int = TetherParams().count
 #: The robot counts the FMUs can be built for (``cosim build --robots N``): three is the fewest that hold the
-#: balloon taut in every direction (the paper's); six, the most the tests and benches cover.
-ROBOT_COUNTS: tuple[int, ...] = (3, 4, 5, 6)
+#: balloon taut in every direction (the paper's); twelve, the most the tests and benches cover.
+ROBOT_COUNTS: tuple[int, ...] = tuple(range(3, 13))
 
 
 def check_robot_count(robots: object) -> int:

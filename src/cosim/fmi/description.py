@@ -8,7 +8,7 @@ model structure from here, so the two descriptions of one FMU agree.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from xml.etree.ElementTree import Element, SubElement
 
 from .variables import UNIT_BASES, Variable
@@ -41,6 +41,28 @@ def write_unit_definitions(root: Element, units: Sequence[str], position: int | 
     if position is None:
         position = list(root).index(root.find("CoSimulation")) + 1
     root.insert(position, definitions)
+
+
+#: The tool name under which an FMU records the parameters it was built with (modelDescription.xml
+#: ``<VendorAnnotations><Tool name="balloon-cosim"><Build robots="6"/></Tool></VendorAnnotations>``).
+BUILD_TOOL = "balloon-cosim"
+
+
+def write_build_parameters(root: Element, parameters: Mapping[str, int]) -> None:
+    """Record the build's ``parameters`` (name -> whole number, e.g. robots = 6) as a VendorAnnotations entry
+    of tool BUILD_TOOL, placed before ModelVariables as FMI 2.0's schema orders it; nothing if empty."""
+    if not parameters:
+        return
+    annotations = Element("VendorAnnotations")
+    tool = SubElement(annotations, "Tool", {"name": BUILD_TOOL})
+    SubElement(tool, "Build", {name: str(int(value)) for name, value in sorted(parameters.items())})
+    root.insert(list(root).index(root.find("ModelVariables")), annotations)
+
+
+def read_build_parameters(root: Element) -> dict[str, int]:
+    """The parameters write_build_parameters recorded in a parsed modelDescription.xml ({} if none)."""
+    build = root.find(f"VendorAnnotations/Tool[@name='{BUILD_TOOL}']/Build")
+    return {} if build is None else {name: int(value) for name, value in build.attrib.items()}
 
 
 def write_model_structure(structure: Element, variables: Sequence[Variable], index: dict[str, int]) -> None:

@@ -27,7 +27,6 @@ import ctypes
 import os
 import sys
 from pathlib import Path
-from collections.abc import Callable
 from typing import Any
 from xml.etree.ElementTree import Element
 
@@ -36,7 +35,7 @@ from pythonfmu.variables import Boolean, Integer, Real, String
 
 from ..errors import CosimError
 from .component import Component, StepError
-from .description import declare_range, write_model_structure, write_unit_definitions
+from .description import declare_range, write_build_parameters, write_model_structure, write_unit_definitions
 
 _TYPES = {"Real": Real, "Integer": Integer, "String": String, "Boolean": Boolean}
 
@@ -213,8 +212,22 @@ def _fail(slave: Any, component: Component, reason: str) -> None:
     slave.log(f"{slave.instance_name}: {reason}", Fmi2Status.error)
 
 
-def complete_model_description(root: Element, component: Component) -> Element:
-    """Add units, ranges, UnitDefinitions, output dependencies and InitialUnknowns to pythonfmu's XML."""
+#: The file in an FMU's resources holding the parameters it was built with (JSON: {"robots": 6}), written by
+#: fmus/build.py and read by the slave scripts (build_parameters).
+BUILD_PARAMETERS_FILE = "build.json"
+
+
+def build_parameters(slave: Any) -> dict[str, int]:
+    """The build parameters in the pythonfmu ``slave``'s resources (BUILD_PARAMETERS_FILE; {} if it has none)."""
+    import json
+
+    path = Path(slave.resources or ".") / BUILD_PARAMETERS_FILE
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def complete_model_description(root: Element, component: Component, built_with: dict[str, int]) -> Element:
+    """Add units, ranges, UnitDefinitions, output dependencies, InitialUnknowns and the build parameters
+    ``built_with`` (cosim.fmi.description.write_build_parameters) to pythonfmu's XML."""
     variables = {v.name: v for v in component.variables}
     model_variables = root.find("ModelVariables")
     index = {sv.get("name"): k + 1 for k, sv in enumerate(model_variables)}
@@ -231,60 +244,60 @@ def complete_model_description(root: Element, component: Component) -> Element:
     for child in list(structure):
         structure.remove(child)
     write_model_structure(structure, component.variables, index)
+    write_build_parameters(root, built_with)
     return root
 
 
 
-def component_slave(component_type: type[Component]) -> Callable[[type], type]:
-    """Class decorator: make a pythonfmu Fmi2Slave subclass serve one ``component_type`` Component.
+def component_slave(cls: type) -> type:
+    """Class decorator: make a pythonfmu Fmi2Slave subclass serve the Component its ``__init__`` binds.
 
-        @component_slave(ControllerComponent)
+        @component_slave
         class Mpc(Fmi2Slave):
             description = "..."
 
             def __init__(self, **kwargs):
                 super().__init__(**kwargs)
-                self.component = glue.bind(self, ControllerComponent())
+                robots = glue.build_parameters(self).get("robots", N_UGV)  # fmus/build.py --robots
+                self.component = glue.bind(self, ControllerComponent(robots))
 
     The scripts subclass Fmi2Slave directly (pythonfmu 0.7 looks for the literal line
     ``class Name(Fmi2Slave):``) and keep their own ``__init__`` (one installed by the decorator
     crashed libcosim when a second host loaded the FMU in the same process); the other methods
     come from here: the life cycle through this module's glue, FMU state, the model description.
     """
-    def decorate(cls: type) -> type:
-        def setup_experiment(self, start_time: float, stop_time: float | None = None,
-                             tolerance: float | None = None) -> None:
-            """Start the component's clock at ``start_time`` [s]."""
-            self.component.time = start_time
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
+        """Start the component's clock at ``start_time`` [s]."""
+        self.component.time = start_time
 
-        def exit_initialization_mode(self) -> None:
-            """Validate the parameters and set the component up (a refusal is logged: module docstring)."""
-            initialize(self, self.component)
+    def exit_initialization_mode(self) -> None:
+        """Validate the parameters and set the component up (a refusal is logged: module docstring)."""
+        initialize(self, self.component)
 
-        def do_step(self, current_time: float, step_size: float) -> bool:
-            """Advance the component over [current_time, current_time + step_size] [s]."""
-            return step(self, self.component, current_time, step_size)
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        """Advance the component over [current_time, current_time + step_size] [s]."""
+        return step(self, self.component, current_time, step_size)
 
-        def terminate_slave(self) -> None:
-            """Release what the component holds."""
-            terminate(self, self.component)
+    def terminate_slave(self) -> None:
+        """Release what the component holds."""
+        terminate(self, self.component)
 
-        def get_fmu_state(self) -> Any:
-            return self.component.state()
+    def get_fmu_state(self) -> Any:
+        return self.component.state()
 
-        def set_fmu_state(self, state: Any) -> None:
-            self.component.restore(state)
+    def set_fmu_state(self, state: Any) -> None:
+        self.component.restore(state)
 
-        def to_xml(self, model_options: dict | None = None) -> Element:
-            """pythonfmu's modelDescription.xml completed with units, ranges and the model structure."""
-            return complete_model_description(super(cls, self).to_xml(model_options or {}), self.component)
+    def to_xml(self, model_options: dict | None = None) -> Element:
+        """pythonfmu's modelDescription.xml completed with units, ranges and the model structure."""
+        return complete_model_description(super(cls, self).to_xml(model_options or {}), self.component,
+                                          build_parameters(self))
 
-        for name, method in (("setup_experiment", setup_experiment),
-                             ("exit_initialization_mode", exit_initialization_mode), ("do_step", do_step),
-                             ("terminate", terminate_slave), ("_get_fmu_state", get_fmu_state),
-                             ("_set_fmu_state", set_fmu_state), ("to_xml", to_xml)):
-            setattr(cls, name, method)
-        cls.author = "balloon-cosim"
-        return abc.update_abstractmethods(cls)  # do_step is abstract in Fmi2Slave: now it is defined
-
-    return decorate
+    for name, method in (("setup_experiment", setup_experiment),
+                         ("exit_initialization_mode", exit_initialization_mode), ("do_step", do_step),
+                         ("terminate", terminate_slave), ("_get_fmu_state", get_fmu_state),
+                         ("_set_fmu_state", set_fmu_state), ("to_xml", to_xml)):
+        setattr(cls, name, method)
+    cls.author = "balloon-cosim"
+    return abc.update_abstractmethods(cls)  # do_step is abstract in Fmi2Slave: now it is defined

@@ -3,7 +3,7 @@
 Judged from results.csv against the scenario's ``[task]`` criteria:
 
 - ``degraded_share`` (default 0.1): the controller's status (Mpc.fmu's ``status``,
-  cosim.controllers.status) may differ from ok for at most this share of its samples:
+  cosim.controller_status) may differ from ok for at most this share of its samples:
   braking, a previous plan, a robot stopped, a late solve all count;
 - ``tolerance`` [m] (default: not judged): the largest distance |r_P - r_ref| of the payload
   from its reference at t >= ``settle_time`` [s] (default: the last quarter of the run);
@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.controllers.status import ControllerStatus
+from cosim.controller_status import ControllerStatus
 from orchestrator.results import read_results
 from orchestrator.verdict import FinishedRun, Verdict
 

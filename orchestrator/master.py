@@ -27,9 +27,10 @@ after the step (``step_complete``).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
-from typing import Any, Protocol
+from collections.abc import Mapping, Sequence
+from typing import Any
 
+from .algorithms import ALGORITHM_TYPES, Algorithm
 from .checks import CheckReport, check_scenario
 from .errors import FmuCallError, ScenarioError
 from .fmu import Fmu, FmuInstance, LogMessage
@@ -90,53 +91,6 @@ class Exchange:
     def _modified(self, target: Endpoint, value: Any) -> Any:
         modifier = self.modifiers.get(target)
         return value if modifier is None or value is None else modifier.apply(value)
-
-
-class Algorithm(Protocol):
-    """How the due components of one base step get their inputs and step (libcosim's algorithm)."""
-
-    def step(self, due: Sequence[str], exchange: Exchange, do_step: Callable[[str], None]) -> None:
-        """Set inputs and step every due component (``do_step(name)`` steps one)."""
-
-    def publish_after(self, ended: Sequence[str]) -> Sequence[str]:
-        """Components whose outputs are published once the base step has ended (``ended``: own step ended)."""
-
-
-class Jacobi:
-    """Every due component gets its inputs from the last published outputs, then all step.
-
-    Outputs are published when a component's own step ends in simulated time.
-    """
-
-    def step(self, due: Sequence[str], exchange: Exchange, do_step: Callable[[str], None]) -> None:
-        """Deliver all inputs first, then step all."""
-        for name in due:
-            exchange.deliver(name)
-        for name in due:
-            do_step(name)
-
-    def publish_after(self, ended: Sequence[str]) -> Sequence[str]:
-        """Those whose own step ended now."""
-        return ended
-
-
-class GaussSeidel:
-    """Due components step one after another, each seeing the outputs of those before it."""
-
-    def step(self, due: Sequence[str], exchange: Exchange, do_step: Callable[[str], None]) -> None:
-        """Deliver, step and publish each in turn."""
-        for name in due:
-            exchange.deliver(name)
-            do_step(name)
-            exchange.publish([name])
-
-    def publish_after(self, ended: Sequence[str]) -> Sequence[str]:
-        """Nothing left: each published right after its step."""
-        return ()
-
-
-#: The master algorithms, by the name a scenario gives (orchestrator.scenario.ALGORITHMS).
-ALGORITHM_TYPES: dict[str, type] = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}
 
 
 class Simulation:

@@ -281,7 +281,7 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
         sim.close()
         raise
     with claimed_folder(options.out, RUN_FILES, options.overwrite) as out:
-        return _execute(scenario, options, source, sim, events, end_ns, out)
+        return _Run(scenario, options, source, sim, events, end_ns, out).execute()
 
 
 def initialize_or_refuse(sim: Simulation, interrupt: InterruptFlag) -> None:
@@ -301,74 +301,91 @@ def initialize_or_refuse(sim: Simulation, interrupt: InterruptFlag) -> None:
         raise
 
 
-def _execute(scenario: Scenario, options: RunOptions, source: Path | None, sim: Simulation, events: EventFile | None, end_ns: int,
-             out: Path) -> RunResult:
-    """The run itself, into the claimed folder ``out``: record, pace, serve, judge, write metadata.json."""
-    factor = options.real_time if options.real_time is not None else (1.0 if is_paced(options) else None)
-    pacer = RealTimePacer(factor, ns_to_seconds(scenario.base_step_ns)) if factor else None
-    recorder = CsvRecorder(out / "results.csv", options.record, options.record_every)
-    live = _live_view(options, pacer)
-    meta = _base_metadata(scenario, source, options, end_ns, sim)
-    started = time.perf_counter()
-    state = {"status": "failed", "error": None, "verdict": Verdict()}
+class _Run:
+    """One run in its claimed folder ``out``: records, paces, serves the live view, judges and writes
+    metadata.json. Call order: ``execute()`` once (it frees the FMUs); ``finish()`` writes the record (also
+    from a second interrupt's handler, ``forced``)."""
 
-    def finish() -> dict:
-        recorder.close()
-        wall = time.perf_counter() - started
-        simulated = ns_to_seconds(sim.time_ns - scenario.start_ns)
-        meta.update(status=state["status"], error=state["error"], stopped_at=ns_to_seconds(sim.time_ns),
-                    rows_written=recorder.rows_written, results_columns=1 + len(recorder.columns), wall_time=wall,
-                    real_time_factor=simulated / wall if wall > 0 else None, units=recorder.units,
-                    real_time=None if pacer is None else pacer.summary(), hil=options.hil,
-                    fmu_messages=sim.messages.as_data())
-        if state["status"] == "completed":
-            state["verdict"] = _judged(options, FinishedRun(out, dict(meta), scenario.task_criteria))
-            if state["verdict"].degraded:
-                state["status"] = "degraded"
-            meta.update(status=state["status"], verdict=state["verdict"].as_data())
-        write_json_atomically(out / "metadata.json", meta)
-        return meta
+    def __init__(self, scenario: Scenario, options: RunOptions, source: Path | None, sim: Simulation,
+                 events: EventFile | None, end_ns: int, out: Path) -> None:
+        self.scenario, self.options, self.sim, self.events, self.end_ns, self.out = (scenario, options, sim, events,
+                                                                                     end_ns, out)
+        factor = options.real_time if options.real_time is not None else (1.0 if is_paced(options) else None)
+        self.pacer = RealTimePacer(factor, ns_to_seconds(scenario.base_step_ns)) if factor else None
+        self.recorder = CsvRecorder(out / "results.csv", options.record, options.record_every)
+        self.live = _live_view(options, self.pacer)
+        self.meta = _base_metadata(scenario, source, options, end_ns, sim)
+        self.started = time.perf_counter()
+        self.status, self.error, self.verdict = "failed", None, Verdict()
 
-    def forced(signum: int) -> None:
-        state.update(status="interrupted", error=f"stopped at once by a second {signal.Signals(signum).name} "
-                                                 f"at t = {ns_to_seconds(sim.time_ns):g} s")
-        finish()
+    def execute(self) -> RunResult:
+        """Advance to the end (or the first failure or interrupt), then write the record; Interrupted after it
+        is written if the run was interrupted."""
+        unregister = self.options.interrupt.on_force(self.forced)
+        interrupted: Interrupted | None = None
+        self._start_live_view()
+        try:
+            _advance(self.sim, self.recorder, self.events, self.pacer, self.end_ns, self.options, self.started)
+            self.status = "completed"
+        except FmuCallError as failure:
+            if not self.options.interrupt.requested:
+                self.error = f"{failure} (at {self._now()})"
+            else:  # the signal also reached a hardware link or helper process, which then failed the step
+                interrupted = Interrupted(self.options.interrupt.signum)
+                self.status, self.error = "interrupted", f"{interrupted} at {self._now()}"
+        except Interrupted as stop:
+            self.status, self.error, interrupted = "interrupted", f"{stop} at {self._now()}", stop
+        except (ScenarioError, RunTimeout) as failure:
+            self.error = str(failure)
+        finally:
+            unregister()
+            self.sim.close()
+            if self.live is not None:
+                self.meta["live_view_refused"] = self.live.refused  # requests refused for Host, Origin or token
+            self.finish()
+            if self.live is not None:
+                self.live.finish(self.status)
+                self.live.close()
+        if interrupted is not None:
+            where = f"; results up to then are in {self.out}" if self.recorder.rows_written else ""
+            raise Interrupted(interrupted.signum, f"at {self._now()}{where}")
+        return RunResult(self.status, ns_to_seconds(self.sim.time_ns), self.meta["wall_time"], self.meta, self.error,
+                         self.verdict)
 
-    unregister = options.interrupt.on_force(forced)
-    interrupted: Interrupted | None = None
-    if live is not None:
-        sim.add_observer(live)
-        url = live.start()
-        meta["live_view"] = live.address  # without the run's token
-        if options.announce is not None:
-            options.announce(url)
-    try:
-        _advance(sim, recorder, events, pacer, end_ns, options, started)
-        state["status"] = "completed"
-    except FmuCallError as failure:
-        if not options.interrupt.requested:
-            state["error"] = f"{failure} (at t = {ns_to_seconds(sim.time_ns):g} s)"
-        else:  # the signal also reached a hardware link or helper process, which then failed the step: an interrupt
-            interrupted = Interrupted(options.interrupt.signum)
-            state.update(status="interrupted", error=f"{interrupted} at t = {ns_to_seconds(sim.time_ns):g} s")
-    except Interrupted as stop:
-        state.update(status="interrupted", error=f"{stop} at t = {ns_to_seconds(sim.time_ns):g} s")
-        interrupted = stop
-    except (ScenarioError, RunTimeout) as failure:
-        state["error"] = str(failure)
-    finally:
-        unregister()
-        sim.close()
-        if live is not None:
-            meta["live_view_refused"] = live.refused  # requests refused for their Host, Origin or token
-        finish()
-        if live is not None:
-            live.finish(state["status"])
-            live.close()
-    if interrupted is not None:
-        where = f"; results up to then are in {out}" if recorder.rows_written else ""
-        raise Interrupted(interrupted.signum, f"at t = {ns_to_seconds(sim.time_ns):g} s{where}")
-    return RunResult(state["status"], ns_to_seconds(sim.time_ns), meta["wall_time"], meta, state["error"], state["verdict"])
+    def finish(self) -> dict:
+        """Close the results, judge a completed run and write metadata.json; returns the record."""
+        self.recorder.close()
+        wall = time.perf_counter() - self.started
+        simulated = ns_to_seconds(self.sim.time_ns - self.scenario.start_ns)
+        self.meta.update(status=self.status, error=self.error, stopped_at=ns_to_seconds(self.sim.time_ns),
+                         rows_written=self.recorder.rows_written, results_columns=1 + len(self.recorder.columns),
+                         wall_time=wall, real_time_factor=simulated / wall if wall > 0 else None,
+                         units=self.recorder.units, real_time=None if self.pacer is None else self.pacer.summary(),
+                         hil=self.options.hil, fmu_messages=self.sim.messages.as_data())
+        if self.status == "completed":
+            self.verdict = _judged(self.options, FinishedRun(self.out, dict(self.meta), self.scenario.task_criteria))
+            if self.verdict.degraded:
+                self.status = "degraded"
+            self.meta.update(status=self.status, verdict=self.verdict.as_data())
+        write_json_atomically(self.out / "metadata.json", self.meta)
+        return self.meta
+
+    def forced(self, signum: int) -> None:
+        """A second interrupt: the record is written at once."""
+        self.status, self.error = "interrupted", f"stopped at once by a second {signal.Signals(signum).name} at {self._now()}"
+        self.finish()
+
+    def _start_live_view(self) -> None:
+        if self.live is None:
+            return
+        self.sim.add_observer(self.live)
+        url = self.live.start()
+        self.meta["live_view"] = self.live.address  # without the run's token
+        if self.options.announce is not None:
+            self.options.announce(url)
+
+    def _now(self) -> str:
+        return f"t = {ns_to_seconds(self.sim.time_ns):g} s"
 
 
 def _judged(options: RunOptions, finished: FinishedRun) -> Verdict:

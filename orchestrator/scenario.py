@@ -8,10 +8,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
-Algorithm = Literal["jacobi", "gauss-seidel"]
-ALGORITHMS: tuple[str, ...] = ("jacobi", "gauss-seidel")
+from .algorithms import ALGORITHM_TYPES
+
+ALGORITHMS: tuple[str, ...] = tuple(ALGORITHM_TYPES)
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,7 @@ class Scenario:
     base_step_ns: int
     stop_ns: int | None = None
     start_ns: int = 0
-    algorithm: Algorithm = "jacobi"
+    algorithm: str = "jacobi"  # one of ALGORITHMS
     order: tuple[str, ...] = ()  # Gauss-Seidel order; empty: derived from the connections
     source: Path | None = None  # the file it was read from
     shared: tuple[SharedParameter, ...] = ()  # values declared once, bound to several components

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from cosim.parameters import UgvParams
-from cosim.ugv import UgvModel, forward_matrix, wheel_matrix
+from cosim.mecanum import forward_matrix, wheel_matrix
+from cosim.ugv import UgvModel
 
 
 @pytest.fixture(scope="module")

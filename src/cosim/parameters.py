@@ -55,6 +55,12 @@ def quantity(default: object, unit: str, doc: str, bounds: Bounds | None = None)
     return field(default=default, metadata={"unit": unit, "doc": doc, "bounds": bounds})
 
 
+def quantity_fields(defaults: object, names: tuple[str, ...] | None = None) -> list[Any]:
+    """The fields of parameter dataclass ``defaults`` declared with ``quantity``/``required`` (a unit in their
+    metadata), restricted to ``names`` if given: the ones an FMU declares as parameters."""
+    return [f for f in fields(defaults) if "unit" in f.metadata and (names is None or f.name in names)]
+
+
 def required(unit: str, doc: str, bounds: Bounds | None = None) -> object:
     """A dataclass field without default, with its SI unit, meaning and allowed range in the metadata."""
     return field(metadata={"unit": unit, "doc": doc, "bounds": bounds})

@@ -30,9 +30,10 @@ from . import bodies, forces
 from .bodies import payload_anchor_body  # noqa: F401 - part of this module's interface
 from .mechanics import constrained_accelerations, generalized_force, lagrange_equations
 from .parameters import PlantParams, net_buoyancy
+from .robot_layout import ANCHOR, robot_variables
 from .rotations import euler_rate_matrix
 
-UGV_FIELDS: tuple[str, ...] = ("x", "y", "vx", "vy", "ax", "ay")
+UGV_FIELDS: tuple[str, ...] = ANCHOR
 POSITION_NAMES: tuple[str, ...] = (
     "balloon.x", "balloon.y", "balloon.z", "balloon.phi", "balloon.theta", "balloon.psi",
     "payload.x", "payload.y", "payload.z",
@@ -97,7 +98,7 @@ def signal_info(name: str) -> tuple[str, str]:
 
 def ugv_input_names(count: int) -> list[str]:
     """['ugv1.x', 'ugv1.y', ..., 'ugvN.ay']: the order of the plant's ``ugv`` input."""
-    return [f"ugv{i + 1}.{name}" for i in range(count) for name in UGV_FIELDS]
+    return robot_variables(count, UGV_FIELDS)
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,17 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from .errors import ParameterError
-from .parameters import PlantParams, mars_plant
+from .parameters import ENV_FIELDS, PlantParams, mars_plant, quantity_fields
+
+#: The groups of parameters the plant and the controller's prediction model share: (FMU name prefix, PlantParams
+#: field, the group's fields shared; None: all). Mpc.fmu declares them under the plant's names
+#: (cosim.fmi.controller_component), so a scenario binds one shared value to both.
+SHARED_GROUPS: tuple[tuple[str, str, tuple[str, ...] | None], ...] = (
+    ("env", "environment", ENV_FIELDS),
+    ("balloon", "balloon", None),
+    ("payload", "payload", ("mass", "tether_length", "diameter", "drag_coefficient")),
+    ("tether", "tethers", ("length", "stiffness", "attach_elevation", "azimuth_offset")),  # stiffness: > 3 tethers
+)
 
 #: Preset name -> the plant it describes.
 PRESETS: dict[str, Callable[[], PlantParams]] = {
@@ -24,8 +34,13 @@ PRESETS: dict[str, Callable[[], PlantParams]] = {
 
 def preset_values(name: str) -> dict[str, object]:
     """FMU parameter name -> value of preset ``name``, for the parameters the plant and the MPC model share."""
-    from .fmi.controller_component import model_parameter_variables
-
     if name not in PRESETS:
         raise ParameterError([f"preset {name!r}: unknown, allowed: {', '.join(sorted(PRESETS))}"])
-    return {v.name: v.start for v in model_parameter_variables(PRESETS[name]())}
+    return shared_values(PRESETS[name]())
+
+
+def shared_values(params: PlantParams) -> dict[str, object]:
+    """FMU parameter name -> value in ``params`` of every parameter of SHARED_GROUPS."""
+    groups = ((prefix, getattr(params, attribute), names) for prefix, attribute, names in SHARED_GROUPS)
+    return {f"{prefix}.{f.name}": getattr(group, f.name) for prefix, group, names in groups
+            for f in quantity_fields(group, names)}

@@ -28,7 +28,7 @@ from .parameters import N_UGV, PlantParams, UgvParams
 from .plant import PlantModel
 from .profiles import paper_case
 from .simulate import ring_positions
-from .ugv import wheel_matrix
+from .mecanum import wheel_matrix
 from .wheels import GroundRobot, WheelParams
 
 STEP = 0.05  # [s]: the command and log period (20 Hz)

@@ -5,63 +5,24 @@ inertial velocity [m/s], yaw rate [rad/s]); input u = [ax, ay, alpha]
 (inertial accelerations [m/s^2], yaw acceleration [rad/s^2]), each clipped to
 its limit: dx_R/dt = [vx, vy, omega, sat(ax), sat(ay), sat(alpha)].
 
-Body-frame velocity v^R = R_0i(theta) [vx, vy], R_0i = [[c, s], [-s, c]].
-Wheel speeds (FL, FR, RL, RR) [rad/s], rollers towards the centre (Taheri et al. 2015),
-k = lx + ly:
-
-    w_FL = (vx - vy - k wz)/r,  w_FR = (vx + vy + k wz)/r,
-    w_RL = (vx + vy - k wz)/r,  w_RR = (vx - vy + k wz)/r,
-
-and the forward kinematics is its pseudo-inverse,
-vx = r/4 (w_FL + w_FR + w_RL + w_RR), vy = r/4 (-w_FL + w_FR + w_RL - w_RR),
-wz = r/(4k) (-w_FL + w_FR - w_RL + w_RR).
+Body-frame velocity and wheel speeds: cosim.mecanum (the kinematics the wheel chain shares).
 """
 
 from __future__ import annotations
 
 import casadi as ca
-import numpy as np
 
+from .mecanum import body_rotation, forward_matrix_expression, wheel_matrix_expression
 from .parameters import UgvParams
+from .robot_layout import APPLIED_PREFIX, COMMAND, MOTION, TRUE_PREFIX
 from .symbolic import symbolic_copy
 from .wheels import WHEEL_FMU_FIELDS, WheelParams, held_wheels, wheeled_robot_expressions
 
-UGV_STATE_NAMES: tuple[str, ...] = ("x", "y", "theta", "vx", "vy", "omega")
-UGV_INPUT_NAMES: tuple[str, ...] = ("ax", "ay", "alpha")
+UGV_STATE_NAMES: tuple[str, ...] = MOTION
+UGV_INPUT_NAMES: tuple[str, ...] = COMMAND
 #: Ugv.fmu's Boolean input that holds the wheels (a fault, or a brake): while true the robot stands where it is.
 HOLD_INPUT = "hold"
 WHEEL_NAMES: tuple[str, ...] = ("wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr")
-
-
-def wheel_matrix_expression(params: UgvParams) -> ca.SX | ca.DM:
-    """T_kin (4 x 3): wheel speeds [rad/s] from body velocity [vx, vy, wz] [m/s, m/s, rad/s]; numbers or symbols."""
-    k = params.lx + params.ly
-    rows = [ca.horzcat(1.0, -1.0, -k), ca.horzcat(1.0, 1.0, k), ca.horzcat(1.0, 1.0, -k), ca.horzcat(1.0, -1.0, k)]
-    return ca.vertcat(*rows) / params.wheel_radius
-
-
-def forward_matrix_expression(params: UgvParams) -> ca.SX | ca.DM:
-    """Forward kinematics (3 x 4): body velocity from the four wheel speeds; numbers or symbols."""
-    k = params.lx + params.ly
-    rows = [ca.horzcat(1.0, 1.0, 1.0, 1.0), ca.horzcat(-1.0, 1.0, 1.0, -1.0),
-            ca.horzcat(-1.0 / k, 1.0 / k, -1.0 / k, 1.0 / k)]
-    return (params.wheel_radius / 4.0) * ca.vertcat(*rows)
-
-
-def wheel_matrix(params: UgvParams) -> np.ndarray:
-    """T_kin (4 x 3) for numeric parameters (see wheel_matrix_expression)."""
-    return np.array(ca.DM(wheel_matrix_expression(params)))
-
-
-def forward_matrix(params: UgvParams) -> np.ndarray:
-    """Forward kinematics (3 x 4) for numeric parameters (see forward_matrix_expression)."""
-    return np.array(ca.DM(forward_matrix_expression(params)))
-
-
-def body_rotation(theta: ca.SX) -> ca.SX:
-    """R_0i(theta): inertial planar vector into the UGV body frame."""
-    c, s = ca.cos(theta), ca.sin(theta)
-    return ca.vertcat(ca.horzcat(c, s), ca.horzcat(-s, c))
 
 
 class UgvModel:
@@ -104,9 +65,9 @@ class UgvModel:
 UGV_FMU_PARAMETERS: tuple[str, ...] = ("x0", "y0", "theta0", "slip", "a_max", "alpha_max", "wheel_radius", "lx", "ly",
                                        *(f"wheel.{n}" for n in WHEEL_FMU_FIELDS))
 #: Where the robot truly is and how it moves (drive = "wheels": not where its odometry says), in output order.
-TRUE_MOTION_NAMES: tuple[str, ...] = tuple(f"true_{n}" for n in UGV_STATE_NAMES)
+TRUE_MOTION_NAMES: tuple[str, ...] = tuple(f"{TRUE_PREFIX}{n}" for n in UGV_STATE_NAMES)
 #: The outputs of Ugv.fmu, in the order of ``ugv_outputs`` and ``ugv_wheels_outputs``.
-UGV_FMU_OUTPUTS: tuple[str, ...] = (*UGV_STATE_NAMES, *WHEEL_NAMES, *(f"applied_{n}" for n in UGV_INPUT_NAMES),
+UGV_FMU_OUTPUTS: tuple[str, ...] = (*UGV_STATE_NAMES, *WHEEL_NAMES, *(f"{APPLIED_PREFIX}{n}" for n in UGV_INPUT_NAMES),
                                     *TRUE_MOTION_NAMES)
 #: Ugv.fmu's ``drive`` models: the paper's CKM, or the paper's chain down to the wheels (cosim.wheels).
 DRIVES: tuple[str, ...] = ("kinematic", "wheels")

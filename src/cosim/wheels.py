@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .mecanum import body_rotation, forward_matrix, forward_matrix_expression, wheel_matrix_expression
 from .parameters import NON_NEGATIVE, POSITIVE, Bounds, UgvParams, bound_problems, quantity, raise_if_problems
 
 
@@ -96,8 +97,6 @@ class GroundRobot:
         self.drive = WheelDrive(self.wheels)
         self.pose = np.array(self.pose, dtype=float)
         self.velocity = np.zeros(2)  # true ground velocity in the world [m/s]
-        from .ugv import forward_matrix
-
         self._forward = forward_matrix(self.ugv)
 
     def step(self, references: np.ndarray, dt: float) -> None:
@@ -177,8 +176,6 @@ def wheeled_robot_expressions(model, ugv: UgvParams, wheels: WheelParams, slip, 
     UGV_FMU_OUTPUTS): the odometry pose and velocity, the held references, the true acceleration, and
     the true pose and velocity.
     """
-    from .ugv import body_rotation, forward_matrix_expression, wheel_matrix_expression
-
     def world(theta, body_vector):  # a planar body-frame vector in the world, R_0i(theta)' v
         return body_rotation(theta).T @ body_vector
 

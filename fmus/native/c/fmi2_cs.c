@@ -14,11 +14,10 @@
 
 #include "cosim_fmu.h"
 
-enum { PHASE_INSTANTIATED = 0, PHASE_INITIALIZATION = 1, PHASE_STEP_COMPLETE = 2, PHASE_STEP_FAILED = 3,
-       PHASE_TERMINATED = 4, PHASE_ERROR = 5 };
+enum { PHASE_INSTANTIATED = 0, PHASE_INITIALIZATION = 1, PHASE_STEP_COMPLETE = 2, PHASE_TERMINATED = 3,
+       PHASE_ERROR = 4 };
 
-static const char *PHASE_NAMES[] = {"instantiated", "initialization mode", "step complete", "step failed",
-                                    "terminated", "error"};
+static const char *PHASE_NAMES[] = {"instantiated", "initialization mode", "step complete", "terminated", "error"};
 
 #define ALLOW(...) ((const int[]){__VA_ARGS__, -1})
 #define TIME_TOLERANCE 1e-9
@@ -258,7 +257,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 
 fmi2Status fmi2Terminate(fmi2Component c) {
     Instance *instance = (Instance *)c;
-    if (!allowed(instance, "fmi2Terminate", ALLOW(PHASE_STEP_COMPLETE, PHASE_STEP_FAILED, PHASE_ERROR)))
+    if (!allowed(instance, "fmi2Terminate", ALLOW(PHASE_STEP_COMPLETE, PHASE_ERROR)))
         return fmi2Error;
     instance->data.phase = PHASE_TERMINATED;
     return fmi2OK;
@@ -283,7 +282,7 @@ static int refresh_outputs(Instance *instance) {
     return failed;
 }
 
-#define GETTER_PHASES ALLOW(PHASE_INITIALIZATION, PHASE_STEP_COMPLETE, PHASE_STEP_FAILED, PHASE_TERMINATED, PHASE_ERROR)
+#define GETTER_PHASES ALLOW(PHASE_INITIALIZATION, PHASE_STEP_COMPLETE, PHASE_TERMINATED, PHASE_ERROR)
 
 static int settable(Instance *instance, const char *function, const VariableInfo *v) {
     int phase = instance->data.phase;
@@ -301,121 +300,71 @@ static int settable(Instance *instance, const char *function, const VariableInfo
 
 #define SET_PHASES ALLOW(PHASE_INSTANTIATED, PHASE_INITIALIZATION, PHASE_STEP_COMPLETE)
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    Instance *instance = (Instance *)c;
-    size_t k;
-    if (!allowed(instance, "fmi2GetReal", GETTER_PHASES)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (k = 0; k < nvr; k++) {
-        const VariableInfo *v = variable(instance, "fmi2GetReal", vr[k], TYPE_REAL);
-        if (v == NULL) return fmi2Error;
-        if (v->causality == CAUSALITY_OUTPUT && refresh_outputs(instance) != 0) return fail(instance, 1);
-        value[k] = instance->data.reals[v->index];
+/* The eight Get/Set functions: one body each for getting and setting (FMI_GETTER, FMI_SETTER); the types
+ * differ only in the value array and in how one value is read or stored (store_* refuse a bad one). */
+#define FMI_GETTER(Name, FmiType, TYPE, READ)                                                                    \
+    fmi2Status fmi2Get##Name(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, FmiType value[]) {      \
+        Instance *instance = (Instance *)c;                                                                      \
+        size_t k;                                                                                                \
+        if (!allowed(instance, "fmi2Get" #Name, GETTER_PHASES)) return fmi2Error;                                \
+        if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;                                          \
+        for (k = 0; k < nvr; k++) {                                                                              \
+            const VariableInfo *v = variable(instance, "fmi2Get" #Name, vr[k], TYPE);                           \
+            if (v == NULL) return fmi2Error;                                                                     \
+            if (v->causality == CAUSALITY_OUTPUT && refresh_outputs(instance) != 0) return fail(instance, 1);   \
+            value[k] = READ;                                                                                     \
+        }                                                                                                        \
+        return fmi2OK;                                                                                           \
     }
-    return fmi2OK;
+
+#define FMI_SETTER(Name, FmiType, TYPE, STORE)                                                                   \
+    fmi2Status fmi2Set##Name(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const FmiType value[]) { \
+        Instance *instance = (Instance *)c;                                                                      \
+        size_t k;                                                                                                \
+        if (!allowed(instance, "fmi2Set" #Name, SET_PHASES)) return fmi2Error;                                   \
+        if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;                                          \
+        for (k = 0; k < nvr; k++) {                                                                              \
+            const VariableInfo *v = variable(instance, "fmi2Set" #Name, vr[k], TYPE);                           \
+            if (v == NULL || !settable(instance, "fmi2Set" #Name, v) || !STORE(instance, v, value[k]))         \
+                return fmi2Error;                                                                                \
+        }                                                                                                        \
+        instance->data.outputs_valid = 0;                                                                        \
+        return fmi2OK;                                                                                           \
+    }
+
+static int store_real(Instance *instance, const VariableInfo *v, fmi2Real value) {
+    instance->data.reals[v->index] = value;
+    return 1;
 }
 
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
-    Instance *instance = (Instance *)c;
-    size_t k;
-    if (!allowed(instance, "fmi2GetInteger", GETTER_PHASES)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (k = 0; k < nvr; k++) {
-        const VariableInfo *v = variable(instance, "fmi2GetInteger", vr[k], TYPE_INTEGER);
-        if (v == NULL) return fmi2Error;
-        if (v->causality == CAUSALITY_OUTPUT && refresh_outputs(instance) != 0) return fail(instance, 1);
-        value[k] = instance->data.integers[v->index];
-    }
-    return fmi2OK;
+static int store_integer(Instance *instance, const VariableInfo *v, fmi2Integer value) {
+    instance->data.integers[v->index] = value;
+    return 1;
 }
 
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
-    Instance *instance = (Instance *)c;
-    size_t k;
-    if (!allowed(instance, "fmi2GetBoolean", GETTER_PHASES)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (k = 0; k < nvr; k++) {
-        const VariableInfo *v = variable(instance, "fmi2GetBoolean", vr[k], TYPE_BOOLEAN);
-        if (v == NULL) return fmi2Error;
-        if (v->causality == CAUSALITY_OUTPUT && refresh_outputs(instance) != 0) return fail(instance, 1);
-        value[k] = instance->data.booleans[v->index] ? fmi2True : fmi2False;
-    }
-    return fmi2OK;
+static int store_boolean(Instance *instance, const VariableInfo *v, fmi2Boolean value) {
+    instance->data.booleans[v->index] = value != fmi2False;
+    return 1;
 }
 
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
-    Instance *instance = (Instance *)c;
-    size_t k;
-    if (!allowed(instance, "fmi2GetString", GETTER_PHASES)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (k = 0; k < nvr; k++) {
-        const VariableInfo *v = variable(instance, "fmi2GetString", vr[k], TYPE_STRING);
-        if (v == NULL) return fmi2Error;
-        value[k] = instance->data.strings[v->index];
+static int store_string(Instance *instance, const VariableInfo *v, fmi2String value) {
+    if (value == NULL || strlen(value) >= COSIM_MAX_STRING) {
+        cosim_log(instance, fmi2Error, "fmi2SetString: %s: the value must be a string shorter than %d bytes",
+                  v->name, COSIM_MAX_STRING);
+        return 0;
     }
-    return fmi2OK;
+    strcpy(instance->data.strings[v->index], value);
+    return 1;
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
-    Instance *instance = (Instance *)c;
-    size_t k;
-    if (!allowed(instance, "fmi2SetReal", SET_PHASES)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (k = 0; k < nvr; k++) {
-        const VariableInfo *v = variable(instance, "fmi2SetReal", vr[k], TYPE_REAL);
-        if (v == NULL || !settable(instance, "fmi2SetReal", v)) return fmi2Error;
-        instance->data.reals[v->index] = value[k];
-    }
-    instance->data.outputs_valid = 0;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
-    Instance *instance = (Instance *)c;
-    size_t k;
-    if (!allowed(instance, "fmi2SetInteger", SET_PHASES)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (k = 0; k < nvr; k++) {
-        const VariableInfo *v = variable(instance, "fmi2SetInteger", vr[k], TYPE_INTEGER);
-        if (v == NULL || !settable(instance, "fmi2SetInteger", v)) return fmi2Error;
-        instance->data.integers[v->index] = value[k];
-    }
-    instance->data.outputs_valid = 0;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
-    Instance *instance = (Instance *)c;
-    size_t k;
-    if (!allowed(instance, "fmi2SetBoolean", SET_PHASES)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (k = 0; k < nvr; k++) {
-        const VariableInfo *v = variable(instance, "fmi2SetBoolean", vr[k], TYPE_BOOLEAN);
-        if (v == NULL || !settable(instance, "fmi2SetBoolean", v)) return fmi2Error;
-        instance->data.booleans[v->index] = value[k] != fmi2False;
-    }
-    instance->data.outputs_valid = 0;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
-    Instance *instance = (Instance *)c;
-    size_t k;
-    if (!allowed(instance, "fmi2SetString", SET_PHASES)) return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error;
-    for (k = 0; k < nvr; k++) {
-        const VariableInfo *v = variable(instance, "fmi2SetString", vr[k], TYPE_STRING);
-        if (v == NULL || !settable(instance, "fmi2SetString", v)) return fmi2Error;
-        if (value[k] == NULL || strlen(value[k]) >= COSIM_MAX_STRING) {
-            cosim_log(instance, fmi2Error, "fmi2SetString: %s: the value must be a string shorter than %d bytes",
-                      v->name, COSIM_MAX_STRING);
-            return fmi2Error;
-        }
-        strcpy(instance->data.strings[v->index], value[k]);
-    }
-    instance->data.outputs_valid = 0;
-    return fmi2OK;
-}
+FMI_GETTER(Real, fmi2Real, TYPE_REAL, instance->data.reals[v->index])
+FMI_GETTER(Integer, fmi2Integer, TYPE_INTEGER, instance->data.integers[v->index])
+FMI_GETTER(Boolean, fmi2Boolean, TYPE_BOOLEAN, instance->data.booleans[v->index] ? fmi2True : fmi2False)
+FMI_GETTER(String, fmi2String, TYPE_STRING, instance->data.strings[v->index])
+FMI_SETTER(Real, fmi2Real, TYPE_REAL, store_real)
+FMI_SETTER(Integer, fmi2Integer, TYPE_INTEGER, store_integer)
+FMI_SETTER(Boolean, fmi2Boolean, TYPE_BOOLEAN, store_boolean)
+FMI_SETTER(String, fmi2String, TYPE_STRING, store_string)
 
 /* -- stepping -------------------------------------------------------------------------------- */
 static int inputs_finite(Instance *instance) {

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..parameters import NON_NEGATIVE, bound_problems, build_parameters, quantity, raise_if_problems
 from .law import Command, ControllerSetup, Measurement
-from .status import ControllerStatus
+from ..controller_status import ControllerStatus
 
 
 @dataclass(frozen=True)

@@ -14,11 +14,12 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..parameters import PlantParams, UgvParams
-from .status import ControllerStatus
+from ..robot_layout import MOTION
+from ..controller_status import ControllerStatus
 
 
 #: The measured state of each robot, in the order of a row of Measurement.ugv.
-UGV_FIELDS: tuple[str, ...] = ("x", "y", "theta", "vx", "vy", "omega")
+UGV_FIELDS: tuple[str, ...] = MOTION
 
 
 @dataclass(frozen=True)

@@ -9,23 +9,20 @@ from typing import Any
 import numpy as np
 
 from ..parameters import build_parameters
+from ..mpc.controller import MpcController, MpcSettings
 from ..mpc.prediction import DISTURBANCE_FIELDS
 from .law import Command, ControllerSetup, Measurement
-from .status import ControllerStatus
+from ..controller_status import ControllerStatus
 
 
 def mpc_setting_names() -> list[str]:
     """The MpcSettings fields the FMU takes as mpc.* parameters (the formulation is controller.kind; the
     latency is the FMU's communication step)."""
-    from ..mpc.controller import MpcSettings
-
     return [f.name for f in fields(MpcSettings) if f.name not in ("formulation", "latency")]
 
 
 def mpc_settings(values: Mapping[str, Any], formulation: str) -> Any:
     """MpcSettings from the mpc.* parameter values (ParameterError naming them)."""
-    from ..mpc.controller import MpcSettings
-
     given = {n: values[f"mpc.{n}"] for n in mpc_setting_names()}
     sample_time = given["sample_time"]
     # a whole sample until the FMU's first step tells the latency (set_latency); a bad sample time is reported alone
@@ -41,8 +38,6 @@ class MpcLaw:
     formulation = "ltv"
 
     def __init__(self, setup: ControllerSetup):
-        from ..mpc.controller import MpcController
-
         plant, settings = build_parameters([("model", "model", setup.model),
                                             ("mpc", "", lambda: mpc_settings(setup.values, self.formulation))])
         self.controller = MpcController(plant, setup.ugv, settings)

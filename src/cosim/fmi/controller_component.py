@@ -25,7 +25,7 @@ what the MPC models (the previous command applies during [t, t + h]). With h = T
 paper's robots (0.05 s) it waits 50 ms, as on robots whose controller computes in
 milliseconds. With timing.compute_time 'measured' or 'budget' it waits for its computation too, n
 steps (cosim.controllers.timing), and the law models that delay (the last sample's, at most T_s).
-Status (cosim.controllers.status): 0 ok, 1 fallback to the previous plan, 2 stopping the UGVs, 3 ok
+Status (cosim.controller_status): 0 ok, 1 fallback to the previous plan, 2 stopping the UGVs, 3 ok
 with a robot that stopped following its commands planned standing still, 4 the tension bounds soft (no
 plan kept them), 5 late (the solve overran its sample); each change is warned of once.
 """
@@ -42,7 +42,7 @@ from ..controllers.baseline import BaselineGains
 from ..controllers.law import UGV_FIELDS, ControlLaw, ControllerSetup, Measurement
 from ..controllers.mpc_law import mpc_setting_names
 from ..controllers.registry import CONTROLLERS, build_controller, check_controllers
-from ..controllers.status import ControllerStatus, status_legend
+from ..controller_status import ControllerStatus, status_legend
 from ..controllers.timing import STEP_TOLERANCE, ComputeTiming
 from ..mpc.controller import MpcSettings
 from ..mpc.prediction import DISTURBANCE_FIELDS
@@ -51,12 +51,14 @@ from ..errors import ParameterError
 from ..parameters import (ENV_FIELDS, EARTH_LAB, N_UGV, BalloonParams, PayloadParams, PlantParams, TetherParams,
                           UgvParams, build_parameters, check_robot_count)
 from ..plant import WIND_NAMES
+from ..robot_layout import COMMAND, COMMAND_MEANING, UNITS, robot_name, robot_variables
+from ..presets import SHARED_GROUPS
 from ..reference import PAPER_WAYPOINTS, WaypointTable
 from .component import Component, StepError
 from .variables import Variable, parameter_variables
 
 #: What the controller commands each robot, in the order of a Command.accelerations row.
-UGV_COMMANDS: tuple[str, ...] = ("ax", "ay", "alpha")
+UGV_COMMANDS: tuple[str, ...] = COMMAND
 BALLOON_INPUTS = {
     "balloon.x": "m", "balloon.y": "m", "balloon.z": "m",
     "balloon.phi": "rad", "balloon.theta": "rad", "balloon.psi": "rad",
@@ -71,23 +73,18 @@ PAYLOAD_INPUTS = {
 }
 #: The ground's measured normal force on the payload (BalloonPlant.fmu's output of that name).
 GROUND_FORCE = "ground.normal_force"
-UGV_INPUTS = dict(zip(UGV_FIELDS, ("m", "m", "rad", "m/s", "m/s", "rad/s")))
-MODEL_FIELDS = {
-    "payload": ("mass", "tether_length", "diameter", "drag_coefficient"),
-    "tether": ("length", "stiffness", "attach_elevation", "azimuth_offset"),  # stiffness: more than three tethers
-}
+UGV_INPUTS = {name: UNITS[name] for name in UGV_FIELDS}
+#: The shared payload and tether fields (cosim.presets.SHARED_GROUPS).
+MODEL_FIELDS = {prefix: names for prefix, _attribute, names in SHARED_GROUPS if prefix in ("payload", "tether")}
 
 
 def model_parameter_variables(params: PlantParams) -> list[Variable]:
     """The prediction model's parameters (env.*, balloon.*, payload.*, tether.*), start values from ``params``.
 
-    They carry the plant's names: a scenario binds one shared value to both (cosim.presets).
+    They carry the plant's names (cosim.presets.SHARED_GROUPS): a scenario binds one shared value to both.
     """
-    variables = parameter_variables("env", params.environment, ENV_FIELDS)
-    variables += parameter_variables("balloon", params.balloon)
-    variables += parameter_variables("payload", params.payload, MODEL_FIELDS["payload"])
-    variables += parameter_variables("tether", params.tethers, MODEL_FIELDS["tether"])
-    return variables
+    return [v for prefix, attribute, names in SHARED_GROUPS
+            for v in parameter_variables(prefix, getattr(params, attribute), names)]
 
 
 def controller_variables(robots: int = N_UGV) -> list[Variable]:
@@ -113,12 +110,8 @@ def controller_variables(robots: int = N_UGV) -> list[Variable]:
                               "measured, the payload hangs; more than half its weight: its string is slack)", "N", 0.0))
     for name, axis in zip(WIND_NAMES, "xyz"):
         variables.append(Variable(name, "input", f"measured wind, inertial {axis} (held over the horizon)", "m/s", 0.0))
-    for i in range(1, robots + 1):
-        variables += [
-            Variable(f"ugv{i}.ax", "output", f"UGV {i} commanded acceleration, inertial x", "m/s2"),
-            Variable(f"ugv{i}.ay", "output", f"UGV {i} commanded acceleration, inertial y", "m/s2"),
-            Variable(f"ugv{i}.alpha", "output", f"UGV {i} commanded yaw acceleration", "rad/s2"),
-        ]
+    variables += [Variable(f"{robot_name(i)}.{name}", "output", f"UGV {i} commanded {COMMAND_MEANING[name]}", UNITS[name])
+                  for i in range(1, robots + 1) for name in COMMAND]
     variables += [
         Variable("ref.x", "output", "payload reference now, inertial x", "m"),
         Variable("ref.y", "output", "payload reference now, inertial y", "m"),
@@ -199,7 +192,7 @@ class ControllerComponent(Component):
         def read(*names: str) -> np.ndarray:
             return np.array(self.inputs(list(names)), dtype=float)
 
-        ugv = [f"ugv{i}.{f}" for i in range(1, self.robots + 1) for f in UGV_FIELDS]
+        ugv = robot_variables(self.robots, UGV_FIELDS)
         return Measurement(
             balloon_position=read("balloon.x", "balloon.y", "balloon.z"),
             balloon_attitude=read("balloon.phi", "balloon.theta", "balloon.psi"),

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ..robot_layout import COMMAND, COMMAND_MEANING, UNITS, robot_name
 from ..errors import ParameterError
 from ..parameters import N_UGV, NON_NEGATIVE, POSITIVE, check_robot_count
 from ..profiles import ProfileTable, RestToRestMove, move_parameters, profile_fmu_functions
@@ -52,12 +53,8 @@ def profile_variables(robots: int = N_UGV) -> list[Variable]:
     for i in range(1, robots + 1):
         variables.append(Variable(f"ugv{i}.direction_x", "parameter", f"UGV {i} direction of motion, x", "1", dx))
         variables.append(Variable(f"ugv{i}.direction_y", "parameter", f"UGV {i} direction of motion, y", "1", dy))
-    for i in range(1, robots + 1):
-        variables += [
-            Variable(f"ugv{i}.ax", "output", f"UGV {i} feed-forward acceleration, inertial x", "m/s2"),
-            Variable(f"ugv{i}.ay", "output", f"UGV {i} feed-forward acceleration, inertial y", "m/s2"),
-            Variable(f"ugv{i}.alpha", "output", f"UGV {i} yaw acceleration (0)", "rad/s2"),
-        ]
+    variables += [Variable(f"{robot_name(i)}.{name}", "output", f"UGV {i} feed-forward {COMMAND_MEANING[name]}",
+                           UNITS[name]) for i in range(1, robots + 1) for name in COMMAND]
     return variables
 
 

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Literal
 
-from ..parameters import Bounds
+from ..parameters import Bounds, quantity_fields
 
 Causality = Literal["parameter", "input", "output"]
 VariableType = Literal["Real", "Integer", "String", "Boolean"]
@@ -80,9 +80,7 @@ def parameter_variables(prefix: str, defaults: object, names: tuple[str, ...] | 
     fields that carry a unit).
     """
     result = []
-    for f in fields(defaults):
-        if "unit" not in f.metadata or (names is not None and f.name not in names):
-            continue
+    for f in quantity_fields(defaults, names):
         start = getattr(defaults, f.name)
         kind = _variable_type(start)
         unit = (f.metadata["unit"] or None) if kind == "Real" else None

@@ -65,7 +65,7 @@ from threadpoolctl import ThreadpoolController
 from ..parameters import NON_NEGATIVE, POSITIVE, Bounds, PlantParams, UgvParams, bound_problems, quantity, raise_if_problems
 from .codegen import CompileReport, DenseCall, compiled, densified
 from .discretise import ZeroOrderHold
-from ..controllers.status import ControllerStatus
+from ..controller_status import ControllerStatus
 from .disturbance import RCOND as DISTURBANCE_RCOND
 from .disturbance import DisturbanceObserver
 from .formation import FormationReference, StateCost

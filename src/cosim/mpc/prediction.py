@@ -32,15 +32,15 @@ import casadi as ca
 import numpy as np
 
 from .. import bodies
-from ..controllers.law import UGV_FIELDS
+from ..robot_layout import COMMAND, MOTION
 from ..mechanics import generalized_force, lagrange_equations
 from ..parameters import PlantParams, UgvParams
 from ..rotations import euler_rate_matrix
 
 #: Each robot's block of the state, in order (x_Ri of the module docstring): as measured.
-UGV_STATE_FIELDS: tuple[str, ...] = UGV_FIELDS
+UGV_STATE_FIELDS: tuple[str, ...] = MOTION
 #: Each robot's block of the inputs after the tensions: ax, ay [m/s^2], alpha [rad/s^2].
-UGV_INPUT_FIELDS: tuple[str, ...] = ("ax", "ay", "alpha")
+UGV_INPUT_FIELDS: tuple[str, ...] = COMMAND
 #: The disturbance forces d [N] (the module docstring), in order.
 DISTURBANCE_FIELDS: tuple[str, ...] = ("balloon.fx", "balloon.fy", "balloon.fz", "balloon.tx", "balloon.ty", "balloon.tz",
                                        "payload.fx", "payload.fy", "payload.fz")

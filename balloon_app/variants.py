@@ -63,7 +63,7 @@ def robot_count_fmu(own_folder: Path, name: str, counts: Mapping[str, int], fold
 
     if Path(name).stem not in PER_ROBOT_COUNT or Path(name).name != name:
         return None
-    robots = scenario_robot_count(counts, name)
+    robots = scenario_robot_count(counts, f"{name} is built per robot count")
     found = find_built(name, robots, folders)
     if found is not None:
         return found

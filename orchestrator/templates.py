@@ -58,9 +58,12 @@ def parse_counts(raw: Any, where: str) -> dict[str, int]:
     """The ``counts`` table: names of whole numbers >= 0."""
     if raw is None:
         return {}
-    if not isinstance(raw, dict) or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0
-                                            for v in raw.values()):
+    if not isinstance(raw, dict):
         raise ScenarioError(f"{where}: counts must be a table of name = whole number >= 0, e.g. {{ vehicles = 3 }}")
+    bad = [(name, value) for name, value in raw.items()
+           if not isinstance(value, int) or isinstance(value, bool) or value < 0]
+    if bad:
+        raise ScenarioError(f"{where}.{bad[0][0]} = {bad[0][1]!r}: must be a whole number >= 0")
     return dict(raw)
 
 

@@ -92,14 +92,18 @@ def load_toml_scenario(path: Path, library: ModelLibrary | None = None, fmu_dir:
     declared = _generated(data, counts, library, path)
 
     def find_fmu(name: str) -> Path:
-        provided = library.fmu_provider(name, counts, folders) if library.fmu_provider is not None else None
+        try:
+            provided = library.fmu_provider(name, counts, folders) if library.fmu_provider is not None else None
+        except ScenarioError as error:
+            raise ScenarioError(f"{path}: {error}") from None
         return Path(provided).resolve() if provided is not None else _find_fmu(name, folders)
 
     components = _with_overrides(tuple(c for name, spec in declared.items() if _is_whole(spec)
                                        for c in _components(name, spec, find_fmu, path, counts)),
                                  {name: spec for name, spec in declared.items() if not _is_whole(spec)},
                                  path)
-    templates = expand_templates(data.get("templates"), counts, str(path), _interface_of(components, path))
+    interface = _interface_of(components, path, library.missing_fmu_hint)
+    templates = expand_templates(data.get("templates"), counts, str(path), interface)
     connections = tuple(parse_connection(c, str(path)) for c in data.get("connections", []))
     connections += tuple(c for t in templates for c in t.expansion)
     algorithm = data.get("algorithm", "jacobi")
@@ -194,7 +198,7 @@ def merge_sources(base: dict[str, Any], override: dict[str, Any], replaced: froz
     return merged
 
 
-def _interface_of(components: tuple[Component, ...], path: Path):
+def _interface_of(components: tuple[Component, ...], path: Path, missing_hint: str):
     """outputs_inputs(component name) for the name-matching templates: from the FMU's model description."""
     by_name = {c.name: c for c in components}
     cache: dict[str, tuple[set[str], set[str]]] = {}
@@ -207,6 +211,9 @@ def _interface_of(components: tuple[Component, ...], path: Path):
             from fmpy import read_model_description
 
             fmu = by_name[name].fmu
+            if not fmu.exists():
+                raise ScenarioError(f"{path}: a name-matching template needs the variables of {name}'s FMU, and "
+                                    f"the file is not found: {fmu} ({missing_hint})")
             try:
                 variables = read_model_description(str(fmu)).modelVariables
             except Exception as error:  # noqa: BLE001 - a missing or broken FMU, named

@@ -205,3 +205,16 @@ def test_the_pictures_of_a_six_robot_run_draw_six_robots_and_their_tethers(fmus_
     np.testing.assert_allclose(offsets[:, 2] / np.linalg.norm(offsets, axis=1), np.sin(elevation), atol=1e-3)
     written = plot_results(tmp_path / "run")
     assert written and all(Path(p).stat().st_size > 0 for p in written)
+
+
+@pytest.mark.parametrize("robots", [2, 13, "six"])
+def test_a_scenario_robot_count_no_build_makes_is_refused_in_one_line(tmp_path, robots):
+    source = tmp_path / "bad.toml"
+    source.write_text(f'extends = "paper_six_robots"\ncounts = {{ robots = {robots!r} }}\n'.replace("'", '"'))
+    completed = subprocess.run([sys.executable, "-m", "balloon_app", "run", str(source), "--out", str(tmp_path / "run")],
+                               capture_output=True, text=True, timeout=300)
+    assert completed.returncode == 2, completed.stderr
+    lines = [line for line in completed.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in completed.stderr, completed.stderr
+    assert "robots" in lines[0] and str(robots) in lines[0]
+    assert not (tmp_path / "run").exists()

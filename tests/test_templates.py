@@ -144,7 +144,7 @@ def test_a_scenario_extends_another_and_overrides_counts_components_and_settings
     (('for = { i = "1..channels" }\nconnections', 'for = { i = "1..lanes" }\nconnections'),
      "template 'ramps': for.i: 'lanes' in '1..lanes' is neither a number nor a count (counts: channels)"),
     (('name = "ramps"', 'name = "ramps"\nmatch = "a.* -> b.*"'), "template 'ramps': give either connections"),
-    (('counts = { channels = 3 }', 'counts = { channels = -1 }'), "counts must be a table of name = whole number"),
+    (('counts = { channels = 3 }', 'counts = { channels = -1 }'), "counts.channels = -1: must be a whole number >= 0"),
     (('[components."ramp{i}"]\nfor = { i = "1..channels" }', '[components."ramp{i}"]\nfor = { i = "1..channels", j = "1..2" }'),
      "components.ramp{i}: for must name one index"),
 ])
@@ -177,3 +177,42 @@ def test_extends_errors(tmp_path, extends, message):
     child.write_text(f'extends = "{extends}"\n')
     with pytest.raises(ScenarioError, match=message):
         load_toml_scenario(child)
+
+
+def test_the_applications_fmu_provider_chooses_the_fmu_for_the_scenarios_counts(channels, tmp_path, mock_fmus):
+    """ModelLibrary.fmu_provider gets each file name with the scenario's counts and the folders searched; what it
+    returns is used (here Gain.fmu from a folder of its own per channel count), None leaves the engine's search."""
+    import shutil
+
+    from orchestrator.application import ModelLibrary
+
+    variant = tmp_path / "channels-3"
+    variant.mkdir()
+    shutil.copy(mock_fmus["Gain"], variant / "Gain.fmu")
+    asked = []
+
+    def provide(name, counts, folders):
+        asked.append((name, dict(counts), folders[0]))
+        return tmp_path / f"channels-{counts['channels']}" / name if name == "Gain.fmu" else None
+
+    scenario = load_toml_scenario(channels, ModelLibrary(fmu_provider=provide))
+    paths = {c.name: c.fmu for c in scenario.components}
+    assert {paths[f"gain{i}"] for i in (1, 2, 3)} == {(variant / "Gain.fmu").resolve()}
+    assert paths["mux"] == (mock_fmus["Ramp"].parent / "Mux.fmu").resolve()
+    assert ("Gain.fmu", {"channels": 3}, mock_fmus["Ramp"].parent.resolve()) in asked
+
+
+def test_a_missing_fmu_is_reported_with_the_applications_hint(tmp_path, mock_fmus):
+    from orchestrator.application import ModelLibrary
+    from orchestrator.run import RunOptions, run
+
+    library = ModelLibrary(missing_fmu_hint="run `mytool build`")
+    lost_mux = write_toml(tmp_path / "lost.toml", mock_fmus, CHANNELS.replace('fmu = "Mux.fmu"', 'fmu = "Lost.fmu"'))
+    with pytest.raises(ScenarioError, match=r"template needs the variables of mux's FMU.*Lost.fmu \(run `mytool build`\)"):
+        run(lost_mux, RunOptions(out=tmp_path / "run", library=library))
+    lost_ramp = write_toml(tmp_path / "lost2.toml", mock_fmus, CHANNELS.replace('fmu = "Ramp.fmu"', 'fmu = "Lost.fmu"'))
+    with pytest.raises(ScenarioError, match=r"FMU file\(s\) not found: .*Lost.fmu \(run `mytool build`\)"):
+        run(lost_ramp, RunOptions(out=tmp_path / "run", library=library))
+    with pytest.raises(ScenarioError, match=r"Lost.fmu \(build it first\)"):  # the engine's own words
+        run(lost_ramp, RunOptions(out=tmp_path / "run"))
+    assert not (tmp_path / "run").exists()

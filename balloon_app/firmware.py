@@ -11,6 +11,7 @@ not with the wheel.
 from __future__ import annotations
 
 import os
+import shlex
 import shutil
 import signal
 import subprocess
@@ -38,10 +39,15 @@ def firmware_sources() -> Path:
 
 def make_firmware(targets: tuple[str, ...], out: Path | None = None) -> Path:
     """``make -C firmware TARGETS OUT=...``; returns the output folder (OrchestratorError with make's message)."""
+    from cosim.clib import c_compiler, no_compiler_reason
+
     out = Path(out) if out is not None else default_build_folder() / "firmware"
-    if shutil.which("make") is None:
-        raise OrchestratorError("building the firmware needs `make` and a C compiler")
-    done = subprocess.run(["make", "-s", "-C", str(firmware_sources()), f"OUT={out.resolve()}", *targets],
+    compiler = c_compiler()
+    if shutil.which("make") is None or compiler is None:
+        reason = "no `make` on PATH" if shutil.which("make") is None else no_compiler_reason()
+        raise OrchestratorError(f"building the firmware needs `make` and a C compiler: {reason}")
+    done = subprocess.run(["make", "-s", "-C", str(firmware_sources()), f"OUT={out.resolve()}",
+                           f"CC={shlex.join(compiler)}", *targets],
                           capture_output=True, text=True, check=False)
     if done.returncode != 0:
         raise OrchestratorError(f"make {' '.join(targets)} in firmware/ failed:\n{(done.stderr or done.stdout)[-3000:]}")

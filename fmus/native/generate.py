@@ -32,6 +32,7 @@ import casadi as ca
 
 from orchestrator.archives import folder_entries, write_reproducible_zip
 
+from cosim.clib import c_compiler, no_compiler_reason
 from cosim.fmi.description import (declare_range, write_build_parameters, write_model_structure,
                                   write_unit_definitions)
 from cosim.fmi.variables import Variable
@@ -235,12 +236,12 @@ def fmi_headers_folder() -> Path:
 
 def compile_library(source_dir: Path, sources: list[str], library: Path) -> None:
     """cc CFLAGS -o library sources -lm; NativeBuildError with the compiler's output."""
-    compiler = os.environ.get("CC", "cc")
-    if shutil.which(compiler) is None:
-        raise NativeBuildError(f"no C compiler: {compiler!r} is not on PATH (set CC)")
+    compiler = c_compiler()
+    if compiler is None:
+        raise NativeBuildError(no_compiler_reason())
     library.parent.mkdir(parents=True, exist_ok=True)
     # Compiled in the sources' folder with relative names: the binary holds no build path (reproducible builds).
-    command = [compiler, *CFLAGS, "-I", ".", "-o", str(Path(library).resolve()), *sources, "-lm"]
+    command = [*compiler, *CFLAGS, "-I", ".", "-o", str(Path(library).resolve()), *sources, "-lm"]
     done = subprocess.run(command, capture_output=True, text=True, check=False, cwd=source_dir)
     if done.returncode != 0:
         raise NativeBuildError(f"{' '.join(command)}\n{done.stderr.strip()[-4000:]}")

@@ -1,36 +1,64 @@
 """Compile C into a shared library, atomically, for the model library's code that runs as compiled C.
 
 Used for CasADi's generated C (cosim.mpc.codegen) and for the C the library is written in
-(cosim.rest_state: the rest-state search, src/cosim/csrc). Compiler: $CC, else cc.
+(cosim.rest_state: the rest-state search, src/cosim/csrc), and by the FMU build (fmus/native) and the
+firmware's host simulation. Compiler (``c_compiler``): $CC, else ``cc``, else the ``zig cc`` of the ziglang
+package (a C compiler from the package registry: ``pip install ziglang``, which `make` does when no ``cc``
+is found).
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
+import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
 COMPILE_TIMEOUT_S = 600.0
 
 
+def c_compiler() -> list[str] | None:
+    """The C compiler's command line (module docstring): $CC (split as a shell would), else ``cc`` if it is on
+    PATH, else ``python -m ziglang cc`` if the ziglang package is installed; None if there is none."""
+    given = os.environ.get("CC", "").strip()
+    if given:
+        command = shlex.split(given)
+        return command if shutil.which(command[0]) is not None else None
+    if shutil.which("cc") is not None:
+        return ["cc"]
+    if importlib.util.find_spec("ziglang") is not None:
+        return [sys.executable, "-m", "ziglang", "cc"]
+    return None
+
+
+def no_compiler_reason() -> str:
+    """Why c_compiler found none, naming what was looked for."""
+    given = os.environ.get("CC", "").strip()
+    if given:
+        return f"no C compiler: CC = {given!r} is not on PATH"
+    return "no C compiler: no `cc` on PATH and no ziglang package (`pip install ziglang` brings `zig cc`)"
+
+
 def build_shared_library(source: str, library: Path, flags: tuple[str, ...],
                          include: tuple[Path, ...] = ()) -> str:
     """Compile the C ``source`` into ``library`` (written atomically: a concurrent builder finds a whole
     library or none); return '' on success, else why it failed (no compiler, the compiler's message)."""
-    compiler = os.environ.get("CC", "cc")
-    if shutil.which(compiler) is None:
-        return f"no C compiler ({compiler!r} not on PATH)"
+    compiler = c_compiler()
+    if compiler is None:
+        return no_compiler_reason()
     try:
         library.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=library.parent) as work:
             c_file, so_file = Path(work, "f.c"), Path(work, "f.so")
             c_file.write_text(source)
-            command = [compiler, *flags, *(f"-I{folder}" for folder in include), "-o", str(so_file), str(c_file), "-lm"]
+            command = [*compiler, *flags, *(f"-I{folder}" for folder in include), "-o", str(so_file), str(c_file), "-lm"]
             done = subprocess.run(command, capture_output=True, text=True, timeout=COMPILE_TIMEOUT_S, check=False)
             if done.returncode != 0:
-                return f"{compiler} failed: {done.stderr.strip()[-400:]}"
+                return f"{' '.join(compiler)} failed: {done.stderr.strip()[-400:]}"
             os.replace(so_file, library)
     except (OSError, subprocess.SubprocessError) as error:
         return f"compiling into {library.parent} failed: {error}"

@@ -3,7 +3,7 @@
 BalloonPlant.fmu compiles the same file into its binary (fmus/native), so cosim.equilibrium and the
 native plant find their rest states with one algorithm (Levenberg-Marquardt, written once in C). The
 library is built on first use into the compile cache (cosim.mpc.codegen.cache_dir), named after the
-SHA-256 of the source; building needs a C compiler ($CC, else cc), as the FMUs' build does.
+SHA-256 of the source; building needs a C compiler (cosim.clib.c_compiler), as the FMUs' build does.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ function is returned unchanged (CasADi's virtual machine evaluates it, slower:
 bench/mpc_solve_time.py --ablation) and ``CompileReport.reason`` says why.
 
 Cache folder: $COSIM_JIT_CACHE, else $XDG_CACHE_HOME/balloon-cosim/jit, else
-~/.cache/balloon-cosim/jit. Compiler: $CC, else cc. Flags: -O1 (in a trial -O2
+~/.cache/balloon-cosim/jit. Compiler: cosim.clib.c_compiler. Flags: -O1 (in a trial -O2
 compiled longer for little gain).
 """
 

@@ -251,7 +251,7 @@ def test_a_killed_firmware_stops_the_run_naming_the_robot(paper_archive, bench_b
         robot.wait(timeout=10)
     assert code == 1
     err = capsys.readouterr().err
-    assert f"ugv2: fmi2DoStep returned discard: ugv2: robot on {port}: " in err
+    assert f"ugv2: fmi2DoStep returned discard: robot on {port}: " in err
     assert "Traceback" not in err
     assert 1.0 < read_results(tmp_path / "run")["time"][-1] < 3.5  # the steps before the kill are kept
 

@@ -46,7 +46,7 @@ def test_lost_link_stops_the_run_naming_robot_port_and_time(paper_archive, tmp_p
         emulator.wait(timeout=10)
     assert code == 1
     err = capsys.readouterr().err
-    assert f"ugv2: fmi2DoStep returned discard: ugv2: robot on {port}: no feedback within 0.1 s at t = " in err
+    assert f"ugv2: fmi2DoStep returned discard: robot on {port}: no feedback within 0.1 s at t = " in err
     data = read_results(tmp_path / "run")
     assert 1.0 < data["time"][-1] < 2.5  # stopped about 1.5 s after the first command; steps so far kept
     meta = json.loads((tmp_path / "run" / "metadata.json").read_text())

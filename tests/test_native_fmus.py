@@ -48,17 +48,18 @@ def host(tmp_path_factory) -> Path:
 
 
 def host_run(host: Path, fmu: Path, folder: Path, steps: int, step: float, values: dict[str, float],
-             outputs: list[str], wrapper: tuple[str, ...] = (), cycles: int = 1
+             outputs: list[str], wrapper: tuple[str, ...] = (), cycles: int = 1, paced: bool = False
              ) -> tuple[subprocess.CompletedProcess, list[dict]]:
-    """Run the C host on the FMU's binary with an empty environment (but CYCLES); returns (process, the first and
-    last rows of the last cycle)."""
+    """Run the C host on the FMU's binary with an empty environment (but CYCLES and PACE); returns (process, the
+    first and last rows of the last cycle)."""
     md = read_model_description(str(fmu))
     refs = {v.name: v.valueReference for v in md.modelVariables}
     library = unpacked(fmu, folder) / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
     command = [*wrapper, str(host), str(library), md.guid, str(steps), repr(step),
-               *(f"{refs[n]}={v!r}" for n, v in values.items()), "--", *(str(refs[n]) for n in outputs)]
-    done = subprocess.run(["env", "-i", f"CYCLES={cycles}", *command], capture_output=True, text=True, timeout=300,
-                          check=False)
+               *(f"{refs[n]}={v if isinstance(v, str) else repr(v)}" for n, v in values.items()), "--",
+               *(str(refs[n]) for n in outputs)]
+    done = subprocess.run(["env", "-i", f"CYCLES={cycles}", f"PACE={int(paced)}", *command], capture_output=True,
+                          text=True, timeout=300, check=False)
     names = {str(refs[n]): n for n in outputs}
     rows = []
     for line in done.stdout.splitlines():
@@ -104,7 +105,7 @@ def test_the_c_host_sees_an_invalid_parameter_refused_with_its_reason(host, buil
 
 
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed (.ci/run installs it)")
-@pytest.mark.parametrize("name", NATIVE)
+@pytest.mark.parametrize("name", sorted(MOVING))
 def test_valgrind_finds_no_leak_or_invalid_access(host, built_fmus, tmp_path, name):
     """Three cycles of instantiate, initialise (the rest-state search for the plant), 20 steps, terminate, free,
     under memcheck."""
@@ -113,6 +114,31 @@ def test_valgrind_finds_no_leak_or_invalid_access(host, built_fmus, tmp_path, na
                                    "-q"))
     assert done.returncode == 0, done.stderr[-3000:]
     assert len(rows) == 2
+
+
+def test_every_native_fmu_is_covered_here():
+    assert set(MOVING) | {"UgvSerialBridge"} == set(NATIVE)
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed (.ci/run installs it)")
+def test_the_bridge_in_a_c_host_drives_the_firmware_clean_under_valgrind(host, built_fmus, tmp_path):
+    """The C host (no Python, an empty environment, under memcheck) runs UgvSerialBridge.fmu over TCP to the
+    firmware's host simulation: 40 steps at ax = 0.05 m/s^2, paced in real time, each command answered; the wheels turned (the
+    odometry moved forward); terminate stops the wheels and closes the socket, no leak."""
+    from balloon_app.firmware import start_robot, stop_robot
+
+    robot, port = start_robot("firmware", "tcp", 60.0)
+    try:
+        done, rows = host_run(host, built_fmus["UgvSerialBridge"], tmp_path, 40, 0.05,
+                              {"port": f"s:{port}", "reply_timeout": 2.0, "ax": 0.05}, ["x", "vx", "link.round_trip"],
+                              paced=True, wrapper=("valgrind", "--error-exitcode=3", "--leak-check=full",
+                                       "--errors-for-leak-kinds=all", "-q"))
+    finally:
+        stop_robot(robot)
+    assert done.returncode == 0, done.stderr[-3000:]
+    first, last = rows
+    assert first["x"] == 0.0 and last["x"] > 0.0 and last["vx"] > 0.0
+    assert 0.0 < last["link.round_trip"] < 2.0
 
 
 def test_fmpy_without_this_project_simulates_the_native_fmus(built_fmus, tmp_path):
@@ -152,12 +178,39 @@ def test_fmpy_rebuilds_the_binary_from_the_shipped_sources(built_fmus, tmp_path,
     (tmp_path / "cmake").mkdir()
     build_platform_binary(folder, build_dir=tmp_path / "cmake")
     assert (folder / "binaries" / "linux64" / f"{name}.so").exists()
+    if name not in MOVING:  # the bridge: without a robot, what it says before opening the link, and its refusal
+        from orchestrator.archives import folder_entries, write_reproducible_zip
+
+        rebuilt = write_reproducible_zip(tmp_path / f"{name}.fmu", folder_entries(folder))
+        assert bridge_before_the_link(rebuilt) == bridge_before_the_link(built_fmus[name])
+        return
     values = MOVING[name]
     rebuilt = simulate_fmu(str(folder), stop_time=2.0, step_size=0.05, output_interval=0.05, start_values=values)
     original = simulate_fmu(str(built_fmus[name]), stop_time=2.0, step_size=0.05, output_interval=0.05,
                             start_values=values)
     for column in original.dtype.names:
         assert np.abs(rebuilt[column] - original[column]).max() <= 1e-12, column
+
+
+def bridge_before_the_link(fmu: Path) -> tuple:
+    """UgvSerialBridge's outputs in initialisation mode from a start pose, and its refusal of /dev/null."""
+    from orchestrator.errors import FmuCallError
+    from orchestrator.fmu import Fmu
+
+    loaded = Fmu(fmu)
+    instance = loaded.instantiate("robot")
+    instance.set_values({"x0": 1.25, "y0": -0.5, "theta0": 0.3, "port": "/dev/null"})
+    instance.setup_experiment(0.0)
+    instance.enter_initialization_mode()
+    outputs = instance.get_values(["x", "y", "theta", "true_x", "wheel_fl", "link.round_trip"])
+    try:
+        instance.exit_initialization_mode()
+        refusal = "none"
+    except FmuCallError as error:
+        refusal = str(error).split(": ", 1)[-1]
+    instance.free()
+    loaded.cleanup()
+    return outputs, refusal
 
 
 @pytest.fixture(scope="module")

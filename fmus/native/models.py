@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
+from cosim.fmi.bridge_variables import bridge_variables
 from cosim.fmi.plant_component import plant_variables
 from cosim.fmi.plant_functions import plant_fmu_functions, plant_fmu_parameters
 from cosim.fmi.profile_component import profile_variables
@@ -20,6 +22,10 @@ from generate import NativeModel
 
 #: The rest-state search, written once in the model library (cosim.rest_state) and compiled into the plant.
 REST_STATE_SOURCES = (REST_STATE_FOLDER / "rest_state.c", REST_STATE_FOLDER / "rest_state.h")
+#: The wire protocol, written once for both ends of the link: the robot's firmware/core, compiled into the bridge
+#: (fmus/native/protocol links to it, so that the package carries it).
+PROTOCOL_FOLDER = Path(__file__).resolve().parent / "protocol"
+PROTOCOL_SOURCES = (PROTOCOL_FOLDER / "ugv_protocol.c", PROTOCOL_FOLDER / "ugv_protocol.h")
 
 
 def ugv_native(robots: int = N_UGV) -> NativeModel:
@@ -60,6 +66,24 @@ def plant_native(robots: int = N_UGV) -> NativeModel:
     )
 
 
+def bridge_native(robots: int = N_UGV) -> NativeModel:
+    """UgvSerialBridge.fmu: a robot over a serial link or TCP (fmus/native/c/bridge.c, the protocol of
+    firmware/core), with Ugv.fmu's variables; one robot, whatever ``robots``."""
+    functions = ugv_fmu_functions()
+    return NativeModel(
+        identifier="UgvSerialBridge",
+        description="A robot over a serial link or TCP in place of Ugv.fmu: its wheel-speed references out, its "
+                    "measured wheel speeds back (docs/protocol.md; native: C)",
+        variables=tuple(bridge_variables()),
+        functions=tuple(functions[name] for name in ("ugv_start", "ugv_outputs", "ugv_saturate", "ugv_wheel_speeds",
+                                                     "ugv_odometry_step")),
+        c_file="bridge.c",
+        library_sources=PROTOCOL_SOURCES,
+        state_size=21,
+        vectors={"P": UGV_FMU_PARAMETERS, "U": UGV_INPUT_NAMES, "Y": UGV_FMU_OUTPUTS},
+    )
+
+
 def wind_native(robots: int = N_UGV) -> NativeModel:
     """Wind.fmu: cosim.wind.wind_fmu_functions compiled, over fmus/native/c/wind.c (its normal numbers too; it has
     no robots, whatever ``robots``)."""
@@ -94,4 +118,5 @@ def profile_native(robots: int = N_UGV) -> NativeModel:
 
 
 NATIVE_MODELS: dict[str, Callable[[], NativeModel]] = {"Ugv": ugv_native, "BalloonPlant": plant_native,
-                                                       "Wind": wind_native, "Profile": profile_native}
+                                                       "Wind": wind_native, "Profile": profile_native,
+                                                       "UgvSerialBridge": bridge_native}

@@ -120,4 +120,25 @@ def ugv_fmu_functions(params: UgvParams | None = None) -> dict[str, ca.Function]
         "ugv_wheels_outputs": ca.Function("ugv_wheels_outputs", [zo, zou, p], [wheeled_outputs], ["z", "u", "p"], ["y"]),
         "ugv_hold": ca.Function("ugv_hold", [s], [ca.vertcat(s[0:3], ca.DM.zeros(3))], ["s"], ["s_held"]),
         "ugv_wheels_hold": ca.Function("ugv_wheels_hold", [z], [held_wheels(z)], ["z"], ["z_held"]),
+        **bridge_functions(model, extra, s, u, dt, p),
+    }
+
+
+def bridge_functions(model: UgvModel, extra: list, s: ca.SX, u: ca.SX, dt: ca.SX, p: ca.SX) -> dict[str, ca.Function]:
+    """What UgvSerialBridge.fmu computes about the robot it talks to, as Functions of p (UGV_FMU_PARAMETERS):
+
+    ugv_saturate(u, p) -> the command within the robot's limits;
+    ugv_wheel_speeds(s, p) -> the four wheel-speed references [rad/s] of the motion s (T_kin R_0i(theta));
+    ugv_odometry_step(s, w, dt, p) -> s after dt with the measured wheel speeds w [rad/s]: the velocity from the
+    forward kinematics, the pose integrated with the trapezoidal rule, x' = x + (v + v') dt / 2.
+    """
+    w = ca.SX.sym("w", 4)
+    velocity = model.odometry(s[2], w, *extra)
+    stepped = ca.vertcat(s[0:3] + 0.5 * (s[3:6] + velocity) * dt, velocity)
+    return {
+        "ugv_saturate": ca.Function("ugv_saturate", [u, p], [model.saturate(u, *extra)], ["u", "p"], ["u_sat"]),
+        "ugv_wheel_speeds": ca.Function("ugv_wheel_speeds", [s, p], [model.wheel_speeds(s, *extra)], ["s", "p"],
+                                        ["wheels"]),
+        "ugv_odometry_step": ca.Function("ugv_odometry_step", [s, w, dt, p], [stepped], ["s", "w", "dt", "p"],
+                                         ["s_next"]),
     }

@@ -12,7 +12,10 @@
  *   setup             at fmi2ExitInitializationMode, after every parameter passed its declared range
  *   outputs           whenever an output is read after initialisation (inputs may have changed)
  *   step              at fmi2DoStep, after every input was checked to be finite
- * Each returns 0 on success; otherwise it has logged the reason with cosim_log.
+ *   release           (optional, NULL: none) at fmi2Terminate, fmi2Reset and fmi2FreeInstance: let go of what
+ *                     setup acquired outside the FMU state (the bridge's port: model_private)
+ * Each returns 0 on success; otherwise it has logged the reason with cosim_log. step may return COSIM_DISCARD
+ * instead: the step could not be completed (the bridge's robot did not answer), fmi2Discard, the state kept.
  */
 #ifndef COSIM_FMU_H
 #define COSIM_FMU_H
@@ -62,13 +65,17 @@ typedef struct Instance {
     fmi2CallbackFunctions callbacks;
     int logging;
     Snapshot data;
+    void *model_private; /* what a model holds outside the FMU state (cosim_allocate; freed by its release) */
 } Instance;
+
+#define COSIM_DISCARD 2 /* a model step's result: not completed, fmi2Discard */
 
 typedef struct {
     int (*initial_outputs)(Instance *instance);
     int (*setup)(Instance *instance);
     int (*outputs)(Instance *instance);
     int (*step)(Instance *instance, double t, double h);
+    void (*release)(Instance *instance);
 } ModelDefinition;
 
 extern const ModelDefinition MODEL;
@@ -90,6 +97,10 @@ void cosim_scatter(Instance *instance, const unsigned int *index, int n, const d
 
 /* The shortest decimal text that reads back as the value, as Python's repr (1.0, 0.1, nan); returns text. */
 const char *cosim_real_text(double value, char *text, size_t size);
+
+/* Memory through the host's callbacks (calloc/free without them): zeroed; NULL when out of memory. */
+void *cosim_allocate(const Instance *instance, size_t size);
+void cosim_free(const Instance *instance, void *pointer);
 
 /* Log a message with status error (fmi2Error), warning or ok through the host's logger. */
 void cosim_log(const Instance *instance, fmi2Status status, const char *format, ...);

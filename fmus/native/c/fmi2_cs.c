@@ -114,11 +114,11 @@ static void set_start_values(Instance *instance) {
     instance->data.outputs_valid = 0;
 }
 
-static void *allocate(const Instance *instance, size_t size) {
+void *cosim_allocate(const Instance *instance, size_t size) {
     return instance->callbacks.allocateMemory != NULL ? instance->callbacks.allocateMemory(1, size) : calloc(1, size);
 }
 
-static void release(const Instance *instance, void *pointer) {
+void cosim_free(const Instance *instance, void *pointer) {
     if (instance->callbacks.freeMemory != NULL && instance->callbacks.allocateMemory != NULL) {
         instance->callbacks.freeMemory(pointer);
     } else {
@@ -180,10 +180,17 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     return instance;
 }
 
+/* The model lets go of what it holds outside the FMU state (MODEL.release), once. */
+static void release_model(Instance *instance) {
+    if (MODEL.release != NULL) MODEL.release(instance);
+    instance->model_private = NULL;
+}
+
 void fmi2FreeInstance(fmi2Component c) {
     Instance *instance = (Instance *)c;
     if (instance == NULL) return;
-    release(instance, instance);
+    release_model(instance);
+    cosim_free(instance, instance);
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
@@ -259,6 +266,7 @@ fmi2Status fmi2Terminate(fmi2Component c) {
     Instance *instance = (Instance *)c;
     if (!allowed(instance, "fmi2Terminate", ALLOW(PHASE_STEP_COMPLETE, PHASE_ERROR)))
         return fmi2Error;
+    release_model(instance);
     instance->data.phase = PHASE_TERMINATED;
     return fmi2OK;
 }
@@ -266,6 +274,7 @@ fmi2Status fmi2Terminate(fmi2Component c) {
 fmi2Status fmi2Reset(fmi2Component c) {
     Instance *instance = (Instance *)c;
     if (instance == NULL) return fmi2Error;
+    release_model(instance);
     set_start_values(instance);
     instance->data.phase = PHASE_INSTANTIATED;
     return fmi2OK;
@@ -386,6 +395,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     Instance *instance = (Instance *)c;
     double t = currentCommunicationPoint, h = communicationStepSize;
     double before[N_STATE > 0 ? N_STATE : 1];
+    int result;
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!allowed(instance, "fmi2DoStep", ALLOW(PHASE_STEP_COMPLETE))) return fmi2Error;
     if (!(isfinite(h) && h > 0.0)) {
@@ -402,10 +412,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     }
     if (!inputs_finite(instance)) return fmi2Error;
     memcpy(before, instance->data.state, sizeof before); /* a failed step leaves the state at its start */
-    if (MODEL.step(instance, t, h) != 0) {
+    result = MODEL.step(instance, t, h);
+    if (result != 0) {
         memcpy(instance->data.state, before, sizeof before);
         instance->data.outputs_valid = 0;
-        return fmi2Error;
+        return result == COSIM_DISCARD ? fmi2Discard : fmi2Error;
     }
     instance->data.time = t + h;
     instance->data.last_step = h;
@@ -485,7 +496,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     if (!allowed(instance, "fmi2GetFMUstate", GETTER_PHASES)) return fmi2Error;
     if (FMUstate == NULL) return fmi2Error;
     copy = *FMUstate != NULL ? (Snapshot *)*FMUstate
-                             : (Snapshot *)allocate(instance, sizeof(Snapshot));
+                             : (Snapshot *)cosim_allocate(instance, sizeof(Snapshot));
     if (copy == NULL) {
         cosim_log(instance, fmi2Error, "fmi2GetFMUstate: out of memory");
         return fmi2Error;
@@ -505,7 +516,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     Instance *instance = (Instance *)c;
     if (instance == NULL || FMUstate == NULL) return fmi2Error;
-    if (*FMUstate != NULL) release(instance, *FMUstate);
+    if (*FMUstate != NULL) cosim_free(instance, *FMUstate);
     *FMUstate = NULL;
     return fmi2OK;
 }
@@ -554,12 +565,12 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
         return fmi2Error;
     }
     copy = *FMUstate != NULL ? (Snapshot *)*FMUstate
-                             : (Snapshot *)allocate(instance, sizeof(Snapshot));
+                             : (Snapshot *)cosim_allocate(instance, sizeof(Snapshot));
     if (copy == NULL) return fmi2Error;
     memcpy(copy, serializedState + sizeof header, sizeof(Snapshot));
     if (copy->phase < PHASE_INSTANTIATED || copy->phase > PHASE_ERROR) {
         cosim_log(instance, fmi2Error, "fmi2DeSerializeFMUstate: corrupt state (phase %d)", copy->phase);
-        if (*FMUstate == NULL) release(instance, copy);
+        if (*FMUstate == NULL) cosim_free(instance, copy);
         return fmi2Error;
     }
     *FMUstate = copy;

@@ -11,7 +11,7 @@ first FMU's (possibly already deleted) extraction folder.
 """
 
 from . import (  # noqa: F401
-    bridge_component,
+    bridge_variables,
     component,
     controller_component,
     plant_component,

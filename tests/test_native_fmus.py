@@ -3,6 +3,7 @@ from the shipped sources, valgrind, and agreement with the pythonfmu build of th
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -299,3 +300,63 @@ def test_a_held_ugv_stops_dead_and_stays_whatever_it_is_commanded(built_fmus, py
     assert np.abs(result["true_vx"][t < 1.0 - 1e-9]).max() > 0.02  # it moved before
     if drive == "kinematic":
         assert result["x"][at_stop] == pytest.approx(1.0 + 0.5 * 0.08 * 1.0**2, abs=1e-12)
+
+
+#: Shared libraries a native FMU may need at run time: the C library and libm, nothing else.
+SYSTEM_LIBRARIES = {"libc.so.6", "libm.so.6"}
+
+
+@pytest.mark.skipif(shutil.which("nm") is None or shutil.which("readelf") is None, reason="binutils is not installed")
+@pytest.mark.parametrize("name", NATIVE)
+def test_a_native_binary_needs_only_the_c_library_and_libm(built_fmus, tmp_path, name):
+    """`nm -D --undefined-only`: every undefined symbol is versioned by glibc (GLIBC_*: libc or libm), and the
+    binary names no other library (readelf's NEEDED): no Python, no CasADi, no libstdc++."""
+    library = unpacked(built_fmus[name], tmp_path) / "binaries" / "linux64" / f"{name}.so"
+    symbols = subprocess.run(["nm", "-D", "--undefined-only", str(library)], capture_output=True, text=True,
+                             check=True).stdout.split("\n")
+    undefined = [line.split()[-1] for line in symbols if line.strip()]
+    foreign = [s for s in undefined if "@GLIBC_" not in s and not s.startswith(("__gmon_start__", "_ITM_", "__cxa_finalize"))]
+    assert undefined and not foreign, foreign
+    dynamic = subprocess.run(["readelf", "-d", str(library)], capture_output=True, text=True, check=True).stdout
+    needed = set(re.findall(r"\(NEEDED\)\s+Shared library: \[([^\]]+)\]", dynamic))
+    assert needed <= SYSTEM_LIBRARIES, needed
+
+
+def test_bare_libcosim_runs_the_native_robots_at_rest(tmp_path, built_fmus):
+    """libcosim in a fresh virtual environment with libcosimpy and nothing of this project (no fmpy, no casadi, no
+    cosim) runs robots_at_rest packed as an .ssp (BalloonPlant and three Ugv, all native): the payload stays at its
+    rest state (within 1e-9 m over 2 s) and the robots where the formation put them."""
+    from balloon_app.build import pack_source
+    from balloon_app.library import SCENARIO_SOURCES
+
+    archive = pack_source(SCENARIO_SOURCES / "robots_at_rest.toml", built_fmus["Ugv"].parent, tmp_path / "rest.ssp")
+    environment = tmp_path / "bare"
+    venv.EnvBuilder(with_pip=True).create(environment)
+    python = environment / "bin" / "python"
+    installed = subprocess.run([str(python), "-m", "pip", "install", "--quiet", "libcosimpy"], capture_output=True,
+                               text=True, timeout=900, check=False)
+    assert installed.returncode == 0, installed.stderr[-2000:]
+    script = (
+        "import sys, importlib.util\n"
+        "assert all(importlib.util.find_spec(m) is None for m in ('fmpy', 'casadi', 'cosim', 'orchestrator'))\n"
+        "from libcosimpy.CosimExecution import CosimExecution\n"
+        "from libcosimpy.CosimObserver import CosimObserver\n"
+        "execution = CosimExecution.from_ssp_file(sys.argv[1], step_size=int(0.05e9))\n"
+        "observer = CosimObserver.create_last_value()\n"
+        "execution.add_observer(observer)\n"
+        "index = {i.name.decode(): i.index for i in execution.slave_infos()}\n"
+        "refs = {n: {v.name.decode(): v.reference for v in execution.slave_variables(index[n])} for n in index}\n"
+        "def read(component, name):\n"
+        "    return observer.last_real_values(index[component], [refs[component][name]])[0]\n"
+        "execution.simulate_until(int(0.05e9))\n"
+        "first = [read('plant', 'payload.z'), read('plant', 'balloon.z'), read('ugv2', 'x')]\n"
+        "execution.simulate_until(int(2e9))\n"
+        "print('RESULT', *first, read('plant', 'payload.z'), read('plant', 'balloon.z'), read('ugv2', 'x'))\n"
+    )
+    done = subprocess.run([str(python), "-c", script, str(archive)], capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")]  # libcosim logs to stdout too
+    payload0, balloon0, ugv2_x0, payload1, balloon1, ugv2_x1 = map(float, result[-1].split()[1:])
+    assert balloon0 > 2.0 and abs(balloon1 - balloon0) < 1e-9 and abs(payload1 - payload0) < 1e-9
+    assert ugv2_x0 == pytest.approx(3.95 * np.cos(2 * np.pi / 3), abs=1e-9) and ugv2_x1 == ugv2_x0

@@ -218,3 +218,23 @@ def test_a_scenario_robot_count_no_build_makes_is_refused_in_one_line(tmp_path, 
     assert len(lines) == 1 and "Traceback" not in completed.stderr, completed.stderr
     assert "robots" in lines[0] and str(robots) in lines[0]
     assert not (tmp_path / "run").exists()
+
+
+def test_a_refused_start_of_eight_robots_names_every_robot(fmus_for_robots):
+    """A 5 m/s wind at the start of the default 3.5 m ring of eight robots leaves no taut rest state: the refusal
+    lists all eight positions (it listed the first three, whatever the count)."""
+    from orchestrator.errors import FmuCallError
+    from orchestrator.fmu import Fmu
+
+    fmu = Fmu(fmus_for_robots(8)["BalloonPlant"])
+    instance = fmu.instantiate("plant")
+    instance.set_values({"wind.vx": 5.0})
+    instance.setup_experiment(0.0)
+    instance.enter_initialization_mode()
+    with pytest.raises(FmuCallError) as refusal:
+        instance.exit_initialization_mode()
+    instance.free()
+    message = str(refusal.value)
+    assert "no taut static equilibrium found for UGVs at" in message
+    listed = message.split("no taut static equilibrium found for UGVs at ")[1]
+    assert listed.count("[") == 1 + 8 and "[2.475, -2.475]] m" in listed  # ugv8 at -45 deg on the 3.5 m ring

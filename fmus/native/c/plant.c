@@ -76,6 +76,17 @@ static void at_rest(const double *xy, double *ugv) {
     }
 }
 
+/* "[[x1, y1], [x2, y2], ...]" of every robot's position xy [m] (4 significant digits). */
+#define POSITIONS_TEXT (32 * N_ROBOTS + 8)
+static void positions_text(const double *xy, char *text, size_t size) {
+    size_t used = 0;
+    int i;
+    text[0] = '\0';
+    for (i = 0; i < N_ROBOTS && used < size; i++)
+        used += (size_t)snprintf(text + used, size - used, "%s[%.4g, %.4g]", i ? ", " : "[", xy[2 * i], xy[2 * i + 1]);
+    if (used < size) snprintf(text + used, size - used, "]");
+}
+
 static void order_text(const double *xy, char *text, size_t size) {
     double centre[2] = {0.0, 0.0}, angle[N_ROBOTS];
     int order[N_ROBOTS], i, j, first = 0;
@@ -194,8 +205,11 @@ static int start_at_rest(Instance *instance, const double *xy, const double *win
             return 0;
         }
     }
-    cosim_log(instance, fmi2Error, "%sno taut static equilibrium found for UGVs at [[%g, %g], [%g, %g], [%g, %g]] m",
-              where, xy[0], xy[1], xy[2], xy[3], xy[4], xy[5]);
+    {
+        char positions[POSITIONS_TEXT];
+        positions_text(xy, positions, sizeof positions);
+        cosim_log(instance, fmi2Error, "%sno taut static equilibrium found for UGVs at %s m", where, positions);
+    }
     return 1;
 }
 
@@ -217,7 +231,7 @@ static int model_setup(Instance *instance) {
     double geometry[3 + N_ROBOTS + N_ROBOTS * (N_ROBOTS - 1) / 2];
     const double *arg[2];
     double *res[1];
-    char where[320];
+    char positions[POSITIONS_TEXT], where[POSITIONS_TEXT + 64];
     int k;
     if (strcmp(tethers, "elastic") != 0 && strcmp(tethers, "rigid") != 0) {
         cosim_log(instance, fmi2Error, "tether.model = '%s': allowed: rigid, elastic", tethers);
@@ -248,8 +262,8 @@ static int model_setup(Instance *instance) {
         }
     input_xy(instance, xy);
     cosim_gather(instance, WIND_INDEX, 3, wind, 1);
-    snprintf(where, sizeof where, "the start at the UGV positions [[%.4g, %.4g], [%.4g, %.4g], [%.4g, %.4g]] m: ",
-             xy[0], xy[1], xy[2], xy[3], xy[4], xy[5]);
+    positions_text(xy, positions, sizeof positions);
+    snprintf(where, sizeof where, "the start at the UGV positions %s m: ", positions);
     instance->data.state[S_STEPS] = 0.0;
     instance->data.state[S_HAS_OUT_UGV] = 0.0;
     return start_at_rest(instance, xy, wind, where);

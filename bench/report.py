@@ -291,7 +291,11 @@ def main() -> int:
               "`cosim validate-model --fit balloon.drag_coefficient` on synthetic logs with known truths (the fit",
               "compares the replay with the measured payload through the replay's own filter, with Newey-West",
               "uncertainties; docs/validation.md). `python bench/fit_coverage.py`:", "",
-              bench("fit_coverage.py"), ""]
+              bench("fit_coverage.py"), "",
+              "The fits are biased high by about 1.7 % (not yet traced: the replay's filtered robot motion is the suspect,",
+              "a one-step lag once offset it), and the stated σ, now that the replay",
+              "follows the log closely, no longer covers that bias: the errors' RMS is 1.5 σ and one fit in twelve is",
+              "2 σ off. Take the σ as the noise's share of the uncertainty only (docs/validation.md).", ""]
     lines += campaign_section()
     lines += ["## Offset-free tracking of a plant the model does not describe", "",
               "The paper's task with the plant's payload mass, balloon drag coefficient and an unmeasured steady wind",

@@ -62,10 +62,10 @@ def test_fitting_an_unknown_parameter_is_a_user_error(synthetic_log, built_fmus,
 def test_fits_of_synthetic_logs_with_known_truths_are_unbiased_and_their_sigma_covers_the_truth(built_fmus, tmp_path):
     """Three true balloon drag coefficients, Cases 1 and 2, position noise of 1 and 3 mm (velocities 2.5 and
     7.5 mm/s): the truth within 2 sigma in at least 90 % of the 12 fits, each fit within 5 % and on average
-    within 2.5 % (measured: +1.8 % on average, at most +4.0 %). Until the replay's Profile.fmu compared its
-    rows' times within a tolerance, it switched one step late on the log's float times; that lag happened
-    to offset the filtered motion's bias (0.1 %), but doubled the replay's error with the true drag on the
-    moving axis (2.8 mm against 1.5 mm now)."""
+    within 2.5 % (`python bench/fit_coverage.py` prints the bias measured). Until the replay's Profile.fmu
+    compared its rows' times within a tolerance, it switched one step late on the log's float times; that lag
+    happened to offset the filtered motion's bias, but doubled the replay's error with the true drag on the
+    moving axis."""
     from balloon_app.validation import validate_model
 
     errors, scores = [], []

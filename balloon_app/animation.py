@@ -26,6 +26,7 @@ from orchestrator.outputs import writable_file
 from orchestrator.results import read_metadata, read_results
 
 from .figures import run_label
+from cosim.robot_layout import robot_name
 
 ROBOT_SIZE = 0.4  # [m]: side of the drawn robot box
 
@@ -249,7 +250,7 @@ class Painter:
             box = corners @ np.array([[c, sn], [-sn, c]]) + [x, y]
             ax.plot(box[:, 0], box[:, 1], np.zeros(5), color="tab:blue", linewidth=1.5)
             ax.plot([x, x + c * ROBOT_SIZE * 0.8], [y, y + sn * ROBOT_SIZE * 0.8], [0, 0], color="tab:blue", linewidth=2.5)
-            ax.text(x, y, 0.05, f"ugv{i + 1} {tension:.1f} N", fontsize=7)
+            ax.text(x, y, 0.05, f"{robot_name(i + 1)} {tension:.1f} N", fontsize=7)
 
     def _payload(self, k: int) -> None:
         s, ax = self.scene, self.axes

@@ -20,6 +20,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from orchestrator.errors import ScenarioError
+from cosim.robot_layout import robot_name
 
 KEYS = {"count", "radius", "start_angle", "poses", "fmu", "parameters"}
 DEFAULT_FMU = "Ugv.fmu"
@@ -41,7 +42,7 @@ def formation(table: Any, counts: Mapping[str, int], where: str) -> dict[str, di
     if not isinstance(common, dict):
         raise ScenarioError(f"{where}: parameters must be a table of name = value")
     fmu = str(table.get("fmu", DEFAULT_FMU))
-    return {f"ugv{i}": {"fmu": fmu, "parameters": {**common, "x0": x, "y0": y}}
+    return {robot_name(i): {"fmu": fmu, "parameters": {**common, "x0": x, "y0": y}}
             for i, (x, y) in enumerate(positions, start=1)}
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 from orchestrator.live import LIVE_FETCH_SCRIPT, LivePage
 
 from cosim.parameters import ROBOT_COUNTS
+from cosim.robot_layout import robot_name
 
 ROBOT_FIELDS = ("vx", "vy", "wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr", "link.round_trip", "link.frames_dropped")
 
@@ -20,7 +21,7 @@ def live_endpoints() -> tuple[str, ...]:
     names = [f"plant.payload.{a}" for a in ("x", "y", "z", "dphi", "dtheta")] + [f"mpc.ref.{a}" for a in "xyz"]
     robots = range(1, max(ROBOT_COUNTS) + 1)
     names += [f"plant.tether{i}.tension" for i in robots] + ["plant.payload.tension"]
-    names += [f"ugv{i}.{f}" for i in robots for f in ROBOT_FIELDS]
+    names += [f"{robot_name(i)}.{f}" for i in robots for f in ROBOT_FIELDS]
     return tuple(names)
 
 

@@ -49,6 +49,7 @@ from cosim.errors import ParameterError
 from cosim.parameters import N_UGV, check_robot_count
 
 from .variants import COUNT_NAME, MISSING_FMU_HINT, robot_count_fmu
+from cosim.robot_layout import robot_name
 
 AXES = "xyz"
 REPLAY_A_MAX = 10.0  # [m/s^2]: the replayed UGVs must not saturate what was measured
@@ -77,7 +78,7 @@ def read_log(path: Path) -> MeasuredLog:
         raise ScenarioError(f"{path}: no header row")
     header = [name.strip() for name in rows[0]]
     robots = log_robot_count(path, header)
-    positions = [f"ugv{i}.{a}" for i in range(1, robots + 1) for a in "xy"]
+    positions = [f"{robot_name(i)}.{a}" for i in range(1, robots + 1) for a in "xy"]
     required = ["time", *positions, "payload.x", "payload.y", "payload.z"]
     problems = [f"missing column {name!r}" for name in required if name not in header]
     data = []
@@ -99,7 +100,7 @@ def read_log(path: Path) -> MeasuredLog:
     column = {name: table[:, k] for k, name in enumerate(header)}
     if not np.all(np.diff(column["time"]) > 0):
         raise ScenarioError(f"{path}: time must increase strictly from row to row")
-    velocities = [f"ugv{i}.{a}" for i in range(1, robots + 1) for a in ("vx", "vy")]
+    velocities = [f"{robot_name(i)}.{a}" for i in range(1, robots + 1) for a in ("vx", "vy")]
     return MeasuredLog(
         column["time"] - column["time"][0],
         np.stack([column[n] for n in positions], axis=1).reshape(-1, robots, 2),
@@ -193,13 +194,13 @@ def replay_scenario(log: MeasuredLog, velocities: np.ndarray, fmu_dir: Path, pla
     robots = log.ugv_xy.shape[1]
     connections = []
     for i in range(1, robots + 1):
-        robot = f"ugv{i}"
+        robot = robot_name(i)
         pairs = [(f"profile.{robot}.{a}", f"{robot}.{a}") for a in ("ax", "ay", "alpha")]
         pairs += [(f"{robot}.{a}", f"plant.{robot}.{a}") for a in ("x", "y", "vx", "vy")]
         pairs += [(f"{robot}.applied_{a}", f"plant.{robot}.{a}") for a in ("ax", "ay")]
         connections += [Connection(Endpoint(*a.split(".", 1)), Endpoint(*b.split(".", 1))) for a, b in pairs]
     components = [Component("plant", robot_fmu(fmu_dir, "BalloonPlant.fmu", robots), parameters=dict(plant))]
-    components += [Component(f"ugv{i}", fmu_dir / "Ugv.fmu",
+    components += [Component(robot_name(i), fmu_dir / "Ugv.fmu",
                              parameters={"x0": float(log.ugv_xy[0, i - 1, 0]), "y0": float(log.ugv_xy[0, i - 1, 1]),
                                          "a_max": REPLAY_A_MAX})
                    for i in range(1, robots + 1)]

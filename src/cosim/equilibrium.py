@@ -31,6 +31,7 @@ from .errors import EquilibriumError
 from .parameters import PlantParams, net_buoyancy
 from .plant import N_Q, PlantModel
 from .rest_state import find_root
+from .robot_layout import robot_name
 
 
 @dataclass(frozen=True)
@@ -186,8 +187,8 @@ def start_problems(model: PlantModel, ugv_xy: np.ndarray) -> list[str]:
     for i in range(n):
         for k in range(i + 1, n):
             if pairs[pair] < gap:
-                problems.append(f"ugv{i + 1} and ugv{k + 1} stand {pairs[pair]:.3f} m apart, closer than two robots "
-                                f"can ({gap:g} m = 2 x limits.robot_radius)")
+                problems.append(f"{robot_name(i + 1)} and {robot_name(k + 1)} stand {pairs[pair]:.3f} m apart, closer "
+                                f"than two robots can ({gap:g} m = 2 x limits.robot_radius)")
             pair += 1
     if n >= 3 and abs(winding - 1.0) > 1e-6:
         problems.append(_order_problem(xy))
@@ -197,7 +198,7 @@ def start_problems(model: PlantModel, ugv_xy: np.ndarray) -> list[str]:
     far = int(np.argmax(reach))
     if reach[far] >= p.tethers.length:
         radius_cos_e = p.balloon.radius * np.cos(p.tethers.attach_elevation)
-        problems.append(f"ugv{far + 1} stands {reach[far] + radius_cos_e:.3f} m from the robots' centre: "
+        problems.append(f"{robot_name(far + 1)} stands {reach[far] + radius_cos_e:.3f} m from the robots' centre: "
                         f"too far for tethers of length {p.tethers.length:g} m")
     return problems
 
@@ -208,9 +209,10 @@ def _order_problem(xy: np.ndarray) -> str:
     offset = xy - xy.mean(axis=0)
     by_azimuth = list(np.argsort(np.arctan2(offset[:, 1], offset[:, 0])))
     first = by_azimuth.index(0)
-    seen = ", ".join(f"ugv{k + 1}" for k in by_azimuth[first:] + by_azimuth[:first])
+    seen = ", ".join(robot_name(k + 1) for k in by_azimuth[first:] + by_azimuth[:first])
     return (f"counter-clockwise around their centre the robots stand in the order {seen}, but the tether anchors "
-            f"run ugv1..ugv{n}: no yaw of the balloon lets each tether leave its anchor outwards to its robot")
+            f"run {robot_name(1)}..{robot_name(n)}: no yaw of the balloon lets each tether leave its anchor outwards "
+            "to its robot")
 
 
 def clearances(model: PlantModel, x: np.ndarray, ugv_xy: np.ndarray) -> np.ndarray:
@@ -233,7 +235,7 @@ def limit_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], 
         problems.append(f"balloon below the ground: its bottom at z = {c[0]:.3f} m")
     for i in range(n):
         if c[1 + i] < limits.robot_radius:
-            problems.append(f"balloon inside ugv{i + 1}: its surface {c[1 + i]:.3f} m from the robot's centre "
+            problems.append(f"balloon inside {robot_name(i + 1)}: its surface {c[1 + i]:.3f} m from the robot's centre "
                             f"(limits.robot_radius {limits.robot_radius:g} m)")
         tension, stretch = outputs[f"tether{i + 1}.tension"], outputs[f"tether{i + 1}.stretch"]
         if tension > limits.max_tension:
@@ -254,7 +256,7 @@ def physical_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float
         if not tension > 0.0:
             problems.append(f"tether{i + 1} slack ({tension:.3g} N)")
         if c[1 + n + i] < 0.0:
-            problems.append(f"tether{i + 1} runs from its anchor inwards, under the balloon, to ugv{i + 1}")
+            problems.append(f"tether{i + 1} runs from its anchor inwards, under the balloon, to {robot_name(i + 1)}")
     return problems
 
 

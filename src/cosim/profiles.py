@@ -14,6 +14,7 @@ import numpy as np
 
 from .errors import ParameterError
 from .parameters import N_UGV
+from .robot_layout import robot_name
 
 
 def move_sign(t, start, t_accel, t_coast):
@@ -34,7 +35,7 @@ MOVE_TIMING: tuple[str, ...] = ("amplitude", "start", "t_accel", "t_coast")
 
 def move_parameters(robots: int = N_UGV) -> tuple[str, ...]:
     """Profile.fmu's Real parameters of the moves, in the order of the input p of profile_fmu_functions."""
-    return MOVE_TIMING + tuple(f"ugv{i}.direction_{axis}" for i in range(1, robots + 1) for axis in "xy")
+    return MOVE_TIMING + tuple(f"{robot_name(i)}.direction_{axis}" for i in range(1, robots + 1) for axis in "xy")
 
 
 def profile_fmu_functions(robots: int = N_UGV) -> dict[str, ca.Function]:

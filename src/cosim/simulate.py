@@ -19,6 +19,7 @@ from .integrators import DEFAULT_MAX_SUBSTEP, Stepper
 from .parameters import PlantParams, UgvParams
 from .plant import PlantModel
 from .ugv import UgvModel
+from .robot_layout import robot_name
 
 AccelerationCommand = Callable[[float, np.ndarray], np.ndarray]
 """(t [s], UGV states (n x 6)) -> accelerations (n x 3) [m/s^2, m/s^2, rad/s^2]."""
@@ -70,7 +71,7 @@ def simulate(
     x = EquilibriumSolver(plant).solve(start, wind).x if x0 is None else np.asarray(x0, dtype=float)
 
     n_steps = int(round(t_end / dt))
-    names = plant.output_names + [f"ugv{i + 1}.{k}" for i in range(start.shape[0]) for k in ("ax", "ay")]
+    names = plant.output_names + [f"{robot_name(i + 1)}.{k}" for i in range(start.shape[0]) for k in ("ax", "ay")]
     rows = np.empty((n_steps + 1, len(names)))
     for k in range(n_steps + 1):
         t = k * dt

@@ -30,6 +30,7 @@ from .profiles import paper_case
 from .simulate import ring_positions
 from .mecanum import wheel_matrix
 from .wheels import GroundRobot, WheelParams
+from .robot_layout import robot_name
 
 STEP = 0.05  # [s]: the command and log period (20 Hz)
 
@@ -86,7 +87,7 @@ def generate(experiment: SyntheticExperiment) -> tuple[list[str], np.ndarray]:
     velocities = [c for c in range(1, 13) if (c - 1) % 4 in (2, 3)]
     table[:, positions] += rng.normal(0.0, experiment.position_noise, size=(len(table), len(positions)))
     table[:, velocities] += rng.normal(0.0, experiment.velocity_noise, size=(len(table), len(velocities)))
-    names = ["time"] + [f"ugv{i}.{f}" for i in range(1, N_UGV + 1) for f in ("x", "y", "vx", "vy")]
+    names = ["time"] + [f"{robot_name(i)}.{f}" for i in range(1, N_UGV + 1) for f in ("x", "y", "vx", "vy")]
     names += ["payload.x", "payload.y", "payload.z"]
     return names, table
 

@@ -105,7 +105,7 @@ def controller_variables(robots: int = N_UGV) -> list[Variable]:
         variables.append(Variable(name, "input", f"measured {name}", unit, 0.0))
     for i in range(1, robots + 1):
         for field_name, unit in UGV_INPUTS.items():
-            variables.append(Variable(f"ugv{i}.{field_name}", "input", f"measured UGV {i} {field_name}", unit, 0.0))
+            variables.append(Variable(f"{robot_name(i)}.{field_name}", "input", f"measured UGV {i} {field_name}", unit, 0.0))
     variables.append(Variable(GROUND_FORCE, "input", "measured normal force of the ground on the payload (0: not "
                               "measured, the payload hangs; more than half its weight: its string is slack)", "N", 0.0))
     for name, axis in zip(WIND_NAMES, "xyz"):
@@ -277,7 +277,7 @@ class ControllerComponent(Component):
         outputs: dict[str, Any] = {}
         for i in range(self.robots):
             for k, name in enumerate(UGV_COMMANDS):
-                outputs[f"ugv{i + 1}.{name}"] = float(self._command[i, k])
+                outputs[f"{robot_name(i + 1)}.{name}"] = float(self._command[i, k])
         outputs.update({"ref.x": self._reference[0], "ref.y": self._reference[1], "ref.z": self._reference[2]})
         outputs.update({"solve_time": self._solve_time, "status": int(self._status)})
         outputs.update({f"estimate.{n}": self._estimates.get(n, 0.0) for n in DISTURBANCE_FIELDS})

@@ -51,8 +51,8 @@ def profile_variables(robots: int = N_UGV) -> list[Variable]:
     ]
     dx, dy = CASE1_DIRECTION
     for i in range(1, robots + 1):
-        variables.append(Variable(f"ugv{i}.direction_x", "parameter", f"UGV {i} direction of motion, x", "1", dx))
-        variables.append(Variable(f"ugv{i}.direction_y", "parameter", f"UGV {i} direction of motion, y", "1", dy))
+        variables += [Variable(f"{robot_name(i)}.direction_{axis}", "parameter", f"UGV {i} direction of motion, {axis}",
+                               "1", start) for axis, start in (("x", dx), ("y", dy))]
     variables += [Variable(f"{robot_name(i)}.{name}", "output", f"UGV {i} feed-forward {COMMAND_MEANING[name]}",
                            UNITS[name]) for i in range(1, robots + 1) for name in COMMAND]
     return variables
@@ -86,9 +86,10 @@ class ProfileComponent(Component):
         """One move per UGV (None: it stays); every problem named at once."""
         v, problems, directions = self.values, [], []
         for i in range(1, self.robots + 1):
-            direction = (float(v[f"ugv{i}.direction_x"]), float(v[f"ugv{i}.direction_y"]))
+            robot = robot_name(i)
+            direction = (float(v[f"{robot}.direction_x"]), float(v[f"{robot}.direction_y"]))
             if direction != (0.0, 0.0) and not abs(np.hypot(*direction) - 1.0) <= 1e-9:
-                problems.append(f"ugv{i}.direction_x, ugv{i}.direction_y = {direction}: must be a unit vector, or 0, 0")
+                problems.append(f"{robot}.direction_x, {robot}.direction_y = {direction}: must be a unit vector, or 0, 0")
             directions.append(direction)
         try:
             template = RestToRestMove((1.0, 0.0), float(v["amplitude"]), float(v["start"]), float(v["t_accel"]),
@@ -108,7 +109,8 @@ class ProfileComponent(Component):
         a = self._accelerations(self.event_time())  # piecewise constant: switch within tolerance
         outputs: dict[str, Any] = {}
         for i in range(self.robots):
-            outputs.update({f"ugv{i + 1}.ax": float(a[i, 0]), f"ugv{i + 1}.ay": float(a[i, 1]), f"ugv{i + 1}.alpha": 0.0})
+            robot = robot_name(i + 1)
+            outputs.update({f"{robot}.ax": float(a[i, 0]), f"{robot}.ay": float(a[i, 1]), f"{robot}.alpha": 0.0})
         return outputs
 
     def internal_state(self) -> Any:

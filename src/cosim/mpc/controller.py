@@ -72,6 +72,7 @@ from .formation import FormationReference, StateCost
 from .prediction import PredictionModel, taut_compliance
 from .stall import STALL_RESPONSES, StallMonitor, StallResponse
 from .qp import QP_SOLVERS, CondensedQp, apply_each, condense, difference_operator, eliminate_tensions, solve_qp
+from ..robot_layout import robot_name
 
 Formulation = Literal["nmpc", "ltv"]
 #: How the prediction is linearised: once per sample along the previous plan (ltv), or SQP iterations (nmpc).
@@ -425,7 +426,7 @@ class MpcController:
         SOFT_BOUNDS if only a plan with the tension bounds soft was found (``softened``)."""
         if not self.stalls.stopped:
             return (ControllerStatus.SOFT_BOUNDS if softened else ControllerStatus.OK), message
-        robots = ", ".join(f"ugv{i + 1}" for i in sorted(self.stalls.stopped))
+        robots = ", ".join(robot_name(i + 1) for i in sorted(self.stalls.stopped))
         then = ("holding the payload at " + ", ".join(f"{v:.3f}" for v in self.stalls.hold_point) + " m"
                 if self.settings.stall_response == "hold" else "tracking on")
         return ControllerStatus.ROBOT_STOPPED, (f"{robots} stopped following the commands (slower than half the "

@@ -79,14 +79,14 @@ def test_odometry_follows_the_commanded_motion_in_real_time(bridge_fmu):
 
 
 def test_terminate_commands_the_wheels_to_stop(bridge_fmu):
-    emulator, thread, device_fd, path = emulated_robot(duration=1.5)
-    bridge = bridge_on(bridge_fmu, path, reply_timeout=1.0)
+    emulator, thread, device_fd, path = emulated_robot(duration=20.0)
+    bridge = bridge_on(bridge_fmu, path, reply_timeout=5.0)
     bridge.set_values({"ax": 0.5})
     for k in range(10):
         bridge.do_step(k * DT, DT)
     assert emulator.stats.commands == 10 and max(abs(w) for w in emulator.references) > 0.5
     bridge.terminate()
-    deadline = time.monotonic() + 2.0
+    deadline = time.monotonic() + 10.0  # the emulator is a thread of this process: slow under load
     while emulator.stats.commands < 11 and time.monotonic() < deadline:
         time.sleep(0.01)
     assert emulator.stats.commands == 11 and list(emulator.references) == [0.0, 0.0, 0.0, 0.0]

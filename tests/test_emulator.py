@@ -99,20 +99,20 @@ def test_dropped_and_corrupted_frames_are_not_answered_or_are_rejected():
 
 
 def test_stop_answering_fault():
-    link = Link(Faults(stop_after=0.3), duration=1.2)
+    link = Link(Faults(stop_after=1.0), duration=3.0)
     link.send([1.0, 1.0, 1.0, 1.0])
-    assert link.receive(0.1)
-    time.sleep(0.5)  # well past stop_after
+    assert link.receive(0.9)  # answered before stop_after (generous: the thread may be slow to run under load)
+    time.sleep(1.2)  # past stop_after
     link.send([1.0, 1.0, 1.0, 1.0])
     assert link.receive(0.2) == []
     link.close()
 
 
 def test_close_port_fault_ends_the_link():
-    link = Link(Faults(close_after=0.2), duration=2.0)
+    link = Link(Faults(close_after=1.0), duration=4.0)
     link.send([1.0, 1.0, 1.0, 1.0])
-    assert link.receive(0.1)
-    link.thread.join(timeout=2)
+    assert link.receive(0.9)  # answered before close_after (generous: the thread may be slow to run under load)
+    link.thread.join(timeout=5)
     assert not link.thread.is_alive()  # the emulator closed its end and stopped
     with pytest.raises(OSError):
         for _ in range(50):

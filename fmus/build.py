@@ -89,6 +89,8 @@ def build_python(names: list[str], out: Path, robots: int = N_UGV) -> list[Path]
         parameters.write_text(json.dumps({"robots": robots}))
         for name in names:
             counted = [parameters] if name in PER_ROBOT_COUNT else []
+            if name == "Mpc":
+                counted.append(compiled_model_code(Path(scratch), robots))
             built.append(
                 FmuBuilder.build_FMU(
                     HERE / f"{name}.py",
@@ -99,6 +101,19 @@ def build_python(names: list[str], out: Path, robots: int = N_UGV) -> list[Path]
                 )
             )
     return [reproducible_python_fmu(Path(p)) for p in built]
+
+
+def compiled_model_code(scratch: Path, robots: int) -> Path:
+    """The folder of Mpc.fmu's compiled model code for ``robots`` robots (COMPILED_FOLDER, in its resources)."""
+    from cosim.errors import CosimError
+    from cosim.fmi.controller_component import COMPILED_FOLDER, compile_model_code
+
+    folder = scratch / COMPILED_FOLDER
+    try:
+        compile_model_code(robots, folder)
+    except CosimError as error:
+        raise SystemExit(f"Mpc: {error}") from None
+    return folder
 
 
 def reproducible_python_fmu(path: Path) -> Path:

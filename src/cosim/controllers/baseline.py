@@ -70,6 +70,7 @@ class BaselineLaw:
     """The PD law as a controller kind (gains from the FMU's baseline.* parameters)."""
 
     horizon = 1
+    notes: list[str] = []
 
     def __init__(self, gains: BaselineGains):
         self.gains = gains

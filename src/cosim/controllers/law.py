@@ -8,6 +8,7 @@ Measurements and commands are inertial-frame SI quantities.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from pathlib import Path
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -70,6 +71,7 @@ class ControllerSetup:
     model: Callable[[], PlantParams]
     ugv: UgvParams
     sample_time: float  # [s]: the controller's communication step
+    compiled_folders: tuple[Path, ...] = ()  # read-only folders of model code compiled at the build (Mpc.fmu's)
 
 
 class ControlLaw(Protocol):
@@ -81,6 +83,7 @@ class ControlLaw(Protocol):
     """
 
     horizon: int  # how many future reference samples ``sample`` wants (1: only the next)
+    notes: list[str]  # what building it cost that the log should say (Mpc.fmu warns of each once)
 
     def set_latency(self, latency: float) -> None:
         """The time [s] from a measurement to its command taking effect (Mpc.fmu: its communication step);

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..parameters import build_parameters
+from ..mpc.codegen import CompileReport
 from ..mpc.controller import MpcController, MpcSettings
 from ..mpc.prediction import DISTURBANCE_FIELDS
 from .law import Command, ControllerSetup, Measurement
@@ -32,6 +33,18 @@ def mpc_settings(values: Mapping[str, Any], formulation: str) -> Any:
     return settings
 
 
+def compile_notes(reports: list[CompileReport]) -> list[str]:
+    """What the controller's model code costs this run, for the log: compiled now (the build's libraries did not
+    have it: another mpc.substeps or CasADi version), or not compiled at all (CasADi's interpreter, slower)."""
+    notes = []
+    for report in reports:
+        if report.library is None:
+            notes.append(f"{report.name} runs in CasADi's interpreter (slower): {report.reason}")
+        elif report.built:
+            notes.append(f"{report.name} compiled on first use into {report.library} (not among the build's libraries)")
+    return notes
+
+
 class MpcLaw:
     """A formulation of cosim.mpc as a controller kind (settings from the FMU's mpc.* parameters)."""
 
@@ -40,8 +53,9 @@ class MpcLaw:
     def __init__(self, setup: ControllerSetup):
         plant, settings = build_parameters([("model", "model", setup.model),
                                             ("mpc", "", lambda: mpc_settings(setup.values, self.formulation))])
-        self.controller = MpcController(plant, setup.ugv, settings)
+        self.controller = MpcController(plant, setup.ugv, settings, setup.compiled_folders)
         self.horizon = settings.horizon
+        self.notes = compile_notes(self.controller.compile_reports)
 
     @classmethod
     def from_setup(cls, setup: ControllerSetup) -> "MpcLaw":

@@ -32,7 +32,9 @@ plan kept them), 5 late (the solve overran its sample); each change is warned of
 
 from __future__ import annotations
 
+import shutil
 import time
+from pathlib import Path
 from dataclasses import fields, replace
 from typing import Any
 
@@ -40,14 +42,15 @@ import numpy as np
 
 from ..controllers.baseline import BaselineGains
 from ..controllers.law import UGV_FIELDS, ControlLaw, ControllerSetup, Measurement
-from ..controllers.mpc_law import mpc_setting_names
+from ..controllers.mpc_law import mpc_setting_names, mpc_settings
 from ..controllers.registry import CONTROLLERS, build_controller, check_controllers
 from ..controller_status import ControllerStatus, status_legend
 from ..controllers.timing import STEP_TOLERANCE, ComputeTiming
-from ..mpc.controller import MpcSettings
+from ..mpc.codegen import cache_dir, compile_into
+from ..mpc.controller import MpcController, MpcSettings
 from ..mpc.prediction import DISTURBANCE_FIELDS
 from ..mpc.reach import reach_problems
-from ..errors import ParameterError
+from ..errors import CosimError, ParameterError
 from ..parameters import (ENV_FIELDS, EARTH_LAB, N_UGV, BalloonParams, PayloadParams, PlantParams, TetherParams,
                           UgvParams, build_parameters, check_robot_count)
 from ..plant import WIND_NAMES
@@ -127,11 +130,35 @@ def controller_variables(robots: int = N_UGV) -> list[Variable]:
     return variables
 
 
+#: Where Mpc.fmu carries its MPC's model code, compiled at the build (a folder in its resources).
+COMPILED_FOLDER = "compiled"
+
+
+def compile_model_code(robots: int, folder: Path) -> list[Path]:
+    """Compile the model functions of Mpc.fmu's MPC kinds (cosim.mpc.controller.MpcController.model_functions)
+    for ``robots`` robots and the default mpc.* settings into ``folder``; their paths. The functions take the
+    physical parameters as an input, so the libraries serve any parameter values; another mpc.substeps (or
+    another CasADi at run time) compiles on first use, into the cache (cosim.mpc.codegen). CosimError if the
+    compiler fails."""
+    component = ControllerComponent(robots)
+    settings = replace(mpc_settings(component.values, "ltv"), code_generation=False)
+    controller = MpcController(component.model_params(), UgvParams(a_max=component.values["a_max"]), settings)
+    folder.mkdir(parents=True, exist_ok=True)
+    libraries = []
+    for function in controller.model_functions():
+        cached, _built, reason = compile_into(function, cache_dir())  # a later build of the same code compiles nothing
+        if reason:
+            raise CosimError(f"Mpc.fmu's model code ({function.name()}) could not be compiled: {reason}")
+        libraries.append(Path(shutil.copy2(cached, folder / cached.name)))
+    return libraries
+
+
 class ControllerComponent(Component):
     """Mpc.fmu's core: reads measurements, runs the controller kind chosen, writes held UGV accelerations."""
 
-    def __init__(self, robots: int = N_UGV) -> None:
+    def __init__(self, robots: int = N_UGV, compiled_folders: tuple[Path, ...] = ()) -> None:
         self.robots = check_robot_count(robots)
+        self.compiled_folders = compiled_folders  # the model code compiled at the build (Mpc.fmu's resources)
         super().__init__(controller_variables(robots))
         self._command = np.zeros((robots, 3))
         self._reference = np.zeros(3)
@@ -149,8 +176,8 @@ class ControllerComponent(Component):
     def setup(self) -> None:
         """Build the waypoints and the controller of ``controller.kind`` (every problem at once)."""
         v = self.values
-        setup = ControllerSetup(values=dict(v), model=self._model_params, ugv=UgvParams(a_max=v["a_max"]),
-                                sample_time=v["mpc.sample_time"])
+        setup = ControllerSetup(values=dict(v), model=self.model_params, ugv=UgvParams(a_max=v["a_max"]),
+                                sample_time=v["mpc.sample_time"], compiled_folders=self.compiled_folders)
         self.waypoints, self.timing, _, self.law = build_parameters([
             ("reference", "reference", lambda: WaypointTable.parse(str(v["reference.waypoints"]))),
             ("ComputeTiming", "timing", lambda: ComputeTiming(v["timing.compute_time"], v["timing.compute_budget"])),
@@ -158,6 +185,7 @@ class ControllerComponent(Component):
             ("controller", "controller", lambda: build_controller(v["controller.kind"], setup)),
         ])
         self.kind = str(v["controller.kind"])
+        self.warnings += self.law.notes
         self._reference = self.waypoints.at(self.time)
         self._check_reach(setup)
 
@@ -171,7 +199,8 @@ class ControllerComponent(Component):
         if refusals:
             raise ParameterError(refusals)
 
-    def _model_params(self) -> PlantParams:
+    def model_params(self) -> PlantParams:
+        """The prediction model's PlantParams from the env.*, balloon.*, payload.*, tether.* values (ParameterError)."""
         v = self.values
         env, balloon, payload, tethers = build_parameters(
             [

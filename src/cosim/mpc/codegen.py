@@ -4,7 +4,8 @@
 with the system C compiler into a shared library named after the SHA-256 of the
 code, and returns the loaded ``casadi.external``. The same model and settings give
 the same code, so the library is built once and reused by every later process
-(an FMU instance, a campaign run). Without a compiler, or if compiling fails, the
+(an FMU instance, a campaign run); read-only ``prebuilt`` folders (Mpc.fmu's
+resources/compiled, made by the build) are looked in first. Without a compiler, or if compiling fails, the
 function is returned unchanged (CasADi's virtual machine evaluates it, slower:
 bench/mpc_solve_time.py --ablation) and ``CompileReport.reason`` says why.
 
@@ -62,22 +63,37 @@ def generate_c(fn: ca.Function) -> str:
             os.chdir(previous)
 
 
-def compiled(fn: ca.Function, folder: Path | None = None) -> tuple[ca.Function, CompileReport]:
-    """``fn`` compiled to machine code (cached), or ``fn`` itself with the reason it is not."""
-    # The cache key: the Function's serialisation (deterministic, and faster to make than its C source).
+def library_name(fn: ca.Function) -> str:
+    """The file name of ``fn``'s compiled library: its name and a digest of its serialisation (deterministic, and
+    faster to make than its C source), the flags and the CasADi version."""
     digest = hashlib.sha256((fn.serialize() + " ".join(COMPILE_FLAGS) + ca.__version__).encode()).hexdigest()[:20]
-    folder = cache_dir() if folder is None else folder
-    library = folder / f"{fn.name()}_{digest}.so"
+    return f"{fn.name()}_{digest}.so"
+
+
+def compile_into(fn: ca.Function, folder: Path) -> tuple[Path, bool, str]:
+    """(library, built, reason): ``fn`` compiled into ``folder`` unless its library is there; reason "" on success."""
+    library = folder / library_name(fn)
+    if library.exists():
+        return library, False, ""
+    reason = build_shared_library(generate_c(fn), library, COMPILE_FLAGS)
+    return library, not reason, reason
+
+
+def compiled(fn: ca.Function, folder: Path | None = None, prebuilt: tuple[Path, ...] = ()) -> tuple[ca.Function, CompileReport]:
+    """``fn`` compiled to machine code, or ``fn`` itself with the reason it is not: its library from the first of
+    the read-only ``prebuilt`` folders that has it (Mpc.fmu's, made at the build), else from the cache ``folder``
+    (default ``cache_dir()``), built there if missing."""
+    name = library_name(fn)
+    found = next((Path(f) / name for f in prebuilt if (Path(f) / name).is_file()), None)
     built = False
-    if not library.exists():
-        reason = build_shared_library(generate_c(fn), library, COMPILE_FLAGS)
+    if found is None:
+        found, built, reason = compile_into(fn, cache_dir() if folder is None else folder)
         if reason:
             return fn, CompileReport(fn.name(), None, False, reason)
-        built = True
     try:
-        return ca.external(fn.name(), str(library)), CompileReport(fn.name(), library, built)
+        return ca.external(fn.name(), str(found)), CompileReport(fn.name(), found, built)
     except RuntimeError as error:
-        return fn, CompileReport(fn.name(), None, False, f"loading {library} failed: {error}")
+        return fn, CompileReport(fn.name(), None, False, f"loading {found} failed: {error}")
 
 
 class DenseCall:

@@ -55,6 +55,7 @@ let go slack with more than three robots (status 3).
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -64,6 +65,7 @@ from threadpoolctl import ThreadpoolController
 
 from ..parameters import NON_NEGATIVE, POSITIVE, Bounds, PlantParams, UgvParams, bound_problems, quantity, raise_if_problems
 from .codegen import CompileReport, DenseCall, compiled, densified
+from .parametric import parameter_vector, symbolic_params
 from .discretise import ZeroOrderHold
 from ..controller_status import ControllerStatus
 from .disturbance import RCOND as DISTURBANCE_RCOND
@@ -185,8 +187,10 @@ class MpcResult:
 class MpcController:
     """Receding-horizon controller for the UGVs (see the module docstring)."""
 
-    def __init__(self, plant: PlantParams, ugv: UgvParams, settings: MpcSettings = MpcSettings()):
+    def __init__(self, plant: PlantParams, ugv: UgvParams, settings: MpcSettings = MpcSettings(),
+                 prebuilt: tuple[Path, ...] = ()):
         self.plant, self.ugv, self.settings = plant, ugv, settings
+        self.prebuilt = prebuilt  # folders of model functions compiled at the build (Mpc.fmu's), looked in first
         self.model = PredictionModel(plant, ugv, settings.sample_time, settings.substeps)
         self.n = self.model.n_ugv
         self.n_u = 3 * self.n  # tensions, then ax, ay per UGV
@@ -250,32 +254,49 @@ class MpcController:
 
     def _compile(self) -> dict[str, DenseCall]:
         """linear: (x, u, wind) -> f, df/dx, df/du, y, dy/dx, K, dK/dx; step: (x, u, wind, dt) -> the RK4 shooting
-        over dt [s]; both mapped over the horizon."""
-        m, N = self.model, self.settings.horizon
+        over dt [s]; both mapped over the horizon (``model_functions`` with p bound to this controller's values)."""
+        N = self.settings.horizon
+        linear, step = self.model_functions()
+        self.compile_reports: list[CompileReport] = []
+        if self.settings.code_generation:
+            (linear, linear_report), (step, step_report) = (compiled(f, prebuilt=self.prebuilt) for f in (linear, step))
+            self.compile_reports = [linear_report, step_report]
+        p = ca.DM(parameter_vector(self.plant))
+        x, u, wind, dt = ca.MX.sym("x", self.n_x), ca.MX.sym("u", self.n_u), ca.MX.sym("wind", 3), ca.MX.sym("dt")
+        linear = ca.Function("mpc_linear_bound", [x, u, wind], linear(x, u, wind, p))
+        step = ca.Function("mpc_shoot_bound", [x, u, wind, dt], [step(x, u, wind, dt, p)])
+        z = ca.SX.sym("x", self.n_x)
+        outputs = densified(ca.Function("mpc_outputs", [z], [self.model.output(self._full_state(z))]))
+        return {"linear": DenseCall(linear.map(N + 1)), "step": DenseCall(step.map(N)), "step_one": DenseCall(step),
+                "rollout": DenseCall(step.mapaccum(N)), "outputs": DenseCall(outputs.map(N))}
+
+    def _full_state(self, z: ca.SX) -> ca.SX:
+        """The full model state of optimised states z (each robot's heading and yaw rate zero: _kept_states)."""
+        full = ca.SX.zeros(self.model.n_x)
+        full[self.kept.tolist()] = z[:self.n_kept]
+        return full
+
+    def model_functions(self) -> tuple[ca.Function, ca.Function]:
+        """The model's compiled parts, dense, with the physical parameters an input p (cosim.mpc.parametric):
+        mpc_linear (x, u, wind, p) -> ([A, B, c]', y, (dy/dx)', K, (dK/dx)') of dx/dt = A x + B u + c, and
+        mpc_shoot (x, u, wind, dt, p) -> the RK4 shooting over dt [s]; x the optimised states and the
+        disturbances (dd/dt = 0), u the tensions and accelerations (``_input_selection``)."""
+        params, p = symbolic_params(self.plant)
+        m = PredictionModel(params, self.ugv, self.settings.sample_time, self.settings.substeps, p)
         x, u, wind, dt = ca.SX.sym("x", self.n_x), ca.SX.sym("u", self.n_u), ca.SX.sym("wind", 3), ca.SX.sym("dt")
         u_model = ca.DM(self._select) @ u
-        full = ca.SX.zeros(m.n_x)
-        full[self.kept.tolist()] = x[:self.n_kept]
-        d = x[self.n_kept:]
-        kept = self.kept.tolist()
-        f, f_x, f_u, f_d = m.linearised_disturbed(full, u_model, wind, d)  # the full model's; the kept rows, columns:
+        full, d, kept = self._full_state(x), x[self.n_kept:], self.kept.tolist()
+        f, f_x, f_u, f_d = m.linearised_disturbed(full, u_model, wind, d, p)  # the full model's; the kept rows, columns:
         f = ca.vertcat(f[kept], ca.DM.zeros(self.n_d))  # dd/dt = 0
         f_x = ca.vertcat(ca.horzcat(f_x[kept, kept], f_d[kept, :]), ca.DM.zeros(self.n_d, self.n_x))
         f_u = ca.vertcat((f_u @ ca.DM(self._select))[kept, :], ca.DM.zeros(self.n_d, self.n_u))
-        y, k = m.output(full), m.tether_lengths_sq(full)
+        y, k = m.output(full, p), m.tether_lengths_sq(full, p)
         # transposed, so that DenseCall.stacked gives [A, B, c], dy/dx, dK/dx per point
-        linear = ca.Function("mpc_linear", [x, u, wind], [ca.horzcat(f_x, f_u, f - f_x @ x - f_u @ u).T,
-                                                         y, ca.jacobian(y, x).T, k, ca.jacobian(k, x).T])
-        step = ca.Function("mpc_shoot", [x, u, wind, dt],
-                           [ca.vertcat(m.shoot_disturbed(full, u_model, wind, d, dt)[kept], d)]).expand()
-        linear, step = densified(linear), densified(step)
-        self.compile_reports: list[CompileReport] = []
-        if self.settings.code_generation:
-            (linear, linear_report), (step, step_report) = compiled(linear), compiled(step)
-            self.compile_reports = [linear_report, step_report]
-        outputs = densified(ca.Function("mpc_outputs", [x], [y]))
-        return {"linear": DenseCall(linear.map(N + 1)), "step": DenseCall(step.map(N)), "step_one": DenseCall(step),
-                "rollout": DenseCall(step.mapaccum(N)), "outputs": DenseCall(outputs.map(N))}
+        linear = ca.Function("mpc_linear", [x, u, wind, p], [ca.horzcat(f_x, f_u, f - f_x @ x - f_u @ u).T,
+                                                            y, ca.jacobian(y, x).T, k, ca.jacobian(k, x).T])
+        step = ca.Function("mpc_shoot", [x, u, wind, dt, p],
+                           [ca.vertcat(m.shoot_disturbed(full, u_model, wind, d, dt, p)[kept], d)]).expand()
+        return densified(linear), densified(step)
 
     def rollout(self, x0: np.ndarray, inputs: np.ndarray, wind: np.ndarray) -> np.ndarray:
         """x_1..x_N of the nonlinear prediction from x0 under inputs (N, n_u), over ``durations``."""

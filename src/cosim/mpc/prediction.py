@@ -134,10 +134,14 @@ class PredictionModel:
         (RK4 with ``substeps`` sub-steps, u held). output(x) -> y. tether_lengths_sq(x) -> K.
         ode_disturbed, linearised_disturbed (also -> d(dx/dt)/dd), step_disturbed: the same with d.
         shoot_disturbed(x, u, wind, d, dt) -> x after dt [s] (RK4, ``substeps`` sub-steps, whatever dt).
+        Given ``parameters`` (the symbols of ``params``' symbolic fields, cosim.mpc.parametric), every
+        Function takes them as its last input p: compiled once, it serves any parameter values.
     """
 
-    def __init__(self, params: PlantParams, ugv: UgvParams, sample_time: float = 1.0, substeps: int = 10):
+    def __init__(self, params: PlantParams, ugv: UgvParams, sample_time: float = 1.0, substeps: int = 10,
+                 parameters: ca.SX | None = None):
         self.params = params
+        extra = [] if parameters is None else [parameters]  # the symbols of params' symbolic fields: a last input p
         self.n_ugv = params.tethers.count
         self.layout = StateLayout(self.n_ugv)
         self.n_x = self.layout.size
@@ -151,21 +155,27 @@ class PredictionModel:
         xdot, y, k, a_x, a_u = self._expressions(x, u, wind, d)
         a_d = ca.jacobian(xdot, d)
         names = ["x", "u", "wind", "d"]
-        self.ode_disturbed = ca.Function("mpc_ode_d", [x, u, wind, d], [xdot], names, ["xdot"])
-        self.linearised_disturbed = ca.Function("mpc_linearised_d", [x, u, wind, d], [xdot, a_x, a_u, a_d],
-                                                names, ["xdot", "A", "B", "B_d"])
-        self.step_disturbed = ca.Function("mpc_step_d", [x, u, wind, d], [self._rk4(x, u, wind, d, sample_time, substeps)],
-                                          names, ["x_next"])
+        p_name = ["p"] if extra else []
+        self.ode_disturbed = ca.Function("mpc_ode_d", [x, u, wind, d, *extra], [xdot], names + p_name, ["xdot"])
+        self.linearised_disturbed = ca.Function("mpc_linearised_d", [x, u, wind, d, *extra], [xdot, a_x, a_u, a_d],
+                                                names + p_name, ["xdot", "A", "B", "B_d"])
+        self.step_disturbed = ca.Function("mpc_step_d", [x, u, wind, d, *extra],
+                                          [self._rk4(x, u, wind, d, sample_time, substeps, extra)], names + p_name,
+                                          ["x_next"])
         dt = ca.SX.sym("dt")
-        self.shoot_disturbed = ca.Function("mpc_shoot_d", [x, u, wind, d, dt], [self._rk4(x, u, wind, d, dt, substeps)],
-                                           [*names, "dt"], ["x_next"])
+        self.shoot_disturbed = ca.Function("mpc_shoot_d", [x, u, wind, d, dt, *extra],
+                                           [self._rk4(x, u, wind, d, dt, substeps, extra)], [*names, "dt", *p_name],
+                                           ["x_next"])
         zero = ca.DM.zeros(self.n_d)
-        self.ode = ca.Function("mpc_ode", [x, u, wind], [self.ode_disturbed(x, u, wind, zero)], names[:3], ["xdot"])
-        self.linearised = ca.Function("mpc_linearised", [x, u, wind], self.linearised_disturbed(x, u, wind, zero)[:3],
-                                      names[:3], ["xdot", "A", "B"])
-        self.step = ca.Function("mpc_step", [x, u, wind], [self.step_disturbed(x, u, wind, zero)], names[:3], ["x_next"])
-        self.output = ca.Function("mpc_output", [x], [y], ["x"], ["y"])
-        self.tether_lengths_sq = ca.Function("mpc_tether_K", [x], [k], ["x"], ["K"])
+        self.ode = ca.Function("mpc_ode", [x, u, wind, *extra], [self.ode_disturbed(x, u, wind, zero, *extra)],
+                               names[:3] + p_name, ["xdot"])
+        self.linearised = ca.Function("mpc_linearised", [x, u, wind, *extra],
+                                      self.linearised_disturbed(x, u, wind, zero, *extra)[:3], names[:3] + p_name,
+                                      ["xdot", "A", "B"])
+        self.step = ca.Function("mpc_step", [x, u, wind, *extra], [self.step_disturbed(x, u, wind, zero, *extra)],
+                                names[:3] + p_name, ["x_next"])
+        self.output = ca.Function("mpc_output", [x, *extra], [y], ["x", *p_name], ["y"])
+        self.tether_lengths_sq = ca.Function("mpc_tether_K", [x, *extra], [k], ["x", *p_name], ["K"])
 
     # -- layout ----------------------------------------------------------------------------
     def accel_slice(self, i: int) -> slice:
@@ -208,14 +218,15 @@ class PredictionModel:
         y = ca.vertcat(r_p, x[at.swing_rates])
         return xdot, y, ca.vertcat(*k), a_x, a_u
 
-    def _rk4(self, x: ca.SX, u: ca.SX, wind: ca.SX, d: ca.SX, duration: float | ca.SX, substeps: int) -> ca.SX:
+    def _rk4(self, x: ca.SX, u: ca.SX, wind: ca.SX, d: ca.SX, duration: float | ca.SX, substeps: int,
+             extra: list[ca.SX]) -> ca.SX:
         h = duration / substeps
         ode = self.ode_disturbed
         for _ in range(substeps):
-            k1 = ode(x, u, wind, d)
-            k2 = ode(x + 0.5 * h * k1, u, wind, d)
-            k3 = ode(x + 0.5 * h * k2, u, wind, d)
-            k4 = ode(x + h * k3, u, wind, d)
+            k1 = ode(x, u, wind, d, *extra)
+            k2 = ode(x + 0.5 * h * k1, u, wind, d, *extra)
+            k3 = ode(x + 0.5 * h * k2, u, wind, d, *extra)
+            k4 = ode(x + h * k3, u, wind, d, *extra)
             x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         return x
 

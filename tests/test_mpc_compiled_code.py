@@ -1,0 +1,88 @@
+"""The MPC's model code, compiled once with the physical parameters an input (cosim.mpc.parametric) and carried
+by Mpc.fmu from the build: a run compiles nothing, and no parameter value makes it compile again.
+
+Independent expectations: the parametric functions with p bound to a plant's values must equal the model built
+from that plant's numbers (the equations folded with constants, cosim.mpc.prediction), on a plant far from the
+defaults (Mars); the FMU's run with an empty compile cache must leave the cache untouched.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import zipfile
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.mpc.controller import MpcController, MpcSettings
+from cosim.mpc.parametric import parameter_vector, symbolic_params
+from cosim.mpc.prediction import PredictionModel
+from cosim.parameters import PlantParams, TetherParams, UgvParams, mars_plant
+
+from .support import build_folder
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.parametrize("plant", [PlantParams(tethers=TetherParams(model="rigid")), mars_plant()],
+                         ids=["earth", "mars"])
+def test_the_parametric_model_with_a_plants_values_is_the_model_of_its_numbers(plant):
+    numeric = PredictionModel(plant, UgvParams(), 1.0, 5)
+    symbols, p = symbolic_params(plant)
+    parametric = PredictionModel(symbols, UgvParams(), 1.0, 5, p)
+    values = parameter_vector(plant)
+    assert values.shape == (p.numel(),) and np.all(np.isfinite(values))
+    rng = np.random.default_rng(7)
+    x = 0.05 * rng.standard_normal(numeric.n_x)
+    x[2] += 4.0  # the balloon above its robots
+    u, wind, d = np.abs(rng.standard_normal(numeric.n_u)), np.array([0.3, -0.2, 0.0]), 0.01 * rng.standard_normal(9)
+    for ours, theirs in zip(parametric.linearised_disturbed(x, u, wind, d, values), numeric.linearised_disturbed(x, u, wind, d)):
+        np.testing.assert_allclose(np.asarray(ours), np.asarray(theirs), rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(np.asarray(parametric.shoot_disturbed(x, u, wind, d, 0.7, values)),
+                               np.asarray(numeric.shoot_disturbed(x, u, wind, d, 0.7)), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(parametric.output(x, values)), np.asarray(numeric.output(x)), atol=1e-12)
+
+
+def test_one_compiled_library_serves_every_parameter_value(tmp_path, monkeypatch):
+    """The compile cache's key no longer holds the parameter values: a second plant (heavier balloon, longer
+    tethers) reuses the first one's libraries, building nothing."""
+    monkeypatch.setenv("COSIM_JIT_CACHE", str(tmp_path))
+    first = MpcController(PlantParams(tethers=TetherParams(model="rigid")), UgvParams(), MpcSettings())
+    heavier = replace(PlantParams(), balloon=replace(PlantParams().balloon, mass=3.8),
+                      tethers=TetherParams(model="rigid", length=4.5))
+    second = MpcController(heavier, UgvParams(), MpcSettings())
+    assert [r.library for r in second.compile_reports] == [r.library for r in first.compile_reports]
+    assert all(r.library is not None for r in second.compile_reports) and not any(r.built for r in second.compile_reports)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(r.library.name for r in first.compile_reports)
+
+
+def test_mpc_fmu_carries_its_model_code_and_a_run_compiles_nothing(built_fmus, tmp_path):
+    """`cosim run paper_closed_loop` with an empty, fresh compile cache: the cache folder is never made, the log
+    has no compile note, and the MPC tracks the paper's task (exit code 0)."""
+    with zipfile.ZipFile(built_fmus["Mpc"]) as archive:
+        carried = [n for n in archive.namelist() if n.startswith("resources/compiled/") and n.endswith(".so")]
+    assert sorted(n.split("/")[-1].split("_")[1] for n in carried) == ["linear", "shoot"]
+    cache = tmp_path / "no-cache-yet"
+    env = {**os.environ, "COSIM_JIT_CACHE": str(cache), "COSIM_BUILD_DIR": str(build_folder(built_fmus, tmp_path))}
+    done = subprocess.run([sys.executable, "-m", "balloon_app", "run", str(ROOT / "balloon_app" / "scenarios" /
+                           "paper_closed_loop.toml"), "--out", str(tmp_path / "run")], capture_output=True, text=True,
+                          env=env, timeout=900)
+    assert done.returncode == 0, done.stderr
+    assert not cache.exists(), sorted(cache.rglob("*"))
+    assert "compiled on first use" not in done.stderr and "interpreter" not in done.stderr
+
+
+def test_a_setting_the_build_did_not_compile_for_is_compiled_on_first_use_and_said(built_fmus, tmp_path):
+    """mpc.substeps = 4 (the build compiled 5): the shooting code is compiled into the cache, and the log says so."""
+    cache = tmp_path / "cache"
+    env = {**os.environ, "COSIM_JIT_CACHE": str(cache), "COSIM_BUILD_DIR": str(build_folder(built_fmus, tmp_path))}
+    done = subprocess.run([sys.executable, "-m", "balloon_app", "run", str(ROOT / "balloon_app" / "scenarios" /
+                           "paper_closed_loop.toml"), "--out", str(tmp_path / "run"), "--stop-time", "2",
+                           "--set", "mpc.mpc.substeps=4"], capture_output=True, text=True, env=env, timeout=900)
+    assert done.returncode in (0, 3), done.stderr
+    assert "mpc_shoot compiled on first use" in done.stderr and "mpc_linear compiled" not in done.stderr
+    assert [p.name.split("_")[1] for p in cache.iterdir()] == ["shoot"]

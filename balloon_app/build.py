@@ -35,7 +35,7 @@ def robot_counts_used(sources: list[Path]) -> set[int]:
                                  .get("counts", {}), str(source)) for source in sources}
 
 
-def build_all(out: Path, python_fmus: bool = False, robots: tuple[int, ...] = ()) -> list[Path]:
+def build_all(out: Path, robots: tuple[int, ...] = ()) -> list[Path]:
     """FMUs into out/fmus (for the default robot count, the shipped scenarios' counts and ``robots``), every
     shipped scenario (scenarios/*.toml) into out/scenarios/NAME.ssp."""
     from cosim.errors import ParameterError
@@ -50,9 +50,9 @@ def build_all(out: Path, python_fmus: bool = False, robots: tuple[int, ...] = ()
         counts = {check_robot_count(n) for n in robots} | robot_counts_used(sources)
     except ParameterError as error:
         raise ScenarioError(f"--robots: {error}") from None
-    built = build_fmus(fmu_dir, python_fmus)
+    built = build_fmus(fmu_dir)
     for count in sorted(counts - {N_UGV}):
-        built += build_fmus(variant_folder(fmu_dir, count), python_fmus, count)
+        built += build_fmus(variant_folder(fmu_dir, count), count)
     library = model_library(out)
     for source in sources:
         built.append(pack_scenario(source, out / "scenarios" / f"{source.stem}.ssp", fmu_dir, library))

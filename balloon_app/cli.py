@@ -31,8 +31,6 @@ def add_build_options(build: argparse.ArgumentParser) -> None:
     """The options of ``build``."""
     build.add_argument("--out", type=Path, default=default_build_folder(),
                        help=f"build folder (default: {default_build_folder()})")
-    build.add_argument("--python-fmus", action="store_true",
-                       help="build BalloonPlant, Ugv, Wind and Profile with pythonfmu instead of as native C")
     build.add_argument("--robots", type=int, nargs="+", default=[], metavar="N",
                        help=f"also build BalloonPlant, Mpc and Profile for N robots ({ROBOT_COUNTS[0]} to {ROBOT_COUNTS[-1]}; "
                             "into FMUS/robots-N); the paper's 3 and the shipped scenarios' counts are always built, "
@@ -43,7 +41,7 @@ def cmd_build(args: argparse.Namespace) -> int:
     """``build``: the FMUs and every shipped scenario's .ssp."""
     from .build import build_all
 
-    for path in build_all(args.out, args.python_fmus, tuple(args.robots)):
+    for path in build_all(args.out, tuple(args.robots)):
         print(path)
     return 0
 

@@ -23,16 +23,15 @@ MISSING_FMU_HINT = "run `cosim build`"
 COUNT_NAME = "robots"
 
 
-def build_fmus(out: Path, python_fmus: bool = False, robots: int | None = None) -> list[Path]:
-    """Build FMUs into ``out`` in a process of their own (``python -m fmus.build``; ``python_fmus``: the native
-    ones with pythonfmu too); returns their paths.
+def build_fmus(out: Path, robots: int | None = None) -> list[Path]:
+    """Build FMUs into ``out`` in a process of their own (``python -m fmus.build``); returns their paths.
 
     ``robots`` None: every FMU, for the default robot count; a count: only the FMUs that depend on it, for it.
     """
     from fmus.variants import PER_ROBOT_COUNT
 
     counted = [] if robots is None else ["--robots", str(robots), *PER_ROBOT_COUNT]
-    command = [sys.executable, "-m", "fmus.build", "--out", str(out), *(["--python"] if python_fmus else []), *counted]
+    command = [sys.executable, "-m", "fmus.build", "--out", str(out), *counted]
     try:
         completed = subprocess.run(command, capture_output=True, text=True, check=False)
     except OSError as error:

@@ -1,5 +1,6 @@
-"""doStep cost of each FMU at a 0.05 s communication step, against the same core called directly,
-and the wall time of 60 s of plant + 3 UGVs under fmpy (our master) and under libcosim.
+"""doStep cost of each FMU at a 0.05 s communication step (Mpc's also against its Python core called directly:
+the cost of FMI and pythonfmu), and the wall time of 60 s of plant + 3 UGVs under fmpy (our master) and under
+libcosim.
 
     python bench/fmu_step_cost.py
 """
@@ -109,20 +110,21 @@ def plant_and_ugvs_60s(build: Path) -> tuple[float, float]:
 
 def main() -> int:
     from cosim.fmi.controller_component import ControllerComponent
-    from cosim.fmi.plant_component import PlantComponent
-    from cosim.fmi.ugv_component import UgvComponent
 
     build = ensure_built()
     fmus = build / "fmus"
     cases = [
-        ("BalloonPlant", PlantComponent(), {"ugv1.vx": 0.01}),
-        ("Ugv", UgvComponent(), {"ax": 0.01}),
+        ("BalloonPlant", None, {"ugv1.vx": 0.01}),  # native: no Python core to compare with
+        ("Ugv", None, {"ax": 0.01}),
         ("Mpc", ControllerComponent(), {"payload.x": 0.01, "ugv1.x": 3.5, "ugv2.y": 3.0}),
     ]
     print(f"doStep cost at a {DT} s communication step (set inputs + doStep + get every Real output), median us:")
     print(f"{'FMU':14s} {'fmpy+FMI':>10s} {'direct':>10s} {'FMI/direct':>11s}")
     for name, component, inputs in cases:
         fmi = fmi_step_cost(fmus / f"{name}.fmu", inputs)
+        if component is None:
+            print(f"{name:14s} {fmi:10.1f} {'native':>10s} {'':>11s}")
+            continue
         direct = direct_step_cost(component, inputs)
         print(f"{name:14s} {fmi:10.1f} {direct:10.1f} {fmi / direct:11.2f}")
     ours, theirs = plant_and_ugvs_60s(build)

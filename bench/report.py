@@ -23,6 +23,8 @@ from common import REPO, ensure_built  # noqa: E402
 
 DOCS = REPO / "docs"
 FIGURES = DOCS / "figures"
+#: The last measurement of the native FMUs against their pythonfmu builds (removed after it).
+MEASURED_NATIVE_VS_PYTHONFMU = DOCS / "measured" / "native_vs_pythonfmu-d812499.txt"
 
 
 def paper_run(solver: str, out: Path, scenario: str = "paper_closed_loop", overrides: dict | None = None,
@@ -388,12 +390,16 @@ def main() -> int:
               "Full Gauss-Newton steps can cycle; damped, the gaps fall, but linearly (the Gauss-Newton Hessian",
               "leaves out the curvature of the dynamics and of the taut tethers); in the closed loop above the",
               "warm start is close enough that the default converges within the sample's budget.", "",
-              "## Native FMUs against their pythonfmu builds", "",
-              "BalloonPlant.fmu and Ugv.fmu as compiled C (`cosim build`) and as pythonfmu FMUs of the same",
-              "Functions (`cosim build --python-fmus`), in one run; libcosim on the native archive for comparison.",
-              "`python bench/native_speed.py`:", "", "```", bench("native_speed.py"), "```", "",
+              "## The closed loop's speed", "",
+              "As built (all FMUs but Mpc native), against libcosim on the same .ssp.",
+              "`python bench/closed_loop_speed.py`:", "", "```", bench("closed_loop_speed.py"), "```", "",
+              "## Native FMUs against their last pythonfmu builds", "",
+              "BalloonPlant.fmu and Ugv.fmu as compiled C and as pythonfmu FMUs of the same Functions, measured",
+              "in one run at commit d812499, the last with the pythonfmu builds of the native FMUs (their Python",
+              "cores were removed after it; docs/measured/native_vs_pythonfmu-d812499.txt says how to rerun it):",
+              "", "```", MEASURED_NATIVE_VS_PYTHONFMU.read_text().split("\n", 1)[1].rstrip(), "```", "",
               "## FMU step cost", "",
-              "Each FMU as built (all but Mpc native) against its Python core called directly.",
+              "Each FMU as built (all but Mpc native) through fmpy; Mpc also against its Python core called directly.",
               "`python bench/fmu_step_cost.py`:", "", "```", bench("fmu_step_cost.py"), "```", "",
               "## Our master against libcosim", "", "`python bench/master_vs_libcosim.py`:", "", "```",
               bench("master_vs_libcosim.py"), "```", "",

@@ -64,31 +64,32 @@ def test_step_is_the_exact_double_integrator(ugv):
     assert x1[3:] == pytest.approx(x0[3:] + u * dt)
 
 
-def test_ugv_fmu_core_with_slip_moves_less_than_its_wheels_turn():
+def test_ugv_fmu_with_slip_moves_less_than_its_wheels_turn(built_fmus):
     """slip 0.25: pose, velocity and applied accelerations are 0.75 of the commanded motion, the
-    wheel-speed references are those of the commanded motion (the wheels turn as commanded)."""
-    import pytest as _pytest
+    wheel-speed references are those of the commanded motion (the wheels turn as commanded); slip 1 is refused
+    at initialisation, naming it."""
+    from fmpy import simulate_fmu
 
-    from cosim.errors import ParameterError
-    from cosim.fmi.ugv_component import UgvComponent
+    from orchestrator.errors import FmuCallError
+    from orchestrator.fmu import Fmu
 
     outputs = {}
     for slip in (0.0, 0.25):
-        c = UgvComponent()
-        c.set("x0", 1.0)
-        c.set("slip", slip)
-        c.initialize()
-        c.set("ax", 0.1)
-        for k in range(20):
-            c.step(0.1 * k, 0.1)
-        outputs[slip] = c.compute_outputs()
+        result = simulate_fmu(str(built_fmus["Ugv"]), stop_time=2.0, step_size=0.1, output_interval=0.1,
+                              start_values={"x0": 1.0, "slip": slip, "ax": 0.1})
+        outputs[slip] = {name: float(result[name][-1]) for name in result.dtype.names}
     moved = {s: o["x"] - 1.0 for s, o in outputs.items()}
-    assert moved[0.0] == _pytest.approx(0.5 * 0.1 * 2.0**2, rel=1e-12)
-    assert moved[0.25] == _pytest.approx(0.75 * moved[0.0], rel=1e-12)
-    assert outputs[0.25]["vx"] == _pytest.approx(0.75 * outputs[0.0]["vx"], rel=1e-12)
-    assert outputs[0.25]["applied_ax"] == _pytest.approx(0.075, rel=1e-12)
+    assert moved[0.0] == pytest.approx(0.5 * 0.1 * 2.0**2, rel=1e-12)
+    assert moved[0.25] == pytest.approx(0.75 * moved[0.0], rel=1e-12)
+    assert outputs[0.25]["vx"] == pytest.approx(0.75 * outputs[0.0]["vx"], rel=1e-12)
+    assert outputs[0.25]["applied_ax"] == pytest.approx(0.075, rel=1e-12)
     assert outputs[0.25]["wheel_fl"] == outputs[0.0]["wheel_fl"]
-    c = UgvComponent()
-    c.set("slip", 1.0)
-    with _pytest.raises(ParameterError, match="slip = 1.0"):
-        c.initialize()
+    fmu = Fmu(built_fmus["Ugv"])
+    instance = fmu.instantiate("ugv")
+    instance.set_values({"slip": 1.0})
+    instance.setup_experiment(0.0)
+    instance.enter_initialization_mode()
+    with pytest.raises(FmuCallError, match="slip = 1"):
+        instance.exit_initialization_mode()
+    instance.free()
+    fmu.cleanup()

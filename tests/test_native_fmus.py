@@ -6,7 +6,6 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
-import sys
 import venv
 import zipfile
 from pathlib import Path
@@ -16,14 +15,13 @@ import pytest
 from fmpy import read_model_description
 
 from balloon_app.build import pack_source
-from orchestrator.results import read_results
+
+from cosim.parameters import UgvParams
 
 from .support import NATIVE_FMUS
 
 
 HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "host.c"
-PAPER = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
-FMUS_BUILD = Path(__file__).resolve().parent.parent / "fmus" / "build.py"
 NATIVE = NATIVE_FMUS
 #: Real inputs or parameters that make each native FMU move (the rest would leave it still).
 MOVING = {"Ugv": {"ax": 0.05}, "BalloonPlant": {"ugv1.vx": 0.05}, "Wind": {"intensity": 0.3, "mean_x": 1.0},
@@ -214,82 +212,100 @@ def bridge_before_the_link(fmu: Path) -> tuple:
     return outputs, refusal
 
 
-@pytest.fixture(scope="module")
-def python_fmus(tmp_path_factory) -> Path:
-    """BalloonPlant and Ugv built with pythonfmu (`cosim build --python-fmus`), beside the other FMUs."""
-    out = tmp_path_factory.mktemp("python_fmus")
-    subprocess.run([sys.executable, str(FMUS_BUILD), "--out", str(out), "--python"], check=True, capture_output=True,
-                   text=True, timeout=600)
-    return out
-
-
-def test_native_and_pythonfmu_wind_give_the_same_gusts(built_fmus, python_fmus):
-    """The same seed, the same normal numbers (cosim.wind.NormalStream in Python and in C): equal to the bit."""
-    from fmpy import simulate_fmu
-
-    values = {"intensity": 0.3, "seed": 7, "mean_x": 1.0, "time_constant": 3.0}
-    native = simulate_fmu(str(built_fmus["Wind"]), stop_time=60.0, output_interval=0.05, start_values=values)
-    python = simulate_fmu(str(python_fmus / "Wind.fmu"), stop_time=60.0, output_interval=0.05, start_values=values)
-    for column in ("wind.vx", "wind.vy", "wind.vz"):
-        assert np.array_equal(native[column], python[column]), column
-    assert 0.15 < np.std(native["wind.vx"]) < 0.45  # gusts of intensity 0.3 m/s, not a constant
-
-
 @pytest.mark.parametrize("values", [
     {"amplitude": 0.04, "t_coast": 1.0, "ugv2.direction_x": 0.0, "ugv2.direction_y": 1.0},
-    {"mode": "table", "table": "0 0.1 0 0 0 0 0; 2 0 0.2 0 0 0 0; 3.5 -0.1 0 0.05 0.05 0 0"},
-    {"mode": "table", "table.quantity": "velocity", "table": "0 0 0 0 0 0 0\n1 0.1 0 0 0 0 0\n# c\n3, 0.3, 0.2, 0, 0, 0, 0"},
+    {"amplitude": 0.08, "start": 0.5, "t_accel": 1.5, "ugv3.direction_x": -0.6, "ugv3.direction_y": 0.8},
 ])
-def test_native_and_pythonfmu_profiles_are_equal(built_fmus, python_fmus, values):
-    """Moves through the same generated function; tables read by the same rules in C and in Python."""
+def test_the_native_profile_plays_the_rest_to_rest_moves(built_fmus, values):
+    """Each robot's output at each communication point is the move's acceleration there (cosim.profiles.
+    RestToRestMove, the paper's experiments: +a for t_accel, coast, -a for t_accel), along its direction."""
     from fmpy import simulate_fmu
 
-    native = simulate_fmu(str(built_fmus["Profile"]), stop_time=8.0, output_interval=0.05, start_values=values)
-    python = simulate_fmu(str(python_fmus / "Profile.fmu"), stop_time=8.0, output_interval=0.05, start_values=values)
-    for column in native.dtype.names:
-        assert np.array_equal(native[column], python[column]), column
-    assert np.abs(native["ugv1.ax"]).max() > 0.01  # something moved
+    from cosim.profiles import RestToRestMove
+
+    result = simulate_fmu(str(built_fmus["Profile"]), stop_time=8.0, step_size=0.05, output_interval=0.05,
+                          start_values=values)
+    timing = {k: values.get(k, default) for k, default in (("amplitude", 0.05), ("start", 1.0), ("t_accel", 2.0),
+                                                           ("t_coast", 0.0))}
+    for i in (1, 2, 3):
+        direction = (values.get(f"ugv{i}.direction_x", 1.0), values.get(f"ugv{i}.direction_y", 0.0))
+        move = RestToRestMove(direction, timing["amplitude"], timing["start"], timing["t_accel"], timing["t_coast"])
+        expected = np.array([move.acceleration(t) for t in result["time"]])
+        assert np.abs(result[f"ugv{i}.ax"] - expected[:, 0]).max() <= 1e-12
+        assert np.abs(result[f"ugv{i}.ay"] - expected[:, 1]).max() <= 1e-12
+        assert np.all(result[f"ugv{i}.alpha"] == 0.0)
+    assert np.abs(result["ugv1.ax"]).max() == pytest.approx(timing["amplitude"])
 
 
-def test_native_and_pythonfmu_builds_agree_on_the_paper_scenario(built_fmus, python_fmus, tmp_path):
-    """The same Functions, compiled or run in CasADi's virtual machine: the payload within 1e-9 m over 40 s."""
-    from orchestrator.run import RunOptions, run
+def test_the_native_profile_holds_table_accelerations_and_differentiates_table_velocities(built_fmus):
+    """A table of accelerations is held from each row to the next; a table of velocities (comments, commas and
+    blank lines allowed) is interpolated linearly, so its output is each segment's slope."""
+    from fmpy import simulate_fmu
 
-    for label, folder in (("native", built_fmus["BalloonPlant"].parent), ("python", python_fmus)):
-        archive = pack_source(PAPER, folder, tmp_path / f"{label}.ssp")
-        result = run(archive, RunOptions(out=tmp_path / label))
-        assert result.status == "completed", result.error
-    native, python = read_results(tmp_path / "native"), read_results(tmp_path / "python")
-    assert len(native["time"]) == len(python["time"]) == 801
-    for axis in "xyz":
-        assert np.abs(native[f"plant.payload.{axis}"] - python[f"plant.payload.{axis}"]).max() < 1e-9
+    held = simulate_fmu(str(built_fmus["Profile"]), stop_time=5.0, step_size=0.05, output_interval=0.05,
+                        start_values={"mode": "table", "table": "0 0.1 0 0 0 0 0; 2 0 0.2 0 0 0 0; 3.5 -0.1 0 0.05 0.05 0 0"})
+    t = held["time"]
+    expected_ax = np.where(t < 2.0 - 1e-9, 0.1, np.where(t < 3.5 - 1e-9, 0.0, -0.1))
+    assert np.abs(held["ugv1.ax"] - expected_ax).max() == 0.0
+    assert np.abs(held["ugv1.ay"] - np.where((t >= 2.0 - 1e-9) & (t < 3.5 - 1e-9), 0.2, 0.0)).max() == 0.0
+    assert np.abs(held["ugv2.ax"] - np.where(t >= 3.5 - 1e-9, 0.05, 0.0)).max() == 0.0
+    slopes = simulate_fmu(str(built_fmus["Profile"]), stop_time=5.0, step_size=0.05, output_interval=0.05,
+                          start_values={"mode": "table", "table.quantity": "velocity",
+                                        "table": "0 0 0 0 0 0 0\n1 0.1 0 0 0 0 0\n# c\n3, 0.3, 0.2, 0, 0, 0, 0"})
+    t = slopes["time"]
+    inside = (t < 1.0 - 1e-9), (t >= 1.0 - 1e-9) & (t < 3.0 - 1e-9), (t >= 3.0 - 1e-9)
+    for segment, ax, ay in zip(inside, (0.1, 0.1, 0.0), (0.0, 0.1, 0.0)):
+        assert slopes["ugv1.ax"][segment] == pytest.approx(ax, abs=1e-12)
+        assert slopes["ugv1.ay"][segment] == pytest.approx(ay, abs=1e-12)
+
+
+@pytest.mark.parametrize("slip", [0.0, 0.05])
+def test_the_native_kinematic_ugv_is_the_double_integrator_of_its_saturated_command(built_fmus, slip):
+    """drive kinematic: from rest at (0, 0, 0.3 rad), constant commands within a_max: the robot moves
+    (1 - slip) x, v = (1 - slip) a t, its heading theta0 + (1 - slip) alpha t^2 / 2; the wheels turn as commanded;
+    a command above a_max is clipped to it."""
+    from fmpy import simulate_fmu
+
+    values = {"drive": "kinematic", "ax": 0.08, "ay": -0.05, "alpha": 0.1, "slip": slip, "theta0": 0.3}
+    result = simulate_fmu(str(built_fmus["Ugv"]), stop_time=2.0, step_size=0.05, output_interval=0.05,
+                          start_values=values)
+    t, kept = result["time"], 1.0 - slip
+    for name, a in (("x", 0.08), ("y", -0.05)):
+        assert np.abs(result[name] - kept * 0.5 * a * t**2).max() <= 1e-12, name
+        assert np.abs(result[f"v{name}"] - kept * a * t).max() <= 1e-12, name
+    assert np.abs(result["theta"] - (0.3 + kept * 0.05 * t**2)).max() <= 1e-12
+    assert np.abs(result["true_x"] - result["x"]).max() == 0.0
+    clipped = simulate_fmu(str(built_fmus["Ugv"]), stop_time=1.0, step_size=0.05, output_interval=0.05,
+                           start_values={"ax": 5.0})
+    assert clipped["applied_ax"][-1] == pytest.approx(UgvParams().a_max, rel=1e-12)
+
+
+def test_the_native_wheeled_ugv_follows_its_command_with_the_motor_lag_and_slips(built_fmus):
+    """drive wheels: the robot's true speed lags the commanded one (motor and PI loops), reaches it within 2 %
+    after 2 s of constant acceleration's end, and with slip 0.25 moves 0.75 times as far as its odometry says."""
+    from fmpy import simulate_fmu
+
+    held = np.array([(0.0, 0.05), (1.0, 0.05), (1.0, 0.0)], dtype=[("time", float), ("ax", float)])  # a step at 1 s
+    runs = {slip: simulate_fmu(str(built_fmus["Ugv"]), stop_time=4.0, step_size=0.05, output_interval=0.05,
+                               start_values={"drive": "wheels", "slip": slip}, input=held) for slip in (0.0, 0.25)}
+    free, slipping = runs[0.0], runs[0.25]
+    t = free["time"]
+    assert free["true_vx"][np.argmin(np.abs(t - 0.5))] < 0.025  # lags the command's 0.025 m/s at 0.5 s
+    assert free["true_vx"][-1] == pytest.approx(0.05, rel=0.02)  # v = a t_accel, reached
+    assert slipping["true_x"][-1] == pytest.approx(0.75 * slipping["x"][-1], rel=1e-3)
+    assert slipping["x"][-1] == pytest.approx(free["x"][-1], rel=1e-3)  # odometry sees the wheels, not the ground
 
 
 @pytest.mark.parametrize("drive", ["kinematic", "wheels"])
-def test_native_and_pythonfmu_ugv_agree_in_both_drives(built_fmus, python_fmus, drive):
-    from fmpy import simulate_fmu
-
-    values = {"drive": drive, "ax": 0.08, "ay": -0.05, "alpha": 0.1, "slip": 0.05, "theta0": 0.3}
-    native = simulate_fmu(str(built_fmus["Ugv"]), stop_time=2.0, step_size=0.05, output_interval=0.05,
-                          start_values=values)
-    python = simulate_fmu(str(python_fmus / "Ugv.fmu"), stop_time=2.0, step_size=0.05, output_interval=0.05,
-                          start_values=values)
-    for column in native.dtype.names:
-        assert np.abs(native[column] - python[column]).max() <= 1e-9, column
-
-
-@pytest.mark.parametrize("drive", ["kinematic", "wheels"])
-@pytest.mark.parametrize("build", ["native", "python"])
-def test_a_held_ugv_stops_dead_and_stays_whatever_it_is_commanded(built_fmus, python_fmus, drive, build):
+def test_a_held_ugv_stops_dead_and_stays_whatever_it_is_commanded(built_fmus, drive):
     """hold true from 1 s: the robot stands where it was at 1 s, every velocity and applied acceleration zero;
     before it, the kinematic robot moved as the double integrator does (x = a t^2 / 2)."""
     from fmpy import simulate_fmu
 
-    path = built_fmus["Ugv"] if build == "native" else python_fmus / "Ugv.fmu"
     held = np.array([(0.0, False), (0.999, False), (1.0, True)], dtype=[("time", float), ("hold", np.bool_)])
     values = {"drive": drive, "ax": 0.08, "ay": -0.05, "x0": 1.0}
-    result = simulate_fmu(str(path), stop_time=3.0, step_size=0.05, output_interval=0.05, start_values=values,
-                          input=held)
+    result = simulate_fmu(str(built_fmus["Ugv"]), stop_time=3.0, step_size=0.05, output_interval=0.05,
+                          start_values=values, input=held)
     t = result["time"]
     after = t >= 1.05 - 1e-9
     at_stop = np.argmin(np.abs(t - 1.0))
@@ -326,7 +342,6 @@ def test_bare_libcosim_runs_the_native_robots_at_rest(tmp_path, built_fmus):
     """libcosim in a fresh virtual environment with libcosimpy and nothing of this project (no fmpy, no casadi, no
     cosim) runs robots_at_rest packed as an .ssp (BalloonPlant and three Ugv, all native): the payload stays at its
     rest state (within 1e-9 m over 2 s) and the robots where the formation put them."""
-    from balloon_app.build import pack_source
     from balloon_app.library import SCENARIO_SOURCES
 
     archive = pack_source(SCENARIO_SOURCES / "robots_at_rest.toml", built_fmus["Ugv"].parent, tmp_path / "rest.ssp")
@@ -360,3 +375,49 @@ def test_bare_libcosim_runs_the_native_robots_at_rest(tmp_path, built_fmus):
     payload0, balloon0, ugv2_x0, payload1, balloon1, ugv2_x1 = map(float, result[-1].split()[1:])
     assert balloon0 > 2.0 and abs(balloon1 - balloon0) < 1e-9 and abs(payload1 - payload0) < 1e-9
     assert ugv2_x0 == pytest.approx(3.95 * np.cos(2 * np.pi / 3), abs=1e-9) and ugv2_x1 == ugv2_x0
+
+
+#: Parameters that may take any real value (every other Real or Integer parameter of a shipped FMU declares its
+#: range, which the FMU enforces): positions, headings, directions, means and heights, each checked otherwise.
+ANY_REAL = {
+    "BalloonPlant": {"tether.azimuth_offset"},
+    "Mpc": {"tether.azimuth_offset", "mpc.payload_min_z", "mpc.payload_max_z",  # their order: MpcSettings
+            "mpc.horizon", "mpc.substeps", "mpc.max_iterations", "mpc.blas_threads"},  # integers >= 1: MpcSettings
+    "Profile": {f"ugv{i}.direction_{a}" for i in (1, 2, 3) for a in "xy"},  # a unit vector or 0, 0: profile.c
+    "Ugv": {"x0", "y0", "theta0"},
+    "UgvSerialBridge": {"x0", "y0", "theta0"},
+    "Wind": {"mean_x", "mean_y", "mean_z"},
+}
+
+
+@pytest.mark.parametrize("name", sorted(ANY_REAL))
+def test_every_number_parameter_declares_its_range_unless_any_real_is_allowed(built_fmus, name):
+    """A parameter with a physical range and no declared min/max went unchecked: Ugv.fmu took slip = 1 (no motion
+    at all) and BalloonPlant.fmu integrator.max_substep = NaN without a word."""
+    free = {v.name for v in read_model_description(str(built_fmus[name])).modelVariables
+            if v.causality == "parameter" and v.type in ("Real", "Integer") and v.min is None and v.max is None}
+    assert free == ANY_REAL[name]
+
+
+@pytest.mark.parametrize("name, values, named", [
+    ("Ugv", {"slip": 1.0}, "slip"), ("Ugv", {"slip": -0.1}, "slip"),
+    ("BalloonPlant", {"integrator.max_substep": 0.0}, "integrator.max_substep"),
+    ("BalloonPlant", {"integrator.max_substep": float("nan")}, "integrator.max_substep"),
+    ("BalloonPlant", {"integrator.expected_step": -1.0}, "integrator.expected_step"),
+])
+def test_a_native_fmu_refuses_a_parameter_outside_its_declared_range(built_fmus, name, values, named):
+    from orchestrator.errors import FmuCallError
+    from orchestrator.fmu import Fmu
+
+    fmu = Fmu(built_fmus[name])
+    instance = fmu.instantiate("checked")
+    try:
+        instance.set_values(values)
+        instance.setup_experiment(0.0)
+        instance.enter_initialization_mode()
+        with pytest.raises(FmuCallError, match=named.replace(".", r"\.")):
+            instance.exit_initialization_mode()
+    finally:
+        instance.free()
+        fmu.cleanup()
+

@@ -30,8 +30,6 @@ NOT_RUN = {
 }
 #: The build every other command needs (the Quickstart's `make demo` runs it first): run first.
 FIRST = "cosim build"
-#: The build folder replaced by pythonfmu FMUs: run last, so that every other command runs the native build.
-LAST = "cosim build --python-fmus"
 
 
 def readme_command_lines(text: str) -> list[str]:
@@ -60,14 +58,14 @@ def expected_exit_codes(text: str) -> dict[str, int]:
 
 def test_the_readme_lists_what_this_test_runs():
     lines = readme_command_lines(README.read_text())
-    assert "cosim build" in lines and LAST in lines and all(line in lines for line in NOT_RUN)
+    assert "cosim build" in lines and all(line in lines for line in NOT_RUN)
     assert any(line.startswith("cosim run paper_closed_loop --out") for line in lines)
     assert any(line.startswith("cosim campaign ") for line in lines)
 
 
 def test_every_readme_command_line_runs_as_written(tmp_path):
     expected = expected_exit_codes(README.read_text())
-    lines = sorted((line for line in expected if line not in NOT_RUN), key=lambda line: (line != FIRST) + (line == LAST))
+    lines = sorted((line for line in expected if line not in NOT_RUN), key=lambda line: line != FIRST)
     (tmp_path / "balloon_app").symlink_to(REPO / "balloon_app")
     env = {**os.environ, "COSIM_BUILD_DIR": str(tmp_path / "build"), "MPLBACKEND": "Agg"}
     cosim = [sys.executable, "-m", "balloon_app"]

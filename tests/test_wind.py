@@ -1,4 +1,4 @@
-"""The wind model: gust statistics against the Gauss-Markov process's closed form, seeding,
+"""The wind: Wind.fmu's gust statistics against the Gauss-Markov process's closed form, seeding,
 saved state, and Wind.fmu pushing the balloon downwind in co-simulation."""
 
 from __future__ import annotations
@@ -7,17 +7,25 @@ import numpy as np
 import pytest
 
 from cosim.errors import ParameterError
-from cosim.wind import GustGenerator, WindParams
+from cosim.wind import WindParams
 
 
-def test_gust_statistics_match_the_first_order_process():
+def gusts(built_fmus, stop: float, step: float, **values) -> np.ndarray:
+    """Wind.fmu's wind.vx/vy/vz at every communication point of ``step`` [s] up to ``stop`` [s], (K, 3)."""
+    from fmpy import simulate_fmu
+
+    result = simulate_fmu(str(built_fmus["Wind"]), stop_time=stop, step_size=step, output_interval=step,
+                          start_values=values)
+    return np.column_stack([result[f"wind.v{a}"] for a in "xyz"])
+
+
+def test_gust_statistics_match_the_first_order_process(built_fmus):
     """Stationary std sigma (vertical: ratio * sigma) and autocorrelation exp(-s / tau).
 
     200 000 samples at dt = 0.25 s with tau = 2 s: about 25 000 correlation times, so the
     sample std is within ~1 % and the lag-tau autocorrelation within ~0.02 of exp(-1)."""
-    params = WindParams(mean_x=1.0, intensity=0.4, vertical_ratio=0.5, time_constant=2.0, seed=3)
-    generator = GustGenerator(params)
-    samples = np.array([generator.step(0.25) for _ in range(200_000)])
+    samples = gusts(built_fmus, 50_000.0, 0.25, mean_x=1.0, intensity=0.4, vertical_ratio=0.5, time_constant=2.0,
+                    seed=3)
     assert samples.mean(axis=0) == pytest.approx([1.0, 0.0, 0.0], abs=0.02)
     assert samples.std(axis=0) == pytest.approx([0.4, 0.4, 0.2], rel=0.03)
     gust = samples[:, 0] - samples[:, 0].mean()
@@ -26,26 +34,47 @@ def test_gust_statistics_match_the_first_order_process():
     assert correlation == pytest.approx(np.exp(-1.0), abs=0.03)
 
 
-def test_the_same_seed_gives_the_same_gusts_and_another_seed_others():
-    a = [GustGenerator(WindParams(intensity=0.2, seed=5)).step(0.05) for _ in range(3)]
-    b = [GustGenerator(WindParams(intensity=0.2, seed=5)).step(0.05) for _ in range(3)]
-    c = GustGenerator(WindParams(intensity=0.2, seed=6)).step(0.05)
-    assert np.array_equal(a, b) and not np.allclose(a[0], c)
+def test_the_same_seed_gives_the_same_gusts_and_another_seed_others(built_fmus):
+    a, b = (gusts(built_fmus, 1.0, 0.05, intensity=0.2, seed=5) for _ in range(2))
+    c = gusts(built_fmus, 1.0, 0.05, intensity=0.2, seed=6)
+    assert np.array_equal(a, b) and not np.allclose(a, c)
 
 
-def test_saved_state_continues_identically():
-    generator = GustGenerator(WindParams(intensity=0.3, seed=2))
-    for _ in range(10):
-        generator.step(0.1)
-    saved = generator.state()
-    ahead = [generator.step(0.1) for _ in range(5)]
-    generator.restore(saved)
-    assert np.array_equal(ahead, [generator.step(0.1) for _ in range(5)])
+def test_saved_state_continues_identically(built_fmus):
+    """fmi2GetFMUstate after 10 steps, 5 steps on, fmi2SetFMUstate: the same 5 winds again, to the bit."""
+    from orchestrator.fmu import Fmu
+
+    fmu = Fmu(built_fmus["Wind"])
+    instance = fmu.instantiate("wind")
+    names = [f"wind.v{a}" for a in "xyz"]
+    instance.set_values({"intensity": 0.3, "seed": 2})
+    instance.setup_experiment(0.0)
+    instance.enter_initialization_mode()
+    instance.exit_initialization_mode()
+    for k in range(10):
+        instance.do_step(0.1 * k, 0.1)
+    saved = instance.get_state()
+
+    def five_steps() -> list[list[float]]:
+        winds = []
+        for k in range(10, 15):
+            instance.do_step(0.1 * k, 0.1)
+            winds.append(list(instance.get_values(names).values()))
+        return winds
+
+    ahead = five_steps()
+    instance.set_state(saved)
+    again = five_steps()
+    instance.free_state(saved)
+    instance.terminate()
+    instance.free()
+    fmu.cleanup()
+    assert np.array_equal(ahead, again) and not np.allclose(ahead[0], ahead[-1])
 
 
-def test_no_intensity_is_the_steady_wind():
-    generator = GustGenerator(WindParams(mean_x=0.5, mean_z=-0.1))
-    assert np.array_equal(generator.step(1.0), [0.5, 0.0, -0.1])
+def test_no_intensity_is_the_steady_wind(built_fmus):
+    assert np.array_equal(gusts(built_fmus, 1.0, 0.5, mean_x=0.5, mean_z=-0.1),
+                          np.tile([0.5, 0.0, -0.1], (3, 1)))
 
 
 def test_bad_wind_parameters_are_named_together():

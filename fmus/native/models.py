@@ -6,11 +6,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 from cosim.fmi.bridge_variables import bridge_variables
-from cosim.fmi.plant_component import plant_variables
+from cosim.fmi.plant_variables import plant_variables
 from cosim.fmi.plant_functions import plant_fmu_functions, plant_fmu_parameters
-from cosim.fmi.profile_component import profile_variables
-from cosim.fmi.ugv_component import ugv_variables
-from cosim.fmi.wind_component import wind_variables
+from cosim.fmi.profile_variables import profile_variables
+from cosim.fmi.ugv_variables import ugv_variables
+from cosim.fmi.wind_variables import wind_variables
 from cosim.parameters import N_UGV, PlantParams, TetherParams
 from cosim.plant import WIND_NAMES, PlantModel, ugv_input_names
 from cosim.ugv import UGV_FMU_OUTPUTS, UGV_FMU_PARAMETERS, UGV_INPUT_NAMES, ugv_fmu_functions

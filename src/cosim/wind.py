@@ -8,8 +8,8 @@ parameter of its own):
     dg/dt = -g / tau + sigma sqrt(2 / tau) xi(t),   xi white, unit intensity
 
 sampled exactly over a step dt: g+ = a g + sigma sqrt(1 - a^2) n, a = exp(-dt / tau),
-n ~ N(0, 1) from ``NormalStream`` seeded with ``seed`` (SplitMix64 and Box-Muller: the
-same numbers in the native Wind.fmu, fmus/native/c/wind.c); g starts from its
+n ~ N(0, 1) from a stream seeded with ``seed`` (SplitMix64 and Box-Muller, in the native
+Wind.fmu, fmus/native/c/wind.c); g starts from its
 stationary law N(0, sigma^2). Stationary: E g = 0, std g = sigma, corr(g(t), g(t + s))
 = exp(-|s| / tau). Wind = mean + g. The vertical intensity is ``vertical_ratio``
 times the horizontal one.
@@ -58,38 +58,6 @@ class WindParams:
         return np.array([self.mean_x, self.mean_y, self.mean_z])
 
 
-MASK64 = (1 << 64) - 1
-
-
-class NormalStream:
-    """Standard normal numbers from a 64-bit SplitMix64 state, one Box-Muller pair member at a time.
-
-    u = ((z >> 11) + 1/2) 2^-53 in (0, 1) for each 64-bit output z; n = sqrt(-2 ln u1) cos(2 pi u2).
-    Written so that C (fmus/native/c/wind.c) reproduces it bit for bit with the same libm.
-    """
-
-    def __init__(self, seed: int):
-        self.state = int(seed) & MASK64
-
-    def _uniform(self) -> float:
-        self.state = (self.state + 0x9E3779B97F4A7C15) & MASK64
-        z = self.state
-        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
-        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
-        z ^= z >> 31
-        return ((z >> 11) + 0.5) * 2.0**-53
-
-    def normal(self) -> float:
-        """One standard normal draw (Box-Muller on two uniforms, as the native Wind.fmu)."""
-        u1 = self._uniform()
-        u2 = self._uniform()
-        return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
-
-    def normals(self, count: int) -> np.ndarray:
-        """``count`` standard normal draws."""
-        return np.array([self.normal() for _ in range(count)])
-
-
 #: Wind.fmu's Real parameters, in the order of the input p of wind_fmu_functions.
 WIND_FMU_PARAMETERS: tuple[str, ...] = ("mean_x", "mean_y", "mean_z", "intensity", "vertical_ratio", "time_constant")
 
@@ -111,33 +79,3 @@ def wind_fmu_functions() -> dict[str, ca.Function]:
                                  ["g", "n", "dt", "p"], ["g_next"]),
         "wind_outputs": ca.Function("wind_outputs", [g, p], [mean + g], ["g", "p"], ["wind"]),
     }
-
-
-class GustGenerator:
-    """The wind of ``WindParams`` at the times it is stepped to (see the module docstring)."""
-
-    def __init__(self, params: WindParams):
-        self.params = params
-        self._p = np.array([float(getattr(params, name)) for name in WIND_FMU_PARAMETERS])
-        self._functions = wind_fmu_functions()
-        self._random = NormalStream(params.seed)
-        self.gust = np.asarray(self._functions["wind_start"](self._random.normals(3), self._p)).ravel()
-
-    @property
-    def wind(self) -> np.ndarray:
-        """Current wind [m/s], inertial (mean + gust)."""
-        return np.asarray(self._functions["wind_outputs"](self.gust, self._p)).ravel()
-
-    def step(self, dt: float) -> np.ndarray:
-        """Advance by dt [s] (exact sampling of the process) and return the wind."""
-        self.gust = np.asarray(self._functions["wind_step"](self.gust, self._random.normals(3), dt, self._p)).ravel()
-        return self.wind
-
-    def state(self) -> dict:
-        """The generator's state, as plain data."""
-        return {"gust": self.gust.tolist(), "random": self._random.state}
-
-    def restore(self, state: dict) -> None:
-        """Go back to a state ``state`` returned."""
-        self.gust = np.array(state["gust"])
-        self._random.state = int(state["random"])

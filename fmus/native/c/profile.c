@@ -1,7 +1,7 @@
 /* Profile.fmu's model: feed-forward UGV accelerations at the FMU's time.
  *
  * mode 'moves': the generated function of cosim.profiles.profile_fmu_functions (every UGV's rest-to-rest
- * move). mode 'table': rows "t q1x q1y ... qnx qny" (n = N_ROBOTS) read as cosim.profiles.ProfileTable reads them
+ * move). mode 'table': rows "t q1x q1y ... qnx qny" (n = N_ROBOTS) read here
  * (';' or newlines between rows, spaces or commas between numbers, '#' comments), re-read at every output
  * (the table is a parameter: it never changes during a run). State: the mode and the table's quantity.
  */
@@ -115,7 +115,7 @@ static int check_moves(Instance *instance) {
     return problems;
 }
 
-/* The accelerations a [N_ROBOTS x (ax, ay, alpha)] of the table at time t (cosim.profiles.ProfileTable.acceleration). */
+/* The accelerations a [N_ROBOTS x (ax, ay, alpha)] of the table at time t . */
 static void table_accelerations(const Instance *instance, double t, double *a) {
     const char *cursor = instance->data.strings[S_TABLE];
     double row[ROW], previous[ROW];

@@ -1,5 +1,5 @@
 /* Wind.fmu's model: the generated functions of cosim.wind.wind_fmu_functions over the FMI layer, with the
- * normal numbers of cosim.wind.NormalStream (SplitMix64, Box-Muller) computed here bit for bit alike.
+ * normal numbers of a SplitMix64 stream (Box-Muller), seeded with the parameter seed.
  *
  * State: the gust g [3] and the generator's 64-bit state as two 32-bit halves (exact in doubles).
  */

@@ -1,6 +1,6 @@
 """UgvSerialBridge.fmu's variables: a robot over a serial link or TCP in place of Ugv.fmu.
 
-The variables of Ugv.fmu (cosim.fmi.ugv_component), plus the parameters ``port`` (a serial device path, or
+The variables of Ugv.fmu (cosim.fmi.ugv_variables), plus the parameters ``port`` (a serial device path, or
 ``socket://HOST:PORT`` for a robot on TCP, as pyserial's URLs), ``baud`` [bit/s] and ``reply_timeout`` [s],
 and two outputs on the link: ``link.round_trip`` [s] of the last exchange and ``link.frames_dropped``, the
 invalid frames received so far. The bridge itself is C (fmus/native/c/bridge.c, over firmware/core's
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from ..parameters import POSITIVE, Bounds
 from ..wire import MAX_BAUD
-from .ugv_component import ugv_variables
+from .ugv_variables import ugv_variables
 from .variables import Variable
 
 

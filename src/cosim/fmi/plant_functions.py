@@ -4,7 +4,7 @@ The model (cosim.plant.PlantModel), the integrator (cosim.integrators) and the
 rest-state search (cosim.equilibrium.EquilibriumSolver) are built here from a
 PlantParams whose Real FMU parameters are symbols (cosim.symbolic), so every
 Function takes them as its last input ``p`` in the order PLANT_FMU_PARAMETERS.
-The Python BalloonPlant.fmu builds the same classes from numbers. One set per
+One set per
 tether model ('elastic', 'rigid': a string parameter, so a structural choice).
 """
 
@@ -18,7 +18,7 @@ from ..parameters import PlantParams, TetherParams
 from ..plant import PlantModel
 from ..symbolic import symbolic_copy
 from ..parameters import N_UGV
-from .plant_component import plant_variables
+from .plant_variables import plant_variables
 
 #: FMU name prefix -> PlantParams field.
 GROUPS: dict[str, str] = {"env": "environment", "balloon": "balloon", "payload": "payload", "tether": "tethers",

@@ -5,6 +5,7 @@ model library's subpackages, import each other in a circle (a circle kept alive 
 from __future__ import annotations
 
 import ast
+import sys
 from pathlib import Path
 
 import pytest
@@ -12,14 +13,16 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 #: The project's packages, by import name, and their folders.
 PACKAGES = {"orchestrator": ROOT / "orchestrator", "cosim": ROOT / "src" / "cosim", "balloon_app": ROOT / "balloon_app",
-            "fmus": ROOT / "fmus", "examples": ROOT / "examples"}
+            "fmus": ROOT / "fmus", "examples": ROOT / "examples" / "spring_chain",
+            "own_controller": ROOT / "examples" / "own_controller"}
 #: The arrows of docs/architecture.md: what each package may import of the others.
 ALLOWED = {
     "orchestrator": set(),  # the engine: no model, no application
     "cosim": set(),  # the model library: neither the engine nor the application
     "fmus": {"cosim", "orchestrator"},  # the FMU build: the model library, and the engine's reproducible archives
     "balloon_app": {"orchestrator", "cosim", "fmus"},
-    "examples": {"orchestrator"},  # the engine's example: no balloon
+    "examples": {"orchestrator"},  # the engine's example (examples/spring_chain): no balloon
+    "own_controller": {"cosim"},  # a user's controller FMU (examples/own_controller): the model library, no engine
 }
 
 
@@ -139,7 +142,8 @@ def test_the_model_librarys_subpackages_import_each_other_in_no_circle():
 
 
 def test_the_fmu_scripts_import_only_what_the_fmus_carry():
-    """fmus/NAME.py runs inside its FMU, which carries the model library and pythonfmu only."""
+    """fmus/NAME.py runs inside its FMU, which carries the model library and pythonfmu only (and Python's own)."""
+    carried = {"cosim", "pythonfmu", *sys.stdlib_module_names}
     wrong = sorted(f"{path.name} imports {module}" for path in (ROOT / "fmus").glob("[A-Z]*.py")
-                   for module in imported_modules(path) if module.split(".")[0] not in ("cosim", "pythonfmu", "__future__"))
+                   for module in imported_modules(path) if module.split(".")[0] not in carried)
     assert not wrong, wrong

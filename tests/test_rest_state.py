@@ -1,5 +1,6 @@
-"""One rest-state search: BalloonPlant.fmu (native C) and cosim.equilibrium (Python) run the same root finder
-(src/cosim/csrc/rest_state.c) and find the same rest states over a grid of geometries, or refuse the same starts.
+"""One rest-state search: BalloonPlant.fmu (native C) and cosim.equilibrium (Python) run the same C (the root
+finder src/cosim/csrc/rest_state.c, the decisions and the search src/cosim/csrc/rest_search.c) and find the same
+rest states over a grid of geometries, or refuse the same starts in the same words.
 
 The grid: tethers 3.8-4.2 m, payload strings 0.9-1.1 m, robot rings 3.5-4.1 m, 3 to 6 robots, each ring regular
 and also irregular (the coordinates rounded to 0.1 mm, as a scenario file writes them, and one robot moved
@@ -103,3 +104,47 @@ def test_the_search_is_the_compiled_c_and_reports_a_failed_residual():
         raise ValueError("not finite")
 
     assert find_root(broken, np.array([1.0])) is None  # an exception becomes a failed search, not a crash
+
+
+@pytest.mark.parametrize("case, xy", [
+    ("two robots on one spot", [[3.95, 0.0], [3.95, 0.1], [-1.975, -3.42]]),
+    ("the anchors' order reversed", [[3.95, 0.0], [-1.975, -3.42], [-1.975, 3.42]]),
+    ("a robot beyond the tethers' reach", [[3.95, 0.0], [-1.975, 3.42], [-9.0, -3.42]]),
+])
+def test_native_and_python_refuse_a_start_in_the_same_words(fmus_for_robots, case, xy):
+    """The decisions are one C implementation (csrc/rest_search.c): every problem the Python search names is in
+    the native plant's refusal, word for word and number for number."""
+    fmu = Fmu(fmus_for_robots(3)["BalloonPlant"])
+    try:
+        native = native_rest_state(fmu, np.array(xy), 4.0, 1.0)
+    finally:
+        fmu.cleanup()
+    params = PlantParams(tethers=TetherParams(length=4.0), payload=PayloadParams(tether_length=1.0))
+    with pytest.raises(EquilibriumError) as refused:
+        EquilibriumSolver(PlantModel(params)).solve(np.array(xy))
+    problems = str(refused.value).removeprefix("no taut static equilibrium: ").split("; ")
+    assert isinstance(native, str) and problems, case
+    for problem in problems:
+        assert problem in native, f"{case}: {problem!r} not in the native refusal {native!r}"
+
+
+def test_the_rest_state_decisions_are_the_compiled_c():
+    """cosim.rest_state's start_problems, limit_problems and rest_search call csrc/rest_search.c: a toy model's
+    search finds its root, a refused state is named, and a model that raises fails the search loudly."""
+    from cosim.errors import CosimError
+    from cosim.rest_state import RestLimits, limit_problems, rest_search
+
+    limits = RestLimits(0.25, 100.0, 0.05, 4.0, 0.9)
+    # one robot, c = [bottom height, clearance, outward], ts = [tension, stretch]
+    assert limit_problems(1, np.array([0.5, 1.0, 1.0]), np.array([5.0, 0.001]), limits, True) == []
+    assert limit_problems(1, np.array([-0.1, 1.0, 1.0]), np.array([0.0, 0.001]), limits, True) == [
+        "balloon below the ground: its bottom at z = -0.100 m", "tether1 slack (0 N)"]
+
+    def examine(z):
+        return 0.0, np.array([0.5, 1.0, 1.0]), np.array([5.0, 0.001])
+
+    square = (lambda z: (z**2 - 2.0, np.diag(2.0 * z)), lambda z: (z**2 - 3.0, np.diag(2.0 * z)))
+    z, rejected = rest_search(1, 1, lambda turns: np.array([1.0]), square, examine, limits)
+    assert z is not None and z[0] == pytest.approx(math.sqrt(2.0), abs=1e-8) and rejected == ""
+    with pytest.raises(CosimError, match="ValueError: broken"):
+        rest_search(1, 1, lambda turns: (_ for _ in ()).throw(ValueError("broken")), square, examine, limits)

@@ -20,8 +20,10 @@ from cosim.wheels import WHEEL_SUBSTEP, WHEELED_STATE_SIZE
 from cosim.wind import WIND_FMU_PARAMETERS, wind_fmu_functions
 from generate import NativeModel
 
-#: The rest-state search, written once in the model library (cosim.rest_state) and compiled into the plant.
-REST_STATE_SOURCES = (REST_STATE_FOLDER / "rest_state.c", REST_STATE_FOLDER / "rest_state.h")
+#: The rest-state search and its decisions, written once in the model library (cosim.rest_state) and compiled into
+#: the plant.
+REST_STATE_SOURCES = tuple(REST_STATE_FOLDER / name for name in ("rest_state.c", "rest_state.h", "rest_search.c",
+                                                                 "rest_search.h"))
 #: The wire protocol, written once for both ends of the link: the robot's firmware/core, compiled into the bridge
 #: (fmus/native/protocol links to it, so that the package carries it).
 PROTOCOL_FOLDER = Path(__file__).resolve().parent / "protocol"

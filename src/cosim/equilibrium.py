@@ -30,8 +30,9 @@ import numpy as np
 from .errors import EquilibriumError
 from .parameters import PlantParams, net_buoyancy
 from .plant import N_Q, PlantModel
-from .rest_state import find_root
-from .robot_layout import robot_name
+from .rest_state import RestLimits, rest_search
+from .rest_state import limit_problems as rest_limit_problems
+from .rest_state import start_problems as rest_start_problems
 
 
 @dataclass(frozen=True)
@@ -109,19 +110,19 @@ class EquilibriumSolver:
         """The start of the search (numeric model): q, and for rigid tethers the multipliers."""
         return np.asarray(self.guess(ugv, yaw_turns)).ravel()
 
-    def _solve(self, name: str, guess: np.ndarray, ugv: np.ndarray, wind: np.ndarray) -> np.ndarray | None:
-        """The root of configuration ``name``'s residuals from ``guess`` (cosim.rest_state: the search the native
-        plant runs, written once in C), or None."""
+    def _residual(self, name: str, ugv: np.ndarray, wind: np.ndarray):
+        """r(z), J(z) of configuration ``name``'s residuals for the robots' inputs ``ugv``, in ``wind``."""
         function = self.residuals[name]
 
         def residual(z):
             r, jacobian = function(z, ugv, wind)
             return np.asarray(r).ravel(), np.asarray(jacobian)
 
-        return find_root(residual, guess)
+        return residual
 
     def solve(self, ugv_xy: np.ndarray, wind: np.ndarray | None = None) -> Equilibrium:
-        """Rest state for UGVs standing at ``ugv_xy`` (n x 2) [m] in a steady ``wind`` [m/s]."""
+        """Rest state for UGVs standing at ``ugv_xy`` (n x 2) [m] in a steady ``wind`` [m/s] (the search of
+        csrc/rest_search.c, the one the native plant runs: cosim.rest_state.rest_search)."""
         ugv = ugv_inputs_at_rest(ugv_xy)
         if ugv.size != 6 * self.model.n:
             raise EquilibriumError(f"got {ugv.size // 6} UGV positions, the plant has {self.model.n} tethers")
@@ -130,26 +131,26 @@ class EquilibriumSolver:
         refused = start_problems(self.model, xy)
         if refused:
             raise EquilibriumError("no taut static equilibrium: " + "; ".join(refused))
-        rejected: list[str] = []
-        for turns in range(self.model.n):
-            guess = self.initial_guess(ugv, turns)
-            for name in ("hanging", "resting"):
-                z = self._solve(name, guess, ugv, wind)
-                if z is None:
-                    continue
-                x = np.concatenate([z[:N_Q], np.zeros(N_Q)])
-                outputs = self.model.output_dict(x, ugv, wind)
-                on_ground = outputs["ground.normal_force"] > 0.0
-                if on_ground != (name == "resting"):
-                    continue
-                problems = physical_problems(self.model, x, outputs, xy)
-                if not problems:
-                    return Equilibrium(x=x, outputs=outputs, payload_on_ground=on_ground)
-                rejected += problems
-        found = f"; the rest states found are not physical: {rejected[0]}" if rejected else ""
-        raise EquilibriumError(
-            f"no taut static equilibrium found for UGVs at {np.round(xy, 4).tolist()} m{found}"
-        )
+        n = self.model.n
+
+        def state(z: np.ndarray) -> np.ndarray:
+            return np.concatenate([z[:N_Q], np.zeros(N_Q)])
+
+        def examine(z: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+            x = state(z)
+            outputs = self.model.output_dict(x, ugv, wind)
+            ts = [outputs[f"tether{i + 1}.{q}"] for i in range(n) for q in ("tension", "stretch")]
+            return outputs["ground.normal_force"], clearances(self.model, x, xy), np.array(ts)
+
+        z, rejected = rest_search(n, len(self.initial_guess(ugv)), lambda turns: self.initial_guess(ugv, turns),
+                                  (self._residual("hanging", ugv, wind), self._residual("resting", ugv, wind)),
+                                  examine, rest_limits(self.model.params))
+        if z is None:
+            found = f"; the rest states found are not physical: {rejected}" if rejected else ""
+            raise EquilibriumError(f"no taut static equilibrium found for UGVs at {np.round(xy, 4).tolist()} m{found}")
+        x = state(z)
+        outputs = self.model.output_dict(x, ugv, wind)
+        return Equilibrium(x=x, outputs=outputs, payload_on_ground=outputs["ground.normal_force"] > 0.0)
 
 
 def facing_yaw_expression(xy: list, params: PlantParams) -> ca.SX:
@@ -170,49 +171,23 @@ def facing_yaw_expression(xy: list, params: PlantParams) -> ca.SX:
     return ca.atan2(sines, cosines)
 
 
+def rest_limits(params: PlantParams) -> RestLimits:
+    """The limits and reach the rest-state decisions check against (cosim.rest_state.RestLimits)."""
+    limits = params.limits
+    return RestLimits(limits.robot_radius, limits.max_tension, limits.max_stretch, params.tethers.length,
+                      params.balloon.radius * float(np.cos(params.tethers.attach_elevation)))
+
+
 def start_problems(model: PlantModel, ugv_xy: np.ndarray) -> list[str]:
     """Why robots at ``ugv_xy`` [m] (n x 2) cannot hold the balloon in a taut equilibrium (empty if they may).
 
-    From model.start_geometry (the same Function the native FMU compiles): robots closer than
-    2 x limits.robot_radius, robots not in the anchors' counter-clockwise order (winding number
-    not 1), a payload weight not below the net lift, a robot beyond a tether's reach.
+    From model.start_geometry (the same Function the native FMU compiles), decided by csrc/rest_search.c:
+    robots closer than 2 x limits.robot_radius, robots not in the anchors' counter-clockwise order (winding
+    number not 1), a payload weight not below the net lift, a robot beyond a tether's reach.
     """
-    p, n = model.params, model.n
     xy = np.asarray(ugv_xy, dtype=float).reshape(-1, 2)
-    g = np.asarray(model.start_geometry(ugv_inputs_at_rest(xy))).ravel()
-    lift, weight, winding, reach, pairs = g[0], g[1], g[2], g[3:3 + n], g[3 + n:]
-    problems = []
-    gap = 2.0 * p.limits.robot_radius
-    pair = 0
-    for i in range(n):
-        for k in range(i + 1, n):
-            if pairs[pair] < gap:
-                problems.append(f"{robot_name(i + 1)} and {robot_name(k + 1)} stand {pairs[pair]:.3f} m apart, closer "
-                                f"than two robots can ({gap:g} m = 2 x limits.robot_radius)")
-            pair += 1
-    if n >= 3 and abs(winding - 1.0) > 1e-6:
-        problems.append(_order_problem(xy))
-    if weight >= lift:
-        problems.append(f"the payload's weight {weight:.3g} N is not less than the balloon's net lift {lift:.3g} N: "
-                        "nothing is left to hold the tethers taut")
-    far = int(np.argmax(reach))
-    if reach[far] >= p.tethers.length:
-        radius_cos_e = p.balloon.radius * np.cos(p.tethers.attach_elevation)
-        problems.append(f"{robot_name(far + 1)} stands {reach[far] + radius_cos_e:.3f} m from the robots' centre: "
-                        f"too far for tethers of length {p.tethers.length:g} m")
-    return problems
-
-
-def _order_problem(xy: np.ndarray) -> str:
-    """The robots' counter-clockwise order about their centre, in words."""
-    n = len(xy)
-    offset = xy - xy.mean(axis=0)
-    by_azimuth = list(np.argsort(np.arctan2(offset[:, 1], offset[:, 0])))
-    first = by_azimuth.index(0)
-    seen = ", ".join(robot_name(k + 1) for k in by_azimuth[first:] + by_azimuth[:first])
-    return (f"counter-clockwise around their centre the robots stand in the order {seen}, but the tether anchors "
-            f"run {robot_name(1)}..{robot_name(n)}: no yaw of the balloon lets each tether leave its anchor outwards "
-            "to its robot")
+    geometry = np.asarray(model.start_geometry(ugv_inputs_at_rest(xy))).ravel()
+    return rest_start_problems(model.n, geometry, xy, rest_limits(model.params))
 
 
 def clearances(model: PlantModel, x: np.ndarray, ugv_xy: np.ndarray) -> np.ndarray:
@@ -220,44 +195,24 @@ def clearances(model: PlantModel, x: np.ndarray, ugv_xy: np.ndarray) -> np.ndarr
     return np.asarray(model.clearances(x[:N_Q], ugv_inputs_at_rest(ugv_xy))).ravel()
 
 
-def limit_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], ugv_xy: np.ndarray,
-                   c: np.ndarray | None = None) -> list[str]:
-    """What makes the state ``x`` non-physical at any time, in words and numbers (empty: within the limits).
+def _problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], ugv_xy: np.ndarray,
+              at_rest: bool) -> list[str]:
+    ts = [outputs[f"tether{i + 1}.{q}"] for i in range(model.n) for q in ("tension", "stretch")]
+    return rest_limit_problems(model.n, clearances(model, x, ugv_xy), np.array(ts), rest_limits(model.params), at_rest)
 
-    Checked (model.clearances and the outputs): the balloon's bottom above the ground, the
-    balloon's surface at least limits.robot_radius from every robot's centre, every tether's
-    tension and stretch within limits.max_tension and limits.max_stretch.
-    """
-    limits, n = model.params.limits, model.n
-    c = clearances(model, x, ugv_xy) if c is None else c
-    problems = []
-    if c[0] < 0.0:
-        problems.append(f"balloon below the ground: its bottom at z = {c[0]:.3f} m")
-    for i in range(n):
-        if c[1 + i] < limits.robot_radius:
-            problems.append(f"balloon inside {robot_name(i + 1)}: its surface {c[1 + i]:.3f} m from the robot's centre "
-                            f"(limits.robot_radius {limits.robot_radius:g} m)")
-        tension, stretch = outputs[f"tether{i + 1}.tension"], outputs[f"tether{i + 1}.stretch"]
-        if tension > limits.max_tension:
-            problems.append(f"tether{i + 1}.tension = {tension:.4g} N above limits.max_tension {limits.max_tension:g} N")
-        if stretch > limits.max_stretch:
-            problems.append(f"tether{i + 1}.stretch = {stretch:.4g} m above limits.max_stretch {limits.max_stretch:g} m")
-    return problems
+
+def limit_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], ugv_xy: np.ndarray) -> list[str]:
+    """What makes the state ``x`` non-physical at any time, in words and numbers (empty: within the limits),
+    decided by csrc/rest_search.c: the balloon's bottom above the ground, the balloon's surface at least
+    limits.robot_radius from every robot's centre, every tether's tension and stretch within limits.max_tension
+    and limits.max_stretch."""
+    return _problems(model, x, outputs, ugv_xy, at_rest=False)
 
 
 def physical_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], ugv_xy: np.ndarray) -> list[str]:
     """What makes ``x`` unfit as a taut rest state (empty: fit): the limits, and every tether taut and
     leaving its anchor outwards (the horizontal direction to its robot points away from the balloon's axis)."""
-    n = model.n
-    c = clearances(model, x, ugv_xy)
-    problems = limit_problems(model, x, outputs, ugv_xy, c)
-    for i in range(n):
-        tension = outputs[f"tether{i + 1}.tension"]
-        if not tension > 0.0:
-            problems.append(f"tether{i + 1} slack ({tension:.3g} N)")
-        if c[1 + n + i] < 0.0:
-            problems.append(f"tether{i + 1} runs from its anchor inwards, under the balloon, to {robot_name(i + 1)}")
-    return problems
+    return _problems(model, x, outputs, ugv_xy, at_rest=True)
 
 
 def static_equilibrium(model: PlantModel, ugv_xy: np.ndarray, wind: np.ndarray | None = None) -> Equilibrium:

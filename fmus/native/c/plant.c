@@ -14,7 +14,7 @@
 
 #include "cosim_fmu.h"
 #include "plant_generated.h"
-#include "rest_state.h"
+#include "rest_search.h"
 
 #define NQ 9
 #define NX 18
@@ -44,28 +44,6 @@ static const Variant *variant(const Instance *instance) { return instance->data.
 
 static double real(const Instance *instance, unsigned int index) { return instance->data.reals[index]; }
 
-/* -- the rest-state search: csrc/rest_state.c of the model library, shared with cosim.equilibrium ------ */
-typedef struct {
-    Call residual;
-    const double *ugv, *wind, *p;
-} RestProblem;
-
-/* r(z) and J(z) of one configuration's generated residual Function (arguments z, ugv, wind, p). */
-static int rest_residual(void *context, const double *z, double *r, double *J) {
-    const RestProblem *problem = (const RestProblem *)context;
-    const double *arg[4];
-    double *res[2];
-    arg[0] = z; arg[1] = problem->ugv; arg[2] = problem->wind; arg[3] = problem->p;
-    res[0] = r; res[1] = J;
-    return problem->residual(arg, res);
-}
-
-static int find_root(Call residual, int nz, double *z, const double *ugv, const double *wind, const double *p) {
-    RestProblem problem;
-    problem.residual = residual; problem.ugv = ugv; problem.wind = wind; problem.p = p;
-    return cosim_find_root(rest_residual, &problem, nz, z);
-}
-
 /* -- the start -------------------------------------------------------------------------------- */
 static void at_rest(const double *xy, double *ugv) {
     int i;
@@ -87,129 +65,141 @@ static void positions_text(const double *xy, char *text, size_t size) {
     if (used < size) snprintf(text + used, size - used, "]");
 }
 
-static void order_text(const double *xy, char *text, size_t size) {
-    double centre[2] = {0.0, 0.0}, angle[N_ROBOTS];
-    int order[N_ROBOTS], i, j, first = 0;
-    size_t used = 0;
-    for (i = 0; i < N_ROBOTS; i++) { centre[0] += xy[2 * i] / N_ROBOTS; centre[1] += xy[2 * i + 1] / N_ROBOTS; }
-    for (i = 0; i < N_ROBOTS; i++) {
-        angle[i] = atan2(xy[2 * i + 1] - centre[1], xy[2 * i] - centre[0]);
-        order[i] = i;
-    }
-    for (i = 1; i < N_ROBOTS; i++)
-        for (j = i; j > 0 && angle[order[j]] < angle[order[j - 1]]; j--) {
-            int t = order[j]; order[j] = order[j - 1]; order[j - 1] = t;
-        }
-    for (i = 0; i < N_ROBOTS; i++) if (order[i] == 0) first = i;
-    text[0] = '\0';
-    for (i = 0; i < N_ROBOTS && used < size; i++)
-        used += (size_t)snprintf(text + used, size - used, "%sugv%d", i ? ", " : "", order[(first + i) % N_ROBOTS] + 1);
+/* The limits of csrc/rest_search.c from the parameters. */
+static RestLimits rest_limits(const Instance *instance) {
+    RestLimits limits;
+    limits.robot_radius = real(instance, R_LIMITS_ROBOT_RADIUS);
+    limits.max_tension = real(instance, R_LIMITS_MAX_TENSION);
+    limits.max_stretch = real(instance, R_LIMITS_MAX_STRETCH);
+    limits.tether_length = real(instance, R_TETHER_LENGTH);
+    limits.radius_cos_e = 0.5 * real(instance, R_BALLOON_DIAMETER) * cos(real(instance, R_TETHER_ATTACH_ELEVATION));
+    return limits;
 }
 
-/* Why robots at xy cannot hold a taut rest state (cosim.equilibrium.start_problems); 0 if they may. */
+/* Log each line of text, after the prefix; returns how many lines (the count given). */
+static int log_lines(const Instance *instance, int count, const char *prefix, const char *text) {
+    const char *line = text;
+    while (count > 0 && *line) {
+        const char *end = strchr(line, '\n');
+        int length = end ? (int)(end - line) : (int)strlen(line);
+        cosim_log(instance, fmi2Error, "%s%.*s", prefix, length, line);
+        if (!end) break;
+        line = end + 1;
+    }
+    return count;
+}
+
+/* Why robots at xy cannot hold a taut rest state (csrc/rest_search.c); 0 if they may. */
 static int start_problems(const Instance *instance, const double *xy, const double *p, const char *where) {
     double ugv[NU], g[3 + N_ROBOTS + N_ROBOTS * (N_ROBOTS - 1) / 2];
     const double *arg[2];
     double *res[1];
-    double gap = 2.0 * real(instance, R_LIMITS_ROBOT_RADIUS), length = real(instance, R_TETHER_LENGTH);
-    int problems = 0, i, k, pair = 0, far = 0;
+    char text[4096], prefix[POSITIONS_TEXT + 96];
+    RestLimits limits = rest_limits(instance);
     at_rest(xy, ugv);
     arg[0] = ugv; arg[1] = p; res[0] = g;
     if (call_plant_start_geometry(arg, res) != 0) return 1;
-    for (i = 0; i < N_ROBOTS; i++)
-        for (k = i + 1; k < N_ROBOTS; k++, pair++)
-            if (g[3 + N_ROBOTS + pair] < gap) {
-                cosim_log(instance, fmi2Error, "%sno taut static equilibrium: ugv%d and ugv%d stand %.3f m apart, closer "
-                          "than two robots can (%g m = 2 x limits.robot_radius)", where, i + 1, k + 1,
-                          g[3 + N_ROBOTS + pair], gap);
-                problems++;
-            }
-    if (fabs(g[2] - 1.0) > 1e-6) {
-        char order[128];
-        order_text(xy, order, sizeof order);
-        cosim_log(instance, fmi2Error, "%sno taut static equilibrium: counter-clockwise around their centre the "
-                  "robots stand in the order %s, but the tether anchors run ugv1..ugv%d: no yaw of the balloon lets "
-                  "each tether leave its anchor outwards to its robot", where, order, N_ROBOTS);
-        problems++;
-    }
-    if (g[1] >= g[0]) {
-        cosim_log(instance, fmi2Error, "%sno taut static equilibrium: the payload's weight %.3g N is not less than the "
-                  "balloon's net lift %.3g N: nothing is left to hold the tethers taut", where, g[1], g[0]);
-        problems++;
-    }
-    for (i = 1; i < N_ROBOTS; i++) if (g[3 + i] > g[3 + far]) far = i;
-    if (g[3 + far] >= length) {
-        double radius_cos_e = 0.5 * real(instance, R_BALLOON_DIAMETER) * cos(real(instance, R_TETHER_ATTACH_ELEVATION));
-        cosim_log(instance, fmi2Error, "%sno taut static equilibrium: ugv%d stands %.3f m from the robots' centre: too "
-                  "far for tethers of length %g m", where, far + 1, g[3 + far] + radius_cos_e, length);
-        problems++;
-    }
-    return problems;
+    snprintf(prefix, sizeof prefix, "%sno taut static equilibrium: ", where);
+    return log_lines(instance, cosim_start_problems(N_ROBOTS, g, xy, &limits, text, sizeof text), prefix, text);
 }
 
-/* Is the state within the limits (and, at rest, taut and outwards)? Logs the first problem found when asked. */
-static int limit_problems(const Instance *instance, const double *x, const double *ugv, const double *y,
-                          const double *p, int at_rest_checks, const char *where, int log) {
-    double c[1 + 2 * N_ROBOTS];
+/* Clearances c (1 + 2n) of state x for the robots' inputs ugv, and tensions and stretches ts (2n) of outputs y. */
+static int clearances(const Instance *instance, const double *x, const double *ugv, const double *y, const double *p,
+                      double *c, double *ts) {
     const double *arg[3];
     double *res[1];
-    double robot = real(instance, R_LIMITS_ROBOT_RADIUS), max_tension = real(instance, R_LIMITS_MAX_TENSION);
-    double max_stretch = real(instance, R_LIMITS_MAX_STRETCH);
     int i;
     arg[0] = x; arg[1] = ugv; arg[2] = p; res[0] = c;
     if (variant(instance)->clearances(arg, res) != 0) return 1;
-#define PROBLEM(...) do { if (log) cosim_log(instance, fmi2Error, __VA_ARGS__); return 1; } while (0)
-    if (c[0] < 0.0) PROBLEM("%sballoon below the ground: its bottom at z = %.3f m", where, c[0]);
-    for (i = 0; i < N_ROBOTS; i++) {
-        double tension = y[Y_TETHER_TENSION + 2 * i], stretch = y[Y_TETHER_TENSION + 2 * i + 1];
-        if (c[1 + i] < robot)
-            PROBLEM("%sballoon inside ugv%d: its surface %.3f m from the robot's centre (limits.robot_radius %g m)",
-                    where, i + 1, c[1 + i], robot);
-        if (tension > max_tension)
-            PROBLEM("%stether%d.tension = %.4g N above limits.max_tension %g N", where, i + 1, tension, max_tension);
-        if (stretch > max_stretch)
-            PROBLEM("%stether%d.stretch = %.4g m above limits.max_stretch %g m", where, i + 1, stretch, max_stretch);
-        if (at_rest_checks && !(tension > 0.0)) PROBLEM("%stether%d slack (%.3g N)", where, i + 1, tension);
-        if (at_rest_checks && c[1 + N_ROBOTS + i] < 0.0)
-            PROBLEM("%stether%d runs from its anchor inwards, under the balloon, to ugv%d", where, i + 1, i + 1);
-    }
-#undef PROBLEM
+    for (i = 0; i < 2 * N_ROBOTS; i++) ts[i] = y[Y_TETHER_TENSION + i];
     return 0;
 }
 
-/* The rest state for robots at xy in the wind (cosim.equilibrium.EquilibriumSolver.solve) into the state. */
-static int start_at_rest(Instance *instance, const double *xy, const double *wind, const char *where) {
-    const Variant *v = variant(instance);
-    double ugv[NU], p[N_P], z[NZ_MAX], x[NX], y[N_Y];
+/* Is the state within the limits (and, at rest, taut and outwards; csrc/rest_search.c)? Logs the first problem. */
+static int limit_problems(const Instance *instance, const double *x, const double *ugv, const double *y,
+                          const double *p, const char *where) {
+    double c[1 + 2 * N_ROBOTS], ts[2 * N_ROBOTS];
+    char text[512];
+    RestLimits limits = rest_limits(instance);
+    if (clearances(instance, x, ugv, y, p, c, ts) != 0) return 1;
+    return log_lines(instance, cosim_limit_problems(N_ROBOTS, c, ts, &limits, 0, 1, text, sizeof text), where, text);
+}
+
+/* What the rest-state search (csrc/rest_search.c) evaluates: this instance's generated functions. */
+typedef struct {
+    const Instance *instance;
+    const Variant *v;
+    const double *ugv, *wind, *p;
+} RestContext;
+
+static int rest_guess(void *context, int turns, double *z) {
+    const RestContext *c = (const RestContext *)context;
+    double t = turns;
+    const double *arg[3];
+    double *res[1];
+    arg[0] = c->ugv; arg[1] = &t; arg[2] = c->p; res[0] = z;
+    return c->v->guess(arg, res);
+}
+
+static int rest_residual(Call residual, const RestContext *c, const double *z, double *r, double *J) {
+    const double *arg[4];
+    double *res[2];
+    arg[0] = z; arg[1] = c->ugv; arg[2] = c->wind; arg[3] = c->p;
+    res[0] = r; res[1] = J;
+    return residual(arg, res);
+}
+
+static int rest_hanging(void *context, const double *z, double *r, double *J) {
+    return rest_residual(((const RestContext *)context)->v->hanging, (const RestContext *)context, z, r, J);
+}
+
+static int rest_resting(void *context, const double *z, double *r, double *J) {
+    return rest_residual(((const RestContext *)context)->v->resting, (const RestContext *)context, z, r, J);
+}
+
+/* The state of unknowns z: q, at rest. */
+static void rest_state(const double *z, double *x) {
+    memset(x, 0, sizeof(double) * NX);
+    memcpy(x, z, sizeof(double) * NQ);
+}
+
+static int rest_examine(void *context, const double *z, double *ground, double *c, double *ts) {
+    const RestContext *rc = (const RestContext *)context;
+    double x[NX], y[N_Y];
     const double *arg[4];
     double *res[1];
-    int turns, mode, k;
+    rest_state(z, x);
+    arg[0] = x; arg[1] = rc->ugv; arg[2] = rc->wind; arg[3] = rc->p; res[0] = y;
+    if (rc->v->outputs(arg, res) != 0) return 1;
+    *ground = y[Y_GROUND_NORMAL_FORCE];
+    return clearances(rc->instance, x, rc->ugv, y, rc->p, c, ts);
+}
+
+/* The rest state for robots at xy in the wind (csrc/rest_search.c, as cosim.equilibrium) into the state. */
+static int start_at_rest(Instance *instance, const double *xy, const double *wind, const char *where) {
+    double ugv[NU], p[N_P], z[NZ_MAX], x[NX];
+    char rejected[512], positions[POSITIONS_TEXT];
+    RestLimits limits = rest_limits(instance);
+    RestContext context;
+    RestModel model;
+    int k, found;
     cosim_gather(instance, P_INDEX, N_P, p, 0);
     if (start_problems(instance, xy, p, where) > 0) return 1;
     at_rest(xy, ugv);
-    for (turns = 0; turns < N_ROBOTS; turns++) {
-        for (mode = 0; mode < 2; mode++) {
-            double t = turns;
-            arg[0] = ugv; arg[1] = &t; arg[2] = p; res[0] = z;
-            if (v->guess(arg, res) != 0) return 1;
-            if (find_root(mode == 0 ? v->hanging : v->resting, v->nz, z, ugv, wind, p) != 0) continue;
-            memset(x, 0, sizeof x);
-            memcpy(x, z, sizeof(double) * NQ);
-            arg[0] = x; arg[1] = ugv; arg[2] = wind; arg[3] = p; res[0] = y;
-            if (v->outputs(arg, res) != 0) return 1;
-            if ((y[Y_GROUND_NORMAL_FORCE] > 0.0) != (mode == 1)) continue;
-            if (limit_problems(instance, x, ugv, y, p, 1, "", 0) != 0) continue;
-            memcpy(instance->data.state + S_X, x, sizeof x);
-            for (k = 0; k < 2 * N_ROBOTS; k++) instance->data.state[S_REST_XY + k] = xy[k];
-            instance->data.state[S_HAS_X] = 1.0;
-            return 0;
-        }
+    context.instance = instance; context.v = variant(instance); context.ugv = ugv; context.wind = wind; context.p = p;
+    model.context = &context; model.n = N_ROBOTS; model.nz = context.v->nz; model.guess = rest_guess;
+    model.residual[0] = rest_hanging; model.residual[1] = rest_resting; model.examine = rest_examine;
+    found = cosim_rest_search(&model, &limits, z, rejected, sizeof rejected);
+    if (found == 0) {
+        rest_state(z, x);
+        memcpy(instance->data.state + S_X, x, sizeof x);
+        for (k = 0; k < 2 * N_ROBOTS; k++) instance->data.state[S_REST_XY + k] = xy[k];
+        instance->data.state[S_HAS_X] = 1.0;
+        return 0;
     }
-    {
-        char positions[POSITIONS_TEXT];
-        positions_text(xy, positions, sizeof positions);
-        cosim_log(instance, fmi2Error, "%sno taut static equilibrium found for UGVs at %s m", where, positions);
-    }
+    positions_text(xy, positions, sizeof positions);
+    cosim_log(instance, fmi2Error, "%sno taut static equilibrium found for UGVs at %s m%s%s", where, positions,
+              rejected[0] ? "; the rest states found are not physical: " : "", rejected);
     return 1;
 }
 
@@ -355,7 +345,7 @@ static int model_step(Instance *instance, double t, double h) {
     arg[0] = acc; arg[1] = ugv_end; arg[2] = wind; arg[3] = p; res[0] = y;
     if (v->outputs(arg, res) != 0) return 1;
     snprintf(where, sizeof where, "%s: non-physical state at t = %.6g s: ", instance->name, t + h);
-    if (limit_problems(instance, acc, ugv_end, y, p, 0, where, 1) != 0) return 1;
+    if (limit_problems(instance, acc, ugv_end, y, p, where) != 0) return 1;
     memcpy(instance->data.state + S_X, acc, sizeof(double) * NX);
     memcpy(instance->data.state + S_OUT_UGV, ugv_end, sizeof ugv_end);
     instance->data.state[S_HAS_OUT_UGV] = 1.0;

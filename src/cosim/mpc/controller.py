@@ -191,7 +191,9 @@ class MpcController:
                  prebuilt: tuple[Path, ...] = ()):
         self.plant, self.ugv, self.settings = plant, ugv, settings
         self.prebuilt = prebuilt  # folders of model functions compiled at the build (Mpc.fmu's), looked in first
-        self.model = PredictionModel(plant, ugv, settings.sample_time, settings.substeps)
+        symbols, p = symbolic_params(plant)  # one model, its parameters an input (cosim.mpc.parametric) ...
+        self.parametric = PredictionModel(symbols, ugv, settings.sample_time, settings.substeps, p)
+        self.model = self.parametric.bound(plant)  # ... and bound to this plant's values
         self.n = self.model.n_ugv
         self.n_u = 3 * self.n  # tensions, then ax, ay per UGV
         self.compliance = taut_compliance(plant)  # [m^2/N]; nonzero: more than three tethers share the load
@@ -281,8 +283,7 @@ class MpcController:
         mpc_linear (x, u, wind, p) -> ([A, B, c]', y, (dy/dx)', K, (dK/dx)') of dx/dt = A x + B u + c, and
         mpc_shoot (x, u, wind, dt, p) -> the RK4 shooting over dt [s]; x the optimised states and the
         disturbances (dd/dt = 0), u the tensions and accelerations (``_input_selection``)."""
-        params, p = symbolic_params(self.plant)
-        m = PredictionModel(params, self.ugv, self.settings.sample_time, self.settings.substeps, p)
+        m, p = self.parametric, self.parametric.parameters
         x, u, wind, dt = ca.SX.sym("x", self.n_x), ca.SX.sym("u", self.n_u), ca.SX.sym("wind", 3), ca.SX.sym("dt")
         u_model = ca.DM(self._select) @ u
         full, d, kept = self._full_state(x), x[self.n_kept:], self.kept.tolist()

@@ -36,6 +36,7 @@ from ..robot_layout import COMMAND, MOTION
 from ..mechanics import generalized_force, lagrange_equations
 from ..parameters import PlantParams, UgvParams
 from ..rotations import euler_rate_matrix
+from .parametric import parameter_vector
 
 #: Each robot's block of the state, in order (x_Ri of the module docstring): as measured.
 UGV_STATE_FIELDS: tuple[str, ...] = MOTION
@@ -141,6 +142,7 @@ class PredictionModel:
     def __init__(self, params: PlantParams, ugv: UgvParams, sample_time: float = 1.0, substeps: int = 10,
                  parameters: ca.SX | None = None):
         self.params = params
+        self.parameters = parameters
         extra = [] if parameters is None else [parameters]  # the symbols of params' symbolic fields: a last input p
         self.n_ugv = params.tethers.count
         self.layout = StateLayout(self.n_ugv)
@@ -176,6 +178,19 @@ class PredictionModel:
                                 names[:3] + p_name, ["x_next"])
         self.output = ca.Function("mpc_output", [x, *extra], [y], ["x", *p_name], ["y"])
         self.tether_lengths_sq = ca.Function("mpc_tether_K", [x, *extra], [k], ["x", *p_name], ["K"])
+
+    def bound(self, params: PlantParams) -> PredictionModel:
+        """This parametric model (built with ``parameters``) with p fixed at ``params``' values: the same attributes,
+        every Function without the input p (a thin wrapper, nothing rebuilt)."""
+        if self.parameters is None:
+            raise ValueError("PredictionModel.bound: the model has no parameter input p")
+        values = ca.DM(parameter_vector(params))
+        copy = object.__new__(PredictionModel)
+        copy.__dict__.update(self.__dict__)
+        copy.params, copy.parameters = params, None
+        for name in MODEL_FUNCTIONS:
+            setattr(copy, name, _with_last_input(getattr(self, name), values))
+        return copy
 
     # -- layout ----------------------------------------------------------------------------
     def accel_slice(self, i: int) -> slice:
@@ -229,6 +244,18 @@ class PredictionModel:
             k4 = ode(x + h * k3, u, wind, d, *extra)
             x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         return x
+
+
+#: The Functions of a PredictionModel (each takes p last when the model is parametric).
+MODEL_FUNCTIONS = ("ode_disturbed", "linearised_disturbed", "step_disturbed", "shoot_disturbed", "ode", "linearised",
+                   "step", "output", "tether_lengths_sq")
+
+
+def _with_last_input(function: ca.Function, value: ca.DM) -> ca.Function:
+    """``function`` with its last input fixed at ``value``, under the same name and input and output names."""
+    inputs = [ca.MX.sym(function.name_in(i), function.sparsity_in(i)) for i in range(function.n_in() - 1)]
+    return ca.Function(function.name(), inputs, function.call([*inputs, value]), function.name_in()[:-1],
+                       function.name_out())
 
 
 def _implicit_jacobians(f: ca.SX, accel: ca.SX, residual: ca.SX, x: ca.SX, u: ca.SX) -> tuple[ca.SX, ca.SX]:

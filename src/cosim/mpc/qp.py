@@ -32,8 +32,6 @@ from dataclasses import dataclass
 
 import daqp
 import numpy as np
-import osqp
-import scipy.sparse as sp
 
 QP_SOLVERS = ("daqp", "osqp")
 DAQP_INFINITY = 1e30
@@ -163,6 +161,9 @@ def _solve_daqp(qp: CondensedQp) -> tuple[np.ndarray | None, str]:
 
 def _solve_osqp(qp: CondensedQp, warm_start: np.ndarray | None) -> tuple[np.ndarray | None, str]:
     n = len(qp.gradient)
+    import osqp  # only for qp_solver = "osqp": with scipy.sparse it is a third of Mpc.fmu's import time
+    import scipy.sparse as sp
+
     a_matrix = sp.csc_matrix(np.vstack([np.eye(n), qp.constraints]))
     solver = osqp.OSQP()
     solver.setup(P=sp.triu(sp.csc_matrix(qp.hessian), format="csc"), q=qp.gradient, A=a_matrix,

@@ -10,12 +10,15 @@ is found (once: concurrent runs wait for the first one's build). ``cosim build -
 from __future__ import annotations
 
 import fcntl
+import os
 import subprocess
 import sys
+import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
 from orchestrator.errors import OrchestratorError, ScenarioError
+from orchestrator.interrupts import HANDLED_SIGNALS, Interrupted
 
 #: What a user does about an FMU file that is not found (ModelLibrary.missing_fmu_hint).
 MISSING_FMU_HINT = "run `cosim build`"
@@ -27,18 +30,30 @@ def build_fmus(out: Path, robots: int | None = None) -> list[Path]:
     """Build FMUs into ``out`` in a process of their own (``python -m fmus.build``); returns their paths.
 
     ``robots`` None: every FMU, for the default robot count; a count: only the FMUs that depend on it, for it.
+    The build writes into a scratch folder in ``out`` and each finished FMU is then moved into place, so an
+    interrupted or failed build leaves no half-written FMU (and no scratch folder). A build stopped by a signal
+    (a terminal's Ctrl-C reaches it too) is Interrupted, not a failure.
     """
     from fmus.variants import PER_ROBOT_COUNT
 
+    out.mkdir(parents=True, exist_ok=True)
     counted = [] if robots is None else ["--robots", str(robots), *PER_ROBOT_COUNT]
-    command = [sys.executable, "-m", "fmus.build", "--out", str(out), *counted]
-    try:
-        completed = subprocess.run(command, capture_output=True, text=True, check=False)
-    except OSError as error:
-        raise OrchestratorError(f"FMU build could not start: {error}") from None
-    if completed.returncode != 0:
-        raise OrchestratorError(f"FMU build failed:\n{completed.stderr.strip()[-3000:]}")
-    return [Path(line) for line in completed.stdout.split()]
+    with tempfile.TemporaryDirectory(prefix=".building-", dir=out) as scratch:
+        command = [sys.executable, "-m", "fmus.build", "--out", scratch, *counted]
+        try:
+            completed = subprocess.run(command, capture_output=True, text=True, check=False)
+        except OSError as error:
+            raise OrchestratorError(f"FMU build could not start: {error}") from None
+        if -completed.returncode in HANDLED_SIGNALS:
+            raise Interrupted(-completed.returncode, f"while building the FMUs into {out}: none was built")
+        if completed.returncode != 0:
+            raise OrchestratorError(f"FMU build failed:\n{completed.stderr.strip()[-3000:]}")
+        built = []
+        for line in completed.stdout.split():
+            target = out / Path(line).name
+            os.replace(line, target)
+            built.append(target)
+    return built
 
 
 def scenario_robot_count(counts: Mapping[str, int], where: str) -> int:
@@ -82,6 +97,8 @@ def robot_count_fmu(own_folder: Path, name: str, counts: Mapping[str, int], fold
                   f"--robots {robots}` builds them ahead)", file=sys.stderr, flush=True)
             try:
                 build_fmus(target, robots=robots)
+            except Interrupted:
+                raise
             except OrchestratorError as error:
                 raise ScenarioError(f"{name} for {robots} robots: {error}") from None
     return target / name

@@ -238,3 +238,33 @@ def test_a_refused_start_of_eight_robots_names_every_robot(fmus_for_robots):
     assert "no taut static equilibrium found for UGVs at" in message
     listed = message.split("no taut static equilibrium found for UGVs at ")[1]
     assert listed.count("[") == 1 + 8 and "[2.475, -2.475]] m" in listed  # ugv8 at -45 deg on the 3.5 m ring
+
+
+def test_a_ctrl_c_during_an_on_demand_build_exits_130_and_leaves_no_half_built_fmu(built_fmus, tmp_path):
+    """A terminal's Ctrl-C reaches the whole process group, the build's process too: the run ends interrupted
+    (exit 130, one line saying so), not as a failed build (it was exit 2 with the build's traceback), and the
+    count's folder holds no FMU and no scratch folder."""
+    import os
+    import shutil
+    import signal
+    import time
+
+    fmu_dir = tmp_path / "build" / "fmus"
+    fmu_dir.mkdir(parents=True)
+    for path in built_fmus.values():
+        shutil.copy(path, fmu_dir)
+    source = tmp_path / "seven.toml"
+    source.write_text('extends = "paper_six_robots"\nname = "seven"\ncounts = { robots = 7 }\n')
+    env = {**os.environ, "COSIM_BUILD_DIR": str(tmp_path / "build")}
+    run = subprocess.Popen([sys.executable, "-m", "balloon_app", "run", str(source), "--out", str(tmp_path / "run")],
+                           env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                           preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    seen = [run.stderr.readline() for _ in range(1)]
+    assert "building BalloonPlant, Mpc, Profile for 7 robots" in seen[0], seen
+    time.sleep(2.0)  # the build is under way (it takes tens of seconds)
+    os.killpg(run.pid, signal.SIGINT)
+    _, rest = run.communicate(timeout=300)
+    lines = [line for line in rest.splitlines() if line.strip() and not line.startswith("SIGINT: ")]
+    assert run.returncode == 130, rest
+    assert len(lines) == 1 and "interrupted by SIGINT while building" in lines[0] and "Traceback" not in rest, rest
+    assert sorted(p.name for p in (fmu_dir / "robots-7").iterdir()) == [".build-lock"]

@@ -141,22 +141,29 @@ def test_n_robots_carry_the_payload_through_the_paper_waypoints(fmus_for_robots,
     assert_flies_the_paper_task(read_results(tmp_path / "run"), robots)
 
 
-def test_two_runs_of_an_eight_robot_scenario_build_its_fmus_once_and_fly_the_paper_task(built_fmus, tmp_path):
-    """A three-line scenario (paper_six_robots with counts.robots = 8) in a build folder that has no FMUs for
-    eight: two `cosim run`s started together build them once (the second waits for the first's build), and both
-    fly the paper's task (10.4 mm measured at 30-40 s), with a clean verdict."""
+def scenario_without_its_build(built_fmus, tmp_path, robots: int):
+    """(FMU folder, scenario, environment): a build folder holding the default FMUs only, and a three-line scenario
+    (paper_six_robots with counts.robots = ``robots``) whose FMUs it lacks, for `cosim run` in a subprocess."""
     import os
     import shutil
-
-    from orchestrator.results import read_results
 
     fmu_dir = tmp_path / "build" / "fmus"
     fmu_dir.mkdir(parents=True)
     for path in built_fmus.values():
         shutil.copy(path, fmu_dir)
-    source = tmp_path / "eight.toml"
-    source.write_text('extends = "paper_six_robots"\nname = "eight"\ncounts = { robots = 8 }\n')
-    env = {**os.environ, "COSIM_BUILD_DIR": str(tmp_path / "build")}
+    source = tmp_path / f"robots{robots}.toml"
+    source.write_text(f'extends = "paper_six_robots"\nname = "robots{robots}"\ncounts = {{ robots = {robots} }}\n')
+    return fmu_dir, source, {**os.environ, "COSIM_BUILD_DIR": str(tmp_path / "build")}
+
+
+def test_two_runs_of_an_eight_robot_scenario_build_its_fmus_once_and_fly_the_paper_task(built_fmus, tmp_path):
+    """A three-line scenario (paper_six_robots with counts.robots = 8) in a build folder that has no FMUs for
+    eight: two `cosim run`s started together build them once (the second waits for the first's build), and both
+    fly the paper's task (10.4 mm measured at 30-40 s), with a clean verdict."""
+
+    from orchestrator.results import read_results
+
+    fmu_dir, source, env = scenario_without_its_build(built_fmus, tmp_path, 8)
     runs = [subprocess.Popen([sys.executable, "-m", "balloon_app", "run", str(source), "--out", str(tmp_path / f"run{k}")],
                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for k in (1, 2)]
     errors = [run.communicate(timeout=1200)[1] for run in runs]
@@ -245,17 +252,10 @@ def test_a_ctrl_c_during_an_on_demand_build_exits_130_and_leaves_no_half_built_f
     (exit 130, one line saying so), not as a failed build (it was exit 2 with the build's traceback), and the
     count's folder holds no FMU and no scratch folder."""
     import os
-    import shutil
     import signal
     import time
 
-    fmu_dir = tmp_path / "build" / "fmus"
-    fmu_dir.mkdir(parents=True)
-    for path in built_fmus.values():
-        shutil.copy(path, fmu_dir)
-    source = tmp_path / "seven.toml"
-    source.write_text('extends = "paper_six_robots"\nname = "seven"\ncounts = { robots = 7 }\n')
-    env = {**os.environ, "COSIM_BUILD_DIR": str(tmp_path / "build")}
+    fmu_dir, source, env = scenario_without_its_build(built_fmus, tmp_path, 7)
     run = subprocess.Popen([sys.executable, "-m", "balloon_app", "run", str(source), "--out", str(tmp_path / "run")],
                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))

@@ -86,3 +86,17 @@ def test_a_setting_the_build_did_not_compile_for_is_compiled_on_first_use_and_sa
     assert done.returncode in (0, 3), done.stderr
     assert "mpc_shoot compiled on first use" in done.stderr and "mpc_linear compiled" not in done.stderr
     assert [p.name.split("_")[1] for p in cache.iterdir()] == ["shoot"]
+
+
+def test_code_that_cannot_be_compiled_runs_in_the_interpreter_and_the_log_says_why(built_fmus, tmp_path):
+    """mpc.substeps = 4 with a compile cache that cannot be made (under a file): the shooting code runs in CasADi's
+    interpreter, the run still completes, and the log says so with the reason (it fell back without a word)."""
+    blocked = tmp_path / "a-file"
+    blocked.write_text("")
+    env = {**os.environ, "COSIM_JIT_CACHE": str(blocked / "cache"), "COSIM_BUILD_DIR": str(build_folder(built_fmus, tmp_path))}
+    done = subprocess.run([sys.executable, "-m", "balloon_app", "run", str(ROOT / "balloon_app" / "scenarios" /
+                           "paper_closed_loop.toml"), "--out", str(tmp_path / "run"), "--stop-time", "2",
+                           "--set", "mpc.mpc.substeps=4"], capture_output=True, text=True, env=env, timeout=900)
+    assert done.returncode in (0, 3), done.stderr
+    assert "mpc_shoot runs in CasADi's interpreter (slower)" in done.stderr, done.stderr
+    assert "mpc_linear" not in done.stderr  # the build's library serves it

@@ -1,8 +1,7 @@
 /* BalloonPlant.fmu's model: the generated functions of cosim.fmi.plant_functions over the FMI layer.
  *
- * The same decisions as the Python core (cosim.fmi.plant_component, cosim.equilibrium), over the
- * same Functions compiled to C: the rest-state search at initialisation (refusals in words and
- * numbers), RK4 sub-steps of at most integrator.max_substep with the UGVs extrapolated at their
+ * The model library's Functions compiled to C, and its decisions: the rest-state search at initialisation
+ * (src/cosim/csrc/rest_search.c, which cosim.equilibrium calls too: refusals in words and numbers), RK4 sub-steps of at most integrator.max_substep with the UGVs extrapolated at their
  * reported accelerations, and the physical limits after every step.
  *
  * State (N_STATE doubles): x [18], the UGV positions of the rest state [2 n], the UGV inputs

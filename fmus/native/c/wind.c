@@ -43,8 +43,7 @@ static void normals(Instance *instance, double *n) {
 static int model_setup(Instance *instance);
 static int model_outputs(Instance *instance);
 
-/* In initialisation mode: the wind at the start, from the parameters set so far (as the Python core,
- * cosim.fmi.wind_component), so that a plant connected to it starts at rest in that wind; calm air while
+/* In initialisation mode: the wind at the start, from the parameters set so far, so that a plant connected to it starts at rest in that wind; calm air while
  * they are not valid (model_setup refuses them again, with the reason, at fmi2ExitInitializationMode). */
 static int model_initial_outputs(Instance *instance) {
     static const double zeros[N_Y];

@@ -35,9 +35,19 @@ def robot_counts_used(sources: list[Path]) -> set[int]:
                                  .get("counts", {}), str(source)) for source in sources}
 
 
+def robot_counts_built(fmu_dir: Path) -> set[int]:
+    """The robot counts of the builds in ``fmu_dir``'s subfolders (as each FMU records it, not from folder names)."""
+    from fmus.variants import PER_ROBOT_COUNT, built_robot_count
+
+    found = (built_robot_count(path) for folder in Path(fmu_dir).iterdir() if folder.is_dir()
+             for path in (folder / f"{name}.fmu" for name in PER_ROBOT_COUNT) if path.is_file())
+    return {count for count in found if count is not None}
+
+
 def build_all(out: Path, robots: tuple[int, ...] = ()) -> list[Path]:
-    """FMUs into out/fmus (for the default robot count, the shipped scenarios' counts and ``robots``), every
-    shipped scenario (scenarios/*.toml) into out/scenarios/NAME.ssp."""
+    """FMUs into out/fmus (for the default robot count, the shipped scenarios' counts, ``robots`` and every count
+    built before into the folder, on demand or ahead: a stale build would refuse to run), every shipped scenario
+    (scenarios/*.toml) into out/scenarios/NAME.ssp."""
     from cosim.errors import ParameterError
     from cosim.parameters import N_UGV, check_robot_count
     from fmus.variants import variant_folder
@@ -47,7 +57,7 @@ def build_all(out: Path, robots: tuple[int, ...] = ()) -> list[Path]:
     fmu_dir = writable_folder(out / "fmus")
     sources = sorted(SCENARIO_SOURCES.glob("*.toml"))
     try:
-        counts = {check_robot_count(n) for n in robots} | robot_counts_used(sources)
+        counts = {check_robot_count(n) for n in robots} | robot_counts_used(sources) | robot_counts_built(fmu_dir)
     except ParameterError as error:
         raise ScenarioError(f"--robots: {error}") from None
     built = build_fmus(fmu_dir)

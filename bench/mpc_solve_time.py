@@ -222,7 +222,8 @@ def jacobian_operations() -> str:
     x, u, wind = ca.SX.sym("x", model.n_x), ca.SX.sym("u", model.n_u), ca.SX.sym("wind", 3)
     xdot = model.ode(x, u, wind)
     direct = ca.Function("direct", [x, u, wind], [xdot, ca.jacobian(xdot, x), ca.jacobian(xdot, u)])
-    return (f"linearisation: {model.linearised.n_instructions()} operations per point (implicit Jacobians), "
+    implicit = ca.Function("implicit", [x, u, wind], model.linearised(x, u, wind))  # SX, as ``direct``
+    return (f"linearisation: {implicit.n_instructions()} operations per point (implicit Jacobians), "
             f"{direct.n_instructions()} differentiating the solve")
 
 

@@ -268,3 +268,19 @@ def test_a_ctrl_c_during_an_on_demand_build_exits_130_and_leaves_no_half_built_f
     assert run.returncode == 130, rest
     assert len(lines) == 1 and "interrupted by SIGINT while building" in lines[0] and "Traceback" not in rest, rest
     assert sorted(p.name for p in (fmu_dir / "robots-7").iterdir()) == [".build-lock"]
+
+
+def test_cosim_build_rebuilds_every_count_built_before_in_its_folder(fmus_for_robots, tmp_path):
+    """A count built on demand (or with --robots) stays in the FMU folder; after the code changes, `cosim build`
+    must rebuild it too, or Mpc.fmu refuses to run beside the new library (seen: bench/robot_count.py on a stale
+    robots-12). The counts come from what each FMU records, whatever its folder is called."""
+    import shutil
+
+    from balloon_app.build import robot_counts_built
+
+    fmu_dir = tmp_path / "fmus"
+    for robots, folder in ((4, "robots-4"), (6, "renamed")):
+        (fmu_dir / folder).mkdir(parents=True)
+        shutil.copy(fmus_for_robots(robots)["Mpc"], fmu_dir / folder / "Mpc.fmu")
+    (fmu_dir / "empty").mkdir()
+    assert robot_counts_built(fmu_dir) == {4, 6}

@@ -73,7 +73,8 @@ from .disturbance import DisturbanceObserver
 from .formation import FormationReference, StateCost
 from .prediction import PredictionModel, taut_compliance
 from .stall import STALL_RESPONSES, StallMonitor, StallResponse
-from .qp import QP_SOLVERS, CondensedQp, apply_each, condense, difference_operator, eliminate_tensions, solve_qp
+from .qp import (QP_SOLVERS, CondensedQp, apply_each, condense, difference_operator, eliminate_tensions, load_solver,
+                 solve_qp)
 from ..robot_layout import robot_name
 
 Formulation = Literal["nmpc", "ltv"]
@@ -191,6 +192,7 @@ class MpcController:
                  prebuilt: tuple[Path, ...] = ()):
         self.plant, self.ugv, self.settings = plant, ugv, settings
         self.prebuilt = prebuilt  # folders of model functions compiled at the build (Mpc.fmu's), looked in first
+        load_solver(settings.qp_solver)
         symbols, p = symbolic_params(plant)  # one model, its parameters an input (cosim.mpc.parametric) ...
         self.parametric = PredictionModel(symbols, ugv, settings.sample_time, settings.substeps, p)
         self.model = self.parametric.bound(plant)  # ... and bound to this plant's values

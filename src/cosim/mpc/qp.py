@@ -138,6 +138,14 @@ def difference_operator(n_stages: int, nu: int) -> np.ndarray:
     return np.eye(size) - np.eye(size, k=-nu)
 
 
+def load_solver(solver: str) -> None:
+    """Import ``solver``'s module now, not in the first solve (osqp with scipy.sparse takes about 0.1 s, a third of
+    Mpc.fmu's imports: only a controller that uses it imports it)."""
+    if solver == "osqp":
+        import osqp  # noqa: F401
+        import scipy.sparse  # noqa: F401
+
+
 def solve_qp(qp: CondensedQp, solver: str, warm_start: np.ndarray | None = None) -> tuple[np.ndarray | None, str]:
     """(U, message): U is None when the solver found no solution, the message says why."""
     if len(qp.gradient) == 0:
@@ -161,7 +169,7 @@ def _solve_daqp(qp: CondensedQp) -> tuple[np.ndarray | None, str]:
 
 def _solve_osqp(qp: CondensedQp, warm_start: np.ndarray | None) -> tuple[np.ndarray | None, str]:
     n = len(qp.gradient)
-    import osqp  # only for qp_solver = "osqp": with scipy.sparse it is a third of Mpc.fmu's import time
+    import osqp  # imported by load_solver when the controller was built
     import scipy.sparse as sp
 
     a_matrix = sp.csc_matrix(np.vstack([np.eye(n), qp.constraints]))

@@ -222,6 +222,15 @@ def validation_section() -> list[str]:
             "![validation on a synthetic log](figures/validation/case2_synthetic.png)", ""]
 
 
+def growth_words(table: str, kind: str) -> str:
+    """How ``kind``'s median solve grows from 3 to 12 robots in bench/robot_count.py's table, in words and its ratio
+    (the last column of the 12-robot row): '... linearly with the count (R x the three robots' median'."""
+    rows = [line.split("|") for line in table.splitlines() if line.startswith("| 12 |")]
+    ratio = next((float(cells[-2]) for cells in rows if cells[2].strip() == kind), float("nan"))
+    words = "less than linearly" if ratio < 3.8 else "about linearly" if ratio <= 4.2 else "faster than linearly"
+    return f"{words} with the count ({ratio:.1f} x the three robots' median"
+
+
 def main() -> int:
     ensure_built()
     runs = {solver: paper_run(solver, REPO / "out" / f"report_{solver}") for solver in ("ltv", "nmpc")}
@@ -326,6 +335,8 @@ def main() -> int:
               "and 5 % ended non-physical, a tether above 200 N); the payload trails the moving reference by about",
               "the slip's share of the travel and settles later: at 5 % the error at 30-40 s is twice the 3 cm",
               "goal. Fed the true pose (a motion-capture system), it tracks.", ""]
+    counts_table = bench("robot_count.py", "--part", "solve-times", "--repeats", "3")
+    ltv_growth, nmpc_growth = (growth_words(counts_table, kind) for kind in ("ltv", "nmpc"))
     lines += ["## Four to twelve robots", "",
               "`paper_four_robots` and `paper_six_robots`, and paper_six_robots with `counts = { robots = 8 }` and 12",
               "(the FMUs for each count built from one source, fmus/variants.py): the paper's task with the robots on",
@@ -333,13 +344,12 @@ def main() -> int:
               "(docs/model.md). Solve times are Mpc.fmu's `solve_time` at its 40 samples on this machine over 3 runs",
               "of each; the last column is the median against three robots'.",
               "`python bench/robot_count.py --part solve-times --repeats 3`:", "",
-              bench("robot_count.py", "--part", "solve-times", "--repeats", "3"), "",
+              counts_table, "",
               "Tracking stays within the paper's 3 cm at every count, every tether taut (the least tension falls as",
-              "more tethers share the payload). The ltv solve grows less than linearly with the count (3.2 x the",
-              "three robots' median for four times the robots, in the run recorded here): its QP keeps the same",
-              "horizon and grows with the 2 n accelerations. The nmpc solve grows faster than linearly (5.4 x):",
-              "each SQP iteration re-linearises the whole prediction, whose Jacobians have (18 + 8 n) x 2 n entries,",
-              "so that part grows with the square of the count.", "",
+              f"more tethers share the payload). The ltv solve grows {ltv_growth} for four times the robots, in",
+              "the run recorded here): its QP keeps the same horizon and grows with the 2 n accelerations. The nmpc",
+              f"solve grows {nmpc_growth}): each SQP iteration re-linearises the whole prediction, whose Jacobians",
+              "have (18 + 8 n) x 2 n entries, so that part grows with the square of the count.", "",
               "Then ugv4 of six has its wheels held from 12 s (`events/one_robot_stops.yaml`), ltv; the hold",
               "point is the payload measured at 13 s. `python bench/robot_count.py --part stop`:", "",
               bench("robot_count.py", "--part", "stop"), "",

@@ -139,10 +139,9 @@ class EquilibriumSolver:
         def examine(z: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
             x = state(z)
             outputs = self.model.output_dict(x, ugv, wind)
-            ts = [outputs[f"tether{i + 1}.{q}"] for i in range(n) for q in ("tension", "stretch")]
-            return outputs["ground.normal_force"], clearances(self.model, x, xy), np.array(ts)
+            return outputs["ground.normal_force"], clearances(self.model, x, xy), tensions_stretches(outputs, n)
 
-        z, rejected = rest_search(n, len(self.initial_guess(ugv)), lambda turns: self.initial_guess(ugv, turns),
+        z, rejected = rest_search(n, self.guess.size1_out(0), lambda turns: self.initial_guess(ugv, turns),
                                   (self._residual("hanging", ugv, wind), self._residual("resting", ugv, wind)),
                                   examine, rest_limits(self.model.params))
         if z is None:
@@ -195,10 +194,15 @@ def clearances(model: PlantModel, x: np.ndarray, ugv_xy: np.ndarray) -> np.ndarr
     return np.asarray(model.clearances(x[:N_Q], ugv_inputs_at_rest(ugv_xy))).ravel()
 
 
+def tensions_stretches(outputs: dict[str, float], n: int) -> np.ndarray:
+    """Each tether's tension [N] and stretch [m] from the plant's outputs, (2 n,) in the order the C decisions take."""
+    return np.array([outputs[f"tether{i + 1}.{q}"] for i in range(n) for q in ("tension", "stretch")])
+
+
 def _problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], ugv_xy: np.ndarray,
               at_rest: bool) -> list[str]:
-    ts = [outputs[f"tether{i + 1}.{q}"] for i in range(model.n) for q in ("tension", "stretch")]
-    return rest_limit_problems(model.n, clearances(model, x, ugv_xy), np.array(ts), rest_limits(model.params), at_rest)
+    return rest_limit_problems(model.n, clearances(model, x, ugv_xy), tensions_stretches(outputs, model.n),
+                               rest_limits(model.params), at_rest)
 
 
 def limit_problems(model: PlantModel, x: np.ndarray, outputs: dict[str, float], ugv_xy: np.ndarray) -> list[str]:

@@ -98,6 +98,8 @@ def cmd_hil_bench(args: argparse.Namespace) -> int:
           f"missed deadlines {results['missed_deadlines']} of {results['steps']}")
     print(f"  work per step p99 {results['work_p99_s'] * 1e3:.2f} ms, max {results['work_max_s'] * 1e3:.2f} ms "
           f"(of {1e3 / args.rate:.0f} ms)")
+    print(f"  link round trip median {results['round_trip_median_s'] * 1e3:.2f} ms, "
+          f"p99 {results['round_trip_p99_s'] * 1e3:.2f} ms, max {results['round_trip_max_s'] * 1e3:.2f} ms")
     print(f"  payload trajectory against the all-simulated run: max {results['payload_difference_max_m'] * 1e3:.1f} mm, "
           f"RMS {results['payload_difference_rms_m'] * 1e3:.1f} mm")
     return 0

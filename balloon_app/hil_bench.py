@@ -80,5 +80,15 @@ def _bench(scenario: Path, out: Path, stop_time: float, robot: str, rate: float,
     a, b = read_results(out / "hil"), read_results(out / "simulated")
     n = min(len(a["time"]), len(b["time"]))
     difference = np.sqrt(sum((a[f"plant.payload.{x}"][:n] - b[f"plant.payload.{x}"][:n]) ** 2 for x in "xyz"))
-    return {"port": port, **hil.metadata["real_time"], "payload_difference_max_m": float(difference.max()),
+    return {"port": port, **hil.metadata["real_time"], **round_trip_summary(a[f"{robot}.link.round_trip"][1:]),
+            "payload_difference_max_m": float(difference.max()),
             "payload_difference_rms_m": float(np.sqrt(np.mean(difference**2)))}
+
+
+def round_trip_summary(round_trips: np.ndarray) -> dict:
+    """The link's round trip [s] per exchange (the bridge's ``link.round_trip`` after each step): median, p99 and
+    max. A robot that stalls (a descheduled robot program, a busy
+    microcontroller) shows here, not in the master's lateness: the master waits for the answer within its step."""
+    values = np.asarray(round_trips, dtype=float) if len(round_trips) else np.zeros(1)
+    return {"round_trip_median_s": float(np.median(values)), "round_trip_p99_s": float(np.percentile(values, 99)),
+            "round_trip_max_s": float(values.max())}

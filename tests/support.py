@@ -138,3 +138,27 @@ def both_masters_with_events(fmus: dict, connections: list[tuple[str, str]], eve
         execution.step()
         theirs.append(observer.last_real_values(slaves[probe[0]], [refs[probe[0]][probe[1]]])[0])
     return ours, theirs
+
+
+#: A HIL bench attempt kept time when no exchange with the robot and no communication point was later than this
+#: [s]: the link's round trip is 0.1-1.6 ms and the lateness under 0.1 ms on an idle machine, and a robot
+#: program descheduled for 40-90 ms (SIGSTOP, measured) moved the payload 2.5 cm off the simulated run.
+KEPT_TIME_S = 0.02
+
+
+def hil_bench_that_kept_time(bench, attempts: int = 3) -> dict:
+    """The results of the first of ``attempts`` calls of ``bench(k)`` whose timing was undisturbed (round trip
+    and lateness below KEPT_TIME_S); fails naming every attempt's timing when none was. A real-time bench on a
+    shared machine can be disturbed (the robot's process or the master's descheduled); such an attempt measures
+    the machine, not the link, so it is reported and repeated rather than compared with the link's bound."""
+    import pytest
+
+    seen = []
+    for k in range(attempts):
+        results = bench(k)
+        if results["round_trip_max_s"] < KEPT_TIME_S and results["lateness_max_s"] < KEPT_TIME_S:
+            return results
+        seen.append(f"round trip max {results['round_trip_max_s'] * 1e3:.1f} ms, lateness max "
+                    f"{results['lateness_max_s'] * 1e3:.1f} ms, payload difference "
+                    f"{results['payload_difference_max_m'] * 1e3:.1f} mm")
+    pytest.fail(f"no HIL bench attempt of {attempts} kept time (< {KEPT_TIME_S * 1e3:g} ms): " + "; ".join(seen))

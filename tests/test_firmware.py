@@ -23,7 +23,7 @@ from balloon_app.hil_bench import hil_bench
 from cosim import wire
 from orchestrator.results import read_results
 
-from .support import build_folder
+from .support import build_folder, hil_bench_that_kept_time
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -227,10 +227,40 @@ def paper_archive(built_fmus, tmp_path_factory):
 @pytest.mark.parametrize("link", ["pty", "tcp"])
 def test_hil_bench_on_the_firmware_keeps_the_payload_on_the_simulated_track(paper_archive, bench_builds, tmp_path, link):
     """The same bound as the Python emulator's bench (tests/test_hil.py): 2 cm over the first 3 s."""
-    results = hil_bench(paper_archive, tmp_path / "bench", stop_time=3.0, program="firmware", link=link)
+    results = hil_bench_that_kept_time(lambda k: hil_bench(paper_archive, tmp_path / f"bench{k}", stop_time=3.0,
+                                                           program="firmware", link=link))
     assert results["steps"] == 60  # (deadlines are a bench matter: python bench/report.py, not a test)
     assert results["payload_difference_max_m"] < 0.02
     assert results["port"].startswith("socket://127.0.0.1:" if link == "tcp" else "/dev/")
+
+
+def test_a_stalling_robot_shows_in_the_benchs_round_trip(paper_archive, bench_builds, tmp_path, monkeypatch):
+    """The robot program stopped (SIGSTOP) for 50 ms every 0.3 s, as a descheduled robot: the master's
+    lateness stays small (it waits for the answer within its step), the round trip the bench reports shows it."""
+    import threading
+
+    import balloon_app.hil_bench as bench_module
+
+    def stalling_robot(*args, **kwargs):
+        process, port = start_robot(*args, **kwargs)
+
+        def stall():
+            while process.poll() is None:
+                time.sleep(0.25)
+                try:
+                    os.kill(process.pid, signal.SIGSTOP)
+                    time.sleep(0.05)
+                    os.kill(process.pid, signal.SIGCONT)
+                except ProcessLookupError:
+                    return
+        threading.Thread(target=stall, daemon=True).start()
+        return process, port
+
+    monkeypatch.setattr(bench_module, "start_robot", stalling_robot)
+    results = hil_bench(paper_archive, tmp_path / "bench", stop_time=3.0, program="firmware", link="tcp")
+    assert results["steps"] == 60 and results["round_trip_max_s"] > 0.02
+    recorded = read_results(tmp_path / "bench" / "hil")["ugv2.link.round_trip"]
+    assert results["round_trip_max_s"] == pytest.approx(recorded[1:].max(), rel=1e-6)
 
 
 @pytest.mark.parametrize("link", ["pty", "tcp"])

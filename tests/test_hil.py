@@ -12,7 +12,7 @@ from balloon_app.cli import main
 from balloon_app.hil_bench import hil_bench, start_emulator
 from orchestrator.results import read_results
 
-from .support import build_folder
+from .support import build_folder, hil_bench_that_kept_time
 
 PAPER = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
 
@@ -29,10 +29,13 @@ def bridge_found(built_fmus, tmp_path, monkeypatch):
 
 
 def test_hil_bench_runs_the_paper_scenario_with_ugv2_on_the_emulator(paper_archive, tmp_path, bridge_found):
-    results = hil_bench(paper_archive, tmp_path, stop_time=3.0)
+    results = hil_bench_that_kept_time(lambda k: hil_bench(paper_archive, tmp_path / f"bench{k}", stop_time=3.0))
     assert results["steps"] == 60 and results["real_time_factor_target"] == 1.0
     assert results["payload_difference_max_m"] < 0.02
-    meta = json.loads((tmp_path / "hil" / "metadata.json").read_text())
+    bench = max(tmp_path.glob("bench*"), key=lambda f: f.name)  # the attempt returned is the last one written
+    meta = json.loads((bench / "hil" / "metadata.json").read_text())
+    recorded = read_results(bench / "hil")["ugv2.link.round_trip"]
+    assert results["round_trip_max_s"] == pytest.approx(recorded[1:].max(), rel=1e-6) and recorded[1:].min() > 0
     assert meta["hil"] == {"ugv2": results["port"]} and meta["fmus"]["ugv2"]["file"].endswith("UgvSerialBridge.fmu")
 
 

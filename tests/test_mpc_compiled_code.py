@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cosim.mpc.numerics import MPC_NUMERICS
 from cosim.mpc.controller import MpcController, MpcSettings
 from cosim.mpc.parametric import parameter_vector, symbolic_params
 from cosim.mpc.prediction import PredictionModel
@@ -57,7 +58,8 @@ def test_one_compiled_library_serves_every_parameter_value(tmp_path, monkeypatch
     second = MpcController(heavier, UgvParams(), MpcSettings())
     assert [r.library for r in second.compile_reports] == [r.library for r in first.compile_reports]
     assert all(r.library is not None for r in second.compile_reports) and not any(r.built for r in second.compile_reports)
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(r.library.name for r in first.compile_reports)
+    model_code = sorted(p.name for p in tmp_path.iterdir() if p.name != MPC_NUMERICS.file_name())  # (parameter-free)
+    assert model_code == sorted(r.library.name for r in first.compile_reports)
 
 
 def test_mpc_fmu_carries_its_model_code_and_a_run_compiles_nothing(built_fmus, tmp_path):
@@ -65,7 +67,7 @@ def test_mpc_fmu_carries_its_model_code_and_a_run_compiles_nothing(built_fmus, t
     has no compile note, and the MPC tracks the paper's task (exit code 0)."""
     with zipfile.ZipFile(built_fmus["Mpc"]) as archive:
         carried = [n for n in archive.namelist() if n.startswith("resources/compiled/") and n.endswith(".so")]
-    assert sorted(n.split("/")[-1].split("_")[1] for n in carried) == ["linear", "shoot"]
+    assert sorted(n.split("/")[-1].split("_")[1] for n in carried) == ["linear", "numerics", "shoot"]
     cache = tmp_path / "no-cache-yet"
     env = {**os.environ, "COSIM_JIT_CACHE": str(cache), "COSIM_BUILD_DIR": str(build_folder(built_fmus, tmp_path))}
     done = subprocess.run([sys.executable, "-m", "balloon_app", "run", str(ROOT / "balloon_app" / "scenarios" /

@@ -254,3 +254,41 @@ def test_eliminated_tensions_keep_the_taut_equalities_for_any_state_and_accelera
         following = a_d[k] @ x + b_d[k] @ np.r_[tensions, a] + d[k]
         assert np.abs(c[k] @ following - h[k]).max() < 1e-10
         assert np.abs(elim.a[k] @ x + elim.b[k] @ a + elim.d[k] - following).max() < 1e-10
+
+
+def test_condensed_prediction_equals_the_stage_by_stage_simulation():
+    """x_k = G_k U + c_k (csrc/mpc_numerics.c) against x_{k+1} = A_k x_k + B_k u_k + d_k stepped in numpy."""
+    from cosim.mpc.qp import condense
+
+    rng = np.random.default_rng(11)
+    stages, nx, nu = 5, 4, 2
+    a, b, d, x0 = (rng.normal(size=(stages, nx, nx)), rng.normal(size=(stages, nx, nu)), rng.normal(size=(stages, nx)),
+                   rng.normal(size=nx))
+    g, c = condense(a, b, d, x0)
+    for _ in range(3):
+        u = rng.normal(size=(stages, nu))
+        x = x0.copy()
+        for k in range(stages):
+            x = a[k] @ x + b[k] @ u[k] + d[k]
+            assert np.abs(g[k + 1] @ u.ravel() + c[k + 1] - x).max() < 1e-10 * (1.0 + np.abs(x).max())
+    assert np.all(g[0] == 0.0) and np.all(c[0] == x0)
+
+
+def test_a_slack_tether_carries_no_tension_and_a_singular_system_is_an_error():
+    """A tether marked slack has T = 0 whatever the state; a taut system whose tensions change no tether length
+    (C B_T = 0, rigid) raises numpy.linalg.LinAlgError as numpy's solver would."""
+    rng = np.random.default_rng(12)
+    stages, nx, n_t, n_a = 3, 6, 2, 2
+    a_d, b_d = rng.normal(size=(stages, nx, nx)), rng.normal(size=(stages, nx, n_t + n_a))
+    d, c, h = rng.normal(size=(stages, nx)), rng.normal(size=(stages, n_t, nx)), rng.normal(size=(stages, n_t))
+    slack = np.zeros((stages, n_t), dtype=bool)
+    slack[1, 0] = True
+    elim = eliminate_tensions(a_d, b_d, d, c, h, n_t, slack=slack)
+    x, acc = rng.normal(size=nx), rng.normal(size=n_a)
+    assert elim.tension_state[1, 0] @ x + elim.tension_accel[1, 0] @ acc + elim.tension_offset[1, 0] == 0.0
+    tensions = elim.tension_state[1] @ x + elim.tension_accel[1] @ acc + elim.tension_offset[1]
+    following = a_d[1] @ x + b_d[1] @ np.r_[tensions, acc] + d[1]
+    assert abs(c[1, 1] @ following - h[1, 1]) < 1e-10  # the other tether still taut
+    b_d[:, :, :n_t] = 0.0
+    with pytest.raises(np.linalg.LinAlgError):
+        eliminate_tensions(a_d, b_d, d, c, h, n_t)

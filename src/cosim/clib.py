@@ -9,6 +9,7 @@ is found).
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import os
 import shlex
@@ -16,9 +17,12 @@ import shutil
 import subprocess
 import sys
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 COMPILE_TIMEOUT_S = 600.0
+#: The model library's own C (the rest-state search, the MPC's numerics).
+CSRC_FOLDER = Path(__file__).resolve().parent / "csrc"
 
 
 def c_compiler() -> list[str] | None:
@@ -63,3 +67,44 @@ def build_shared_library(source: str, library: Path, flags: tuple[str, ...],
     except (OSError, subprocess.SubprocessError) as error:
         return f"compiling into {library.parent} failed: {error}"
     return ""
+
+
+#: Flags of the model library's own C (src/cosim/csrc), compiled as one shared library per purpose.
+PROJECT_FLAGS = ("-O3", "-shared", "-fPIC", "-std=c99")
+
+
+@dataclass(frozen=True)
+class ProjectLibrary:
+    """A shared library of the model library's own C: ``sources`` compiled as one translation unit (their statics
+    may differ) with ``headers`` on the include path, named ``{name}_{digest}.so`` after the SHA-256 of the
+    sources, headers and flags, so that a changed source is never mixed with an old build."""
+
+    name: str
+    sources: tuple[Path, ...]
+    headers: tuple[Path, ...]
+    flags: tuple[str, ...] = PROJECT_FLAGS
+
+    def source(self) -> str:
+        """The one translation unit: the sources, concatenated."""
+        return "\n".join(path.read_text() for path in self.sources)
+
+    def file_name(self) -> str:
+        """The library's file name (the class docstring)."""
+        headers = "".join(path.read_text() for path in self.headers)
+        digest = hashlib.sha256((self.source() + headers + " ".join(self.flags)).encode()).hexdigest()[:20]
+        return f"{self.name}_{digest}.so"
+
+    def compile_into(self, folder: Path) -> tuple[Path, str]:
+        """(library, reason): compiled into ``folder`` unless it is there already; reason '' on success."""
+        library = Path(folder) / self.file_name()
+        if library.exists():
+            return library, ""
+        include = tuple(sorted({path.parent for path in self.headers}))
+        return library, build_shared_library(self.source(), library, self.flags, include=include)
+
+    def find(self, prebuilt: tuple[Path, ...], cache: Path) -> tuple[Path, str]:
+        """(library, reason): from the first read-only ``prebuilt`` folder that has it (an FMU's resources, made at
+        the build), else from ``cache``, compiled there on first use."""
+        name = self.file_name()
+        found = next((Path(f) / name for f in prebuilt if (Path(f) / name).is_file()), None)
+        return (found, "") if found is not None else self.compile_into(cache)

@@ -11,20 +11,17 @@ SHA-256 of the sources; building needs a C compiler (cosim.clib.c_compiler), as 
 from __future__ import annotations
 
 import ctypes
-import hashlib
 from collections.abc import Callable
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 
-from .clib import build_shared_library
+from .clib import CSRC_FOLDER, ProjectLibrary
 from .errors import CosimError
 
-SOURCE_FOLDER = Path(__file__).resolve().parent / "csrc"
-SOURCES = (SOURCE_FOLDER / "rest_state.c", SOURCE_FOLDER / "rest_search.c")
-HEADERS = (SOURCE_FOLDER / "rest_state.h", SOURCE_FOLDER / "rest_search.h")
-FLAGS = ("-O2", "-shared", "-fPIC", "-std=c99")
+SOURCE_FOLDER = CSRC_FOLDER
+REST_SEARCH = ProjectLibrary("rest_state", (SOURCE_FOLDER / "rest_state.c", SOURCE_FOLDER / "rest_search.c"),
+                             (SOURCE_FOLDER / "rest_state.h", SOURCE_FOLDER / "rest_search.h"))
 #: The most unknowns the C search takes (REST_NZ_MAX of csrc/rest_state.h).
 MAX_UNKNOWNS = 32
 
@@ -40,14 +37,9 @@ def _library() -> ctypes.CDLL:
     """The compiled search (built into the cache on first use)."""
     from .mpc.codegen import cache_dir
 
-    source = "\n".join(path.read_text() for path in SOURCES)  # one translation unit (their statics differ)
-    headers = "".join(path.read_text() for path in HEADERS)
-    digest = hashlib.sha256((source + headers + " ".join(FLAGS)).encode()).hexdigest()[:20]
-    library = cache_dir() / f"rest_state_{digest}.so"
-    if not library.exists():
-        reason = build_shared_library(source, library, FLAGS, include=(SOURCE_FOLDER,))
-        if reason:
-            raise CosimError(f"the rest-state search ({SOURCE_FOLDER}) could not be compiled: {reason}")
+    library, reason = REST_SEARCH.find((), cache_dir())
+    if reason:
+        raise CosimError(f"the rest-state search ({SOURCE_FOLDER}) could not be compiled: {reason}")
     loaded = ctypes.CDLL(str(library))
     loaded.cosim_find_root.argtypes = [_RESIDUAL, ctypes.c_void_p, ctypes.c_int, _DOUBLES]
     loaded.cosim_find_root.restype = ctypes.c_int

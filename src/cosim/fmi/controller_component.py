@@ -48,6 +48,7 @@ from ..controller_status import ControllerStatus, status_legend
 from ..controllers.timing import STEP_TOLERANCE, ComputeTiming
 from ..mpc.codegen import cache_dir, compile_into
 from ..mpc.controller import MpcController, MpcSettings
+from ..mpc.numerics import MPC_NUMERICS
 from ..mpc.prediction import DISTURBANCE_FIELDS
 from ..mpc.reach import reach_problems
 from ..errors import CosimError, ParameterError
@@ -136,7 +137,8 @@ COMPILED_FOLDER = "compiled"
 
 def compile_model_code(robots: int, folder: Path) -> list[Path]:
     """Compile the model functions of Mpc.fmu's MPC kinds (cosim.mpc.controller.MpcController.model_functions)
-    for ``robots`` robots and the default mpc.* settings into ``folder``; their paths. The functions take the
+    for ``robots`` robots and the default mpc.* settings, and the MPC's numerics (cosim.mpc.numerics), into
+    ``folder``; their paths. The functions take the
     physical parameters as an input, so the libraries serve any parameter values; another mpc.substeps (or
     another CasADi at run time) compiles on first use, into the cache (cosim.mpc.codegen). CosimError if the
     compiler fails."""
@@ -150,7 +152,10 @@ def compile_model_code(robots: int, folder: Path) -> list[Path]:
         if reason:
             raise CosimError(f"Mpc.fmu's model code ({function.name()}) could not be compiled: {reason}")
         libraries.append(Path(shutil.copy2(cached, folder / cached.name)))
-    return libraries
+    numerics, reason = MPC_NUMERICS.compile_into(folder)  # the MPC's building blocks in C (cosim.mpc.numerics)
+    if reason:
+        raise CosimError(f"Mpc.fmu's numerics ({numerics.name}) could not be compiled: {reason}")
+    return [*libraries, numerics]
 
 
 class ControllerComponent(Component):

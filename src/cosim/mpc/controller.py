@@ -67,6 +67,7 @@ from ..parameters import NON_NEGATIVE, POSITIVE, Bounds, PlantParams, UgvParams,
 from .codegen import CompileReport, DenseCall, compiled, densified
 from .parametric import parameter_vector, symbolic_params
 from .discretise import ZeroOrderHold
+from .numerics import mpc_numerics
 from ..controller_status import ControllerStatus
 from .disturbance import RCOND as DISTURBANCE_RCOND
 from .disturbance import DisturbanceObserver
@@ -208,8 +209,10 @@ class MpcController:
         self._functions = self._compile()
         self.qp_constants = _QpConstants.of(self)
         # the UGV rows after x_BP are double integrators
-        self.zero_order_hold = ZeroOrderHold(settings.sample_time, split=self.model.layout.balloon_payload.stop)
-        self.first_hold = ZeroOrderHold(settings.latency, split=self.model.layout.balloon_payload.stop)
+        self.numerics = mpc_numerics(tuple(prebuilt))  # the compiled building blocks (cosim.mpc.numerics)
+        split = self.model.layout.balloon_payload.stop
+        self.zero_order_hold = ZeroOrderHold(settings.sample_time, split, self.numerics)
+        self.first_hold = ZeroOrderHold(settings.latency, split, self.numerics)
         self.durations = np.r_[settings.latency, np.full(settings.horizon - 1, settings.sample_time)]  # [s]
         self._blas = ThreadpoolController()  # small matrices: a second BLAS thread gains nothing (bench ablation)
         self._plan_u: np.ndarray | None = None  # (N, n_u)
@@ -223,7 +226,7 @@ class MpcController:
     def set_latency(self, latency: float) -> None:
         """Model a delay of ``latency`` [s] (0 < latency <= sample_time) from a measurement to its command."""
         self.settings = replace(self.settings, latency=float(latency))  # checks the value (ParameterError)
-        self.first_hold = ZeroOrderHold(self.settings.latency, split=self.model.layout.balloon_payload.stop)
+        self.first_hold = ZeroOrderHold(self.settings.latency, self.model.layout.balloon_payload.stop, self.numerics)
         self.durations[0] = self.settings.latency
 
     # -- model pieces ----------------------------------------------------------------------
@@ -664,11 +667,11 @@ class QpStage:
         taut_rhs = self.lengths_sq - k + apply_each(kx, x_nom)
         slack = np.zeros((N, n), dtype=bool)
         slack[:, self._slack_tethers()] = True  # T = 0
-        elim = eliminate_tensions(a_d, b_d, d, kx, taut_rhs, n, self.c.compliance, slack)
+        elim = eliminate_tensions(a_d, b_d, d, kx, taut_rhs, n, self.c.compliance, slack, c.numerics)
         self.transitions = elim.a
         committed = c.committed
         x1 = elim.a[0] @ self.x0 + elim.b[0] @ committed + elim.d[0]
-        gamma, offset = condense(elim.a[1:], elim.b[1:], elim.d[1:], x1)  # x_1..x_N
+        gamma, offset = condense(elim.a[1:], elim.b[1:], elim.d[1:], x1, c.numerics)  # x_1..x_N
         n_free = gamma.shape[2]
         # T_k = F_k x_k + J_k a_k + t_k: x_0 and a_0 fixed, x_k = row k-1 of the prediction
         tension_rows = np.zeros((N, n, n_free))

@@ -33,6 +33,8 @@ from dataclasses import dataclass
 import daqp
 import numpy as np
 
+from .numerics import MpcNumerics, mpc_numerics
+
 QP_SOLVERS = ("daqp", "osqp")
 DAQP_INFINITY = 1e30
 DAQP_EQUALITY = 5  # sense flag: active and immutable
@@ -86,45 +88,28 @@ class TautElimination:
 
 def eliminate_tensions(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, taut_rows: np.ndarray,
                        taut_rhs: np.ndarray, n_tensions: int, compliance: np.ndarray | None = None,
-                       slack: np.ndarray | None = None) -> TautElimination:
+                       slack: np.ndarray | None = None, numerics: MpcNumerics | None = None) -> TautElimination:
     """Solve C_k x_{k+1} - E T_k = h_k for T_k, with x_{k+1} = A_k x_k + [B_T, B_a]_k [T_k; a_k] + d_k.
 
     (C_k B_T,k - E) T_k = h_k - C_k (A_k x_k + B_a,k a_k + d_k), E = diag(``compliance``) (default 0:
     rigid tethers), except that a tether marked in ``slack`` (N, n_T) has T_k,i = 0 at that stage
     (its row replaced). Raises numpy.linalg.LinAlgError when the matrix is singular (rigid tethers
     with a tension pattern that changes no tether length: more than three of them, a self-stress).
+    Computed by csrc/mpc_numerics.c (cosim.mpc.numerics).
     """
-    nx = a_d.shape[-1]
-    b_t, b_a = b_d[:, :, :n_tensions], b_d[:, :, n_tensions:]
-    n_a = b_a.shape[-1]
-    rhs = np.concatenate([taut_rows @ a_d, taut_rows @ b_a, (taut_rhs - apply_each(taut_rows, d))[:, :, None]], axis=2)
-    matrix = taut_rows @ b_t
-    if compliance is not None:
-        matrix = matrix - np.diag(compliance)[None, :, :]
-    if slack is not None and slack.any():
-        stages, tethers = np.nonzero(slack)
-        matrix[stages, tethers, :] = np.eye(n_tensions)[tethers]
-        rhs[stages, tethers, :] = 0.0
-    solved = np.linalg.solve(matrix, rhs)
-    f, j, t = -solved[:, :, :nx], -solved[:, :, nx:nx + n_a], solved[:, :, -1]
-    return TautElimination(f, j, t, a_d + b_t @ f, b_a + b_t @ j, d + apply_each(b_t, t))
+    numerics = numerics or mpc_numerics()
+    return TautElimination(*numerics.eliminate_tensions(a_d, b_d, d, taut_rows, taut_rhs, n_tensions, compliance,
+                                                        slack))
 
 
-def condense(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def condense(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, x0: np.ndarray,
+             numerics: MpcNumerics | None = None) -> tuple[np.ndarray, np.ndarray]:
     """G (N + 1, nx, N nu) and c (N + 1, nx) with x_k = G_k U + c_k, k = 0..N (G_0 = 0, c_0 = x0).
 
-    One product per stage on [c_k, G_k] (the offset as the first column): x_{k+1}
-    depends on u_0..u_k only, so the columns after them stay zero and are skipped.
+    One product per stage on [c_k, G_k]: x_{k+1} depends on u_0..u_k only, so the columns after them stay
+    zero and are skipped. Computed by csrc/mpc_numerics.c (cosim.mpc.numerics).
     """
-    n_stages, nx, nu = b_d.shape
-    augmented = np.zeros((n_stages + 1, nx, 1 + n_stages * nu))
-    augmented[0, :, 0] = x0
-    for k in range(n_stages):
-        used = 1 + k * nu
-        augmented[k + 1, :, :used] = a_d[k] @ augmented[k, :, :used]
-        augmented[k + 1, :, 0] += d[k]
-        augmented[k + 1, :, used:used + nu] = b_d[k]
-    return augmented[:, :, 1:], augmented[:, :, 0]
+    return (numerics or mpc_numerics()).condense(a_d, b_d, d, x0)
 
 
 def apply_each(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:

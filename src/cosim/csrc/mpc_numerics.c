@@ -1,0 +1,462 @@
+/* The MPC's numerical building blocks (mpc_numerics.h). Dense, row-major, no allocation. */
+#include "mpc_numerics.h"
+
+#include <math.h>
+#include <string.h>
+
+/* Pade-13 coefficients b_0..b_13 (Higham 2005, the ones scipy.linalg.expm uses). */
+static const double PADE13[14] = {64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
+                                  1187353796428800.0,  129060195264000.0,   10559470521600.0,
+                                  670442572800.0,      33522128640.0,       1323241920.0,
+                                  40840800.0,          960960.0,            16380.0,
+                                  182.0,               1.0};
+
+/* -- small dense linear algebra ------------------------------------------------------------------------- */
+
+/* C (r x c) = A (r x q) B (q x c). */
+static void multiply(int r, int q, int c, const double *restrict a, const double *restrict b, double *restrict out) {
+    int i, k, j;
+    memset(out, 0, (size_t)r * (size_t)c * sizeof(double));
+    for (i = 0; i < r; i++) {
+        for (k = 0; k < q; k++) {
+            double aik = a[i * q + k];
+            if (aik == 0.0) continue;
+            for (j = 0; j < c; j++) out[i * c + j] += aik * b[k * c + j];
+        }
+    }
+}
+
+/* C (r x c) += A (r x q) B (q x c), A with row stride lda, B and C with row strides ldb, ldc. */
+static void multiply_add(int r, int q, int c, const double *restrict a, int lda, const double *restrict b, int ldb,
+                         double *restrict out, int ldc) {
+    int i, k, j;
+    for (i = 0; i < r; i++) {
+        for (k = 0; k < q; k++) {
+            double aik = a[i * lda + k];
+            if (aik == 0.0) continue;
+            for (j = 0; j < c; j++) out[i * ldc + j] += aik * b[k * ldb + j];
+        }
+    }
+}
+
+/* Solve A X = B in place (A n x n destroyed, B n x nrhs overwritten by X) by LU with partial pivoting. */
+static int solve_in_place(int n, double *a, int nrhs, double *b) {
+    int col, row, j;
+    for (col = 0; col < n; col++) {
+        int pivot = col;
+        double largest = fabs(a[col * n + col]);
+        for (row = col + 1; row < n; row++) {
+            if (fabs(a[row * n + col]) > largest) {
+                largest = fabs(a[row * n + col]);
+                pivot = row;
+            }
+        }
+        if (!(largest > 0.0) || !isfinite(largest)) return COSIM_SINGULAR;
+        if (pivot != col) {
+            for (j = 0; j < n; j++) {
+                double swap = a[col * n + j];
+                a[col * n + j] = a[pivot * n + j];
+                a[pivot * n + j] = swap;
+            }
+            for (j = 0; j < nrhs; j++) {
+                double swap = b[col * nrhs + j];
+                b[col * nrhs + j] = b[pivot * nrhs + j];
+                b[pivot * nrhs + j] = swap;
+            }
+        }
+        for (row = col + 1; row < n; row++) {
+            double factor = a[row * n + col] / a[col * n + col];
+            if (factor == 0.0) continue;
+            for (j = col + 1; j < n; j++) a[row * n + j] -= factor * a[col * n + j];
+            for (j = 0; j < nrhs; j++) b[row * nrhs + j] -= factor * b[col * nrhs + j];
+        }
+    }
+    for (row = n - 1; row >= 0; row--) {
+        for (j = 0; j < nrhs; j++) {
+            double sum = b[row * nrhs + j];
+            int k;
+            for (k = row + 1; k < n; k++) sum -= a[row * n + k] * b[k * nrhs + j];
+            b[row * nrhs + j] = sum / a[row * n + row];
+        }
+    }
+    return 0;
+}
+
+/* -- balancing -------------------------------------------------------------------------------------------- */
+
+double cosim_balanced_norm(int n, const double *envelope, const double *scale) {
+    double norm = 0.0;
+    int i, j;
+    for (j = 0; j < n; j++) {
+        double column = 0.0;
+        for (i = 0; i < n; i++) column += fabs(envelope[i * n + j]) * scale[j] / scale[i];
+        if (column > norm) norm = column;
+    }
+    return norm;
+}
+
+size_t cosim_balancing_work_size(int n) { return (size_t)n * (size_t)n + 2u * (size_t)n; }
+
+void cosim_balancing(int n, const double *envelope, const double *start, double floor, double tolerance,
+                     int max_iterations, double *scale, double *work) {
+    double *positive = work, *w = work + (size_t)n * (size_t)n, *sums = w + n, largest = 0.0;
+    int i, j, iteration;
+    for (i = 0; i < n * n; i++) largest = fmax(largest, fabs(envelope[i]));
+    if (largest == 0.0) {
+        for (i = 0; i < n; i++) scale[i] = 1.0;
+        return;
+    }
+    for (i = 0; i < n * n; i++) positive[i] = fabs(envelope[i]) + floor * largest;
+    for (i = 0; i < n; i++) w[i] = start ? start[i] : 1.0;
+    for (iteration = 0; iteration < max_iterations; iteration++) {
+        double low = INFINITY, high = 0.0, top = 0.0;
+        for (j = 0; j < n; j++) {
+            double sum = 0.0;
+            for (i = 0; i < n; i++) sum += w[i] * positive[i * n + j];
+            sums[j] = sum;
+            low = fmin(low, sum / w[j]);
+            high = fmax(high, sum / w[j]);
+            top = fmax(top, sum);
+        }
+        if (high <= (1.0 + tolerance) * low) break;
+        for (j = 0; j < n; j++) w[j] = sums[j] / top;
+    }
+    for (i = 0; i < n; i++) scale[i] = 1.0 / w[i];
+}
+
+/* -- the exponential of block upper-triangular stacks ---------------------------------------------------- */
+
+/* Top block row of A B for block upper-triangular A, B (n top rows, width n + m, common block bz m x m):
+ * [A_x B_x, A_x B_y + A_y B_z]. B_z's zeros are skipped: the common block of the MPC's models is the robots'
+ * double integrators, nilpotent, so its powers are sparse (Z^3 = 0). */
+static void top_product(int n, int m, const double *restrict a, const double *restrict b, const double *restrict bz,
+                        double *restrict out) {
+    int w = n + m, i, k, j;
+    memset(out, 0, (size_t)n * (size_t)w * sizeof(double));
+    multiply_add(n, n, w, a, w, b, w, out, w);
+    for (k = 0; k < m; k++) {
+        for (j = 0; j < m; j++) {
+            double value = bz[k * m + j];
+            if (value == 0.0) continue;
+            for (i = 0; i < n; i++) out[i * w + n + j] += a[i * w + n + k] * value;
+        }
+    }
+}
+
+/* out = c0 A + c1 B + c2 C (count entries). */
+static void combine(size_t count, double c0, const double *a, double c1, const double *b, double c2, const double *c,
+                    double *out) {
+    size_t i;
+    for (i = 0; i < count; i++) out[i] = c0 * a[i] + c1 * b[i] + c2 * c[i];
+}
+
+size_t cosim_expm_work_size(int n, int m) {
+    size_t top = (size_t)n * (size_t)(n + m), square = (size_t)m * (size_t)m;
+    return 10u * top + 13u * square + (size_t)n * (size_t)n + 2u * (size_t)(n + m);
+}
+
+/* The common block's polynomials, computed once for the stack. */
+typedef struct {
+    double *z1, *z2, *z4, *z6, *inner, *odd, *u, *even, *v, *r, *t1, *t2, *t3;
+} BlockPowers;
+
+static int common_block(int m, const double *z1_in, BlockPowers *p) {
+    const double *b = PADE13;
+    size_t count = (size_t)m * (size_t)m;
+    size_t i;
+    memcpy(p->z1, z1_in, count * sizeof(double));
+    multiply(m, m, m, p->z1, p->z1, p->z2);
+    multiply(m, m, m, p->z2, p->z2, p->z4);
+    multiply(m, m, m, p->z4, p->z2, p->z6);
+    combine(count, b[13], p->z6, b[11], p->z4, b[9], p->z2, p->inner);
+    multiply(m, m, m, p->z6, p->inner, p->odd);
+    for (i = 0; i < count; i++) p->odd[i] += b[7] * p->z6[i] + b[5] * p->z4[i] + b[3] * p->z2[i];
+    for (i = 0; i < (size_t)m; i++) p->odd[i * (size_t)m + i] += b[1];
+    multiply(m, m, m, p->z1, p->odd, p->u);
+    combine(count, b[12], p->z6, b[10], p->z4, b[8], p->z2, p->even);
+    multiply(m, m, m, p->z6, p->even, p->v);
+    for (i = 0; i < count; i++) p->v[i] += b[6] * p->z6[i] + b[4] * p->z4[i] + b[2] * p->z2[i];
+    for (i = 0; i < (size_t)m; i++) p->v[i * (size_t)m + i] += b[0];
+    /* R_z = (V_z - U_z)^-1 (V_z + U_z) */
+    for (i = 0; i < count; i++) {
+        p->t1[i] = p->v[i] - p->u[i];
+        p->r[i] = p->v[i] + p->u[i];
+    }
+    return m > 0 ? solve_in_place(m, p->t1, m, p->r) : 0;
+}
+
+/* One model's Pade-13 approximant (top row) of the scaled m1 (n x (n + m)) into result. */
+static int pade_top_row(int n, int m, const double *m1, const BlockPowers *p, double *result, double *work) {
+    const double *b = PADE13;
+    int w = n + m, i, j;
+    size_t top = (size_t)n * (size_t)w;
+    double *m2 = work, *m4 = m2 + top, *m6 = m4 + top, *mix = m6 + top, *inner = mix + top, *u = inner + top,
+           *v = u + top, *den = v + top;
+    top_product(n, m, m1, m1, p->z1, m2);
+    top_product(n, m, m2, m2, p->z2, m4);
+    top_product(n, m, m4, m2, p->z2, m6);
+    /* U = M [M^6 (b13 M^6 + b11 M^4 + b9 M^2) + b7 M^6 + b5 M^4 + b3 M^2 + b1 I] */
+    combine(top, b[13], m6, b[11], m4, b[9], m2, mix);
+    top_product(n, m, m6, mix, p->inner, inner);
+    for (i = 0; i < (int)top; i++) inner[i] += b[7] * m6[i] + b[5] * m4[i] + b[3] * m2[i];
+    for (i = 0; i < n; i++) inner[i * w + i] += b[1];
+    top_product(n, m, m1, inner, p->odd, u);
+    /* V = M^6 (b12 M^6 + b10 M^4 + b8 M^2) + b6 M^6 + b4 M^4 + b2 M^2 + b0 I */
+    combine(top, b[12], m6, b[10], m4, b[8], m2, mix);
+    top_product(n, m, m6, mix, p->even, v);
+    for (i = 0; i < (int)top; i++) v[i] += b[6] * m6[i] + b[4] * m4[i] + b[2] * m2[i];
+    for (i = 0; i < n; i++) v[i * w + i] += b[0];
+    /* R = (V - U)^-1 (V + U), block by block: numerator's right block less (V - U)_y R_z, then the top rows */
+    for (i = 0; i < (int)top; i++) {
+        result[i] = v[i] + u[i];
+        v[i] -= u[i];
+    }
+    for (i = 0; i < n; i++) {
+        for (j = 0; j < m; j++) {
+            double sum = 0.0;
+            int k;
+            for (k = 0; k < m; k++) sum += v[i * w + n + k] * p->r[k * m + j];
+            result[i * w + n + j] -= sum;
+        }
+    }
+    for (i = 0; i < n; i++) memcpy(den + (size_t)i * n, v + (size_t)i * w, (size_t)n * sizeof(double));
+    return solve_in_place(n, den, w, result);
+}
+
+int cosim_expm_top_row(int K, int n, int m, const double *top, size_t stride, const double *z,
+                       const double *state_scale, double dt, double *result, double *result_z, double *work) {
+    int w = n + m, k, i, j, squarings = 0, status = 0;
+    size_t top_size = (size_t)n * (size_t)w, square = (size_t)m * (size_t)m;
+    double norm = 0.0, shrink;
+    double *m1 = work, *scratch = m1 + top_size; /* scratch: 8 top blocks + n x n */
+    double *zmem = scratch + 8u * top_size + (size_t)n * (size_t)n;
+    double *column_scale = zmem + 13u * square, *input_scale = column_scale + n;
+    BlockPowers p;
+    if (K < 1 || n < 1 || m < 0) return COSIM_BAD_SIZE;
+    p.z1 = zmem; p.z2 = p.z1 + square; p.z4 = p.z2 + square; p.z6 = p.z4 + square; p.inner = p.z6 + square;
+    p.odd = p.inner + square; p.u = p.odd + square; p.even = p.u + square; p.v = p.even + square;
+    p.r = p.v + square; p.t1 = p.r + square; p.t2 = p.t1 + square; p.t3 = p.t2 + square;
+    /* C: powers of two bringing Y's balanced columns to 1-norms of at most one */
+    for (j = 0; j < m; j++) {
+        double largest = 0.0;
+        for (k = 0; k < K; k++) {
+            double sum = 0.0;
+            for (i = 0; i < n; i++) sum += fabs(top[(size_t)k * stride + (size_t)i * w + n + j]) / state_scale[i];
+            largest = fmax(largest, sum * dt);
+        }
+        input_scale[j] = largest > 0.0 ? exp2(-ceil(log2(largest))) : 1.0;
+    }
+    for (j = 0; j < n; j++) column_scale[j] = state_scale[j];
+    for (j = 0; j < m; j++) column_scale[n + j] = input_scale[j];
+    /* the stack's largest 1-norm after the similarity, or a bound of it in Y's columns */
+    for (k = 0; k < K; k++) {
+        for (j = 0; j < n; j++) {
+            double sum = 0.0;
+            for (i = 0; i < n; i++) sum += fabs(top[(size_t)k * stride + (size_t)i * w + j] * dt * column_scale[j] / state_scale[i]);
+            norm = fmax(norm, sum);
+        }
+    }
+    for (j = 0; j < m; j++) {
+        double sum = 1.0;
+        for (i = 0; i < m; i++) sum += fabs(z[i * m + j] * dt * input_scale[j] / input_scale[i]);
+        norm = fmax(norm, sum);
+    }
+    if (!isfinite(norm)) return COSIM_SINGULAR;
+    if (norm > COSIM_PADE13_THETA) squarings = (int)ceil(log2(norm / COSIM_PADE13_THETA));
+    if (squarings < 0) squarings = 0;
+    shrink = exp2(-(double)squarings);
+    for (i = 0; i < m; i++)
+        for (j = 0; j < m; j++) p.t2[i * m + j] = z[i * m + j] * (dt * input_scale[j] / input_scale[i]) * shrink;
+    status = common_block(m, p.t2, &p);
+    if (status) return status;
+    for (k = 0; k < K && status == 0; k++) {
+        const double *source = top + (size_t)k * stride;
+        for (i = 0; i < n; i++)
+            for (j = 0; j < w; j++) m1[i * w + j] = source[i * w + j] * (dt * column_scale[j] / state_scale[i]) * shrink;
+        status = pade_top_row(n, m, m1, &p, result + (size_t)k * top_size, scratch);
+    }
+    if (status) return status;
+    for (i = 0; i < squarings; i++) {
+        for (k = 0; k < K; k++) {
+            double *r = result + (size_t)k * top_size;
+            top_product(n, m, r, r, p.r, m1);
+            memcpy(r, m1, top_size * sizeof(double));
+        }
+        multiply(m, m, m, p.r, p.r, p.t3);
+        memcpy(p.r, p.t3, square * sizeof(double));
+    }
+    for (k = 0; k < K; k++)
+        for (i = 0; i < n; i++)
+            for (j = 0; j < w; j++) result[(size_t)k * top_size + (size_t)i * w + j] *= state_scale[i] / column_scale[j];
+    for (i = 0; i < m; i++)
+        for (j = 0; j < m; j++) result_z[i * m + j] = p.r[i * m + j] * input_scale[i] / input_scale[j];
+    return 0;
+}
+
+/* -- zero-order hold ---------------------------------------------------------------------------------------- */
+
+/* Whether rows split.. of every model are zero before column split and the same as model 0's. */
+static int has_fixed_rows(int K, int rows, int cols, const double *models, int split) {
+    int k, i, j;
+    for (k = 0; k < K; k++) {
+        const double *model = models + (size_t)k * rows * cols;
+        for (i = split; i < rows; i++) {
+            for (j = 0; j < cols; j++) {
+                double value = model[i * cols + j];
+                if (j < split ? value != 0.0 : value != models[i * cols + j]) return 0;
+            }
+        }
+    }
+    return 1;
+}
+
+size_t cosim_zoh_work_size(int K, int n, int m) {
+    size_t cols = (size_t)(n + m + 1);
+    return (size_t)n * (size_t)n + cosim_balancing_work_size(n) + (size_t)n + 2u * cols * cols +
+           (size_t)K * (size_t)n * cols + cosim_expm_work_size(n, (int)cols - 1);
+}
+
+int cosim_zoh(int K, int n, int m, const double *models, int split, double dt, double *state_scale, int *scaled,
+              double *a_d, double *b_d, double *d, double *work) {
+    int cols = n + m + 1, k, i, j, fixed, zm, status;
+    size_t model_size = (size_t)n * (size_t)cols;
+    double *envelope = work, *balance_work = envelope + (size_t)n * n, *start = balance_work + cosim_balancing_work_size(n);
+    double *z = start + n, *result_z = z + (size_t)cols * cols, *result = result_z + (size_t)cols * cols;
+    double *expm_work = result + (size_t)K * model_size;
+    if (K < 1 || n < 1 || m < 0 || split < 1 || split > n) return COSIM_BAD_SIZE;
+    if (!has_fixed_rows(K, n, cols, models, split)) split = n;
+    fixed = n - split;
+    zm = fixed + m + 1; /* split + zm = cols: the top rows of a model are its first split rows, whole */
+    for (i = 0; i < split; i++)
+        for (j = 0; j < split; j++) {
+            double largest = 0.0;
+            for (k = 0; k < K; k++) largest = fmax(largest, fabs(models[(size_t)k * model_size + (size_t)i * cols + j]));
+            envelope[i * split + j] = largest * dt;
+        }
+    if (*scaled != split || cosim_balanced_norm(split, envelope, state_scale) > COSIM_PADE13_THETA) {
+        /* anew from the previous balancing (a few power iterations), or from ones the first time */
+        for (i = 0; i < split; i++) start[i] = *scaled == split ? 1.0 / state_scale[i] : 1.0;
+        cosim_balancing(split, envelope, start, 1e-3, 0.1, *scaled == split ? 200 : 10000, state_scale, balance_work);
+        *scaled = split;
+    }
+    memset(z, 0, (size_t)zm * zm * sizeof(double));
+    for (i = 0; i < fixed; i++)
+        for (j = 0; j < zm; j++) z[i * zm + j] = models[(size_t)(split + i) * cols + split + j];
+    status = cosim_expm_top_row(K, split, zm, models, model_size, z, state_scale, dt, result, result_z, expm_work);
+    if (status) return status;
+    for (k = 0; k < K; k++) {
+        const double *r = result + (size_t)k * split * cols;
+        double *ak = a_d + (size_t)k * n * n, *bk = b_d + (size_t)k * n * m, *dk = d + (size_t)k * n;
+        memset(ak, 0, (size_t)n * n * sizeof(double));
+        for (i = 0; i < split; i++) {
+            memcpy(ak + (size_t)i * n, r + (size_t)i * cols, (size_t)n * sizeof(double));
+            memcpy(bk + (size_t)i * m, r + (size_t)i * cols + n, (size_t)m * sizeof(double));
+            dk[i] = r[(size_t)i * cols + n + m];
+        }
+        for (i = 0; i < fixed; i++) {
+            memcpy(ak + (size_t)(split + i) * n + split, result_z + (size_t)i * zm, (size_t)fixed * sizeof(double));
+            memcpy(bk + (size_t)(split + i) * m, result_z + (size_t)i * zm + fixed, (size_t)m * sizeof(double));
+            dk[split + i] = result_z[(size_t)i * zm + fixed + m];
+        }
+    }
+    return 0;
+}
+
+/* -- the tensions from the taut tethers, and condensing ----------------------------------------------------- */
+
+size_t cosim_eliminate_work_size(int nx, int nt, int na) {
+    return (size_t)nt * (size_t)nt + (size_t)nt * (size_t)(nx + na + 1) + (size_t)nx;
+}
+
+int cosim_eliminate_tensions(int N, int nx, int nt, int na, const double *a_d, const double *b_d, const double *d,
+                             const double *taut_rows, const double *taut_rhs, const double *compliance,
+                             const unsigned char *slack, double *f, double *j, double *t, double *a, double *b,
+                             double *dd, double *work) {
+    int k, r, c, q, nb = nt + na, width = nx + na + 1;
+    double *matrix = work, *rhs = matrix + (size_t)nt * nt;
+    if (N < 1 || nx < 1 || nt < 1 || na < 0) return COSIM_BAD_SIZE;
+    for (k = 0; k < N; k++) {
+        const double *ak = a_d + (size_t)k * nx * nx, *bk = b_d + (size_t)k * nx * nb, *dk = d + (size_t)k * nx;
+        const double *ck = taut_rows + (size_t)k * nt * nx, *hk = taut_rhs + (size_t)k * nt;
+        double *fk = f + (size_t)k * nt * nx, *jk = j + (size_t)k * nt * na, *tk = t + (size_t)k * nt;
+        double *atk = a + (size_t)k * nx * nx, *btk = b + (size_t)k * nx * na, *dtk = dd + (size_t)k * nx;
+        int status;
+        /* (C B_T - E) T = h - C (A x + B_a a + d): the matrix, and the right-hand side [C A, C B_a, h - C d] */
+        for (r = 0; r < nt; r++) {
+            for (c = 0; c < nt; c++) {
+                double sum = 0.0;
+                for (q = 0; q < nx; q++) sum += ck[r * nx + q] * bk[q * nb + c];
+                matrix[r * nt + c] = sum - (compliance && r == c ? compliance[r] : 0.0);
+            }
+            for (c = 0; c < nx; c++) {
+                double sum = 0.0;
+                for (q = 0; q < nx; q++) sum += ck[r * nx + q] * ak[q * nx + c];
+                rhs[r * width + c] = sum;
+            }
+            for (c = 0; c < na; c++) {
+                double sum = 0.0;
+                for (q = 0; q < nx; q++) sum += ck[r * nx + q] * bk[q * nb + nt + c];
+                rhs[r * width + nx + c] = sum;
+            }
+            {
+                double sum = 0.0;
+                for (q = 0; q < nx; q++) sum += ck[r * nx + q] * dk[q];
+                rhs[r * width + nx + na] = hk[r] - sum;
+            }
+            if (slack && slack[(size_t)k * nt + r]) { /* T_k,r = 0: its row replaced */
+                for (c = 0; c < nt; c++) matrix[r * nt + c] = c == r ? 1.0 : 0.0;
+                for (c = 0; c < width; c++) rhs[r * width + c] = 0.0;
+            }
+        }
+        status = solve_in_place(nt, matrix, width, rhs);
+        if (status) return status;
+        for (r = 0; r < nt; r++) {
+            for (c = 0; c < nx; c++) fk[r * nx + c] = -rhs[r * width + c];
+            for (c = 0; c < na; c++) jk[r * na + c] = -rhs[r * width + nx + c];
+            tk[r] = rhs[r * width + nx + na];
+        }
+        /* A~ = A + B_T F, B~ = B_a + B_T J, d~ = d + B_T t */
+        for (r = 0; r < nx; r++) {
+            for (c = 0; c < nx; c++) {
+                double sum = ak[r * nx + c];
+                for (q = 0; q < nt; q++) sum += bk[r * nb + q] * fk[q * nx + c];
+                atk[r * nx + c] = sum;
+            }
+            for (c = 0; c < na; c++) {
+                double sum = bk[r * nb + nt + c];
+                for (q = 0; q < nt; q++) sum += bk[r * nb + q] * jk[q * na + c];
+                btk[r * na + c] = sum;
+            }
+            {
+                double sum = dk[r];
+                for (q = 0; q < nt; q++) sum += bk[r * nb + q] * tk[q];
+                dtk[r] = sum;
+            }
+        }
+    }
+    return 0;
+}
+
+void cosim_condense(int N, int nx, int nu, const double *a, const double *b, const double *d, const double *x0,
+                    double *g, double *c) {
+    int k, r, col, q, width = N * nu;
+    memset(g, 0, (size_t)(N + 1) * nx * width * sizeof(double));
+    memcpy(c, x0, (size_t)nx * sizeof(double));
+    for (k = 0; k < N; k++) {
+        const double *ak = a + (size_t)k * nx * nx, *bk = b + (size_t)k * nx * nu, *dk = d + (size_t)k * nx;
+        const double *gk = g + (size_t)k * nx * width, *ck = c + (size_t)k * nx;
+        double *gn = g + (size_t)(k + 1) * nx * width, *cn = c + (size_t)(k + 1) * nx;
+        int used = k * nu; /* x_{k+1} depends on u_0..u_k only */
+        for (r = 0; r < nx; r++) {
+            double sum = dk[r];
+            for (q = 0; q < nx; q++) sum += ak[r * nx + q] * ck[q];
+            cn[r] = sum;
+            for (q = 0; q < nx; q++) {
+                double arq = ak[r * nx + q];
+                if (arq == 0.0) continue;
+                for (col = 0; col < used; col++) gn[r * width + col] += arq * gk[q * width + col];
+            }
+            for (col = 0; col < nu; col++) gn[r * width + used + col] = bk[r * nu + col];
+        }
+    }
+}

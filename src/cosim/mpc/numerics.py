@@ -1,0 +1,151 @@
+"""The MPC's numerical building blocks as compiled C (csrc/mpc_numerics.c), called through ctypes.
+
+The C is the one implementation of the exact zero-order-hold discretisation (cosim.mpc.discretise states the
+method), the tension elimination and the condensing (cosim.mpc.qp states the equations). It is compiled at
+the build into Mpc.fmu's resources/compiled (``MPC_NUMERICS.compile_into``) and found there first; elsewhere
+(the bench, the tests) into the compile cache (cosim.mpc.codegen.cache_dir) on first use. A singular linear
+system raises numpy.linalg.LinAlgError, as numpy's solvers do.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from ..clib import CSRC_FOLDER, ProjectLibrary
+from ..errors import CosimError
+
+MPC_NUMERICS = ProjectLibrary("mpc_numerics", (CSRC_FOLDER / "mpc_numerics.c",), (CSRC_FOLDER / "mpc_numerics.h",))
+#: Return values of the C (mpc_numerics.h).
+SINGULAR, BAD_SIZE = 1, 2
+
+_DOUBLES = ctypes.POINTER(ctypes.c_double)
+_INT = ctypes.c_int
+
+
+def _pointer(array: np.ndarray | None):
+    """A C pointer to a C-contiguous float64 (or uint8) array, or NULL."""
+    if array is None:
+        return None
+    return array.ctypes.data_as(_DOUBLES if array.dtype == np.float64 else ctypes.POINTER(ctypes.c_ubyte))
+
+
+def _doubles(array) -> np.ndarray:
+    return np.ascontiguousarray(array, dtype=float)
+
+
+def _check(status: int, what: str) -> None:
+    if status == SINGULAR:
+        raise np.linalg.LinAlgError(f"{what}: a linear system is singular or not finite")
+    if status != 0:
+        raise CosimError(f"{what}: sizes out of range (C status {status})")
+
+
+class MpcNumerics:
+    """The compiled building blocks (module docstring); each method states its shapes."""
+
+    def __init__(self, library: ctypes.CDLL):
+        self.c = library
+        size = ctypes.c_size_t
+        library.cosim_balanced_norm.restype = ctypes.c_double
+        library.cosim_balanced_norm.argtypes = [_INT, _DOUBLES, _DOUBLES]
+        for name, count in (("cosim_balancing_work_size", 1), ("cosim_expm_work_size", 2), ("cosim_zoh_work_size", 3),
+                            ("cosim_eliminate_work_size", 3)):
+            getattr(library, name).restype = size
+            getattr(library, name).argtypes = [_INT] * count
+        library.cosim_balancing.restype = None
+        library.cosim_balancing.argtypes = [_INT, _DOUBLES, _DOUBLES, ctypes.c_double, ctypes.c_double, _INT, _DOUBLES,
+                                            _DOUBLES]
+        library.cosim_expm_top_row.argtypes = [_INT, _INT, _INT, _DOUBLES, size, _DOUBLES, _DOUBLES, ctypes.c_double,
+                                               _DOUBLES, _DOUBLES, _DOUBLES]
+        library.cosim_zoh.argtypes = [_INT, _INT, _INT, _DOUBLES, _INT, ctypes.c_double, _DOUBLES,
+                                      ctypes.POINTER(_INT), _DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES]
+        library.cosim_eliminate_tensions.argtypes = [_INT, _INT, _INT, _INT, *[_DOUBLES] * 6,
+                                                     ctypes.POINTER(ctypes.c_ubyte), *[_DOUBLES] * 7]
+        library.cosim_condense.restype = None
+        library.cosim_condense.argtypes = [_INT, _INT, _INT, *[_DOUBLES] * 6]
+
+    def balanced_norm(self, envelope: np.ndarray, scale: np.ndarray) -> float:
+        """The 1-norm of D^-1 |A| D, D = diag(scale), A (n, n)."""
+        envelope, scale = _doubles(envelope), _doubles(scale)
+        return float(self.c.cosim_balanced_norm(len(scale), _pointer(envelope), _pointer(scale)))
+
+    def balancing(self, envelope: np.ndarray, start: np.ndarray | None = None, floor: float = 1e-3,
+                  tolerance: float = 0.1, max_iterations: int = 10000) -> np.ndarray:
+        """D (n,) bringing the column sums of D^-1 (|A| + floor max|A|) D within ``tolerance`` of each other
+        (power iteration on the left Perron vector from ``start``, default ones)."""
+        envelope = _doubles(envelope)
+        n = envelope.shape[0]
+        start = None if start is None else _doubles(start)
+        scale, work = np.empty(n), np.empty(self.c.cosim_balancing_work_size(n))
+        self.c.cosim_balancing(n, _pointer(envelope), _pointer(start), floor, tolerance, max_iterations,
+                               _pointer(scale), _pointer(work))
+        return scale
+
+    def expm_top_row(self, top: np.ndarray, z: np.ndarray, state_scale: np.ndarray,
+                     dt: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """([E, F] (K, n, n + m), G (m, m)) with expm(dt [[X, Y], [0, Z]]) = [[E, F], [0, G]], top = [X, Y]."""
+        top, z, state_scale = _doubles(top), _doubles(z), _doubles(state_scale)
+        k, n, width = top.shape
+        m = width - n
+        result, result_z = np.empty_like(top), np.empty((m, m))
+        work = np.empty(self.c.cosim_expm_work_size(n, m))
+        _check(self.c.cosim_expm_top_row(k, n, m, _pointer(top), n * width, _pointer(z), _pointer(state_scale), dt,
+                                         _pointer(result), _pointer(result_z), _pointer(work)), "expm_top_row")
+        return result, result_z
+
+    def zoh(self, models: np.ndarray, split: int, dt: float,
+            state_scale: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(A_d, B_d, d, balancing) of the models [A_k, B_k, c_k] (K, n, n + m + 1) held over dt [s]
+        (cosim.mpc.discretise.ZeroOrderHold), from the previous ``state_scale`` (None: none yet)."""
+        models = _doubles(models)
+        k, n, width = models.shape
+        m = width - n - 1
+        scale = np.ones(n)
+        scaled = _INT(0)
+        if state_scale is not None and len(state_scale) <= n:
+            scale[:len(state_scale)] = state_scale
+            scaled.value = len(state_scale)
+        a_d, b_d, d = np.empty((k, n, n)), np.empty((k, n, m)), np.empty((k, n))
+        work = np.empty(self.c.cosim_zoh_work_size(k, n, m))
+        _check(self.c.cosim_zoh(k, n, m, _pointer(models), split, dt, _pointer(scale), ctypes.byref(scaled),
+                                _pointer(a_d), _pointer(b_d), _pointer(d), _pointer(work)), "zero-order hold")
+        return a_d, b_d, d, scale[:scaled.value].copy()
+
+    def eliminate_tensions(self, a_d, b_d, d, taut_rows, taut_rhs, n_tensions: int, compliance=None, slack=None):
+        """(F, J, t, A~, B~, d~) of cosim.mpc.qp.eliminate_tensions."""
+        a_d, b_d, d, taut_rows, taut_rhs = (_doubles(v) for v in (a_d, b_d, d, taut_rows, taut_rhs))
+        stages, nx, nb = b_d.shape
+        na = nb - n_tensions
+        compliance = None if compliance is None else _doubles(compliance)
+        slack = None if slack is None or not np.any(slack) else np.ascontiguousarray(slack, dtype=np.uint8)
+        out = (np.empty((stages, n_tensions, nx)), np.empty((stages, n_tensions, na)), np.empty((stages, n_tensions)),
+               np.empty((stages, nx, nx)), np.empty((stages, nx, na)), np.empty((stages, nx)))
+        work = np.empty(self.c.cosim_eliminate_work_size(nx, n_tensions, na))
+        _check(self.c.cosim_eliminate_tensions(stages, nx, n_tensions, na, *map(_pointer, (a_d, b_d, d, taut_rows,
+                                                                                       taut_rhs, compliance)),
+                                               _pointer(slack), *map(_pointer, out), _pointer(work)),
+               "the taut tethers' tensions")
+        return out
+
+    def condense(self, a, b, d, x0) -> tuple[np.ndarray, np.ndarray]:
+        """G (N + 1, nx, N nu) and c (N + 1, nx) of cosim.mpc.qp.condense."""
+        a, b, d, x0 = (_doubles(v) for v in (a, b, d, x0))
+        stages, nx, nu = b.shape
+        g, c = np.empty((stages + 1, nx, stages * nu)), np.empty((stages + 1, nx))
+        self.c.cosim_condense(stages, nx, nu, *map(_pointer, (a, b, d, x0, g, c)))
+        return g, c
+
+
+@lru_cache(maxsize=8)
+def mpc_numerics(prebuilt: tuple[Path, ...] = ()) -> MpcNumerics:
+    """The compiled building blocks, from the first ``prebuilt`` folder that has them, else the compile cache."""
+    from .codegen import cache_dir
+
+    library, reason = MPC_NUMERICS.find(prebuilt, cache_dir())
+    if reason:
+        raise CosimError(f"the MPC's numerics ({CSRC_FOLDER}) could not be compiled: {reason}")
+    return MpcNumerics(ctypes.CDLL(str(library)))

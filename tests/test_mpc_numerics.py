@@ -292,3 +292,47 @@ def test_a_slack_tether_carries_no_tension_and_a_singular_system_is_an_error():
     b_d[:, :, :n_t] = 0.0
     with pytest.raises(np.linalg.LinAlgError):
         eliminate_tensions(a_d, b_d, d, c, h, n_t)
+
+
+def _random_qp(rng: np.random.Generator, n: int = 6, rows: int = 4):
+    root = rng.normal(size=(n, n))
+    return root @ root.T + n * np.eye(n), rng.normal(size=n), rng.normal(size=(rows, n))
+
+
+def test_daqp_from_its_c_sources_solves_a_qp_as_osqp_does():
+    """min 0.5 w'Hw + f'w with bounds and general rows: the compiled DAQP (csrc/daqp) against OSQP, an ADMM
+    solver, run to 1e-10; some rows active at the optimum."""
+    import osqp
+    import scipy.sparse as sp
+
+    from cosim.mpc.numerics import mpc_numerics
+
+    rng = np.random.default_rng(13)
+    hessian, gradient, rows = _random_qp(rng)
+    n = len(gradient)
+    gradient *= 10.0  # the unconstrained optimum outside the box: bounds and rows bind
+    upper, lower = np.r_[np.full(n, 0.5), np.full(4, 0.3)], np.r_[np.full(n, -0.5), np.full(4, -0.3)]
+    w, flag, iterations = mpc_numerics().qp_solve(hessian, gradient, rows, upper, lower, np.zeros(n + 4))
+    solver = osqp.OSQP()
+    solver.setup(P=sp.triu(sp.csc_matrix(hessian), format="csc"), q=gradient, A=sp.csc_matrix(np.vstack([np.eye(n), rows])),
+                 l=lower, u=upper, verbose=False, eps_abs=1e-10, eps_rel=1e-10, max_iter=200000, polishing=True)
+    expected = solver.solve(raise_error=True).x
+    assert flag == 1 and iterations > 1
+    assert np.abs(w - expected).max() < 1e-7
+    values = np.r_[w, rows @ w]
+    assert np.any(np.isclose(values, upper, atol=1e-9) | np.isclose(values, lower, atol=1e-9))
+
+
+def test_daqp_soft_rows_give_the_plan_nearest_to_an_infeasible_pair():
+    """Two soft rows that no w keeps (w_0 >= 1 and w_0 <= -1): flag 2, and w_0 between them; hard, no solution."""
+    from cosim.mpc.numerics import mpc_numerics
+
+    rng = np.random.default_rng(14)
+    hessian, gradient, _ = _random_qp(rng, n=3)
+    rows = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    upper, lower = np.r_[np.full(3, 5.0), 1e30, -1.0], np.r_[np.full(3, -5.0), 1.0, -1e30]
+    soft = np.r_[np.zeros(3), 8, 8]
+    w, flag, _ = mpc_numerics().qp_solve(hessian, gradient, rows, upper, lower, soft)
+    assert flag == 2 and -1.0 <= w[0] <= 1.0
+    _, hard_flag, _ = mpc_numerics().qp_solve(hessian, gradient, rows, upper, lower, np.zeros(5))
+    assert hard_flag < 0

@@ -762,15 +762,15 @@ class QpStage:
         """
         qp, p, near = self.build(u_nom, x_nom, shooting, damping)
         solver = self.c.settings.qp_solver
-        w, message = solve_qp(qp.with_rows(np.flatnonzero(near)), solver, warm_start=u_nom[1:, self.c.n:].ravel())
+        w, message = solve_qp(qp.with_rows(np.flatnonzero(near)), solver, u_nom[1:, self.c.n:].ravel(), self.c.numerics)
         if w is not None and np.any(qp.row_violation(w)[~near] > 1e-9):
-            w, message = solve_qp(qp, solver, warm_start=w)
+            w, message = solve_qp(qp, solver, w, self.c.numerics)
             message += " (all bounds)"
         self.softened = False
         if w is None and solver == "daqp" and (self.plausible or self.c.stalls.stopped):
             # no plan keeps every tether above T_min: the one nearest to it
             tension_rows = np.arange(len(qp.soft)) < (self.N - 1) * self.c.n  # _bound_rows' first group
-            w, retried = solve_qp(replace(qp, soft=qp.soft | tension_rows), solver)
+            w, retried = solve_qp(replace(qp, soft=qp.soft | tension_rows), solver, None, self.c.numerics)
             self.softened = w is not None
             message = f"{message}; {retried} with the tension bounds soft" if w is not None else message
         if w is None:

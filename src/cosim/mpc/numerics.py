@@ -1,7 +1,8 @@
-"""The MPC's numerical building blocks as compiled C (csrc/mpc_numerics.c), called through ctypes.
+"""The MPC's numerical building blocks as compiled C (csrc/mpc_numerics.c, csrc/mpc_qp.c), called through ctypes.
 
 The C is the one implementation of the exact zero-order-hold discretisation (cosim.mpc.discretise states the
-method), the tension elimination and the condensing (cosim.mpc.qp states the equations). It is compiled at
+method), the tension elimination and the condensing (cosim.mpc.qp states the equations), and the QP solver,
+DAQP compiled from its pinned C sources (csrc/daqp). It is compiled at
 the build into Mpc.fmu's resources/compiled (``MPC_NUMERICS.compile_into``) and found there first; elsewhere
 (the bench, the tests) into the compile cache (cosim.mpc.codegen.cache_dir) on first use. A singular linear
 system raises numpy.linalg.LinAlgError, as numpy's solvers do.
@@ -15,10 +16,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..clib import CSRC_FOLDER, ProjectLibrary
+from ..clib import CSRC_FOLDER, PROJECT_FLAGS, ProjectLibrary
 from ..errors import CosimError
 
-MPC_NUMERICS = ProjectLibrary("mpc_numerics", (CSRC_FOLDER / "mpc_numerics.c",), (CSRC_FOLDER / "mpc_numerics.h",))
+#: DAQP's C sources, pinned (csrc/daqp/README.md records where they come from and their digest).
+DAQP_FOLDER = CSRC_FOLDER / "daqp"
+DAQP_VERSION = "0.11.0"
+MPC_NUMERICS = ProjectLibrary(
+    "mpc_numerics",
+    (CSRC_FOLDER / "mpc_numerics.c", CSRC_FOLDER / "mpc_qp.c", *sorted(DAQP_FOLDER.glob("*.c"))),
+    (CSRC_FOLDER / "mpc_numerics.h", CSRC_FOLDER / "mpc_qp.h", *sorted(DAQP_FOLDER.glob("*.h"))),
+    # DAQP's time limit needs its timer (PROFILING), which needs POSIX's clock_gettime
+    (*PROJECT_FLAGS, "-DPROFILING", "-D_POSIX_C_SOURCE=200809L"))
 #: Return values of the C (mpc_numerics.h).
 SINGULAR, BAD_SIZE = 1, 2
 
@@ -67,6 +76,8 @@ class MpcNumerics:
                                                      ctypes.POINTER(ctypes.c_ubyte), *[_DOUBLES] * 7]
         library.cosim_condense.restype = None
         library.cosim_condense.argtypes = [_INT, _INT, _INT, *[_DOUBLES] * 6]
+        library.cosim_qp_solve.argtypes = [_INT, _INT, *[_DOUBLES] * 5, ctypes.POINTER(_INT), _INT, ctypes.c_double,
+                                           _DOUBLES, ctypes.POINTER(_INT)]
 
     def balanced_norm(self, envelope: np.ndarray, scale: np.ndarray) -> float:
         """The 1-norm of D^-1 |A| D, D = diag(scale), A (n, n)."""
@@ -138,6 +149,21 @@ class MpcNumerics:
         g, c = np.empty((stages + 1, nx, stages * nu)), np.empty((stages + 1, nx))
         self.c.cosim_condense(stages, nx, nu, *map(_pointer, (a, b, d, x0, g, c)))
         return g, c
+
+
+    def qp_solve(self, hessian, gradient, rows, upper, lower, sense, iteration_limit: int = 0,
+                 time_limit: float = 0.0) -> tuple[np.ndarray, int, int]:
+        """(w, DAQP's exit flag, iterations) of min 0.5 w'Hw + f'w s.t. lower <= [w; rows w] <= upper
+        (csrc/mpc_qp.h: sense per constraint, 0 inequality, 5 equality, 8 soft; ``time_limit`` [s], 0 none)."""
+        hessian, gradient, upper, lower = (_doubles(v).copy() for v in (hessian, gradient, upper, lower))
+        n = len(gradient)
+        rows = _doubles(rows).reshape(-1, n) if n else np.zeros((0, 0))
+        sense = np.ascontiguousarray(sense, dtype=np.intc).copy()
+        w, iterations = np.zeros(n), _INT(0)
+        flag = self.c.cosim_qp_solve(n, rows.shape[0], _pointer(hessian), _pointer(gradient), _pointer(rows),
+                                     _pointer(upper), _pointer(lower), sense.ctypes.data_as(ctypes.POINTER(_INT)),
+                                     iteration_limit, time_limit, _pointer(w), ctypes.byref(iterations))
+        return w, int(flag), int(iterations.value)
 
 
 @lru_cache(maxsize=8)

@@ -23,14 +23,13 @@ cosim.mpc.controller becomes
 
 a dense QP in 6 (N - 1) variables, with y_k ~ y_k^nom + C_y,k (x_k - x_k^nom).
 ``solve_qp`` solves it with DAQP (a dual active-set method for small dense QPs,
-exact active set) or OSQP (ADMM).
+exact active set; compiled from its pinned C sources, cosim.mpc.numerics) or OSQP (ADMM).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import daqp
 import numpy as np
 
 from .numerics import MpcNumerics, mpc_numerics
@@ -131,25 +130,27 @@ def load_solver(solver: str) -> None:
         import scipy.sparse  # noqa: F401
 
 
-def solve_qp(qp: CondensedQp, solver: str, warm_start: np.ndarray | None = None) -> tuple[np.ndarray | None, str]:
+def solve_qp(qp: CondensedQp, solver: str, warm_start: np.ndarray | None = None,
+             numerics: MpcNumerics | None = None) -> tuple[np.ndarray | None, str]:
     """(U, message): U is None when the solver found no solution, the message says why."""
     if len(qp.gradient) == 0:
         return np.zeros(0), "no free inputs"
     if solver == "daqp":
-        return _solve_daqp(qp)
+        return _solve_daqp(qp, numerics or mpc_numerics())
     return _solve_osqp(qp, warm_start)
 
 
-def _solve_daqp(qp: CondensedQp) -> tuple[np.ndarray | None, str]:
+def _solve_daqp(qp: CondensedQp, numerics: MpcNumerics) -> tuple[np.ndarray | None, str]:
+    """DAQP compiled from its C sources (cosim.mpc.numerics)."""
     upper = np.minimum(qp.upper, DAQP_INFINITY)
     lower = np.maximum(qp.lower, -DAQP_INFINITY)
     sense = np.where(np.abs(upper - lower) <= 1e-12 * (1.0 + np.abs(upper)), DAQP_EQUALITY, 0).astype(np.intc)
     if qp.soft is not None:
         sense[len(qp.gradient):][qp.soft] |= DAQP_SOFT
-    x, _, flag, info = daqp.solve(qp.hessian, qp.gradient, qp.constraints, upper, lower, sense)
+    x, flag, iterations = numerics.qp_solve(qp.hessian, qp.gradient, qp.constraints, upper, lower, sense)
     if flag not in (1, 2) or not np.all(np.isfinite(x)):
-        return None, f"daqp exit flag {flag} after {info.get('iterations')} iterations"
-    return np.asarray(x), f"daqp solved in {info.get('iterations')} iterations"
+        return None, f"daqp exit flag {flag} after {iterations} iterations"
+    return x, f"daqp solved in {iterations} iterations"
 
 
 def _solve_osqp(qp: CondensedQp, warm_start: np.ndarray | None) -> tuple[np.ndarray | None, str]:

@@ -162,3 +162,26 @@ def hil_bench_that_kept_time(bench, attempts: int = 3) -> dict:
                     f"{results['lateness_max_s'] * 1e3:.1f} ms, payload difference "
                     f"{results['payload_difference_max_m'] * 1e3:.1f} mm")
     pytest.fail(f"no HIL bench attempt of {attempts} kept time (< {KEPT_TIME_S * 1e3:g} ms): " + "; ".join(seen))
+
+
+def catches(pid: int, signum: int) -> bool:
+    """Whether process ``pid`` has installed a handler for ``signum`` (its SigCgt mask in /proc)."""
+    from pathlib import Path
+
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signum - 1) & 1)
+    return False
+
+
+def wait_for_handlers(process, signum: int, timeout: float = 60.0) -> None:
+    """Block until ``process`` (a subprocess.Popen) has installed its handler for ``signum``: the entry point's
+    first act. A signal sent before it is lost (a test run from a job that ignores SIGINT) or kills the
+    interpreter; on a loaded machine the interpreter alone can take seconds to get there."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    while not catches(process.pid, signum):
+        if process.poll() is not None or time.monotonic() > deadline:
+            raise AssertionError(f"the program never installed its handler of signal {signum}")
+        time.sleep(0.002)

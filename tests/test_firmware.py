@@ -23,7 +23,7 @@ from balloon_app.hil_bench import hil_bench
 from cosim import wire
 from orchestrator.results import read_results
 
-from .support import build_folder, hil_bench_that_kept_time
+from .support import build_folder, hil_bench_that_kept_time, wait_for_handlers
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -326,7 +326,8 @@ def test_ctrl_c_stops_robot_check_and_its_wheels_at_once(bench_builds):
     try:
         check = subprocess.Popen([sys.executable, "-m", "balloon_app", "robot-check", port, "--spin", "--spin-time", "5"],
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(2.0)  # spinning the first wheel
+        wait_for_handlers(check, signal.SIGINT)  # (sent before, it was lost or killed the interpreter)
+        time.sleep(1.0)  # pinging, or spinning the first wheel: either way every wheel is commanded to stop
         started = time.monotonic()
         check.send_signal(signal.SIGINT)
         _, err = check.communicate(timeout=30)

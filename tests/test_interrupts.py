@@ -21,7 +21,7 @@ from balloon_app.library import SYNTHETIC_LOGS
 
 from orchestrator.interrupts import exit_code
 
-from .support import build_folder
+from .support import build_folder, wait_for_handlers
 
 COSIM = [sys.executable, "-m", "balloon_app"]
 SYNTHETIC_LOG = SYNTHETIC_LOGS / "case2_slip_drag0.6.csv"
@@ -30,14 +30,6 @@ SYNTHETIC_LOG = SYNTHETIC_LOGS / "case2_slip_drag0.6.csv"
 def _default_signals() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
-def catches(pid: int, signum: int) -> bool:
-    """Whether process ``pid`` has installed a handler for ``signum`` (its SigCgt mask in /proc)."""
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("SigCgt:"):
-            return bool(int(line.split()[1], 16) >> (signum - 1) & 1)
-    return False
 
 
 def interrupted(command: list[str], delay: float, signum: int = signal.SIGINT,
@@ -50,10 +42,7 @@ def interrupted(command: list[str], delay: float, signum: int = signal.SIGINT,
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                preexec_fn=_default_signals, cwd=cwd)
     if after_handlers:
-        deadline = time.monotonic() + 60
-        while not catches(process.pid, signal.SIGTERM):
-            assert process.poll() is None and time.monotonic() < deadline, "the program never installed its handlers"
-            time.sleep(0.002)
+        wait_for_handlers(process, signal.SIGTERM)
     time.sleep(delay)
     process.send_signal(signum)
     out, err = process.communicate(timeout=120)

@@ -16,6 +16,8 @@ import pytest
 
 from balloon_app.cli import main
 
+from .support import wait_for_handlers
+
 COSIM = [sys.executable, "-m", "balloon_app"]
 CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 REQUIRED = bool(os.environ.get("COSIM_REQUIRE_CROSS"))  # .ci/run installs ffmpeg, chromium and its driver
@@ -255,13 +257,15 @@ def test_the_live_view_refuses_foreign_hosts_origins_and_requests_without_the_to
 
 def interrupted_at(command: list[str], moment: str, env: dict | None = None) -> tuple[int, str]:
     """Run ``command`` (a clip or report that prints frame progress) and send SIGINT at ``moment``: 'loading'
-    (0.3 s after the start, before any frame), 'first' (after the first frame) or 'middle' (after half of them)."""
+    (0.3 s after its handlers are installed, before any frame), 'first' (after the first frame) or 'middle'
+    (after half of them)."""
     import signal
 
     process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, env=env,
                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     lines = []
     if moment == "loading":
+        wait_for_handlers(process, signal.SIGINT)
         time.sleep(0.3)
     else:
         while True:

@@ -441,7 +441,7 @@ void cosim_condense(int N, int nx, int nu, const double *a, const double *b, con
                     double *g, double *c) {
     int k, r, col, q, width = N * nu;
     memset(g, 0, (size_t)(N + 1) * nx * width * sizeof(double));
-    memcpy(c, x0, (size_t)nx * sizeof(double));
+    if (c != x0) memcpy(c, x0, (size_t)nx * sizeof(double)); /* x0 may be c_0 already (cosim_qp_predict) */
     for (k = 0; k < N; k++) {
         const double *ak = a + (size_t)k * nx * nx, *bk = b + (size_t)k * nx * nu, *dk = d + (size_t)k * nx;
         const double *gk = g + (size_t)k * nx * width, *ck = c + (size_t)k * nx;
@@ -459,4 +459,134 @@ void cosim_condense(int N, int nx, int nu, const double *a, const double *b, con
             for (col = 0; col < nu; col++) gn[r * width + used + col] = bk[r * nu + col];
         }
     }
+}
+
+/* -- the QP in the free accelerations ------------------------------------------------------------------------ */
+
+void cosim_qp_predict(int N, int nx, int nt, const double *f, const double *j, const double *t, const double *a,
+                      const double *b, const double *dd, const double *x0, const double *committed, double *gamma,
+                      double *offset, double *tension_rows, double *tension_offset) {
+    int na = 2 * nt, nf = (N - 1) * na, k, r, c, q;
+    double *x1 = offset; /* c_0 = x_1 = A~_0 x0 + B~_0 a_0 + d~_0, in place: condensing starts from it */
+    for (r = 0; r < nx; r++) {
+        double sum = dd[r];
+        for (q = 0; q < nx; q++) sum += a[r * nx + q] * x0[q];
+        for (q = 0; q < na; q++) sum += b[r * na + q] * committed[q];
+        x1[r] = sum;
+    }
+    cosim_condense(N - 1, nx, na, a + (size_t)nx * nx, b + (size_t)nx * na, dd + nx, x1, gamma, offset);
+    memset(tension_rows, 0, (size_t)N * nt * (nf > 0 ? nf : 1) * sizeof(double));
+    for (r = 0; r < nt; r++) { /* T_0: x_0 and a_0 fixed */
+        double sum = t[r];
+        for (q = 0; q < nx; q++) sum += f[r * nx + q] * x0[q];
+        for (q = 0; q < na; q++) sum += j[r * na + q] * committed[q];
+        tension_offset[r] = sum;
+    }
+    for (k = 1; k < N; k++) { /* T_k = F_k x_k + J_k a_k + t_k, x_k = row k - 1 of the prediction */
+        const double *fk = f + (size_t)k * nt * nx, *jk = j + (size_t)k * nt * na, *gk = gamma + (size_t)(k - 1) * nx * nf;
+        const double *ck = offset + (size_t)(k - 1) * nx;
+        double *pk = tension_rows + (size_t)k * nt * nf;
+        for (r = 0; r < nt; r++) {
+            double sum = t[k * nt + r];
+            for (q = 0; q < nx; q++) {
+                double frq = fk[r * nx + q];
+                sum += frq * ck[q];
+                if (frq == 0.0) continue;
+                for (c = 0; c < (k - 1) * na; c++) pk[r * nf + c] += frq * gk[q * nf + c];
+            }
+            tension_offset[k * nt + r] = sum;
+            for (c = 0; c < na; c++) pk[r * nf + (k - 1) * na + c] += jk[r * na + c];
+        }
+    }
+}
+
+size_t cosim_qp_objective_work_size(int N, int nx, int nt, int ny, int ns) {
+    (void)nx; (void)ny; (void)ns;
+    return (size_t)(N > 1 ? (N - 1) * 2 * nt : 1);
+}
+
+/* H += 2 row' row and f -= 2 row' rhs over the row's first ``length`` entries (the rest are zero). */
+static void add_row(int nf, int length, const double *row, double rhs, double *hessian, double *gradient) {
+    int i, c;
+    for (i = 0; i < length; i++) {
+        double ri = row[i];
+        if (ri == 0.0) continue;
+        gradient[i] -= 2.0 * ri * rhs;
+        for (c = 0; c <= i; c++) hessian[i * nf + c] += 2.0 * ri * row[c];
+    }
+}
+
+double cosim_qp_objective(int N, int nx, int nt, int ny, int ns, const double *gamma, const double *offset,
+                          const double *tension_rows, const double *tension_offset, const double *y,
+                          const double *yx, const double *x_nom, const double *refs, const double *output_weights,
+                          const double *tension_weights, const double *state_rows, const double *state_targets,
+                          const double *accel_hessian, const double *accel_gradient_map, const double *committed,
+                          const double *t_prev, double damping, const double *w_nom, double *hessian,
+                          double *gradient, double *work) {
+    int na = 2 * nt, nf = (N - 1) * na, k, i, c, q;
+    double *row = work, scale = 0.0;
+    if (nf <= 0) return 1.0;
+    memset(hessian, 0, (size_t)nf * nf * sizeof(double));
+    memset(gradient, 0, (size_t)nf * sizeof(double));
+    for (k = 0; k < N; k++) {
+        const double *gk = gamma + (size_t)k * nx * nf, *ck = offset + (size_t)k * nx, *xk = x_nom + (size_t)k * nx;
+        const double *pk = tension_rows + (size_t)k * nt * nf, *tk = tension_offset + (size_t)k * nt;
+        int length = k * na; /* x_{k+1} and T_k depend on a_1..a_k only */
+        for (i = 0; i < ny; i++) { /* W_y (r - y^nom - Y (G w + c - x^nom)) */
+            const double *yrow = yx + ((size_t)k * ny + i) * nx;
+            double rhs = refs[k * ny + i] - y[k * ny + i], weight = output_weights[i];
+            memset(row, 0, (size_t)length * sizeof(double));
+            for (q = 0; q < nx; q++) {
+                rhs += yrow[q] * (xk[q] - ck[q]);
+                if (yrow[q] == 0.0) continue;
+                for (c = 0; c < length; c++) row[c] += yrow[q] * gk[q * nf + c];
+            }
+            for (c = 0; c < length; c++) row[c] *= weight;
+            add_row(nf, length, row, weight * rhs, hessian, gradient);
+        }
+        for (i = 0; i < nt; i++) { /* W_T (T_k - T_{k-1}), T_{-1} the previous sample's tensions */
+            double previous = k == 0 ? t_prev[i] : tension_offset[(k - 1) * nt + i], weight = tension_weights[i];
+            for (c = 0; c < length; c++)
+                row[c] = weight * (pk[i * nf + c] - (k == 0 ? 0.0 : tension_rows[((size_t)(k - 1) * nt + i) * nf + c]));
+            add_row(nf, length, row, -weight * (tk[i] - previous), hessian, gradient);
+        }
+        for (i = 0; i < ns; i++) { /* the weighted state rows S x_{k+1} - s */
+            const double *srow = state_rows + (size_t)i * nx;
+            double rhs = state_targets[i];
+            memset(row, 0, (size_t)length * sizeof(double));
+            for (q = 0; q < nx; q++) {
+                rhs -= srow[q] * ck[q];
+                if (srow[q] == 0.0) continue;
+                for (c = 0; c < length; c++) row[c] += srow[q] * gk[q * nf + c];
+            }
+            add_row(nf, length, row, rhs, hessian, gradient);
+        }
+    }
+    for (i = 0; i < nf; i++) {
+        for (c = 0; c < i; c++) hessian[c * nf + i] = hessian[i * nf + c];
+    }
+    for (i = 0; i < nf; i++) {
+        double sum = 0.0;
+        for (c = 0; c < nf; c++) hessian[i * nf + c] += 2.0 * accel_hessian[i * nf + c];
+        for (c = 0; c < na; c++) sum += accel_gradient_map[i * na + c] * committed[c];
+        gradient[i] -= 2.0 * sum;
+    }
+    for (i = 0; i < nf * nf; i++) scale = fmax(scale, fabs(hessian[i]));
+    if (!(scale > 0.0)) scale = 1.0;
+    if (damping > 0.0) { /* mu |w - w_nom|^2 (Levenberg-Marquardt), zero at a fixed point */
+        double mu = damping * scale;
+        for (i = 0; i < nf; i++) {
+            hessian[i * nf + i] += 2.0 * mu;
+            gradient[i] -= 2.0 * mu * w_nom[i];
+        }
+    }
+    for (i = 0; i < nf; i++) {
+        for (c = 0; c <= i; c++) {
+            double value = 0.5 * (hessian[i * nf + c] + hessian[c * nf + i]) / scale;
+            hessian[i * nf + c] = hessian[c * nf + i] = value;
+        }
+        hessian[i * nf + i] += 1e-9;
+        gradient[i] /= scale;
+    }
+    return scale;
 }

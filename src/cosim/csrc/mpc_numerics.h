@@ -67,4 +67,30 @@ int cosim_eliminate_tensions(int N, int nx, int nt, int na, const double *a_d, c
 void cosim_condense(int N, int nx, int nu, const double *a, const double *b, const double *d, const double *x0,
                     double *g, double *c);
 
+/* The affine prediction in the free accelerations w = [a_1..a_{N-1}] (nf = (N - 1) na, na = 2 nt):
+ * x_{k+1} = G_k w + c_k and T_k = P_k w + p_k, k = 0..N-1, from the eliminated stage models (F, J, t, A~, B~,
+ * d~ of cosim_eliminate_tensions, N stages), the start x0 and the committed accelerations a_0 (na).
+ * Out: gamma N x nx x nf, offset N x nx, tension_rows N x nt x nf, tension_offset N x nt. */
+void cosim_qp_predict(int N, int nx, int nt, const double *f, const double *j, const double *t, const double *a,
+                      const double *b, const double *dd, const double *x0, const double *committed, double *gamma,
+                      double *offset, double *tension_rows, double *tension_offset);
+
+/* Doubles of workspace of cosim_qp_objective. */
+size_t cosim_qp_objective_work_size(int N, int nx, int nt, int ny, int ns);
+
+/* H (nf x nf) and f (nf) of the cost sum_k |W_y (r_k - y_k)|^2 + |W_T (T_k - T_{k-1})|^2 + |S x_k - s|^2
+ * + |W_a (a_k - a_{k-1})|^2 (+ mu |w - w_nom|^2), both divided by the largest |H| entry (the minimiser is
+ * unchanged; a better-scaled matrix), H made symmetric and given 1e-9 I: 0.5 w'Hw + f'w. Outputs linearised
+ * as y_k ~ y_nom_k + Y_k (x_k - x_nom_k) at x_1..x_N: y N x ny, yx N x ny x nx, x_nom N x nx, refs N x ny.
+ * output_weights (ny), tension_weights (nt), state_rows (ns x nx, weighted S) and state_targets (ns), the
+ * acceleration change cost's accel_hessian (nf x nf) and accel_gradient_map (nf x na), committed a_0 (na),
+ * t_prev (nt): the tensions of the previous sample; damping mu relative to the largest |H| entry (0: none)
+ * about w_nom (nf). Returns the scale (the largest |H| entry before scaling). */
+double cosim_qp_objective(int N, int nx, int nt, int ny, int ns, const double *gamma, const double *offset,
+                          const double *tension_rows, const double *tension_offset, const double *y,
+                          const double *yx, const double *x_nom, const double *refs, const double *output_weights,
+                          const double *tension_weights, const double *state_rows, const double *state_targets,
+                          const double *accel_hessian, const double *accel_gradient_map, const double *committed,
+                          const double *t_prev, double damping, const double *w_nom, double *hessian,
+                          double *gradient, double *work);
 #endif

@@ -74,7 +74,7 @@ from .disturbance import DisturbanceObserver
 from .formation import FormationReference, StateCost
 from .prediction import PredictionModel, taut_compliance
 from .stall import STALL_RESPONSES, StallMonitor, StallResponse
-from .qp import (QP_SOLVERS, CondensedQp, apply_each, condense, difference_operator, eliminate_tensions, load_solver,
+from .qp import (QP_SOLVERS, CondensedQp, apply_each, difference_operator, eliminate_tensions, load_solver,
                  solve_qp)
 from ..robot_layout import robot_name
 
@@ -669,48 +669,23 @@ class QpStage:
         slack[:, self._slack_tethers()] = True  # T = 0
         elim = eliminate_tensions(a_d, b_d, d, kx, taut_rhs, n, self.c.compliance, slack, c.numerics)
         self.transitions = elim.a
-        committed = c.committed
-        x1 = elim.a[0] @ self.x0 + elim.b[0] @ committed + elim.d[0]
-        gamma, offset = condense(elim.a[1:], elim.b[1:], elim.d[1:], x1, c.numerics)  # x_1..x_N
-        n_free = gamma.shape[2]
-        # T_k = F_k x_k + J_k a_k + t_k: x_0 and a_0 fixed, x_k = row k-1 of the prediction
-        tension_rows = np.zeros((N, n, n_free))
-        tension_offset = np.empty((N, n))
-        tension_offset[0] = elim.tension_state[0] @ self.x0 + elim.tension_accel[0] @ committed + elim.tension_offset[0]
-        if N > 1:
-            tension_rows[1:] = elim.tension_state[1:] @ gamma[:-1]
-            tension_offset[1:] = apply_each(elim.tension_state[1:], offset[:-1]) + elim.tension_offset[1:]
-            blocks = tension_rows[1:].reshape(N - 1, n, N - 1, 2 * n)  # a view: (stage, tension, a_j, axis)
-            stages = np.arange(N - 1)
-            blocks[stages, :, stages, :] += elim.tension_accel[1:]  # a_k's own term in T_k
-        return _AffinePrediction(gamma, offset, tension_rows, tension_offset, y, yx, k, kx)
+        prediction = c.numerics.qp_predict((elim.tension_state, elim.tension_accel, elim.tension_offset, elim.a, elim.b,
+                                            elim.d), self.x0, c.committed)
+        return _AffinePrediction(*prediction, y, yx, k, kx)
 
     def build(self, u_nom, x_nom, shooting, damping: float = 0.0) -> tuple[CondensedQp, _AffinePrediction, np.ndarray]:
         """The QP in w = [a_1..a_{N-1}] (cosim.mpc.qp), the prediction it was built from, and
         which of its general rows (``_bound_rows``) are near a bound at the nominal point."""
         n, q = self.c.n, self.k
         p = self.predict(u_nom, x_nom, shooting)
-        out_rows = _stacked_rows(q.output_weights[None, :, None] * p.yx @ p.gamma)
-        out_rhs = (q.output_weights * (self.refs - p.y + apply_each(p.yx, x_nom - p.offset))).ravel()
-        # |W_T (T_k - T_{k-1})|^2 with T_{-1} the tensions of the previous sample
-        change_rows = np.diff(p.tension_rows, axis=0, prepend=0.0) * q.tension_weights[None, :, None]
-        change_rhs = -np.diff(p.tension_offset, axis=0, prepend=self.t_prev[None, :]) * q.tension_weights
         cost = self.c.state_cost  # |W (S x_k - s_ref)|^2 at x_1..x_N
-        state_rows = _stacked_rows(cost.rows[None] @ p.gamma)
-        state_rhs = (cost.targets[None, :] - p.offset @ cost.rows.T).ravel()
-        rows = np.vstack([out_rows, _stacked_rows(change_rows), state_rows])
-        rhs = np.concatenate([out_rhs, change_rhs.ravel(), state_rhs])
-        hessian = 2.0 * (rows.T @ rows + q.accel_hessian)
-        gradient = -2.0 * (rows.T @ rhs + q.accel_gradient_map @ self.c.committed)
-        scale = np.abs(hessian).max() if hessian.size else 1.0  # the minimiser does not change; a better-scaled matrix
-        if damping > 0:  # nmpc: mu |w - w_nom|^2 (Levenberg-Marquardt), zero at a fixed point
-            mu = damping * scale
-            hessian[np.diag_indices_from(hessian)] += 2.0 * mu
-            gradient -= 2.0 * mu * u_nom[1:, n:].ravel()
-        hessian = 0.5 * (hessian + hessian.T) / scale + 1e-9 * np.eye(len(gradient))
+        hessian, gradient = self.c.numerics.qp_objective(
+            (p.gamma, p.offset, p.tension_rows, p.tension_offset), p.y, p.yx, x_nom, self.refs, q.output_weights,
+            q.tension_weights, cost.rows, cost.targets, q.accel_hessian, q.accel_gradient_map, self.c.committed,
+            self.t_prev, damping, u_nom[1:, n:].ravel())
         groups = self._bound_rows(p, u_nom, x_nom)
         moving = np.tile(self.c.moving_axes(), self.N - 1)  # a robot found stopped: a = 0 (cosim.mpc.stall)
-        qp = CondensedQp(hessian, gradient / scale, np.vstack([g.rows for g in groups]),
+        qp = CondensedQp(hessian, gradient, np.vstack([g.rows for g in groups]),
                          np.concatenate([q.lower * moving, *(g.lower for g in groups)]),
                          np.concatenate([q.upper * moving, *(g.upper for g in groups)]),
                          np.concatenate([np.full(len(g.rows), g.soft) for g in groups]))

@@ -76,6 +76,12 @@ class MpcNumerics:
                                                      ctypes.POINTER(ctypes.c_ubyte), *[_DOUBLES] * 7]
         library.cosim_condense.restype = None
         library.cosim_condense.argtypes = [_INT, _INT, _INT, *[_DOUBLES] * 6]
+        library.cosim_qp_predict.restype = None
+        library.cosim_qp_predict.argtypes = [_INT, _INT, _INT, *[_DOUBLES] * 12]
+        library.cosim_qp_objective_work_size.restype = size
+        library.cosim_qp_objective_work_size.argtypes = [_INT] * 5
+        library.cosim_qp_objective.restype = ctypes.c_double
+        library.cosim_qp_objective.argtypes = [_INT] * 5 + [_DOUBLES] * 16 + [ctypes.c_double] + [_DOUBLES] * 4
         library.cosim_qp_solve.argtypes = [_INT, _INT, *[_DOUBLES] * 5, ctypes.POINTER(_INT), _INT, ctypes.c_double,
                                            _DOUBLES, ctypes.POINTER(_INT)]
 
@@ -150,6 +156,36 @@ class MpcNumerics:
         self.c.cosim_condense(stages, nx, nu, *map(_pointer, (a, b, d, x0, g, c)))
         return g, c
 
+
+    def qp_predict(self, elimination, x0, committed) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(G (N, nx, nf), c (N, nx), P (N, nt, nf), p (N, nt)) with x_{k+1} = G_k w + c_k, T_k = P_k w + p_k
+        over the free accelerations w = a_1..a_{N-1} (cosim.mpc.qp), from the stage models with the tensions
+        eliminated (``elimination``: F, J, t, A~, B~, d~), the start x0 and the committed a_0."""
+        f, j, t, a, b, dd = (_doubles(v) for v in elimination)
+        x0, committed = _doubles(x0), _doubles(committed)
+        stages, nt, nx = f.shape
+        nf = (stages - 1) * 2 * nt
+        out = (np.empty((stages, nx, nf)), np.empty((stages, nx)), np.empty((stages, nt, nf)), np.empty((stages, nt)))
+        self.c.cosim_qp_predict(stages, nx, nt, *map(_pointer, (f, j, t, a, b, dd, x0, committed, *out)))
+        return out
+
+    def qp_objective(self, prediction, y, yx, x_nom, refs, output_weights, tension_weights, state_rows,
+                     state_targets, accel_hessian, accel_gradient_map, committed, t_prev, damping: float,
+                     w_nom) -> tuple[np.ndarray, np.ndarray]:
+        """(H, f) of the MPC's cost in w, scaled (csrc/mpc_numerics.h, cosim_qp_objective)."""
+        gamma, offset, tension_rows, tension_offset = (_doubles(v) for v in prediction)
+        stages, nx, nf = gamma.shape
+        nt, ny, ns = tension_rows.shape[1], y.shape[1], len(state_targets)
+        arrays = [_doubles(v) for v in (y, yx, x_nom, refs, output_weights, tension_weights,
+                                        np.reshape(state_rows, (ns, nx)), state_targets, np.reshape(accel_hessian, (nf, nf)),
+                                        np.reshape(accel_gradient_map, (nf, 2 * nt)), committed, t_prev)]
+        w_nom = _doubles(w_nom) if nf else np.zeros(1)
+        hessian, gradient = np.empty((nf, nf)), np.empty(nf)
+        work = np.empty(self.c.cosim_qp_objective_work_size(stages, nx, nt, ny, ns))
+        self.c.cosim_qp_objective(stages, nx, nt, ny, ns, *map(_pointer, (gamma, offset, tension_rows, tension_offset,
+                                                                          *arrays)),
+                                  float(damping), _pointer(w_nom), _pointer(hessian), _pointer(gradient), _pointer(work))
+        return hessian, gradient
 
     def qp_solve(self, hessian, gradient, rows, upper, lower, sense, iteration_limit: int = 0,
                  time_limit: float = 0.0) -> tuple[np.ndarray, int, int]:

@@ -590,3 +590,91 @@ double cosim_qp_objective(int N, int nx, int nt, int ny, int ns, const double *g
     }
     return scale;
 }
+
+/* -- the QP's general rows ------------------------------------------------------------------------------------ */
+
+typedef struct {
+    int nf, count;
+    double *rows, *lower, *upper;
+    unsigned char *near, *soft;
+} RowSink;
+
+/* Append the row ``coefficients`` (nf; possibly written in place already) of value coefficients w + value,
+ * bounded by low, high. */
+static void emit_row(RowSink *sink, const double *coefficients, double value, double low, double high, int near, int soft) {
+    double *target = sink->rows + (size_t)sink->count * sink->nf;
+    if (target != coefficients) memcpy(target, coefficients, (size_t)sink->nf * sizeof(double));
+    sink->lower[sink->count] = low - value;
+    sink->upper[sink->count] = high - value;
+    sink->near[sink->count] = (unsigned char)(near != 0);
+    sink->soft[sink->count] = (unsigned char)(soft != 0);
+    sink->count++;
+}
+
+/* The linear combination C x_k = C (G_k w + c_k): its row sum_q C[q] G_k[q, :] into ``out`` (nf); returns
+ * sum_q C[q] c_k[q]. */
+static double combine_states(int nx, int nf, const double *coefficients, const double *gk, const double *ck, double *out) {
+    double value = 0.0;
+    int q, c;
+    memset(out, 0, (size_t)nf * sizeof(double));
+    for (q = 0; q < nx; q++) {
+        double weight = coefficients[q];
+        if (weight == 0.0) continue;
+        value += weight * ck[q];
+        for (c = 0; c < nf; c++) out[c] += weight * gk[(size_t)q * nf + c];
+    }
+    return value;
+}
+
+int cosim_qp_rows(int N, int nx, int nt, int ny, const double *gamma, const double *offset,
+                  const double *tension_rows, const double *tension_offset, const double *y, const double *yx,
+                  const double *k, const double *kx, const double *u_nom, const double *x_nom,
+                  const unsigned char *slack, const int *speed_index, const int *position_index,
+                  const CosimRowLimits *limits, double *rows, double *lower, double *upper, unsigned char *near,
+                  unsigned char *soft) {
+    int nu = 3 * nt, nf = (N - 1) * 2 * nt, stage, i, q, axis;
+    RowSink sink;
+    sink.nf = nf; sink.count = 0; sink.rows = rows; sink.lower = lower; sink.upper = upper; sink.near = near;
+    sink.soft = soft;
+    for (stage = 1; stage < N; stage++) { /* T_1..T_{N-1} >= T_min (a slack tether: no bound) */
+        for (i = 0; i < nt; i++) {
+            double low = slack && slack[i] ? -INFINITY : limits->min_tension;
+            emit_row(&sink, tension_rows + ((size_t)stage * nt + i) * nf, tension_offset[stage * nt + i], low, INFINITY,
+                     u_nom[stage * nu + i] < 1.5 * limits->min_tension, 0);
+        }
+    }
+    for (axis = 0; axis < 2; axis++) { /* the robots' speeds, then positions, at x_2..x_N */
+        const int *index = axis == 0 ? speed_index : position_index;
+        double bound = axis == 0 ? limits->max_speed : limits->max_ugv_position;
+        for (stage = 1; stage < N; stage++) {
+            for (i = 0; i < 2 * nt; i++) {
+                int s = index[i];
+                emit_row(&sink, gamma + ((size_t)stage * nx + s) * nf, offset[stage * nx + s], -bound, bound,
+                         fabs(x_nom[stage * nx + s]) > 0.5 * bound, 0);
+            }
+        }
+    }
+    for (stage = 1; stage < N; stage++) { /* r_P ~ y^nom + C_y (x - x^nom) at x_2..x_N (soft) */
+        for (i = 0; i < 3; i++) {
+            const double *cy = yx + ((size_t)stage * ny + i) * nx;
+            double nominal = y[stage * ny + i], low = limits->payload_low[i], high = limits->payload_high[i], value;
+            value = combine_states(nx, nf, cy, gamma + (size_t)stage * nx * nf, offset + (size_t)stage * nx,
+                                   rows + (size_t)sink.count * nf);
+            for (q = 0; q < nx; q++) value -= cy[q] * x_nom[stage * nx + q];
+            emit_row(&sink, rows + (size_t)sink.count * nf, nominal + value, low, high,
+                     fmin(nominal - low, high - nominal) < 0.25 * (high - low), 1);
+        }
+    }
+    for (stage = 1; stage < N && slack; stage++) { /* a slack tether stays slack: K_i(x) <= (L - margin)^2 (soft) */
+        for (i = 0; i < nt; i++) {
+            const double *kxi = kx + ((size_t)stage * nt + i) * nx;
+            double value;
+            if (!slack[i]) continue;
+            value = combine_states(nx, nf, kxi, gamma + (size_t)stage * nx * nf, offset + (size_t)stage * nx,
+                                   rows + (size_t)sink.count * nf);
+            for (q = 0; q < nx; q++) value -= kxi[q] * x_nom[stage * nx + q];
+            emit_row(&sink, rows + (size_t)sink.count * nf, k[stage * nt + i] + value, -INFINITY, limits->slack_limit_sq, 1, 1);
+        }
+    }
+    return sink.count;
+}

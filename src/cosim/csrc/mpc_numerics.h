@@ -93,4 +93,28 @@ double cosim_qp_objective(int N, int nx, int nt, int ny, int ns, const double *g
                           const double *accel_hessian, const double *accel_gradient_map, const double *committed,
                           const double *t_prev, double damping, const double *w_nom, double *hessian,
                           double *gradient, double *work);
+/* The limits of the QP's general rows (cosim.mpc.controller, QpStage._bound_rows). */
+typedef struct {
+    double min_tension;            /* [N] lower bound of every taut tether's tension */
+    double max_speed;              /* [m/s] bound of each robot velocity component */
+    double max_ugv_position;       /* [m] bound of each robot position coordinate */
+    double payload_low[3];         /* [m] the payload box, already less the output offset */
+    double payload_high[3];
+    double slack_limit_sq;         /* [m^2] (L - margin)^2 a slack tether's squared length stays below */
+} CosimRowLimits;
+
+/* Rows of the QP's general constraints for T_1..T_{N-1} and x_2..x_N, values lower <= R w <= upper, in five
+ * groups: the tensions (nt per stage; -inf below for a tether marked in ``slack``), the robots' speeds and
+ * positions (indices speed_index, position_index into the state, 2 nt each), the payload box (the first three
+ * outputs, soft) and the slack tethers' lengths (one row per slack tether per stage, soft). ``near`` (0/1) marks
+ * the rows whose nominal value (u_nom N x nu, x_nom N x nx, y N x ny, yx N x ny x nx, k N x nt, kx N x nt x nx)
+ * is near a bound; ``soft`` the soft ones. Returns the row count, (N - 1)(5 nt + 3 + slack count), of R
+ * (rows x nf, row-major); arrays are sized for (N - 1)(6 nt + 3) rows. */
+int cosim_qp_rows(int N, int nx, int nt, int ny, const double *gamma, const double *offset,
+                  const double *tension_rows, const double *tension_offset, const double *y, const double *yx,
+                  const double *k, const double *kx, const double *u_nom, const double *x_nom,
+                  const unsigned char *slack, const int *speed_index, const int *position_index,
+                  const CosimRowLimits *limits, double *rows, double *lower, double *upper, unsigned char *near,
+                  unsigned char *soft);
+
 #endif

@@ -54,6 +54,7 @@ let go slack with more than three robots (status 3).
 
 from __future__ import annotations
 
+import ctypes
 import time
 from pathlib import Path
 from dataclasses import dataclass, field, replace
@@ -67,7 +68,7 @@ from ..parameters import NON_NEGATIVE, POSITIVE, Bounds, PlantParams, UgvParams,
 from .codegen import CompileReport, DenseCall, compiled, densified
 from .parametric import parameter_vector, symbolic_params
 from .discretise import ZeroOrderHold
-from .numerics import mpc_numerics
+from .numerics import RowLimits, mpc_numerics
 from ..controller_status import ControllerStatus
 from .disturbance import RCOND as DISTURBANCE_RCOND
 from .disturbance import DisturbanceObserver
@@ -683,43 +684,30 @@ class QpStage:
             (p.gamma, p.offset, p.tension_rows, p.tension_offset), p.y, p.yx, x_nom, self.refs, q.output_weights,
             q.tension_weights, cost.rows, cost.targets, q.accel_hessian, q.accel_gradient_map, self.c.committed,
             self.t_prev, damping, u_nom[1:, n:].ravel())
-        groups = self._bound_rows(p, u_nom, x_nom)
+        rows, lower, upper, near, soft = self._bound_rows(p, u_nom, x_nom)
         moving = np.tile(self.c.moving_axes(), self.N - 1)  # a robot found stopped: a = 0 (cosim.mpc.stall)
-        qp = CondensedQp(hessian, gradient, np.vstack([g.rows for g in groups]),
-                         np.concatenate([q.lower * moving, *(g.lower for g in groups)]),
-                         np.concatenate([q.upper * moving, *(g.upper for g in groups)]),
-                         np.concatenate([np.full(len(g.rows), g.soft) for g in groups]))
-        return qp, p, np.concatenate([g.near for g in groups])
+        qp = CondensedQp(hessian, gradient, rows, np.concatenate([q.lower * moving, lower]),
+                         np.concatenate([q.upper * moving, upper]), soft)
+        return qp, p, near
 
-    def _bound_rows(self, p: _AffinePrediction, u_nom, x_nom) -> list[_RowGroup]:
-        """The general rows of the QP, for T_1..T_{N-1} and x_2..x_N (T_0 and x_1 are fixed by
-        the committed command: no decision changes them), each with its nominal value's nearness."""
+    def _bound_rows(self, p: _AffinePrediction, u_nom, x_nom):
+        """(rows, lower, upper, near, soft): the general rows of the QP (csrc/mpc_numerics.c, cosim_qp_rows),
+        for T_1..T_{N-1} and x_2..x_N (T_0 and x_1 are fixed by the committed command: no decision changes
+        them), in five groups: the tensions (none for a tether let go slack), the robots' speeds and
+        positions, the payload box (soft; for the measured payload, which the model's is offset from) and the
+        slack tethers' lengths (soft), each row with whether its nominal value is near a bound."""
         s, q = self.c.settings, self.k
-        slack = self._slack_tethers()
-        low = np.full(self.c.n, s.min_tension)
-        low[slack] = -np.inf
-        tensions = _RowGroup.of(p.tension_rows[1:], p.tension_offset[1:], low, np.inf,
-                                u_nom[1:, 0:self.c.n] < 1.5 * s.min_tension)
-        speeds = _RowGroup.of(p.gamma[1:, q.speed_index], p.offset[1:, q.speed_index], -s.max_speed, s.max_speed,
-                              np.abs(x_nom[1:, q.speed_index]) > 0.5 * s.max_speed)
-        positions = _RowGroup.of(p.gamma[1:, q.position_index], p.offset[1:, q.position_index],
-                                 -s.max_ugv_position, s.max_ugv_position,
-                                 np.abs(x_nom[1:, q.position_index]) > 0.5 * s.max_ugv_position)
-        # r_P ~ y^nom + C_y (x - x^nom) at x_2..x_N
-        c_y = p.yx[1:, 0:3]
-        nominal = p.y[1:, 0:3]
-        offset = self.c.output_offset  # the box is for the measured payload: the model's is offset from it
-        low = np.array([-s.max_payload_horizontal, -s.max_payload_horizontal, s.payload_min_z]) - offset
-        high = np.array([s.max_payload_horizontal, s.max_payload_horizontal, s.payload_max_z]) - offset
-        payload = _RowGroup.of(c_y @ p.gamma[1:], nominal + apply_each(c_y, p.offset[1:] - x_nom[1:]), low, high,
-                               np.minimum(nominal - low, high - nominal) < 0.25 * (high - low), soft=True)
-        # a slack tether stays slack: K_i(x) <= (L - SLACK_MARGIN)^2 at x_2..x_N (soft)
-        kx = p.kx[1:][:, slack]
-        slack_rows = kx @ p.gamma[1:]
-        slack_offset = p.k[1:][:, slack] + (kx @ (p.offset[1:] - x_nom[1:])[:, :, None])[:, :, 0]
-        inside = _RowGroup.of(slack_rows, slack_offset, -np.inf, (self.c.plant.tethers.length - SLACK_MARGIN) ** 2,
-                              np.ones(slack_offset.shape, dtype=bool), soft=True)
-        return [tensions, speeds, positions, payload, inside]
+        slack = np.zeros(self.c.n, dtype=bool)
+        slack[self._slack_tethers()] = True
+        offset = self.c.output_offset
+        limits = RowLimits(s.min_tension, s.max_speed, s.max_ugv_position,
+                           (ctypes.c_double * 3)(*(np.array([-s.max_payload_horizontal, -s.max_payload_horizontal,
+                                                             s.payload_min_z]) - offset)),
+                           (ctypes.c_double * 3)(*(np.array([s.max_payload_horizontal, s.max_payload_horizontal,
+                                                             s.payload_max_z]) - offset)),
+                           (self.c.plant.tethers.length - SLACK_MARGIN) ** 2)
+        return self.c.numerics.qp_rows((p.gamma, p.offset, p.tension_rows, p.tension_offset), p.y, p.yx, p.k, p.kx,
+                                       u_nom, x_nom, slack, q.speed_index, q.position_index, limits)
 
     def solve(self, u_nom, x_nom, shooting, damping: float = 0.0):
         """(U (N, nu), X (N, nx), message), or (None, None, message) when the QP has no solution.
@@ -753,29 +741,6 @@ class QpStage:
         accelerations = np.vstack([self.c.committed, w.reshape(self.N - 1, 2 * self.c.n)])
         tensions = (p.tension_rows @ w) + p.tension_offset
         return np.hstack([tensions, accelerations]), p.gamma @ w + p.offset, message
-
-
-@dataclass(frozen=True)
-class _RowGroup:
-    """General QP rows lower <= rows w <= upper, flattened, with which are near a bound."""
-
-    rows: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    near: np.ndarray
-    soft: bool
-
-    @classmethod
-    def of(cls, rows, offset, low, high, near, soft: bool = False) -> _RowGroup:
-        """Rows (K, r, nw) of values rows w + offset (K, r) bounded by low, high (scalars or (r,))."""
-        low, high = np.broadcast_to(low, offset.shape), np.broadcast_to(high, offset.shape)
-        return cls(_stacked_rows(rows), (low - offset).ravel(), (high - offset).ravel(),
-                   np.asarray(near).ravel(), soft)
-
-
-def _stacked_rows(blocks: np.ndarray) -> np.ndarray:
-    """(K, r, c) row blocks as one (K r, c) matrix (c may be 0: a horizon of one sample)."""
-    return blocks.reshape(blocks.shape[0] * blocks.shape[1], blocks.shape[2])
 
 
 @dataclass(frozen=True)

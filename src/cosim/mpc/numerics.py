@@ -53,6 +53,14 @@ def _check(status: int, what: str) -> None:
         raise CosimError(f"{what}: sizes out of range (C status {status})")
 
 
+class RowLimits(ctypes.Structure):
+    """CosimRowLimits (csrc/mpc_numerics.h): the limits of the QP's general rows [SI units]."""
+
+    _fields_ = [("min_tension", ctypes.c_double), ("max_speed", ctypes.c_double),
+                ("max_ugv_position", ctypes.c_double), ("payload_low", ctypes.c_double * 3),
+                ("payload_high", ctypes.c_double * 3), ("slack_limit_sq", ctypes.c_double)]
+
+
 class MpcNumerics:
     """The compiled building blocks (module docstring); each method states its shapes."""
 
@@ -82,6 +90,10 @@ class MpcNumerics:
         library.cosim_qp_objective_work_size.argtypes = [_INT] * 5
         library.cosim_qp_objective.restype = ctypes.c_double
         library.cosim_qp_objective.argtypes = [_INT] * 5 + [_DOUBLES] * 16 + [ctypes.c_double] + [_DOUBLES] * 4
+        library.cosim_qp_rows.argtypes = [_INT] * 4 + [_DOUBLES] * 10 + [ctypes.POINTER(ctypes.c_ubyte),
+                                           ctypes.POINTER(_INT), ctypes.POINTER(_INT), ctypes.POINTER(RowLimits),
+                                           _DOUBLES, _DOUBLES, _DOUBLES, ctypes.POINTER(ctypes.c_ubyte),
+                                           ctypes.POINTER(ctypes.c_ubyte)]
         library.cosim_qp_solve.argtypes = [_INT, _INT, *[_DOUBLES] * 5, ctypes.POINTER(_INT), _INT, ctypes.c_double,
                                            _DOUBLES, ctypes.POINTER(_INT)]
 
@@ -186,6 +198,26 @@ class MpcNumerics:
                                                                           *arrays)),
                                   float(damping), _pointer(w_nom), _pointer(hessian), _pointer(gradient), _pointer(work))
         return hessian, gradient
+
+    def qp_rows(self, prediction, y, yx, k, kx, u_nom, x_nom, slack, speed_index, position_index,
+                limits: RowLimits) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(rows, lower, upper, near, soft) of the QP's general constraints (csrc/mpc_numerics.h, cosim_qp_rows):
+        ``prediction`` (G, c, P, p) of ``qp_predict``; ``slack`` (nt,) the tethers let go slack."""
+        gamma, offset, tension_rows, tension_offset = (_doubles(v) for v in prediction)
+        stages, nx, nf = gamma.shape
+        nt, ny = tension_rows.shape[1], y.shape[1]
+        capacity = max(1, (stages - 1) * (6 * nt + 3))
+        rows, lower, upper = np.empty((capacity, nf)), np.empty(capacity), np.empty(capacity)
+        near, soft = np.empty(capacity, dtype=np.uint8), np.empty(capacity, dtype=np.uint8)
+        slack = np.ascontiguousarray(slack, dtype=np.uint8)
+        speed_index, position_index = (np.ascontiguousarray(v, dtype=np.intc) for v in (speed_index, position_index))
+        ints = ctypes.POINTER(_INT)
+        count = self.c.cosim_qp_rows(stages, nx, nt, ny, *map(_pointer, (gamma, offset, tension_rows, tension_offset,
+                                                                          *(_doubles(v) for v in (y, yx, k, kx, u_nom, x_nom)))),
+                                     _pointer(slack), speed_index.ctypes.data_as(ints),
+                                     position_index.ctypes.data_as(ints), ctypes.byref(limits), _pointer(rows),
+                                     _pointer(lower), _pointer(upper), _pointer(near), _pointer(soft))
+        return rows[:count], lower[:count], upper[:count], near[:count].astype(bool), soft[:count].astype(bool)
 
     def qp_solve(self, hessian, gradient, rows, upper, lower, sense, iteration_limit: int = 0,
                  time_limit: float = 0.0) -> tuple[np.ndarray, int, int]:

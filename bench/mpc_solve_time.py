@@ -252,7 +252,6 @@ def main(argv: list[str] | None = None) -> int:
                "nmpc-rti": run_ours("nmpc", args.samples, max_iterations=1)}
     if args.ablation:
         results["ltv-vm"] = run_ours("ltv", args.samples, code_generation=False)
-        results["ltv-osqp"] = run_ours("ltv", args.samples, qp_solver="osqp")
         results["ltv-blas2"] = run_ours("ltv", args.samples, blas_threads=2)
     try:
         results["do-mpc"] = run_do_mpc(args.samples)

@@ -379,7 +379,7 @@ def main() -> int:
               "against do-mpc\" (`--convergence`) shows how the gaps fall.", ""]
     solve_times = bench("mpc_solve_time.py", "--ablation")
     lines += ["## MPC solve times against do-mpc", "", "`python bench/mpc_solve_time.py --ablation` (closed loop with the",
-              "plant model, 25 samples; `ltv-vm`, `ltv-osqp` and `ltv-blas2` each undo one speed-up of `ltv`):", "", "```",
+              "plant model, 25 samples; `ltv-vm` and `ltv-blas2` each undo one speed-up of `ltv`):", "", "```",
               solve_times, "```", "", *goal_lines(solve_times), "",
               "What makes it fast: the model functions (the ODE's Jacobians, the RK4 shooting) are generated as C by",
               "CasADi and compiled once per machine (`code_generation`), the Jacobians from the implicit function",

@@ -122,7 +122,8 @@ def test_the_paper_model_is_exponentiated_without_squaring(rest_state):  # noqa:
     z0 = controller.reduce(x_full)
     t_prev = controller._static_balance(x_full, np.zeros(3))[0]
     u_nom, x_nom = controller._nominal(z0, t_prev, np.zeros(3))
-    QpStage(controller, z0, np.zeros((15, 5)), t_prev, np.zeros(3))._stage_models(u_nom, x_nom, None)
+    controller.hold_formation(controller.formation_of(x_full))
+    QpStage(controller, z0, np.zeros((15, 5)), t_prev, np.zeros(3)).solve(u_nom, x_nom, None)
     zoh = controller.zero_order_hold
     points, inputs = np.vstack([z0, x_nom]), np.vstack([u_nom, u_nom[-1:]])
     models = controller._functions["linear"].stacked(16, points.T, inputs.T, np.zeros(3))[0][:15]
@@ -140,6 +141,18 @@ def test_zero_order_hold_of_a_double_integrator_is_exact():
     assert np.allclose(a_d[0], [[1.0, dt], [0.0, 1.0]], atol=1e-15)
     assert np.allclose(b_d[0, :, 0], [dt**2 / 2, dt], atol=1e-15)
     assert np.allclose(d[0], [-9.81 * dt**2 / 2, -9.81 * dt], atol=1e-14)
+
+
+def stage_models(controller: MpcController, z0, u_nom, x_nom):
+    """The stage models of the sparse form, from the controller's linearisation and zero-order holds (their
+    balancing as the solve left it): (A_d, B_d, d) of the N intervals and y, dy/dx, K, dK/dx at x_1..x_N."""
+    N = controller.settings.horizon
+    points, inputs = np.vstack([z0, x_nom]), np.vstack([u_nom, u_nom[-1:]])
+    models, y, yx, k, kx = controller._functions["linear"].stacked(N + 1, points.T, inputs.T, np.zeros(3))
+    first = ZeroOrderHold(controller.settings.latency, controller.first_hold.split)(models[:1])
+    rest = ZeroOrderHold(controller.settings.sample_time, controller.zero_order_hold.split)(models[1:N])
+    a_d, b_d, d = (np.concatenate(parts) for parts in zip(first, rest))
+    return a_d, b_d, d, (y[1:, 0], yx[1:], k[1:, 0], kx[1:])
 
 
 @pytest.mark.parametrize("bound", ["speed", "tension"])
@@ -163,7 +176,7 @@ def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_st
     u_qp, states_qp, message = stage.solve(u_nom, x_nom, None)
     assert u_qp is not None, message
 
-    a_d, b_d, d, (y, yx, k, kx) = stage._stage_models(u_nom, x_nom, None)
+    a_d, b_d, d, (y, yx, k, kx) = stage_models(controller, z0, u_nom, x_nom)
     opti = ca.Opti()
     xs, us = opti.variable(controller.n_x, N), opti.variable(controller.n_u, N)
     w_y = np.r_[[s.weight_position / s.position_scale] * 3, [s.weight_swing_rate / s.swing_rate_scale] * 2]
@@ -178,7 +191,7 @@ def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_st
         cost += ca.sumsqr(cost_rows @ xs[:, j] - cost_targets)
         opti.subject_to(k[j] + kx[j] @ (xs[:, j] - x_nom[j]) == stage.lengths_sq)
         if j:  # x_1 and T_0 follow from the committed command: no decision changes them
-            opti.subject_to(opti.bounded(-s.max_speed, xs[stage.k.speed_index, j], s.max_speed))
+            opti.subject_to(opti.bounded(-s.max_speed, xs[controller.qp_constants.speed_index, j], s.max_speed))
             opti.subject_to(us[0:n, j] >= s.min_tension)
         opti.subject_to(opti.bounded(-0.1, us[n:, j], 0.1))
     opti.subject_to(us[n:, 0] == controller.committed)
@@ -191,7 +204,7 @@ def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_st
     assert cost_qp == pytest.approx(float(solution.value(cost)), rel=1e-6)
     assert np.abs(sparse - u_qp).max() < 1e-3
     if bound == "speed":
-        speeds = np.asarray(opti.value(xs))[stage.k.speed_index]
+        speeds = np.asarray(opti.value(xs))[controller.qp_constants.speed_index]
         assert np.abs(speeds).max() == pytest.approx(s.max_speed, abs=1e-6)  # a speed bound was active
     else:
         assert sparse[1:, 0:n].min() == pytest.approx(s.min_tension, abs=1e-6)  # a tension bound was active

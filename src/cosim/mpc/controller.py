@@ -27,7 +27,7 @@ With tau = T_s (Mpc.fmu communicating once per sample) every interval is T_s.
 Both formulations (``MpcSettings.formulation``) build the same QP (cosim.mpc.qp, condensed to the inputs) from a
 linearisation of the model about a nominal trajectory, discretised exactly
 (zero-order hold, batched matrix exponential, cosim.mpc.discretise), and solve it
-with DAQP (dual active set; ``qp_solver = "osqp"`` for ADMM):
+with DAQP (dual active set, compiled from its C sources; the QP is built and solved in C, csrc/mpc_stage.c):
 
 - ``ltv``: one QP per sample, the model linearised along the shifted previous
   prediction: the paper's linear time-varying MPC;
@@ -75,8 +75,8 @@ from .disturbance import DisturbanceObserver
 from .formation import FormationReference, StateCost
 from .prediction import PredictionModel, taut_compliance
 from .stall import STALL_RESPONSES, StallMonitor, StallResponse
-from .qp import (QP_SOLVERS, CondensedQp, apply_each, difference_operator, eliminate_tensions, load_solver,
-                 solve_qp)
+from .qp import QP_SOLVERS, difference_operator
+from .stage import StageSolver, casadi_function
 from ..robot_layout import robot_name
 
 Formulation = Literal["nmpc", "ltv"]
@@ -150,7 +150,7 @@ class MpcSettings:
     step_damping: float = quantity(0.01, "1", "nmpc: weight of |w - w_nom|^2 on an SQP step after one that widened "
                                              "the gaps, relative to the QP Hessian's largest entry (Levenberg-Marquardt; "
                                              "0: full Gauss-Newton steps always)", NON_NEGATIVE)
-    qp_solver: str = quantity("daqp", "", "QP solver: daqp (dual active set) or osqp (ADMM)")
+    qp_solver: str = quantity("daqp", "", "QP solver: daqp (dual active set, compiled from its C sources)")
     code_generation: bool = quantity(True, "", "compile the model functions to C (cached; needs a C compiler)")
     blas_threads: int = quantity(1, "1", "BLAS threads during a solve (its matrices are small: more gain nothing)")
 
@@ -194,7 +194,6 @@ class MpcController:
                  prebuilt: tuple[Path, ...] = ()):
         self.plant, self.ugv, self.settings = plant, ugv, settings
         self.prebuilt = prebuilt  # folders of model functions compiled at the build (Mpc.fmu's), looked in first
-        load_solver(settings.qp_solver)
         symbols, p = symbolic_params(plant)  # one model, its parameters an input (cosim.mpc.parametric) ...
         self.parametric = PredictionModel(symbols, ugv, settings.sample_time, settings.substeps, p)
         self.model = self.parametric.bound(plant)  # ... and bound to this plant's values
@@ -214,6 +213,7 @@ class MpcController:
         split = self.model.layout.balloon_payload.stop
         self.zero_order_hold = ZeroOrderHold(settings.sample_time, split, self.numerics)
         self.first_hold = ZeroOrderHold(settings.latency, split, self.numerics)
+        self.stage_solver = self._stage_solver(split)
         self.durations = np.r_[settings.latency, np.full(settings.horizon - 1, settings.sample_time)]  # [s]
         self._blas = ThreadpoolController()  # small matrices: a second BLAS thread gains nothing (bench ablation)
         self._plan_u: np.ndarray | None = None  # (N, n_u)
@@ -228,9 +228,23 @@ class MpcController:
         """Model a delay of ``latency`` [s] (0 < latency <= sample_time) from a measurement to its command."""
         self.settings = replace(self.settings, latency=float(latency))  # checks the value (ParameterError)
         self.first_hold = ZeroOrderHold(self.settings.latency, self.model.layout.balloon_payload.stop, self.numerics)
+        self.stage_solver.set_latency(self.settings.latency)
         self.durations[0] = self.settings.latency
 
     # -- model pieces ----------------------------------------------------------------------
+    def _stage_solver(self, split: int) -> StageSolver:
+        """The C stage (cosim.mpc.stage) with this controller's sizes, weights and linearisation."""
+        q, s = self.qp_constants, self.settings
+        sizes = {"N": s.horizon, "nx": self.n_x, "nt": self.n, "ny": 5, "split": split, "sample_time": s.sample_time,
+                 "latency": s.latency, "tether_length": self.plant.tethers.length,
+                 "tether_stiffness": self.plant.tethers.stiffness, "length_band": LENGTH_BAND, "a_max": self.ugv.a_max}
+        arrays = {"params": parameter_vector(self.plant), "compliance": self.compliance,
+                  "output_weights": q.output_weights, "tension_weights": q.tension_weights,
+                  "accel_hessian": q.accel_hessian, "accel_gradient_map": q.accel_gradient_map,
+                  "speed_index": np.array(q.speed_index, dtype=np.intc),
+                  "position_index": np.array(q.position_index, dtype=np.intc)}
+        return StageSolver(self.numerics, sizes, casadi_function(*self._linear_code), arrays)
+
     def _input_selection(self) -> np.ndarray:
         """S with u_model (12) = S u (9): tensions, then (ax, ay, alpha = 0) per UGV."""
         select = np.zeros((self.model.n_u, self.n_u))
@@ -266,9 +280,12 @@ class MpcController:
         N = self.settings.horizon
         linear, step = self.model_functions()
         self.compile_reports: list[CompileReport] = []
+        self._linear_code: tuple[ca.Function, Path | None] = (linear, None)  # for the C stage (cosim.mpc.stage)
         if self.settings.code_generation:
+            raw = linear
             (linear, linear_report), (step, step_report) = (compiled(f, prebuilt=self.prebuilt) for f in (linear, step))
             self.compile_reports = [linear_report, step_report]
+            self._linear_code = (raw, linear_report.library)
         p = ca.DM(parameter_vector(self.plant))
         x, u, wind, dt = ca.MX.sym("x", self.n_x), ca.MX.sym("u", self.n_u), ca.MX.sym("wind", 3), ca.MX.sym("dt")
         linear = ca.Function("mpc_linear_bound", [x, u, wind], linear(x, u, wind, p))
@@ -416,29 +433,6 @@ class MpcController:
             self.stalls.expect(None)
             result = self._fallback(x0, message, iterations)
         return self._finish(result, started)
-
-    def effective_lengths_sq(self, measured_sq: np.ndarray, tensions: np.ndarray) -> tuple[np.ndarray, bool]:
-        """The squared lengths L_i^2 [m^2] the taut rows hold, from the measured squared tether lengths
-        K_i(x0) [m^2] and the tensions T_i [N] of the plan now applying (cosim.mpc.prediction), and whether
-        every measured length was plausible (within LENGTH_BAND of the model's).
-
-        The tethers' effective lengths are measured, not taken from the model: a plant tether 1 % shorter
-        than ``tether.length`` made every rigid taut row ask for a 4 cm stretch at once (no plan had
-        non-negative tensions). Rigid rows (three tethers) hold K_i = K_i(x0); elastic rows (more than
-        three) K_i = L_i^2 + e_i T_i, so L_i = sqrt(K_i(x0)) - T_i / k. A length further than LENGTH_BAND
-        from the model's (a slack tether; a master's all-zero first measurement) and a tether let go slack
-        (cosim.mpc.stall) keep the model's length.
-        """
-        natural = np.full(self.n, self.plant.tethers.length)
-        lengths = np.sqrt(np.maximum(np.asarray(measured_sq, dtype=float), 0.0))
-        if self.compliance.any():
-            lengths = lengths - np.asarray(tensions, dtype=float) / self.plant.tethers.stiffness
-        plausible = np.abs(lengths / natural - 1.0) <= LENGTH_BAND
-        lengths[~plausible] = natural[~plausible]
-        if self.compliance.any():
-            released = sorted(self.stalls.stopped)
-            lengths[released] = natural[released]
-        return lengths**2, bool(plausible.all())
 
     def _robot_velocities(self, x0: np.ndarray) -> np.ndarray:
         """(n, 2) [m/s]: each robot's measured velocity in a full state x0."""
@@ -621,7 +615,7 @@ class MpcController:
 
 
 class QpStage:
-    """The QP of one sample about a nominal trajectory (cosim.mpc.qp), solved.
+    """The QP of one sample about a nominal trajectory (cosim.mpc.qp), solved in C (csrc/mpc_stage.c).
 
     The model is linearised at (x_k^nom, u_k^nom), k = 0..N-1 (x_0^nom = x0) and
     discretised exactly: x_{k+1} = A_k x_k + B_k u_k + d_k, with d_k the exact affine
@@ -630,135 +624,58 @@ class QpStage:
     nominal point. Outputs and tether lengths are linearised at x_{k+1}^nom; the
     tensions follow from the taut tethers and the states from the dynamics, which
     leaves the accelerations a_1..a_{N-1} as the QP's variables.
+
+    The general rows (tension, speed, position and payload bounds, and a slack tether's length) are added
+    lazily: the QP is solved with the acceleration bounds and the rows whose nominal value is near a bound;
+    if that solution breaks a row left out, again with every row. A solution that keeps every bound is the
+    optimum of the whole QP. If none keeps them, the tension bounds become soft (``softened``): the plan that
+    comes nearest to them, recovering within the sample (a plant that differs from the model, a robot found
+    stopped whose tether goes slack). Not from a measurement whose tether lengths are far from the model's
+    (``plausible``: a master's all-zero first values gave a plan that drove the robots inwards at a_max).
+    Otherwise a QP without a solution is a failed solve (the controller falls back).
+
+    The tethers' effective lengths the taut rows hold are measured, not taken from the model, at the first
+    solve of the sample (csrc/mpc_stage.c, effective_lengths), and kept for its later SQP iterations: a plant
+    tether 1 % shorter than ``tether.length`` made every rigid taut row ask for a 4 cm stretch at once (no
+    plan had non-negative tensions). Rigid rows (three tethers) hold K_i = K_i(x0); elastic rows (more than
+    three) K_i = L_i^2 + e_i T_i, so L_i = sqrt(K_i(x0)) - T_i / k with T_i the tensions of the plan now
+    applying. A length further than LENGTH_BAND from the model's (a slack tether; a master's all-zero first
+    measurement) and a tether let go slack (cosim.mpc.stall) keep the model's length.
     """
 
     def __init__(self, controller: MpcController, x0, refs, t_prev, wind):
         c = controller
         self.c, self.x0, self.refs, self.wind, self.t_prev = c, x0, refs, wind, t_prev
-        # K the taut rows hold [m^2]: rigid tethers, at x0 (at least L^2, from the first linearisation); elastic, L^2
-        self.lengths_sq: np.ndarray | None = None
+        # K the taut rows hold [m^2], set at the first solve of the sample, and whether plausible
+        self.lengths = {"lengths_sq": np.zeros(c.n), "have": False, "plausible": False}
         self.transitions: np.ndarray | None = None  # dx_{k+1}/dx_k of the latest prediction, tensions eliminated
-        self.plausible = False  # whether every measured tether length is near the model's (``_stage_models``)
         self.softened = False  # whether the last solution needed the tension bounds soft (``solve``)
-        self.N, self.k = c.settings.horizon, c.qp_constants
+        self.N = c.settings.horizon
 
-    def _stage_models(self, u_nom, x_nom, shooting):
-        N = self.N
-        points = np.vstack([self.x0, x_nom])  # x_0, x_1^nom..x_N^nom: one evaluation for all
-        inputs = np.vstack([u_nom, u_nom[-1:]])
-        models, y, yx, k, kx = self.c._functions["linear"].stacked(N + 1, points.T, inputs.T, self.wind)
-        # models: [A_k, B_k, c_k] of dx/dt = A x + B u + c; the first over the latency, the others over T_s
-        holds = [self.c.first_hold(models[:1])] + ([self.c.zero_order_hold(models[1:N])] if N > 1 else [])
-        a_d, b_d, d = (np.concatenate(parts) for parts in zip(*holds))
-        if shooting is not None:
-            d = shooting - apply_each(a_d, points[:N]) - apply_each(b_d, u_nom)
-        if self.lengths_sq is None:
-            self.lengths_sq, self.plausible = self.c.effective_lengths_sq(k[0, 0], self.t_prev)
-        return a_d, b_d, d, (y[1:, 0], yx[1:], k[1:, 0], kx[1:])
+    @property
+    def lengths_sq(self) -> np.ndarray:
+        """The squared lengths [m^2] the taut rows hold (after the first ``solve``)."""
+        return self.lengths["lengths_sq"]
 
-    def _slack_tethers(self) -> list[int]:
-        """The tethers let go slack: those of robots found stopped (cosim.mpc.stall), if the robots are more than
-        three (the others can carry the load; with three, each is needed)."""
-        return sorted(self.c.stalls.stopped) if self.c.compliance.any() else []
-
-    def predict(self, u_nom, x_nom, shooting) -> _AffinePrediction:
-        """States x_1..x_N and tensions T_0..T_{N-1} as affine functions of the free accelerations."""
-        c, n, N = self.c, self.c.n, self.N
-        a_d, b_d, d, (y, yx, k, kx) = self._stage_models(u_nom, x_nom, shooting)
-        taut_rhs = self.lengths_sq - k + apply_each(kx, x_nom)
-        slack = np.zeros((N, n), dtype=bool)
-        slack[:, self._slack_tethers()] = True  # T = 0
-        elim = eliminate_tensions(a_d, b_d, d, kx, taut_rhs, n, self.c.compliance, slack, c.numerics)
-        self.transitions = elim.a
-        prediction = c.numerics.qp_predict((elim.tension_state, elim.tension_accel, elim.tension_offset, elim.a, elim.b,
-                                            elim.d), self.x0, c.committed)
-        return _AffinePrediction(*prediction, y, yx, k, kx)
-
-    def build(self, u_nom, x_nom, shooting, damping: float = 0.0) -> tuple[CondensedQp, _AffinePrediction, np.ndarray]:
-        """The QP in w = [a_1..a_{N-1}] (cosim.mpc.qp), the prediction it was built from, and
-        which of its general rows (``_bound_rows``) are near a bound at the nominal point."""
-        n, q = self.c.n, self.k
-        p = self.predict(u_nom, x_nom, shooting)
-        cost = self.c.state_cost  # |W (S x_k - s_ref)|^2 at x_1..x_N
-        hessian, gradient = self.c.numerics.qp_objective(
-            (p.gamma, p.offset, p.tension_rows, p.tension_offset), p.y, p.yx, x_nom, self.refs, q.output_weights,
-            q.tension_weights, cost.rows, cost.targets, q.accel_hessian, q.accel_gradient_map, self.c.committed,
-            self.t_prev, damping, u_nom[1:, n:].ravel())
-        rows, lower, upper, near, soft = self._bound_rows(p, u_nom, x_nom)
-        moving = np.tile(self.c.moving_axes(), self.N - 1)  # a robot found stopped: a = 0 (cosim.mpc.stall)
-        qp = CondensedQp(hessian, gradient, rows, np.concatenate([q.lower * moving, lower]),
-                         np.concatenate([q.upper * moving, upper]), soft)
-        return qp, p, near
-
-    def _bound_rows(self, p: _AffinePrediction, u_nom, x_nom):
-        """(rows, lower, upper, near, soft): the general rows of the QP (csrc/mpc_numerics.c, cosim_qp_rows),
-        for T_1..T_{N-1} and x_2..x_N (T_0 and x_1 are fixed by the committed command: no decision changes
-        them), in five groups: the tensions (none for a tether let go slack), the robots' speeds and
-        positions, the payload box (soft; for the measured payload, which the model's is offset from) and the
-        slack tethers' lengths (soft), each row with whether its nominal value is near a bound."""
-        s, q = self.c.settings, self.k
-        slack = np.zeros(self.c.n, dtype=bool)
-        slack[self._slack_tethers()] = True
-        offset = self.c.output_offset
+    def solve(self, u_nom, x_nom, shooting, damping: float = 0.0):
+        """(U (N, nu), X (N, nx), message), or (None, None, message) when the QP has no solution (class
+        docstring); ``damping`` the nmpc step's Levenberg-Marquardt weight, relative to the Hessian."""
+        c, s = self.c, self.c.settings
+        offset = c.output_offset  # the box is for the measured payload: the model's is offset from it
         limits = RowLimits(s.min_tension, s.max_speed, s.max_ugv_position,
                            (ctypes.c_double * 3)(*(np.array([-s.max_payload_horizontal, -s.max_payload_horizontal,
                                                              s.payload_min_z]) - offset)),
                            (ctypes.c_double * 3)(*(np.array([s.max_payload_horizontal, s.max_payload_horizontal,
                                                              s.payload_max_z]) - offset)),
-                           (self.c.plant.tethers.length - SLACK_MARGIN) ** 2)
-        return self.c.numerics.qp_rows((p.gamma, p.offset, p.tension_rows, p.tension_offset), p.y, p.yx, p.k, p.kx,
-                                       u_nom, x_nom, slack, q.speed_index, q.position_index, limits)
-
-    def solve(self, u_nom, x_nom, shooting, damping: float = 0.0):
-        """(U (N, nu), X (N, nx), message), or (None, None, message) when the QP has no solution.
-
-        The general rows (tension, speed, position and payload bounds) are added
-        lazily: the QP is solved with the acceleration bounds and the rows whose
-        nominal value is near a bound (``_bound_rows``); if that solution breaks a
-        row left out, again with every row. A solution that keeps every bound is
-        the optimum of the whole QP. If none keeps them, with daqp the tension bounds become
-        soft (``softened``): the plan that comes nearest to them, recovering within the sample
-        (a plant that differs from the model, a robot found stopped whose tether goes slack).
-        Not from a measurement whose tether lengths are far from the model's (``plausible``:
-        a master's all-zero first values gave a plan that drove the robots inwards at a_max).
-        Otherwise a QP without a solution is a failed solve (the controller falls back).
-        """
-        qp, p, near = self.build(u_nom, x_nom, shooting, damping)
-        solver = self.c.settings.qp_solver
-        w, message = solve_qp(qp.with_rows(np.flatnonzero(near)), solver, u_nom[1:, self.c.n:].ravel(), self.c.numerics)
-        if w is not None and np.any(qp.row_violation(w)[~near] > 1e-9):
-            w, message = solve_qp(qp, solver, w, self.c.numerics)
-            message += " (all bounds)"
-        self.softened = False
-        if w is None and solver == "daqp" and (self.plausible or self.c.stalls.stopped):
-            # no plan keeps every tether above T_min: the one nearest to it
-            tension_rows = np.arange(len(qp.soft)) < (self.N - 1) * self.c.n  # _bound_rows' first group
-            w, retried = solve_qp(replace(qp, soft=qp.soft | tension_rows), solver, None, self.c.numerics)
-            self.softened = w is not None
-            message = f"{message}; {retried} with the tension bounds soft" if w is not None else message
-        if w is None:
-            return None, None, message
-        accelerations = np.vstack([self.c.committed, w.reshape(self.N - 1, 2 * self.c.n)])
-        tensions = (p.tension_rows @ w) + p.tension_offset
-        return np.hstack([tensions, accelerations]), p.gamma @ w + p.offset, message
-
-
-@dataclass(frozen=True)
-class _AffinePrediction:
-    """x_{k+1} = G_k w + c_k and T_k = P_k w + p_k (k = 0..N-1), with the outputs' linearisation."""
-
-    gamma: np.ndarray  # G (N, nx, n_free)
-    offset: np.ndarray  # c (N, nx)
-    tension_rows: np.ndarray  # P (N, n_T, n_free)
-    tension_offset: np.ndarray  # p (N, n_T)
-    y: np.ndarray  # y_k^nom at x_1..x_N (N, 5)
-    yx: np.ndarray  # dy/dx there (N, 5, nx)
-    k: np.ndarray  # K_i^nom, squared tether lengths at x_1..x_N (N, n) [m^2]
-    kx: np.ndarray  # dK/dx there (N, n, nx)
-
-    @property
-    def n_free(self) -> int:
-        return self.gamma.shape[2]
+                           (c.plant.tethers.length - SLACK_MARGIN) ** 2)
+        stopped = np.zeros(c.n, dtype=bool)
+        stopped[sorted(c.stalls.stopped)] = True
+        data = {"x0": self.x0, "u_nom": u_nom, "x_nom": x_nom, "shooting": shooting, "wind": self.wind,
+                "refs": self.refs, "t_prev": self.t_prev, "committed": c.committed, "stopped": stopped,
+                "state_rows": c.state_cost.rows, "state_targets": c.state_cost.targets, "limits": limits}
+        outcome = c.stage_solver.solve(data, self.lengths, (c.first_hold, c.zero_order_hold), damping)
+        self.transitions, self.softened = outcome.transitions, outcome.softened
+        return outcome.u, outcome.x, outcome.message
 
 
 @dataclass(frozen=True)

@@ -24,8 +24,10 @@ DAQP_FOLDER = CSRC_FOLDER / "daqp"
 DAQP_VERSION = "0.11.0"
 MPC_NUMERICS = ProjectLibrary(
     "mpc_numerics",
-    (CSRC_FOLDER / "mpc_numerics.c", CSRC_FOLDER / "mpc_qp.c", *sorted(DAQP_FOLDER.glob("*.c"))),
-    (CSRC_FOLDER / "mpc_numerics.h", CSRC_FOLDER / "mpc_qp.h", *sorted(DAQP_FOLDER.glob("*.h"))),
+    (CSRC_FOLDER / "mpc_numerics.c", CSRC_FOLDER / "mpc_qp.c", CSRC_FOLDER / "mpc_stage.c",
+     *sorted(DAQP_FOLDER.glob("*.c"))),
+    (CSRC_FOLDER / "mpc_numerics.h", CSRC_FOLDER / "mpc_qp.h", CSRC_FOLDER / "mpc_stage.h",
+     *sorted(DAQP_FOLDER.glob("*.h"))),
     # DAQP's time limit needs its timer (PROFILING), which needs POSIX's clock_gettime
     (*PROJECT_FLAGS, "-DPROFILING", "-D_POSIX_C_SOURCE=200809L"))
 #: Return values of the C (mpc_numerics.h).

@@ -260,3 +260,77 @@ int cosim_stage_solve(const CosimStageModel *m, CosimStageInput *in, CosimStageR
     if (out->solved) write_plan(m, in, &w, out);
     return 0;
 }
+
+/* -- sequential quadratic programming (nmpc) ------------------------------------------------------------------ */
+
+size_t cosim_sqp_work_size(const CosimStageModel *m, const CosimSqpSettings *sqp, int ns) {
+    const CosimFunction *f = &sqp->shoot;
+    return cosim_stage_work_size(m, ns) + (size_t)m->N * m->nx +
+           doubles_for_bytes(sizeof(double *) * (size_t)(f->n_arg + f->n_res + 2)) +
+           doubles_for_bytes(sizeof(long long) * (size_t)(f->n_iw + 1)) + (size_t)f->n_w + 1;
+}
+
+/* F(x_k, u_k) for k = 0..N-1, x_0 = x0 and x_k = x_nom[k - 1], over the latency, then the sample time; the
+ * largest |F_k - x_nom[k]| into *gap. */
+static int shoot_all(const CosimStageModel *m, const CosimSqpSettings *sqp, const CosimStageInput *in,
+                     const double *u_nom, const double *x_nom, double *shooting, double *scratch, double *gap) {
+    const CosimFunction *f = &sqp->shoot;
+    const double **arg = (const double **)(void *)scratch;
+    double **res = (double **)(void *)(scratch + doubles_for_bytes(sizeof(double *) * (size_t)(f->n_arg + 1)));
+    long long *iw = (long long *)(void *)(scratch + doubles_for_bytes(sizeof(double *) * (size_t)(f->n_arg + f->n_res + 2)));
+    double *w = scratch + doubles_for_bytes(sizeof(double *) * (size_t)(f->n_arg + f->n_res + 2)) +
+                doubles_for_bytes(sizeof(long long) * (size_t)(f->n_iw + 1));
+    int N = m->N, nx = m->nx, nu = 3 * m->nt, k, r;
+    double largest = 0.0;
+    for (k = 0; k < N; k++) {
+        double dt = k == 0 ? m->latency : m->sample_time;
+        arg[0] = k == 0 ? in->x0 : x_nom + (size_t)(k - 1) * nx;
+        arg[1] = u_nom + (size_t)k * nu;
+        arg[2] = in->wind;
+        arg[3] = &dt;
+        arg[4] = m->params;
+        res[0] = shooting + (size_t)k * nx;
+        if (f->eval(arg, res, iw, w, 0) != 0) return COSIM_BAD_SIZE + 2;
+        for (r = 0; r < nx; r++) {
+            double gap_r = fabs(shooting[k * nx + r] - x_nom[k * nx + r]);
+            if (!(gap_r <= largest)) largest = isnan(gap_r) ? INFINITY : gap_r;
+        }
+    }
+    *gap = largest;
+    return 0;
+}
+
+int cosim_sqp_solve(const CosimStageModel *m, const CosimSqpSettings *sqp, CosimStageInput *in, double *u_nom,
+                    double *x_nom, CosimStageResult *result, CosimSqpResult *progress, double *work) {
+    int N = m->N, nx = m->nx, nu = 3 * m->nt, iteration, status, has_previous_gap = 0;
+    double *shooting = work + cosim_stage_work_size(m, in->ns), *scratch = shooting + (size_t)N * nx;
+    double damping = 0.0, previous_gap = 0.0, gap = 0.0;
+    if (sqp->max_iterations < 1) return COSIM_BAD_SIZE;
+    status = shoot_all(m, sqp, in, u_nom, x_nom, shooting, scratch, &gap);
+    if (status) return status;
+    progress->iterations = progress->converged = 0;
+    progress->gap = gap;
+    in->shooting = shooting;
+    for (iteration = 1; iteration <= sqp->max_iterations; iteration++) {
+        in->damping = damping;
+        progress->iterations = iteration;
+        status = cosim_stage_solve(m, in, result, work);
+        if (status || !result->solved) return status;
+        memcpy(u_nom, result->u, (size_t)N * nu * sizeof(double));
+        memcpy(x_nom, result->x, (size_t)N * nx * sizeof(double));
+        status = shoot_all(m, sqp, in, u_nom, x_nom, shooting, scratch, &gap);
+        if (status) return status;
+        progress->gap = gap;
+        if (gap < sqp->defect_tolerance) {
+            progress->converged = 1;
+            break;
+        }
+        if (has_previous_gap) { /* Levenberg-Marquardt: more damping after a widening step, less after a narrowing */
+            damping = gap > previous_gap ? fmax(10.0 * damping, sqp->step_damping) : 0.1 * damping;
+            if (damping < 0.01 * sqp->step_damping) damping = 0.0;
+        }
+        has_previous_gap = 1; /* a previous gap exists from the second iteration on */
+        previous_gap = gap;
+    }
+    return 0;
+}

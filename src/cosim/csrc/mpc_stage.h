@@ -67,4 +67,28 @@ size_t cosim_stage_work_size(const CosimStageModel *model, int ns);
  * another nonzero status (a model function failed, or sizes out of range). */
 int cosim_stage_solve(const CosimStageModel *model, CosimStageInput *in, CosimStageResult *result, double *work);
 
+/* The nmpc formulation: sequential quadratic programming on the multiple-shooting NLP (cosim.mpc.controller,
+ * MpcController._sqp). ``shoot`` (x, u, wind, dt, p) -> the RK4 shooting over dt [s]. */
+typedef struct {
+    CosimFunction shoot;
+    int max_iterations;         /* >= 1 (1: a real-time iteration) */
+    double defect_tolerance;    /* the largest shooting gap of a converged solution */
+    double step_damping;        /* the proximal weight after a step that widened the gaps (0: none) */
+} CosimSqpSettings;
+
+typedef struct {
+    int iterations, converged;
+    double gap;                 /* the largest shooting gap |F(x_k, u_k) - x_{k+1}| of the last iterate */
+} CosimSqpResult;
+
+size_t cosim_sqp_work_size(const CosimStageModel *model, const CosimSqpSettings *sqp, int ns);
+
+/* QP steps about the latest iterate (u_nom N x nu, x_nom N x nx, both in/out) until the largest shooting gap is
+ * below defect_tolerance or max_iterations: after a step that widened the largest gap, the next ones are damped
+ * by step_damping (ten times more after each further widening, a tenth after each narrowing, none below a
+ * hundredth). ``in->shooting`` is the workspace's. result->solved 0: a QP had no solution (the iterate is the
+ * last one that had). Returns as cosim_stage_solve. */
+int cosim_sqp_solve(const CosimStageModel *model, const CosimSqpSettings *sqp, CosimStageInput *in, double *u_nom,
+                    double *x_nom, CosimStageResult *result, CosimSqpResult *progress, double *work);
+
 #endif

@@ -76,7 +76,7 @@ from .formation import FormationReference, StateCost
 from .prediction import PredictionModel, taut_compliance
 from .stall import STALL_RESPONSES, StallMonitor, StallResponse
 from .qp import QP_SOLVERS, difference_operator
-from .stage import StageSolver, casadi_function
+from .stage import CSqpSettings, StageSolver, casadi_function
 from ..robot_layout import robot_name
 
 Formulation = Literal["nmpc", "ltv"]
@@ -243,7 +243,8 @@ class MpcController:
                   "accel_hessian": q.accel_hessian, "accel_gradient_map": q.accel_gradient_map,
                   "speed_index": np.array(q.speed_index, dtype=np.intc),
                   "position_index": np.array(q.position_index, dtype=np.intc)}
-        return StageSolver(self.numerics, sizes, casadi_function(*self._linear_code), arrays)
+        return StageSolver(self.numerics, sizes, casadi_function(*self._linear_code), arrays,
+                           casadi_function(*self._shoot_code))
 
     def _input_selection(self) -> np.ndarray:
         """S with u_model (12) = S u (9): tensions, then (ax, ay, alpha = 0) per UGV."""
@@ -280,12 +281,14 @@ class MpcController:
         N = self.settings.horizon
         linear, step = self.model_functions()
         self.compile_reports: list[CompileReport] = []
-        self._linear_code: tuple[ca.Function, Path | None] = (linear, None)  # for the C stage (cosim.mpc.stage)
+        # for the C stage (cosim.mpc.stage): each function and its compiled library (None: the interpreter's)
+        self._linear_code: tuple[ca.Function, Path | None] = (linear, None)
+        self._shoot_code: tuple[ca.Function, Path | None] = (step, None)
         if self.settings.code_generation:
-            raw = linear
+            raw_linear, raw_step = linear, step
             (linear, linear_report), (step, step_report) = (compiled(f, prebuilt=self.prebuilt) for f in (linear, step))
             self.compile_reports = [linear_report, step_report]
-            self._linear_code = (raw, linear_report.library)
+            self._linear_code, self._shoot_code = (raw_linear, linear_report.library), (raw_step, step_report.library)
         p = ca.DM(parameter_vector(self.plant))
         x, u, wind, dt = ca.MX.sym("x", self.n_x), ca.MX.sym("u", self.n_u), ca.MX.sym("wind", 3), ca.MX.sym("dt")
         linear = ca.Function("mpc_linear_bound", [x, u, wind], linear(x, u, wind, p))
@@ -417,7 +420,7 @@ class MpcController:
         u_nom, x_nom = self._nominal(z0, t_prev, wind)
         try:
             if s.formulation == "nmpc":
-                u_nom, x_nom, message, iterations = self._sqp(stage, z0, u_nom, x_nom, wind)
+                u_nom, x_nom, message, iterations = self._sqp(stage, u_nom, x_nom)
             else:
                 (u_nom, x_nom, message), iterations = stage.solve(u_nom, x_nom, None), 1
             ok = u_nom is not None
@@ -520,32 +523,17 @@ class MpcController:
             observer.update(measured[rows] - observer.expected[rows], speed / self.settings.disturbance_speed)
         return self.reduce(x0, observer.estimate)
 
-    def _sqp(self, stage: QpStage, z0, u_nom, x_nom, wind):
+    def _sqp(self, stage: QpStage, u_nom, x_nom):
         """nmpc: QP steps about the latest iterate until the largest shooting gap is below
         ``defect_tolerance`` or ``max_iterations``; (U, X, message, iterations), U None on failure.
 
         Levenberg-Marquardt damping on the steps: none while the gaps shrink; after a step that
         widened the largest gap, a proximal weight of ``step_damping`` (ten times more after each
-        further widening, a tenth after each narrowing).
+        further widening, a tenth after each narrowing). The loop is C (csrc/mpc_stage.c, cosim_sqp_solve).
         """
         s = self.settings
-        shooting = self.shoot(z0, x_nom, u_nom, wind)
-        damping, previous_gap, message = 0.0, None, ""
-        for iteration in range(1, s.max_iterations + 1):
-            u_new, x_new, message = stage.solve(u_nom, x_nom, shooting, damping)
-            if u_new is None:
-                return None, None, message, iteration
-            u_nom, x_nom = u_new, x_new
-            shooting = self.shoot(z0, x_nom, u_nom, wind)
-            gap = float(np.abs(shooting - x_nom).max())
-            message = f"{'converged' if gap < s.defect_tolerance else 'stopped'}: gap {gap:.1e} after {iteration} SQP iterations"
-            if gap < s.defect_tolerance:
-                break
-            if previous_gap is not None:
-                damping = max(10.0 * damping, s.step_damping) if gap > previous_gap else 0.1 * damping
-                damping = 0.0 if damping < 0.01 * s.step_damping else damping
-            previous_gap = gap
-        return u_nom, x_nom, message, iteration
+        settings = CSqpSettings(self.stage_solver.shoot, s.max_iterations, s.defect_tolerance, s.step_damping)
+        return stage.sqp(u_nom, x_nom, settings)
 
     def _finish(self, result: MpcResult, started: float) -> MpcResult:
         self.committed = result.accelerations[:, 0:2].ravel().copy()
@@ -657,9 +645,8 @@ class QpStage:
         """The squared lengths [m^2] the taut rows hold (after the first ``solve``)."""
         return self.lengths["lengths_sq"]
 
-    def solve(self, u_nom, x_nom, shooting, damping: float = 0.0):
-        """(U (N, nu), X (N, nx), message), or (None, None, message) when the QP has no solution (class
-        docstring); ``damping`` the nmpc step's Levenberg-Marquardt weight, relative to the Hessian."""
+    def _data(self, u_nom, x_nom, shooting) -> dict:
+        """What the C stage takes (cosim.mpc.stage.StageSolver.solve) for this sample's QP about u_nom, x_nom."""
         c, s = self.c, self.c.settings
         offset = c.output_offset  # the box is for the measured payload: the model's is offset from it
         limits = RowLimits(s.min_tension, s.max_speed, s.max_ugv_position,
@@ -670,12 +657,26 @@ class QpStage:
                            (c.plant.tethers.length - SLACK_MARGIN) ** 2)
         stopped = np.zeros(c.n, dtype=bool)
         stopped[sorted(c.stalls.stopped)] = True
-        data = {"x0": self.x0, "u_nom": u_nom, "x_nom": x_nom, "shooting": shooting, "wind": self.wind,
+        return {"x0": self.x0, "u_nom": u_nom, "x_nom": x_nom, "shooting": shooting, "wind": self.wind,
                 "refs": self.refs, "t_prev": self.t_prev, "committed": c.committed, "stopped": stopped,
                 "state_rows": c.state_cost.rows, "state_targets": c.state_cost.targets, "limits": limits}
-        outcome = c.stage_solver.solve(data, self.lengths, (c.first_hold, c.zero_order_hold), damping)
+
+    def solve(self, u_nom, x_nom, shooting, damping: float = 0.0):
+        """(U (N, nu), X (N, nx), message), or (None, None, message) when the QP has no solution (class
+        docstring); ``damping`` the nmpc step's Levenberg-Marquardt weight, relative to the Hessian."""
+        c = self.c
+        outcome = c.stage_solver.solve(self._data(u_nom, x_nom, shooting), self.lengths,
+                                       (c.first_hold, c.zero_order_hold), damping)
         self.transitions, self.softened = outcome.transitions, outcome.softened
         return outcome.u, outcome.x, outcome.message
+
+    def sqp(self, u_nom, x_nom, settings: CSqpSettings):
+        """(U, X, message, iterations) of the nmpc loop from u_nom, x_nom (MpcController._sqp)."""
+        c = self.c
+        outcome = c.stage_solver.sqp(self._data(u_nom, x_nom, None), self.lengths, (c.first_hold, c.zero_order_hold),
+                                     settings)
+        self.transitions, self.softened = outcome.transitions, outcome.softened
+        return outcome.u, outcome.x, outcome.message, outcome.iterations
 
 
 @dataclass(frozen=True)

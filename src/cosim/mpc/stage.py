@@ -100,6 +100,19 @@ def casadi_function(fn: ca.Function, library: Path | None) -> tuple[CFunction, o
     return CFunction(ctypes.cast(callback, ctypes.c_void_p).value, fn.n_in(), fn.n_out(), 0, 0), callback
 
 
+class CSqpSettings(ctypes.Structure):
+    """CosimSqpSettings (csrc/mpc_stage.h)."""
+
+    _fields_ = [("shoot", CFunction), ("max_iterations", ctypes.c_int), ("defect_tolerance", ctypes.c_double),
+                ("step_damping", ctypes.c_double)]
+
+
+class CSqpResult(ctypes.Structure):
+    """CosimSqpResult (csrc/mpc_stage.h)."""
+
+    _fields_ = [("iterations", ctypes.c_int), ("converged", ctypes.c_int), ("gap", ctypes.c_double)]
+
+
 @dataclass
 class StageOutcome:
     """What one stage solve returned (csrc/mpc_stage.h, CosimStageResult)."""
@@ -109,15 +122,18 @@ class StageOutcome:
     transitions: np.ndarray  # (N, nx, nx)
     message: str
     softened: bool
+    iterations: int = 1  # SQP iterations (nmpc)
 
 
 class StageSolver:
     """The constant part of every QpStage of one controller, and its workspace."""
 
-    def __init__(self, numerics: MpcNumerics, sizes: dict, linear: tuple[CFunction, object], arrays: dict):
+    def __init__(self, numerics: MpcNumerics, sizes: dict, linear: tuple[CFunction, object], arrays: dict,
+                 shoot: tuple[CFunction, object] | None = None):
         self.numerics = numerics
         self._keep = {name: np.ascontiguousarray(value) for name, value in arrays.items()}
-        self._linear_owner = linear[1]
+        self._owners = (linear[1], None if shoot is None else shoot[1])
+        self.shoot = None if shoot is None else shoot[0]
         k = self._keep
         self.model = CStageModel(sizes["N"], sizes["nx"], sizes["nt"], sizes["ny"], sizes["split"],
                                  sizes["sample_time"], sizes["latency"], _pointer(k["params"]), linear[0],
@@ -130,6 +146,11 @@ class StageSolver:
         library.cosim_stage_work_size.argtypes = [ctypes.POINTER(CStageModel), ctypes.c_int]
         library.cosim_stage_solve.argtypes = [ctypes.POINTER(CStageModel), ctypes.POINTER(CStageInput),
                                               ctypes.POINTER(CStageResult), _DOUBLES]
+        library.cosim_sqp_work_size.restype = ctypes.c_size_t
+        library.cosim_sqp_work_size.argtypes = [ctypes.POINTER(CStageModel), ctypes.POINTER(CSqpSettings), ctypes.c_int]
+        library.cosim_sqp_solve.argtypes = [ctypes.POINTER(CStageModel), ctypes.POINTER(CSqpSettings),
+                                            ctypes.POINTER(CStageInput), _DOUBLES, _DOUBLES,
+                                            ctypes.POINTER(CStageResult), ctypes.POINTER(CSqpResult), _DOUBLES]
         self._work: np.ndarray | None = None
 
     def set_latency(self, latency: float) -> None:
@@ -141,15 +162,22 @@ class StageSolver:
         state_rows, state_targets and limits; ``lengths`` carries lengths_sq, have and plausible from call to
         call of a sample; ``holds`` the two ZeroOrderHold objects (first interval, the others), whose balancing
         is carried from sample to sample. Raises numpy.linalg.LinAlgError when a system is singular."""
+        return self._run(data, lengths, holds, damping, None)
+
+    def sqp(self, data: dict, lengths: dict, holds: tuple, settings: CSqpSettings) -> StageOutcome:
+        """nmpc: QP steps from data's u_nom, x_nom (``solve``'s arguments; the shooting computed in C) until the
+        gaps close or ``settings.max_iterations`` (csrc/mpc_stage.h, cosim_sqp_solve)."""
+        return self._run(data, lengths, holds, 0.0, settings)
+
+    def _run(self, data: dict, lengths: dict, holds: tuple, damping: float, sqp: CSqpSettings | None) -> StageOutcome:
         m = self.model
         N, nx, nt = m.N, m.nx, m.nt
-        arrays = {name: None if data[name] is None else _doubles(data[name]) for name in
+        arrays = {name: None if data.get(name) is None else _doubles(data[name]).copy() for name in
                   ("x0", "u_nom", "x_nom", "shooting", "wind", "refs", "t_prev", "committed", "state_rows",
                    "state_targets")}
         stopped = np.ascontiguousarray(data["stopped"], dtype=np.uint8)
         ns = len(arrays["state_targets"])
-        scales = [np.ones(nx), np.ones(nx)]
-        scaled = [0, 0]
+        scales, scaled = [np.ones(nx), np.ones(nx)], [0, 0]
         for i, hold in enumerate(holds):
             if hold.state_scale is not None and len(hold.state_scale) <= nx:
                 scales[i][:len(hold.state_scale)] = hold.state_scale
@@ -160,12 +188,19 @@ class StageSolver:
                             ns, data["limits"], damping, _pointer(lengths["lengths_sq"]), int(lengths["have"]),
                             int(lengths["plausible"]), _pointer(scales[0]), _pointer(scales[1]), scaled[0], scaled[1])
         u, x, transitions = np.empty((N, 3 * nt)), np.empty((N, nx)), np.empty((N, nx, nx))
-        result = CStageResult(_pointer(u), _pointer(x), _pointer(transitions))
-        size = self.numerics.c.cosim_stage_work_size(ctypes.byref(m), ns)
+        result, progress = CStageResult(_pointer(u), _pointer(x), _pointer(transitions)), CSqpResult()
+        library = self.numerics.c
+        size = (library.cosim_stage_work_size(ctypes.byref(m), ns) if sqp is None
+                else library.cosim_sqp_work_size(ctypes.byref(m), ctypes.byref(sqp), ns))
         if self._work is None or len(self._work) < size:
             self._work = np.empty(size)
-        status = self.numerics.c.cosim_stage_solve(ctypes.byref(m), ctypes.byref(given), ctypes.byref(result),
-                                                   _pointer(self._work))
+        if sqp is None:
+            status = library.cosim_stage_solve(ctypes.byref(m), ctypes.byref(given), ctypes.byref(result),
+                                               _pointer(self._work))
+        else:
+            status = library.cosim_sqp_solve(ctypes.byref(m), ctypes.byref(sqp), ctypes.byref(given),
+                                             _pointer(arrays["u_nom"]), _pointer(arrays["x_nom"]), ctypes.byref(result),
+                                             ctypes.byref(progress), _pointer(self._work))
         for i, hold in enumerate(holds):
             count = (given.first_scaled, given.scaled)[i]
             hold.state_scale = scales[i][:count].copy() if count else hold.state_scale
@@ -174,8 +209,13 @@ class StageSolver:
             raise np.linalg.LinAlgError("a linear system of the stage is singular or not finite")
         if status != 0:
             raise ValueError(f"the stage's model function or sizes failed (C status {status})")
-        return StageOutcome(u if result.solved else None, x if result.solved else None, transitions,
-                            _message(result, N), bool(result.softened))
+        message = _message(result, N)
+        if sqp is not None and result.solved:
+            message = (f"{'converged' if progress.converged else 'stopped'}: gap {progress.gap:.1e} after "
+                       f"{progress.iterations} SQP iterations")
+            u, x = arrays["u_nom"], arrays["x_nom"]
+        return StageOutcome(u if result.solved else None, x if result.solved else None, transitions, message,
+                            bool(result.softened), progress.iterations if sqp is not None else 1)
 
 
 def _message(result: CStageResult, horizon: int) -> str:

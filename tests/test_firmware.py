@@ -236,28 +236,29 @@ def test_hil_bench_on_the_firmware_keeps_the_payload_on_the_simulated_track(pape
 
 def test_a_stalling_robot_shows_in_the_benchs_round_trip(paper_archive, bench_builds, tmp_path, monkeypatch):
     """The robot program stopped (SIGSTOP) for 50 ms every 0.3 s, as a descheduled robot: the master's
-    lateness stays small (it waits for the answer within its step), the round trip the bench reports shows it."""
-    import threading
-
+    lateness stays small (it waits for the answer within its step), the round trip the bench reports shows it.
+    The stalls come from a shell, not from a thread of this process: a thread needs this process's GIL, which the
+    paced master lets go at fixed phases of its step, so its stalls locked on to the steps and ended just as an
+    exchange began (4-7 ms round trips, seen on CI)."""
     import balloon_app.hil_bench as bench_module
+
+    stallers = []
 
     def stalling_robot(*args, **kwargs):
         process, port = start_robot(*args, **kwargs)
-
-        def stall():
-            while process.poll() is None:
-                time.sleep(0.25)
-                try:
-                    os.kill(process.pid, signal.SIGSTOP)
-                    time.sleep(0.05)
-                    os.kill(process.pid, signal.SIGCONT)
-                except ProcessLookupError:
-                    return
-        threading.Thread(target=stall, daemon=True).start()
+        script = f"while kill -STOP {process.pid}; do sleep 0.05; kill -CONT {process.pid}; sleep 0.25; done"
+        stallers.append(subprocess.Popen(["sh", "-c", script], stderr=subprocess.DEVNULL))
         return process, port
 
     monkeypatch.setattr(bench_module, "start_robot", stalling_robot)
-    results = hil_bench(paper_archive, tmp_path / "bench", stop_time=3.0, program="firmware", link="tcp")
+    try:
+        results = hil_bench(paper_archive, tmp_path / "bench", stop_time=3.0, program="firmware", link="tcp")
+    finally:
+        for staller in stallers:
+            staller.kill()
+            staller.wait()
+    # each stall overlaps one exchange (the steps are 50 ms apart) for a uniform part of its 50 ms: the largest of
+    # about ten is below 20 ms with probability 0.4^10, 1e-4
     assert results["steps"] == 60 and results["round_trip_max_s"] > 0.02
     recorded = read_results(tmp_path / "bench" / "hil")["ugv2.link.round_trip"]
     assert results["round_trip_max_s"] == pytest.approx(recorded[1:].max(), rel=1e-6)
@@ -324,9 +325,12 @@ def test_robot_check_on_the_python_emulator_and_on_a_silent_port(capsys):
 def test_ctrl_c_stops_robot_check_and_its_wheels_at_once(bench_builds):
     robot, port = start_robot("firmware", "tcp", 30.0)
     try:
+        # SIGINT as a terminal delivers it: not ignored (a background job, as CI's, starts its children ignoring it,
+        # and the entry point keeps an ignored signal ignored), and sent once the entry point's handler is in
         check = subprocess.Popen([sys.executable, "-m", "balloon_app", "robot-check", port, "--spin", "--spin-time", "5"],
-                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        wait_for_handlers(check, signal.SIGINT)  # (sent before, it was lost or killed the interpreter)
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                 preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        wait_for_handlers(check, signal.SIGINT)
         time.sleep(1.0)  # pinging, or spinning the first wheel: either way every wheel is commanded to stop
         started = time.monotonic()
         check.send_signal(signal.SIGINT)

@@ -377,6 +377,12 @@ def main() -> int:
               "solution stays affordable (median under 30 ms) and it is the default. Mpc.fmu does not",
               "report how many samples reached the 1e-8 gap; the replayed comparison under \"MPC solve times",
               "against do-mpc\" (`--convergence`) shows how the gaps fall.", ""]
+    lines += ["## The MPC in C against its numpy implementation", "",
+              "The MPC's discretisation, condensing, QP assembly, lazy QP and SQP loop are C (src/cosim/csrc,",
+              "DAQP from its C sources); their numpy implementation was removed once these agreed. Every shipped",
+              "scenario with Mpc.fmu, ltv and nmpc, against commit 93d5320 (the last with the numpy code), built and",
+              "run by its own `cosim` in a scratch worktree. `python bench/mpc_agreement.py`:", "", "```",
+              bench("mpc_agreement.py"), "```", ""]
     solve_times = bench("mpc_solve_time.py", "--ablation")
     lines += ["## MPC solve times against do-mpc", "", "`python bench/mpc_solve_time.py --ablation` (closed loop with the",
               "plant model, 25 samples; `ltv-vm` and `ltv-blas2` each undo one speed-up of `ltv`):", "", "```",

@@ -12,6 +12,7 @@ from cosim.mpc.codegen import DenseCall, compiled, densified
 from cosim.mpc.qp import eliminate_tensions
 from cosim.mpc.controller import MpcController, MpcSettings, QpStage
 from cosim.mpc.discretise import PADE13_THETA, ZeroOrderHold, balanced_norm, balancing, expm_augmented, zoh_batch
+from cosim.mpc.parametric import parameter_vector
 from cosim.parameters import PlantParams, UgvParams
 
 from .test_mpc import rest_state  # noqa: F401  (fixture)
@@ -126,7 +127,7 @@ def test_the_paper_model_is_exponentiated_without_squaring(rest_state):  # noqa:
     QpStage(controller, z0, np.zeros((15, 5)), t_prev, np.zeros(3)).solve(u_nom, x_nom, None)
     zoh = controller.zero_order_hold
     points, inputs = np.vstack([z0, x_nom]), np.vstack([u_nom, u_nom[-1:]])
-    models = controller._functions["linear"].stacked(16, points.T, inputs.T, np.zeros(3))[0][:15]
+    models = linearisation(controller, points, inputs)[0][:15]
     envelope = np.abs(models[:, :zoh.split, :zoh.split]).max(axis=0) * zoh.dt
     assert balanced_norm(envelope, zoh.state_scale) < PADE13_THETA
 
@@ -143,12 +144,20 @@ def test_zero_order_hold_of_a_double_integrator_is_exact():
     assert np.allclose(d[0], [-9.81 * dt**2 / 2, -9.81 * dt], atol=1e-14)
 
 
+def linearisation(controller: MpcController, points: np.ndarray, inputs: np.ndarray) -> list[np.ndarray]:
+    """mpc_linear (MpcController.model_functions) at every point under the inputs, no wind, stacked per point:
+    [A, B, c], y, dy/dx, K, dK/dx."""
+    linear = controller.model_functions()[0]
+    call = DenseCall(linear.map(len(points)))
+    return call.stacked(len(points), points.T, inputs.T, np.zeros(3), parameter_vector(controller.plant))
+
+
 def stage_models(controller: MpcController, z0, u_nom, x_nom):
     """The stage models of the sparse form, from the controller's linearisation and zero-order holds (their
     balancing as the solve left it): (A_d, B_d, d) of the N intervals and y, dy/dx, K, dK/dx at x_1..x_N."""
     N = controller.settings.horizon
     points, inputs = np.vstack([z0, x_nom]), np.vstack([u_nom, u_nom[-1:]])
-    models, y, yx, k, kx = controller._functions["linear"].stacked(N + 1, points.T, inputs.T, np.zeros(3))
+    models, y, yx, k, kx = linearisation(controller, points, inputs)
     first = ZeroOrderHold(controller.settings.latency, controller.first_hold.split)(models[:1])
     rest = ZeroOrderHold(controller.settings.sample_time, controller.zero_order_hold.split)(models[1:N])
     a_d, b_d, d = (np.concatenate(parts) for parts in zip(first, rest))

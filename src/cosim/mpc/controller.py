@@ -276,8 +276,10 @@ class MpcController:
         return np.concatenate([np.asarray(x, dtype=float)[self.kept], d])
 
     def _compile(self) -> dict[str, DenseCall]:
-        """linear: (x, u, wind) -> f, df/dx, df/du, y, dy/dx, K, dK/dx; step: (x, u, wind, dt) -> the RK4 shooting
-        over dt [s]; both mapped over the horizon (``model_functions`` with p bound to this controller's values)."""
+        """The model functions the Python part of a sample calls, with p bound to this controller's values
+        (``model_functions``): step_one (x, u, wind, dt) -> the RK4 shooting over dt [s], rollout (the same
+        accumulated over the horizon) and outputs (y at every node); the C stage (cosim.mpc.stage) calls
+        mpc_linear and mpc_shoot itself (``_linear_code``, ``_shoot_code``)."""
         N = self.settings.horizon
         linear, step = self.model_functions()
         self.compile_reports: list[CompileReport] = []
@@ -291,12 +293,10 @@ class MpcController:
             self._linear_code, self._shoot_code = (raw_linear, linear_report.library), (raw_step, step_report.library)
         p = ca.DM(parameter_vector(self.plant))
         x, u, wind, dt = ca.MX.sym("x", self.n_x), ca.MX.sym("u", self.n_u), ca.MX.sym("wind", 3), ca.MX.sym("dt")
-        linear = ca.Function("mpc_linear_bound", [x, u, wind], linear(x, u, wind, p))
         step = ca.Function("mpc_shoot_bound", [x, u, wind, dt], [step(x, u, wind, dt, p)])
         z = ca.SX.sym("x", self.n_x)
         outputs = densified(ca.Function("mpc_outputs", [z], [self.model.output(self._full_state(z))]))
-        return {"linear": DenseCall(linear.map(N + 1)), "step": DenseCall(step.map(N)), "step_one": DenseCall(step),
-                "rollout": DenseCall(step.mapaccum(N)), "outputs": DenseCall(outputs.map(N))}
+        return {"step_one": DenseCall(step), "rollout": DenseCall(step.mapaccum(N)), "outputs": DenseCall(outputs.map(N))}
 
     def _full_state(self, z: ca.SX) -> ca.SX:
         """The full model state of optimised states z (each robot's heading and yaw rate zero: _kept_states)."""
@@ -328,11 +328,6 @@ class MpcController:
     def rollout(self, x0: np.ndarray, inputs: np.ndarray, wind: np.ndarray) -> np.ndarray:
         """x_1..x_N of the nonlinear prediction from x0 under inputs (N, n_u), over ``durations``."""
         return self._functions["rollout"](x0, np.asarray(inputs).T, wind, self.durations[None, :])[0].T
-
-    def shoot(self, x0: np.ndarray, states: np.ndarray, inputs: np.ndarray, wind: np.ndarray) -> np.ndarray:
-        """F(x_k, u_k) for k = 0..N-1 with x_0 = x0 and x_1.. = states[:-1]: every interval at once."""
-        starts = np.vstack([x0, states[:-1]])
-        return self._functions["step"](starts.T, inputs.T, wind, self.durations[None, :])[0].T
 
     # -- what carries over from one sample to the next ---------------------------------------
     def memory(self) -> dict:

@@ -62,9 +62,10 @@ def test_without_a_system_compiler_cosim_build_uses_zig_and_its_fmus_agree_with_
         assert run(archive, RunOptions(out=tmp_path / label)).status == "completed"
         runs[label] = read_results(tmp_path / label)
     assert len(runs["cc"]["time"]) == len(runs["zig"]["time"])
+    # to the bit: no build fuses multiply-adds (-ffp-contract=off), which zig's, targeting this CPU, did (the MPC's
+    # C numerics then moved the payload 1e-12 m off cc's)
     for axis in "xyz":
-        np.testing.assert_allclose(runs["zig"][f"plant.payload.{axis}"], runs["cc"][f"plant.payload.{axis}"],
-                                   rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(runs["zig"][f"plant.payload.{axis}"], runs["cc"][f"plant.payload.{axis}"])
 
 
 def test_no_compiler_at_all_is_said_in_one_line(tmp_path, monkeypatch):

@@ -69,8 +69,9 @@ def build_shared_library(source: str, library: Path, flags: tuple[str, ...],
     return ""
 
 
-#: Flags of the model library's own C (src/cosim/csrc), compiled as one shared library per purpose.
-PROJECT_FLAGS = ("-O3", "-shared", "-fPIC", "-std=c99")
+#: Flags of the model library's own C (src/cosim/csrc), compiled as one shared library per purpose. No fused
+#: multiply-adds: `zig cc` targets the machine's CPU (FMA) and would round differently from cc's build.
+PROJECT_FLAGS = ("-O3", "-shared", "-fPIC", "-std=c99", "-ffp-contract=off")
 
 
 @dataclass(frozen=True)

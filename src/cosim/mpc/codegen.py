@@ -11,7 +11,7 @@ bench/mpc_solve_time.py --ablation) and ``CompileReport.reason`` says why.
 
 Cache folder: $COSIM_JIT_CACHE, else $XDG_CACHE_HOME/balloon-cosim/jit, else
 ~/.cache/balloon-cosim/jit. Compiler: cosim.clib.c_compiler. Flags: -O1 (in a trial -O2
-compiled longer for little gain).
+compiled longer for little gain), no fused multiply-adds (-ffp-contract=off: every compiler rounds alike).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import numpy as np
 
 from ..clib import build_shared_library
 
-COMPILE_FLAGS = ("-O1", "-shared", "-fPIC")
+COMPILE_FLAGS = ("-O1", "-shared", "-fPIC", "-ffp-contract=off")
 
 
 @dataclass(frozen=True)

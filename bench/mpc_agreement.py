@@ -1,6 +1,6 @@
 """The MPC's payload trajectories against a reference build of this project, on every shipped scenario that runs
 Mpc.fmu, for ltv and nmpc: the largest payload position difference over the scenario's run [m], against
-1e-6 m (ltv) and 1e-5 m (nmpc).
+1e-6 m (ltv) and 1e-5 m (nmpc), and each build's median solve time (Mpc.fmu's solve_time over the samples).
 
     python bench/mpc_agreement.py [--reference COMMIT] [--scenarios NAME ...]
 
@@ -58,6 +58,15 @@ def run(scenario: str, kind: str, out: Path, cwd: Path, env: dict) -> tuple[int,
     return done.returncode, out
 
 
+def median_solve_time(run_folder: Path) -> float:
+    """The median [s] of the solve times Mpc.fmu reported at its samples (mpc.solve_time, held between them)."""
+    from orchestrator.results import read_results
+
+    samples = np.unique(read_results(run_folder)["mpc.solve_time"])
+    samples = samples[samples > 0]
+    return float(np.median(samples)) if samples.size else float("nan")
+
+
 def payload_difference(ours: Path, theirs: Path) -> float:
     """The largest distance [m] between the two runs' payload positions at the same times."""
     from orchestrator.results import read_results
@@ -80,7 +89,8 @@ def main() -> int:
         worktree = checkout(args.reference, scratch)
         try:
             print(f"payload position, this checkout ({head}) against {args.reference}, largest difference over the run:")
-            print(f"{'scenario':20s} {'kind':5s} {'difference [m]':>15s} {'bound [m]':>10s}  verdict   exit codes")
+            print(f"{'scenario':20s} {'kind':5s} {'difference [m]':>15s} {'bound [m]':>10s}  verdict   exit codes  "
+                  f"solve median ours / reference")
             failures = 0
             for scenario in args.scenarios:
                 for kind in ("ltv", "nmpc"):
@@ -90,8 +100,10 @@ def main() -> int:
                     difference = payload_difference(ours[1], theirs[1])
                     agrees = difference <= TOLERANCE[kind] and ours[0] == theirs[0]
                     failures += not agrees
+                    ours_time, theirs_time = median_solve_time(ours[1]), median_solve_time(theirs[1])
                     print(f"{scenario:20s} {kind:5s} {difference:15.2e} {TOLERANCE[kind]:10.0e}  "
-                          f"{'agrees' if agrees else 'DIFFERS':8s}  {ours[0]} / {theirs[0]}")
+                          f"{'agrees' if agrees else 'DIFFERS':8s}  {ours[0]} / {theirs[0]}       "
+                          f"{ours_time * 1e3:5.1f} / {theirs_time * 1e3:5.1f} ms ({theirs_time / ours_time:.2f} x)")
             print(f"{failures} of {2 * len(args.scenarios)} runs differ")
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=REPO, check=False)

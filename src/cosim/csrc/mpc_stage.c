@@ -83,11 +83,18 @@ static int linearise(const CosimStageModel *m, const CosimStageInput *in, Work *
     return 0;
 }
 
+/* Whether any tether is elastic (more than three share the load; mpc_stage.h, compliance). */
+static int any_compliant(const CosimStageModel *m) {
+    int i;
+    for (i = 0; i < m->nt; i++)
+        if (m->compliance[i] != 0.0) return 1;
+    return 0;
+}
+
 /* The squared lengths L_i^2 the taut rows hold (QpStage: MpcController.effective_lengths_sq), from the
  * measured K_i(x0) and the tensions of the plan now applying; whether every measured length was plausible. */
 static void effective_lengths(const CosimStageModel *m, CosimStageInput *in, const double *measured_sq) {
-    int i, compliant = 0, plausible = 1;
-    for (i = 0; i < m->nt; i++) compliant = compliant || m->compliance[i] != 0.0;
+    int i, compliant = any_compliant(m), plausible = 1;
     for (i = 0; i < m->nt; i++) {
         double length = sqrt(fmax(measured_sq[i], 0.0));
         if (compliant) length -= in->t_prev[i] / m->tether_stiffness;
@@ -104,8 +111,7 @@ static void effective_lengths(const CosimStageModel *m, CosimStageInput *in, con
 
 /* The tethers let go slack: those of robots found stopped, if the tethers are elastic (more than three). */
 static void slack_tethers(const CosimStageModel *m, const CosimStageInput *in, Work *w) {
-    int i, k, compliant = 0;
-    for (i = 0; i < m->nt; i++) compliant = compliant || m->compliance[i] != 0.0;
+    int i, k, compliant = any_compliant(m);
     for (i = 0; i < m->nt; i++) w->slack[i] = (unsigned char)(compliant && in->stopped[i]);
     for (k = 0; k < m->N; k++) memcpy(w->slack_stage + (size_t)k * m->nt, w->slack, (size_t)m->nt);
 }

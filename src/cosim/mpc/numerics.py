@@ -2,7 +2,8 @@
 
 The C is the one implementation of the exact zero-order-hold discretisation (cosim.mpc.discretise states the
 method), the tension elimination and the condensing (cosim.mpc.qp states the equations), and the QP solver,
-DAQP compiled from its pinned C sources (csrc/daqp). It is compiled at
+DAQP compiled from its pinned C sources (csrc/daqp). The QP's assembly (its cost and rows) is called only from
+the C stage (csrc/mpc_stage.c, cosim.mpc.stage); ``RowLimits`` is its limits' structure. It is compiled at
 the build into Mpc.fmu's resources/compiled (``MPC_NUMERICS.compile_into``) and found there first; elsewhere
 (the bench, the tests) into the compile cache (cosim.mpc.codegen.cache_dir) on first use. A singular linear
 system raises numpy.linalg.LinAlgError, as numpy's solvers do.
@@ -86,16 +87,6 @@ class MpcNumerics:
                                                      ctypes.POINTER(ctypes.c_ubyte), *[_DOUBLES] * 7]
         library.cosim_condense.restype = None
         library.cosim_condense.argtypes = [_INT, _INT, _INT, *[_DOUBLES] * 6]
-        library.cosim_qp_predict.restype = None
-        library.cosim_qp_predict.argtypes = [_INT, _INT, _INT, *[_DOUBLES] * 12]
-        library.cosim_qp_objective_work_size.restype = size
-        library.cosim_qp_objective_work_size.argtypes = [_INT] * 5
-        library.cosim_qp_objective.restype = ctypes.c_double
-        library.cosim_qp_objective.argtypes = [_INT] * 5 + [_DOUBLES] * 16 + [ctypes.c_double] + [_DOUBLES] * 4
-        library.cosim_qp_rows.argtypes = [_INT] * 4 + [_DOUBLES] * 10 + [ctypes.POINTER(ctypes.c_ubyte),
-                                           ctypes.POINTER(_INT), ctypes.POINTER(_INT), ctypes.POINTER(RowLimits),
-                                           _DOUBLES, _DOUBLES, _DOUBLES, ctypes.POINTER(ctypes.c_ubyte),
-                                           ctypes.POINTER(ctypes.c_ubyte)]
         library.cosim_qp_solve.argtypes = [_INT, _INT, *[_DOUBLES] * 5, ctypes.POINTER(_INT), _INT, ctypes.c_double,
                                            _DOUBLES, ctypes.POINTER(_INT)]
 
@@ -170,56 +161,6 @@ class MpcNumerics:
         self.c.cosim_condense(stages, nx, nu, *map(_pointer, (a, b, d, x0, g, c)))
         return g, c
 
-
-    def qp_predict(self, elimination, x0, committed) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(G (N, nx, nf), c (N, nx), P (N, nt, nf), p (N, nt)) with x_{k+1} = G_k w + c_k, T_k = P_k w + p_k
-        over the free accelerations w = a_1..a_{N-1} (cosim.mpc.qp), from the stage models with the tensions
-        eliminated (``elimination``: F, J, t, A~, B~, d~), the start x0 and the committed a_0."""
-        f, j, t, a, b, dd = (_doubles(v) for v in elimination)
-        x0, committed = _doubles(x0), _doubles(committed)
-        stages, nt, nx = f.shape
-        nf = (stages - 1) * 2 * nt
-        out = (np.empty((stages, nx, nf)), np.empty((stages, nx)), np.empty((stages, nt, nf)), np.empty((stages, nt)))
-        self.c.cosim_qp_predict(stages, nx, nt, *map(_pointer, (f, j, t, a, b, dd, x0, committed, *out)))
-        return out
-
-    def qp_objective(self, prediction, y, yx, x_nom, refs, output_weights, tension_weights, state_rows,
-                     state_targets, accel_hessian, accel_gradient_map, committed, t_prev, damping: float,
-                     w_nom) -> tuple[np.ndarray, np.ndarray]:
-        """(H, f) of the MPC's cost in w, scaled (csrc/mpc_numerics.h, cosim_qp_objective)."""
-        gamma, offset, tension_rows, tension_offset = (_doubles(v) for v in prediction)
-        stages, nx, nf = gamma.shape
-        nt, ny, ns = tension_rows.shape[1], y.shape[1], len(state_targets)
-        arrays = [_doubles(v) for v in (y, yx, x_nom, refs, output_weights, tension_weights,
-                                        np.reshape(state_rows, (ns, nx)), state_targets, np.reshape(accel_hessian, (nf, nf)),
-                                        np.reshape(accel_gradient_map, (nf, 2 * nt)), committed, t_prev)]
-        w_nom = _doubles(w_nom) if nf else np.zeros(1)
-        hessian, gradient = np.empty((nf, nf)), np.empty(nf)
-        work = np.empty(self.c.cosim_qp_objective_work_size(stages, nx, nt, ny, ns))
-        self.c.cosim_qp_objective(stages, nx, nt, ny, ns, *map(_pointer, (gamma, offset, tension_rows, tension_offset,
-                                                                          *arrays)),
-                                  float(damping), _pointer(w_nom), _pointer(hessian), _pointer(gradient), _pointer(work))
-        return hessian, gradient
-
-    def qp_rows(self, prediction, y, yx, k, kx, u_nom, x_nom, slack, speed_index, position_index,
-                limits: RowLimits) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(rows, lower, upper, near, soft) of the QP's general constraints (csrc/mpc_numerics.h, cosim_qp_rows):
-        ``prediction`` (G, c, P, p) of ``qp_predict``; ``slack`` (nt,) the tethers let go slack."""
-        gamma, offset, tension_rows, tension_offset = (_doubles(v) for v in prediction)
-        stages, nx, nf = gamma.shape
-        nt, ny = tension_rows.shape[1], y.shape[1]
-        capacity = max(1, (stages - 1) * (6 * nt + 3))
-        rows, lower, upper = np.empty((capacity, nf)), np.empty(capacity), np.empty(capacity)
-        near, soft = np.empty(capacity, dtype=np.uint8), np.empty(capacity, dtype=np.uint8)
-        slack = np.ascontiguousarray(slack, dtype=np.uint8)
-        speed_index, position_index = (np.ascontiguousarray(v, dtype=np.intc) for v in (speed_index, position_index))
-        ints = ctypes.POINTER(_INT)
-        count = self.c.cosim_qp_rows(stages, nx, nt, ny, *map(_pointer, (gamma, offset, tension_rows, tension_offset,
-                                                                          *(_doubles(v) for v in (y, yx, k, kx, u_nom, x_nom)))),
-                                     _pointer(slack), speed_index.ctypes.data_as(ints),
-                                     position_index.ctypes.data_as(ints), ctypes.byref(limits), _pointer(rows),
-                                     _pointer(lower), _pointer(upper), _pointer(near), _pointer(soft))
-        return rows[:count], lower[:count], upper[:count], near[:count].astype(bool), soft[:count].astype(bool)
 
     def qp_solve(self, hessian, gradient, rows, upper, lower, sense, iteration_limit: int = 0,
                  time_limit: float = 0.0) -> tuple[np.ndarray, int, int]:

@@ -172,9 +172,11 @@ class StageSolver:
     def _run(self, data: dict, lengths: dict, holds: tuple, damping: float, sqp: CSqpSettings | None) -> StageOutcome:
         m = self.model
         N, nx, nt = m.N, m.nx, m.nt
-        arrays = {name: None if data.get(name) is None else _doubles(data[name]).copy() for name in
+        arrays = {name: None if data.get(name) is None else _doubles(data[name]) for name in
                   ("x0", "u_nom", "x_nom", "shooting", "wind", "refs", "t_prev", "committed", "state_rows",
                    "state_targets")}
+        if sqp is not None:  # the SQP writes its iterates into these: the caller's arrays stay as they were
+            arrays["u_nom"], arrays["x_nom"] = arrays["u_nom"].copy(), arrays["x_nom"].copy()
         stopped = np.ascontiguousarray(data["stopped"], dtype=np.uint8)
         ns = len(arrays["state_targets"])
         scales, scaled = [np.ones(nx), np.ones(nx)], [0, 0]

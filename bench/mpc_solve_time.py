@@ -236,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=25)
     parser.add_argument("--ablation", action="store_true",
-                        help="also run ltv without each of its speed-ups (code generation, DAQP, one BLAS thread)")
+                        help="also run ltv without its compiled model functions (code generation)")
     parser.add_argument("--convergence", action="store_true",
                         help="only print nmpc's convergence: gaps and command errors after 3 and 10 SQP iterations")
     args = parser.parse_args(argv)
@@ -245,14 +245,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     defaults = MpcSettings()
     print(f"settings: ltv and nmpc with qp_solver={defaults.qp_solver}, code_generation={defaults.code_generation}, "
-          f"blas_threads={defaults.blas_threads}; nmpc max_iterations={defaults.max_iterations}, nmpc-rti 1")
+          f"the sample in C; nmpc max_iterations={defaults.max_iterations}, nmpc-rti 1")
     print(jacobian_operations())
     print(first_compile_time())
     results = {"ltv": run_ours("ltv", args.samples), "nmpc": run_ours("nmpc", args.samples),
                "nmpc-rti": run_ours("nmpc", args.samples, max_iterations=1)}
     if args.ablation:
         results["ltv-vm"] = run_ours("ltv", args.samples, code_generation=False)
-        results["ltv-blas2"] = run_ours("ltv", args.samples, blas_threads=2)
     try:
         results["do-mpc"] = run_do_mpc(args.samples)
     except ImportError:

@@ -385,7 +385,7 @@ def main() -> int:
               bench("mpc_agreement.py"), "```", ""]
     solve_times = bench("mpc_solve_time.py", "--ablation")
     lines += ["## MPC solve times against do-mpc", "", "`python bench/mpc_solve_time.py --ablation` (closed loop with the",
-              "plant model, 25 samples; `ltv-vm` and `ltv-blas2` each undo one speed-up of `ltv`):", "", "```",
+              "plant model, 25 samples; `ltv-vm` undoes one speed-up of `ltv`, the compiled model functions):", "", "```",
               solve_times, "```", "", *goal_lines(solve_times), "",
               "What makes it fast: the model functions (the ODE's Jacobians, the RK4 shooting) are generated as C by",
               "CasADi and compiled once per machine (`code_generation`), the Jacobians from the implicit function",
@@ -395,7 +395,8 @@ def main() -> int:
               "integrators are a block common to all), balanced so that no squaring is needed; the tensions are",
               "eliminated through the taut tethers, leaving a QP in the 84 free accelerations, which DAQP, a dual",
               "active-set method, solves with the tension, state and output bounds added only where they can become",
-              "active; BLAS is limited to `blas_threads` = 1 during a solve (`ltv-blas2` above measures two).",
+              "active. The whole sample around the QP (the observer, the stall monitor, the nominal trajectory) is C",
+              "too (src/cosim/csrc/mpc_controller.c), so a sample makes no numpy call.",
               "`nmpc` is sequential quadratic programming on the multiple-shooting problem, warm-started from the",
               "shifted solution, at most",
               "`max_iterations` iterations per sample (`nmpc-rti`: one, a real-time iteration); after a step",

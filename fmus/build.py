@@ -36,7 +36,7 @@ NATIVE = ("BalloonPlant", "Ugv", "Wind", "Profile", "UgvSerialBridge")
 #: FMUs with a pythonfmu script here (fmus/NAME.py).
 PYTHON_SCRIPTS = ("Mpc",)
 #: Python packages every pythonfmu FMU imports (installed by `pythonfmu deploy` from resources/requirements.txt).
-REQUIREMENTS = ("numpy>=1.26", "scipy>=1.11", "casadi>=3.6", "threadpoolctl>=3.1")
+REQUIREMENTS = ("numpy>=1.26", "scipy>=1.11", "casadi>=3.6")
 DEFAULT_OUT = Path("build") / "fmus"
 
 

@@ -62,6 +62,6 @@ def test_python_fmus_declare_their_requirements(built_fmus):
         with zipfile.ZipFile(path) as archive:
             requirements = archive.read("resources/requirements.txt").decode().split()
             names = {archive_name for archive_name in archive.namelist()}
-        expected = {"numpy", "scipy", "casadi", "threadpoolctl"}
+        expected = {"numpy", "scipy", "casadi"}
         assert {r.split(">")[0] for r in requirements} == expected
         assert "resources/cosim/plant.py" in names and "resources/cosim/fmi/slave.py" in names

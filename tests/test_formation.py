@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.mpc.formation import FormationReference, StateCost, turn_angle
+from cosim.mpc.controller import MpcController, MpcSettings
+from cosim.parameters import PlantParams, UgvParams
 
 SCENARIO = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios" / "paper_closed_loop.toml"
 PAPER_COST = {"mpc.mpc.weight_formation": 0.0, "mpc.mpc.weight_heading": 0.0, "mpc.mpc.weight_ugv_speed": 0.0}
@@ -62,27 +63,33 @@ def test_the_papers_cost_lets_the_formation_turn(built_fmus, tmp_path):
 RING = np.array([[3.95, 0.0], [-1.975, 3.4208], [-1.975, -3.4208]])
 
 
-def formation_rows_only(reference: FormationReference) -> StateCost:
-    """Rows of the robots' x, y only, in the order x1, y1, x2, y2, ...: the formation term alone."""
-    return StateCost.build(reference, {"formation": 1.0, "heading": 0.0, "heading_rate": 0.0, "speed": 0.0},
-                           lambda i, f: 2 * i + ("x", "y").index(f), 2 * len(reference.offsets))
+def formation_rows_only(ring: np.ndarray) -> np.ndarray:
+    """The C controller's formation rows (cosim.mpc.core, the heading and speed terms off) for robots held at
+    ``ring`` (n, 2) [m], over the robots' x, y only, in the order x1, y1, x2, y2, ..."""
+    settings = MpcSettings(weight_heading=0.0, weight_ugv_speed=0.0, formation_scale=1.0, code_generation=False)
+    controller = MpcController(PlantParams(), UgvParams(), settings)
+    state = np.zeros(controller.model.layout.size)
+    for i, (x, y) in enumerate(ring):
+        state[controller.model.layout.ugv_index(i, "x")], state[controller.model.layout.ugv_index(i, "y")] = x, y
+    controller.core.hold_formation(state)
+    rows, targets = controller.core.state_cost()
+    assert np.all(targets == 0.0) and len(rows) == len(ring)
+    return rows[:, controller.qp_constants.position_index]
 
 
 @pytest.mark.parametrize("labels", [(0, 1, 2), (2, 0, 1), (1, 2, 0)])
 def test_formation_rows_see_a_turn_and_nothing_of_a_translation_or_a_spread(labels):
+    """A turn by 1e-3 rad about the centroid: each row reads the robot's sideways offset, the angle times its
+    radius (to first order); a translation and a uniform spread read nothing."""
     ring = RING[list(labels)]
-    reference = FormationReference.of(ring, 0.0)
-    cost = formation_rows_only(reference)
+    rows = formation_rows_only(ring)
     angle = 1e-3
     turned = ring @ np.array([[np.cos(angle), np.sin(angle)], [-np.sin(angle), np.cos(angle)]])
     radius = np.linalg.norm(ring - ring.mean(axis=0), axis=1)
-    assert cost.rows @ turned.ravel() == pytest.approx(angle * radius, rel=1e-6)  # each robot's sideways offset
-    assert turn_angle(reference, turned) == pytest.approx(angle, rel=1e-9)
+    assert rows @ turned.ravel() == pytest.approx(angle * radius, rel=1e-6)  # each robot's sideways offset
     moved = ring + [0.7, -0.3]
     spread = ring.mean(axis=0) + 0.8 * (ring - ring.mean(axis=0))
-
-
     for shape in (moved, spread):
-        assert np.abs(cost.rows @ shape.ravel()).max() < 1e-12
+        assert np.abs(rows @ shape.ravel()).max() < 1e-12
 
 

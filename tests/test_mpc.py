@@ -95,8 +95,8 @@ def test_one_solve_respects_bounds_and_previews_the_reference(rest_state, formul
     assert result.status == 0, result.message
     assert np.abs(result.accelerations[:, 0:2]).max() <= 0.1 + 1e-9
     assert np.all(result.accelerations[:, 2] == 0.0)
-    assert np.allclose(result.predicted_outputs[-1, 0:3], [0.2, -0.2, 0.6], atol=0.02)
-    assert controller._plan_u[:, 0:3].min() >= 1.0 - 1e-6  # tensions stay above min_tension
+    assert np.allclose(controller.predicted_outputs()[-1, 0:3], [0.2, -0.2, 0.6], atol=0.02)
+    assert controller.plan_u[:, 0:3].min() >= 1.0 - 1e-6  # tensions stay above min_tension
 
 
 def test_failed_solve_falls_back_without_nan(rest_state):
@@ -143,7 +143,7 @@ def _planned(rest_state, references, **options):
     controller = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation="ltv", **options))
     result = controller.solve(x, np.tile(references, (15, 1)))
     assert result.status == 0, result.message
-    return controller, controller._plan_x, result.predicted_outputs
+    return controller, controller.plan_x, controller.predicted_outputs()
 
 
 def test_payload_height_bound_caps_the_plan(rest_state):
@@ -184,8 +184,8 @@ def test_nmpc_converges_to_the_nonlinear_solution_near_rest(rest_state):
     controller = MpcController(PlantParams(), UgvParams(), settings)
     result = controller.solve(x, np.tile([0.05, -0.05, 0.45], (15, 1)))
     assert result.status == 0 and result.message.startswith("converged"), result.message
-    rollout = controller.rollout(controller.reduce(x), controller._plan_u, np.zeros(3))
-    assert np.abs(rollout - controller._plan_x).max() < 1e-7
+    rollout = controller.rollout(controller.reduce(x), controller.plan_u, np.zeros(3))
+    assert np.abs(rollout - controller.plan_x).max() < 1e-7
 
 
 def test_a_first_sample_whose_nominal_rollout_runs_away_still_plans(built_fmus, tmp_path):

@@ -10,7 +10,8 @@ import scipy.linalg
 from cosim.errors import ParameterError
 from cosim.mpc.codegen import DenseCall, compiled, densified
 from cosim.mpc.qp import eliminate_tensions
-from cosim.mpc.controller import MpcController, MpcSettings, QpStage
+from cosim.mpc.controller import MpcController, MpcSettings
+from cosim.mpc.numerics import mpc_numerics
 from cosim.mpc.discretise import PADE13_THETA, ZeroOrderHold, balanced_norm, balancing, expm_augmented, zoh_batch
 from cosim.mpc.parametric import parameter_vector
 from cosim.parameters import PlantParams, UgvParams
@@ -120,16 +121,18 @@ def test_the_paper_model_is_exponentiated_without_squaring(rest_state):  # noqa:
     """At the paper's start the balanced 1-norm of the 15 balloon blocks is below Pade-13's bound."""
     x_full, _, _ = rest_state
     controller = MpcController(PlantParams(), UgvParams(), MpcSettings())
+    core = controller.core
     z0 = controller.reduce(x_full)
-    t_prev = controller._static_balance(x_full, np.zeros(3))[0]
-    u_nom, x_nom = controller._nominal(z0, t_prev, np.zeros(3))
-    controller.hold_formation(controller.formation_of(x_full))
-    QpStage(controller, z0, np.zeros((15, 5)), t_prev, np.zeros(3)).solve(u_nom, x_nom, None)
-    zoh = controller.zero_order_hold
+    t_prev = core.static_balance(x_full, np.zeros(3))[0]
+    u_nom, x_nom = core.nominal(z0, t_prev, np.zeros(3))
+    core.hold_formation(x_full)
+    core.plan(z0, t_prev, np.zeros((15, 5)), np.zeros(3), u_nom, x_nom)
+    scale = controller.balancing()[1]
     points, inputs = np.vstack([z0, x_nom]), np.vstack([u_nom, u_nom[-1:]])
     models = linearisation(controller, points, inputs)[0][:15]
-    envelope = np.abs(models[:, :zoh.split, :zoh.split]).max(axis=0) * zoh.dt
-    assert balanced_norm(envelope, zoh.state_scale) < PADE13_THETA
+    split = controller.split
+    envelope = np.abs(models[:, :split, :split]).max(axis=0) * controller.settings.sample_time
+    assert len(scale) == split and balanced_norm(envelope, scale) < PADE13_THETA
 
 
 def test_zero_order_hold_of_a_double_integrator_is_exact():
@@ -158,8 +161,8 @@ def stage_models(controller: MpcController, z0, u_nom, x_nom):
     N = controller.settings.horizon
     points, inputs = np.vstack([z0, x_nom]), np.vstack([u_nom, u_nom[-1:]])
     models, y, yx, k, kx = linearisation(controller, points, inputs)
-    first = ZeroOrderHold(controller.settings.latency, controller.first_hold.split)(models[:1])
-    rest = ZeroOrderHold(controller.settings.sample_time, controller.zero_order_hold.split)(models[1:N])
+    first = ZeroOrderHold(controller.settings.latency, controller.split)(models[:1])
+    rest = ZeroOrderHold(controller.settings.sample_time, controller.split)(models[1:N])
     a_d, b_d, d = (np.concatenate(parts) for parts in zip(first, rest))
     return a_d, b_d, d, (y[1:, 0], yx[1:], k[1:, 0], kx[1:])
 
@@ -176,13 +179,13 @@ def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_st
     s, n, N = controller.settings, controller.n, controller.settings.horizon
     refs = np.zeros((N, 5))
     refs[:, 0:3] = [0.3, -0.2, 0.5]
+    core = controller.core
     z0 = controller.reduce(x_full)
-    t_prev = controller._static_balance(x_full, np.zeros(3))[0]
-    controller.hold_formation(controller.formation_of(x_full))  # the formation, heading and rest terms
-    cost_rows, cost_targets = controller.state_cost.rows, controller.state_cost.targets
-    stage = QpStage(controller, z0, refs, t_prev, np.zeros(3))
-    u_nom, x_nom = controller._nominal(z0, t_prev, np.zeros(3))
-    u_qp, states_qp, message = stage.solve(u_nom, x_nom, None)
+    t_prev = core.static_balance(x_full, np.zeros(3))[0]
+    core.hold_formation(x_full)  # the formation, heading and rest terms
+    cost_rows, cost_targets = core.state_cost()
+    u_nom, x_nom = core.nominal(z0, t_prev, np.zeros(3))
+    u_qp, states_qp, message, lengths_sq = core.plan(z0, t_prev, refs, np.zeros(3), u_nom, x_nom)
     assert u_qp is not None, message
 
     a_d, b_d, d, (y, yx, k, kx) = stage_models(controller, z0, u_nom, x_nom)
@@ -198,7 +201,7 @@ def test_condensed_qp_solution_equals_the_sparse_problem_solved_by_ipopt(rest_st
         cost += ca.sumsqr(w_y * (refs[j] - y_j))
         cost += ca.sumsqr(w_u * (us[:, j] - (previous if j == 0 else us[:, j - 1])))
         cost += ca.sumsqr(cost_rows @ xs[:, j] - cost_targets)
-        opti.subject_to(k[j] + kx[j] @ (xs[:, j] - x_nom[j]) == stage.lengths_sq)
+        opti.subject_to(k[j] + kx[j] @ (xs[:, j] - x_nom[j]) == lengths_sq)
         if j:  # x_1 and T_0 follow from the committed command: no decision changes them
             opti.subject_to(opti.bounded(-s.max_speed, xs[controller.qp_constants.speed_index, j], s.max_speed))
             opti.subject_to(us[0:n, j] >= s.min_tension)
@@ -358,3 +361,24 @@ def test_daqp_soft_rows_give_the_plan_nearest_to_an_infeasible_pair():
     assert flag == 2 and -1.0 <= w[0] <= 1.0
     _, hard_flag, _ = mpc_numerics().qp_solve(hessian, gradient, rows, upper, lower, np.zeros(5))
     assert hard_flag < 0
+
+
+@pytest.mark.parametrize("shape, rank", [((16, 9), 9), ((16, 9), 5), ((8, 3), 3), ((8, 12), 6), ((8, 9), 8)])
+def test_least_squares_by_jacobi_equals_numpys(shape, rank):
+    """The C least squares (one-sided Jacobi; the observer's step and the static balance) against numpy's
+    (LAPACK's SVD): the minimum-norm solution, tall and wide, full rank and rank deficient, with the
+    observer's cut-off (1e-2) between a kept and a dropped singular value; and P = I - A A^+."""
+    numerics = mpc_numerics()
+    rng = np.random.default_rng(sum(shape) + rank)
+    m, n = shape
+    u, _ = np.linalg.qr(rng.normal(size=(m, m)))
+    v, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    singular = np.r_[np.logspace(0, -1.5, rank), np.zeros(min(m, n) - rank)]  # 1 .. 0.03, then zeros
+    singular[rank - 1] = 1e-3 if rank > 2 else singular[rank - 1]  # one value under the observer's cut-off
+    a = (u[:, :min(m, n)] * singular) @ v[:, :min(m, n)].T
+    b = rng.normal(size=m)
+    for rcond in (1e-2, 1e-12):
+        expected = np.linalg.lstsq(a, b, rcond=rcond)[0]
+        assert np.abs(numerics.lstsq(a, b, rcond) - expected).max() <= 1e-9 * (1.0 + np.abs(expected).max())
+    projector = numerics.untaken_projector(a, 1e-12)
+    assert np.abs(projector - (np.eye(m) - a @ np.linalg.pinv(a, rcond=1e-12))).max() < 1e-10

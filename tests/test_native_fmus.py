@@ -382,7 +382,7 @@ def test_bare_libcosim_runs_the_native_robots_at_rest(tmp_path, built_fmus):
 ANY_REAL = {
     "BalloonPlant": {"tether.azimuth_offset"},
     "Mpc": {"tether.azimuth_offset", "mpc.payload_min_z", "mpc.payload_max_z",  # their order: MpcSettings
-            "mpc.horizon", "mpc.substeps", "mpc.max_iterations", "mpc.blas_threads"},  # integers >= 1: MpcSettings
+            "mpc.horizon", "mpc.substeps", "mpc.max_iterations"},  # integers >= 1: MpcSettings
     "Profile": {f"ugv{i}.direction_{a}" for i in (1, 2, 3) for a in "xy"},  # a unit vector or 0, 0: profile.c
     "Ugv": {"x0", "y0", "theta0"},
     "UgvSerialBridge": {"x0", "y0", "theta0"},

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.mpc.stall import StallMonitor
 from .support import both_masters_with_events
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "balloon_app" / "scenarios"
@@ -62,21 +61,46 @@ def test_a_hold_event_needs_an_override_with_true_or_false(built_fmus, value, ac
     ([[0.02, 0.0], [0.0, 0.05], [0.0, 0.04]], [0]),  # 0.03 m/s slow, under half the plan
     ([[0.05, 0.0], [0.0, 0.05], [0.0, 0.0]], [2]),  # standing still where the plan had 0.04 m/s
 ])
-def test_a_robot_slower_than_its_plan_is_found_stopped_and_the_payload_held_there(measured, found):
-    monitor = StallMonitor(stall_speed=0.02, count=3)
-    assert monitor.check(np.zeros((3, 2)), np.zeros(3)) == []  # no plan yet: nothing to compare
-    monitor.expect(np.array([[0.05, 0.0], [0.0, 0.05], [0.0, 0.04]]))
+def test_a_robot_slower_than_its_plan_is_found_stopped_and_the_payload_held_there(stall_controller, measured, found):
+    """The C controller's stall check (csrc/mpc_controller.c, cosim_mpc_check_stalls) against planned
+    velocities put in its memory."""
+    controller = stall_controller
+    core, layout = controller.core, controller.model.layout
+    core.memory[:] = 0.0
+
+    def state(velocities) -> np.ndarray:
+        x = np.zeros(layout.size)
+        for i, (vx, vy) in enumerate(velocities):
+            x[layout.ugv_index(i, "vx")], x[layout.ugv_index(i, "vy")] = vx, vy
+        return x
+
+    def expect(velocities) -> None:
+        core.view("planned_velocities")[:] = np.ravel(velocities)
+        core.view("have_velocities")[0] = 1.0
+
+    core.check_stalls(state(np.zeros((3, 2))), np.zeros(3))
+    assert controller.stopped_robots() == []  # no plan yet: nothing to compare
+    expect([[0.05, 0.0], [0.0, 0.05], [0.0, 0.04]])
     payload = np.array([0.4, -0.4, 0.35])
-    assert monitor.check(np.array(measured), payload) == found
-    assert sorted(monitor.stopped) == found
-    np.testing.assert_array_equal(monitor.moving(), [0.0 if i in found else 1.0 for i in range(3)])
+    core.check_stalls(state(measured), payload)
+    assert controller.stopped_robots() == found
     if found:
-        np.testing.assert_array_equal(monitor.hold_point, payload)
-        monitor.expect(np.zeros((3, 2)))
-        assert monitor.check(np.zeros((3, 2)), payload + 1.0) == [] and sorted(monitor.stopped) == found  # latched
-        np.testing.assert_array_equal(monitor.hold_point, payload)  # the first finding's
+        np.testing.assert_array_equal(controller.hold_point(), payload)
+        expect(np.zeros((3, 2)))
+        core.check_stalls(state(np.zeros((3, 2))), payload + 1.0)
+        assert controller.stopped_robots() == found  # latched
+        np.testing.assert_array_equal(controller.hold_point(), payload)  # the first finding's
     else:
-        assert monitor.hold_point is None
+        assert controller.hold_point() is None
+
+
+@pytest.fixture(scope="module")
+def stall_controller():
+    """A three-robot controller with stall_speed 0.02 m/s (its memory is reset by each test)."""
+    from cosim.mpc.controller import MpcController, MpcSettings
+    from cosim.parameters import PlantParams, UgvParams
+
+    return MpcController(PlantParams(), UgvParams(), MpcSettings(stall_speed=0.02, code_generation=False))
 
 
 def run_six_with_a_stop(fmus_for_robots, folder: Path, **overrides):

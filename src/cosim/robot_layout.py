@@ -32,9 +32,13 @@ TRUE_PREFIX = "true_"
 APPLIED_PREFIX = "applied_"
 
 
+#: Robot i's name is this prefix and i (1-based).
+ROBOT_PREFIX = "ugv"
+
+
 def robot_name(i: int) -> str:
     """Robot i's component name, and the prefix of its variables on the plant, the controller and Profile."""
-    return f"ugv{i}"
+    return f"{ROBOT_PREFIX}{i}"
 
 
 def robot_variables(robots: int, fields: tuple[str, ...]) -> list[str]:

@@ -77,7 +77,7 @@ class MpcLaw:
         state = self.controller.model.layout.assemble(m.balloon_position, m.balloon_attitude, m.swing,
                                                       m.balloon_velocity, m.balloon_rates, m.swing_rates, m.ugv)
         result = self.controller.solve(state, preview, measured.wind, m.payload_position, m.ground_force)
-        estimates = dict(zip(DISTURBANCE_FIELDS, map(float, self.controller.observer.estimate)))
+        estimates = dict(zip(DISTURBANCE_FIELDS, map(float, self.controller.estimate)))
         return Command(result.accelerations, ControllerStatus(result.status), result.message, estimates)
 
     def memory(self) -> Any:

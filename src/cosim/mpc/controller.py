@@ -54,30 +54,27 @@ let go slack with more than three robots (status 3).
 
 from __future__ import annotations
 
-import ctypes
 import time
 from pathlib import Path
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import casadi as ca
 import numpy as np
-from threadpoolctl import ThreadpoolController
 
 from ..parameters import NON_NEGATIVE, POSITIVE, Bounds, PlantParams, UgvParams, bound_problems, quantity, raise_if_problems
 from .codegen import CompileReport, DenseCall, compiled, densified
+from .core import CMpcSettings, MpcCore, StateLayoutIndices
 from .parametric import parameter_vector, symbolic_params
-from .discretise import ZeroOrderHold
-from .numerics import RowLimits, mpc_numerics
+from .numerics import mpc_numerics
 from ..controller_status import ControllerStatus
 from .disturbance import RCOND as DISTURBANCE_RCOND
-from .disturbance import DisturbanceObserver
-from .formation import FormationReference, StateCost
+from .formation import MIN_RADIUS
 from .prediction import PredictionModel, taut_compliance
-from .stall import STALL_RESPONSES, StallMonitor, StallResponse
+from .stall import STALL_RESPONSES, StallResponse
 from .qp import QP_SOLVERS, difference_operator
-from .stage import CSqpSettings, StageSolver, casadi_function
-from ..robot_layout import robot_name
+from .stage import StageSolver, casadi_function
+from ..robot_layout import ROBOT_PREFIX
 
 Formulation = Literal["nmpc", "ltv"]
 #: How the prediction is linearised: once per sample along the previous plan (ltv), or SQP iterations (nmpc).
@@ -152,7 +149,6 @@ class MpcSettings:
                                              "0: full Gauss-Newton steps always)", NON_NEGATIVE)
     qp_solver: str = quantity("daqp", "", "QP solver: daqp (dual active set, compiled from its C sources)")
     code_generation: bool = quantity(True, "", "compile the model functions to C (cached; needs a C compiler)")
-    blas_threads: int = quantity(1, "1", "BLAS threads during a solve (its matrices are small: more gain nothing)")
 
     def __post_init__(self) -> None:
         problems = []
@@ -162,7 +158,7 @@ class MpcSettings:
             problems.append(f"MpcSettings.stall_response = {self.stall_response!r}: allowed: {', '.join(STALL_RESPONSES)}")
         if self.qp_solver not in QP_SOLVERS:
             problems.append(f"MpcSettings.qp_solver = {self.qp_solver!r}: allowed: {', '.join(QP_SOLVERS)}")
-        for name in ("horizon", "substeps", "max_iterations", "blas_threads"):
+        for name in ("horizon", "substeps", "max_iterations"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 problems.append(f"MpcSettings.{name} = {value!r}: must be an integer >= 1")
@@ -177,18 +173,18 @@ class MpcSettings:
 
 @dataclass
 class MpcResult:
-    """One controller sample: the accelerations to apply next (n x 3), status, timing, prediction."""
+    """One controller sample: the accelerations to apply next (n x 3), status, timing."""
 
     accelerations: np.ndarray
     status: ControllerStatus
     solve_time: float
     message: str = ""
     iterations: int = 0
-    predicted_outputs: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
 
 
 class MpcController:
-    """Receding-horizon controller for the UGVs (see the module docstring)."""
+    """Receding-horizon controller for the UGVs (see the module docstring): the settings, the model functions
+    and the C controller (cosim.mpc.core) that runs each sample."""
 
     def __init__(self, plant: PlantParams, ugv: UgvParams, settings: MpcSettings = MpcSettings(),
                  prebuilt: tuple[Path, ...] = ()):
@@ -204,36 +200,25 @@ class MpcController:
         self.kept = self._kept_states()
         self.n_kept, self.n_d = len(self.kept), self.model.n_d
         self.n_x = self.n_kept + self.n_d  # the kept model states, then the disturbances (cosim.mpc.disturbance)
-        self.observer = DisturbanceObserver(settings.disturbance_gain, self.n_d)
-        self.stalls = StallMonitor(settings.stall_speed, self.n)
         self._functions = self._compile()
         self.qp_constants = _QpConstants.of(self)
-        # the UGV rows after x_BP are double integrators
-        self.numerics = mpc_numerics(tuple(prebuilt))  # the compiled building blocks (cosim.mpc.numerics)
-        split = self.model.layout.balloon_payload.stop
-        self.zero_order_hold = ZeroOrderHold(settings.sample_time, split, self.numerics)
-        self.first_hold = ZeroOrderHold(settings.latency, split, self.numerics)
-        self.stage_solver = self._stage_solver(split)
+        self.numerics = mpc_numerics(tuple(prebuilt))  # the compiled controller (cosim.mpc.numerics)
+        self.split = self.model.layout.balloon_payload.stop  # the UGV rows after x_BP are double integrators
+        self.stage_solver = self._stage_solver(self.split)
+        self.core = MpcCore(self.numerics, self.stage_solver, settings.formulation == "nmpc", self._layout_indices(),
+                            self.n_d, self._core_settings(), ROBOT_PREFIX + "%d")
         self.durations = np.r_[settings.latency, np.full(settings.horizon - 1, settings.sample_time)]  # [s]
-        self._blas = ThreadpoolController()  # small matrices: a second BLAS thread gains nothing (bench ablation)
-        self._plan_u: np.ndarray | None = None  # (N, n_u)
-        self._plan_x: np.ndarray | None = None  # (N, n_x): x_1..x_N of the optimised states
-        self.committed = np.zeros(2 * self.n)  # accelerations applying during the current sample
-        self.previous_tensions: np.ndarray | None = None
-        self.formation: FormationReference | None = None  # what FormationCost holds: the first sample's
-        self.state_cost: StateCost | None = None
-        self.output_offset = np.zeros(3)  # measured payload less the model's, this sample [m] (``solve``)
 
     def set_latency(self, latency: float) -> None:
         """Model a delay of ``latency`` [s] (0 < latency <= sample_time) from a measurement to its command."""
         self.settings = replace(self.settings, latency=float(latency))  # checks the value (ParameterError)
-        self.first_hold = ZeroOrderHold(self.settings.latency, self.model.layout.balloon_payload.stop, self.numerics)
-        self.stage_solver.set_latency(self.settings.latency)
+        self.core.config.stage.latency = self.settings.latency
+        self.core.view("first_scaled")[0] = 0.0  # the first interval's balancing starts anew
         self.durations[0] = self.settings.latency
 
     # -- model pieces ----------------------------------------------------------------------
     def _stage_solver(self, split: int) -> StageSolver:
-        """The C stage (cosim.mpc.stage) with this controller's sizes, weights and linearisation."""
+        """The C stage (cosim.mpc.stage) with this controller's sizes, weights, linearisation and shooting."""
         q, s = self.qp_constants, self.settings
         sizes = {"N": s.horizon, "nx": self.n_x, "nt": self.n, "ny": 5, "split": split, "sample_time": s.sample_time,
                  "latency": s.latency, "tether_length": self.plant.tethers.length,
@@ -243,8 +228,33 @@ class MpcController:
                   "accel_hessian": q.accel_hessian, "accel_gradient_map": q.accel_gradient_map,
                   "speed_index": np.array(q.speed_index, dtype=np.intc),
                   "position_index": np.array(q.position_index, dtype=np.intc)}
-        return StageSolver(self.numerics, sizes, casadi_function(*self._linear_code), arrays,
-                           casadi_function(*self._shoot_code))
+        sqp = {"max_iterations": s.max_iterations, "defect_tolerance": s.defect_tolerance,
+               "step_damping": s.step_damping}
+        return StageSolver(sizes, casadi_function(*self._linear_code), arrays, casadi_function(*self._shoot_code), sqp)
+
+    def _layout_indices(self) -> StateLayoutIndices:
+        """Where the C sample reads the full state (cosim.mpc.prediction.StateLayout)."""
+        at = self.model.layout
+        return StateLayoutIndices(
+            at.size, self.kept, at.velocities.start, at.velocities.stop - at.velocities.start,
+            at.balloon_velocity.start, at.balloon_attitude.start + 2, at.balloon_rates.start + 2,
+            np.array([at.ugv_index(i, f) for i in range(self.n) for f in ("x", "y")]),
+            np.array([at.ugv_index(i, f) for i in range(self.n) for f in ("vx", "vy")]))
+
+    def _core_settings(self) -> CMpcSettings:
+        """The C sample's settings (csrc/mpc_controller.h, CosimMpcSettings) from this controller's."""
+        s, plant = self.settings, self.plant
+        return CMpcSettings(
+            disturbance_gain=s.disturbance_gain, disturbance_speed=s.disturbance_speed,
+            disturbance_rcond=DISTURBANCE_RCOND, liftoff_speed=s.liftoff_speed, ground_clearance=s.ground_clearance,
+            min_tension=s.min_tension, stall_speed=s.stall_speed, stall_hold=int(s.stall_response == "hold"),
+            max_speed=s.max_speed, max_ugv_position=s.max_ugv_position,
+            max_payload_horizontal=s.max_payload_horizontal, payload_min_z=s.payload_min_z,
+            payload_max_z=s.payload_max_z, slack_limit_sq=(plant.tethers.length - SLACK_MARGIN) ** 2,
+            slack_ground_force=SLACK_GROUND_SHARE * plant.payload.mass * plant.environment.g, rest_rate=REST_RATE,
+            runaway=RUNAWAY, min_radius=MIN_RADIUS, weight_formation=s.weight_formation / s.formation_scale,
+            weight_heading=s.weight_heading / s.heading_scale, weight_heading_rate=s.weight_heading / s.heading_rate_scale,
+            weight_speed=s.weight_ugv_speed / s.ugv_speed_scale)
 
     def _input_selection(self) -> np.ndarray:
         """S with u_model (12) = S u (9): tensions, then (ax, ay, alpha = 0) per UGV."""
@@ -276,14 +286,13 @@ class MpcController:
         return np.concatenate([np.asarray(x, dtype=float)[self.kept], d])
 
     def _compile(self) -> dict[str, DenseCall]:
-        """The model functions the Python part of a sample calls, with p bound to this controller's values
-        (``model_functions``): step_one (x, u, wind, dt) -> the RK4 shooting over dt [s], rollout (the same
-        accumulated over the horizon) and outputs (y at every node); the C stage (cosim.mpc.stage) calls
-        mpc_linear and mpc_shoot itself (``_linear_code``, ``_shoot_code``)."""
+        """The model functions: the C sample (cosim.mpc.core) calls mpc_linear and mpc_shoot (``_linear_code``,
+        ``_shoot_code``: each function and its compiled library, None for CasADi's interpreter); for tools and
+        tests, rollout (the shooting accumulated over the horizon) and outputs (y at every node), with p bound
+        to this controller's values (``model_functions``)."""
         N = self.settings.horizon
         linear, step = self.model_functions()
         self.compile_reports: list[CompileReport] = []
-        # for the C stage (cosim.mpc.stage): each function and its compiled library (None: the interpreter's)
         self._linear_code: tuple[ca.Function, Path | None] = (linear, None)
         self._shoot_code: tuple[ca.Function, Path | None] = (step, None)
         if self.settings.code_generation:
@@ -296,7 +305,7 @@ class MpcController:
         step = ca.Function("mpc_shoot_bound", [x, u, wind, dt], [step(x, u, wind, dt, p)])
         z = ca.SX.sym("x", self.n_x)
         outputs = densified(ca.Function("mpc_outputs", [z], [self.model.output(self._full_state(z))]))
-        return {"step_one": DenseCall(step), "rollout": DenseCall(step.mapaccum(N)), "outputs": DenseCall(outputs.map(N))}
+        return {"rollout": DenseCall(step.mapaccum(N)), "outputs": DenseCall(outputs.map(N))}
 
     def _full_state(self, z: ca.SX) -> ca.SX:
         """The full model state of optimised states z (each robot's heading and yaw rate zero: _kept_states)."""
@@ -329,349 +338,85 @@ class MpcController:
         """x_1..x_N of the nonlinear prediction from x0 under inputs (N, n_u), over ``durations``."""
         return self._functions["rollout"](x0, np.asarray(inputs).T, wind, self.durations[None, :])[0].T
 
-    # -- what carries over from one sample to the next ---------------------------------------
+    # -- what carries over from one sample to the next (the C controller's memory) -----------
+    @property
+    def plan_u(self) -> np.ndarray | None:
+        """(N, n_u): the last plan's tensions [N] and accelerations [m/s^2] (None before the first)."""
+        return self.core.view("plan_u").reshape(self.settings.horizon, self.n_u).copy() if self.core.flag("have_plan") \
+            else None
+
+    @property
+    def plan_x(self) -> np.ndarray | None:
+        """(N, n_x): the last plan's optimised states x_1..x_N (None before the first)."""
+        return self.core.view("plan_x").reshape(self.settings.horizon, self.n_x).copy() if self.core.flag("have_plan") \
+            else None
+
+    @property
+    def committed(self) -> np.ndarray:
+        """(2 n,) [m/s^2]: the accelerations applying during the current sample."""
+        return self.core.view("committed").copy()
+
+    @property
+    def previous_tensions(self) -> np.ndarray | None:
+        """(n,) [N]: the tensions of the plan applying now (None before the first plan)."""
+        return self.core.view("previous_tensions").copy() if self.core.flag("have_tensions") else None
+
+    @property
+    def estimate(self) -> np.ndarray:
+        """(n_d,): the disturbance estimate (cosim.mpc.prediction.DISTURBANCE_FIELDS) [N, N m]."""
+        return self.core.view("estimate").copy()
+
+    def balancing(self) -> tuple[np.ndarray, np.ndarray]:
+        """The zero-order holds' balancing D (cosim.mpc.discretise) of the first interval and of the others."""
+        first, rest = (int(self.core.view(n)[0]) for n in ("first_scaled", "scaled"))
+        return self.core.view("first_scale")[:first].copy(), self.core.view("scale")[:rest].copy()
+
+    def predicted_outputs(self) -> np.ndarray:
+        """(N, 5): y = [r_P, dTheta_P] of the last plan's states (the model's payload, the output offset not
+        added)."""
+        plan = self.plan_x
+        return np.zeros((0, 5)) if plan is None else self._functions["outputs"](plan.T)[0].T
+
     def memory(self) -> dict:
         """Everything a later sample depends on, as plain lists (an FMU state saves it)."""
-        def listed(array):
-            return None if array is None else np.asarray(array).tolist()
-        return {"plan_u": listed(self._plan_u), "plan_x": listed(self._plan_x), "committed": listed(self.committed),
-                "previous_tensions": listed(self.previous_tensions),
-                "balancing": listed(self.zero_order_hold.state_scale),
-                "first_balancing": listed(self.first_hold.state_scale),
-                "formation": None if self.formation is None else self.formation.as_data(),
-                "disturbance": self.observer.as_data(), "stalls": self.stalls.as_data()}
+        return {"block": self.core.memory.tolist()}
 
     def restore(self, memory: dict) -> None:
         """Continue from ``memory()``: the later samples give bit for bit the same results."""
-        def array(value):
-            return None if value is None else np.array(value, dtype=float)
-        self._plan_u, self._plan_x = array(memory["plan_u"]), array(memory["plan_x"])
-        self.committed = array(memory["committed"])
-        self.previous_tensions = array(memory["previous_tensions"])
-        self.zero_order_hold.state_scale = array(memory["balancing"])
-        self.first_hold.state_scale = array(memory["first_balancing"])
-        self.observer.restore(memory["disturbance"])
-        self.stalls.restore(memory["stalls"])
-        formation = memory.get("formation")
-        self.hold_formation(None if formation is None else FormationReference.from_data(formation))
-
-    def hold_formation(self, reference: FormationReference | None) -> None:
-        """Make ``reference`` the formation and heading the cost holds (module docstring)."""
-        s = self.settings
-        self.formation = reference
-        weights = {"formation": s.weight_formation / s.formation_scale, "heading": s.weight_heading / s.heading_scale,
-                   "heading_rate": s.weight_heading / s.heading_rate_scale, "speed": s.weight_ugv_speed / s.ugv_speed_scale}
-        self.state_cost = None if reference is None else StateCost.build(reference, weights, self.kept_index, self.n_x)
-
-    def formation_of(self, x: np.ndarray) -> FormationReference:
-        """The formation and balloon heading of a full state x."""
-        at = self.model.layout
-        positions = [[x[at.ugv_index(i, "x")], x[at.ugv_index(i, "y")]] for i in range(self.n)]
-        return FormationReference.of(np.array(positions), float(x[at.balloon_attitude][2]))
+        block = np.asarray(memory["block"], dtype=float)
+        if block.shape != self.core.memory.shape:
+            raise ValueError(f"an MPC memory of {block.size} values, this controller's has {self.core.memory.size}")
+        self.core.memory[:] = block
 
     # -- one sample ------------------------------------------------------------------------
     def solve(self, x0: np.ndarray, references: np.ndarray, wind: np.ndarray | None = None,
               payload_position: np.ndarray | None = None, ground_force: float = 0.0) -> MpcResult:
-        """Accelerations for the next sample from state x0 and previewed references (N x 3) [m].
+        """Accelerations for the next sample from state x0 and previewed references (N x 3) [m] (in C:
+        csrc/mpc_controller.c, cosim_mpc_sample).
 
         ``payload_position`` [m], if measured, sets the output disturbance: the difference between it and
         the model's payload (the rigid pendulum of x0) is added to the model's payload over the horizon,
         in the tracking and in the payload box. It is the payload's string stretch in flight (under a
         millimetre), and its slack while the payload rests on the ground (the model's payload hangs below
         the ground; the real one is on it). ``ground_force`` [N], the ground's measured normal force on
-        the payload, tells a slack string (``string_slack``).
+        the payload, tells a slack string: more than SLACK_GROUND_SHARE of the model payload's weight (a
+        payload string shorter than the model's lifts the measured payload above the model's by as much as
+        a slack one, so the height cannot tell); the references then rise from the measured payload at
+        ``liftoff_speed`` at most, so that the string comes taut slowly (docs/model.md).
         """
-        with self._blas.limit(limits=self.settings.blas_threads, user_api="blas"):
-            return self._solve(x0, references, wind, payload_position, ground_force)
-
-    def _solve(self, x0: np.ndarray, references: np.ndarray, wind: np.ndarray | None,
-               payload_position: np.ndarray | None, ground_force: float) -> MpcResult:
         started = time.perf_counter()
-        s = self.settings
-        wind = np.zeros(3) if wind is None else np.asarray(wind, dtype=float)
-        x0 = np.asarray(x0, dtype=float)
-        if not np.all(np.isfinite(x0)):
-            bad = [k for k in range(len(x0)) if not np.isfinite(x0[k])]
-            return self._finish(self._fallback(x0, f"state entries {bad} are not finite", 0), started)
-        model_payload = np.asarray(self.model.output(x0)).ravel()[0:3]  # the rigid pendulum's payload [m]
-        self.output_offset = self._output_offset(model_payload, payload_position)
-        measured_payload = model_payload + self.output_offset
-        self.stalls.check(self._robot_velocities(x0), measured_payload)
-        self.committed = self.committed * self.moving_axes()  # a stopped robot does not move under it
-        if self.stalls.hold_point is not None and s.stall_response == "hold":
-            references = np.tile(self.stalls.hold_point, (s.horizon, 1))
-        refs = np.zeros((s.horizon, 5))
-        slack = self.string_slack(ground_force)
-        refs[:, 0:3] = self._lift_off(measured_payload, np.asarray(references, dtype=float), slack) - self.output_offset
-        if self.formation is None:
-            self.hold_formation(self.formation_of(x0))
-        if self.previous_tensions is None:
-            t_prev, trim = self._static_balance(x0, wind)
-            self._start_estimate(x0, trim)
-        else:
-            t_prev = self.previous_tensions
-        z0 = self._estimate(x0, measured_payload[2])
-        stage = QpStage(self, z0, refs, t_prev, wind)
-        u_nom, x_nom = self._nominal(z0, t_prev, wind)
-        try:
-            if s.formulation == "nmpc":
-                u_nom, x_nom, message, iterations = self._sqp(stage, u_nom, x_nom)
-            else:
-                (u_nom, x_nom, message), iterations = stage.solve(u_nom, x_nom, None), 1
-            ok = u_nom is not None
-        except (ValueError, np.linalg.LinAlgError) as error:
-            ok, message, iterations = False, f"{type(error).__name__}: {error}", 0
-        if ok and np.all(np.isfinite(u_nom)) and np.all(np.isfinite(x_nom)):
-            self._plan_u, self._plan_x = u_nom, x_nom
-            self.previous_tensions = u_nom[0, 0:self.n].copy()
-            self._expect(stage, u_nom, x_nom, wind)
-            result = self._result(*self._solved(message, stage.softened), iterations)
-        else:
-            self.observer.forget()
-            self.stalls.expect(None)
-            result = self._fallback(x0, message, iterations)
-        return self._finish(result, started)
+        wind = np.zeros(3) if wind is None else wind
+        outcome = self.core.sample(x0, references, wind, payload_position, ground_force)
+        return MpcResult(outcome.accelerations, outcome.status, time.perf_counter() - started, outcome.message,
+                         outcome.iterations)
 
-    def _robot_velocities(self, x0: np.ndarray) -> np.ndarray:
-        """(n, 2) [m/s]: each robot's measured velocity in a full state x0."""
-        at = self.model.layout
-        return np.array([[x0[at.ugv_index(i, "vx")], x0[at.ugv_index(i, "vy")]] for i in range(self.n)])
+    def stopped_robots(self) -> list[int]:
+        """The 0-based robots found stopped (cosim.mpc.stall)."""
+        return [i for i, flag in enumerate(self.core.view("stopped")) if flag != 0.0]
 
-    def moving_axes(self) -> np.ndarray:
-        """(2 n,) 1 for the ax, ay of a robot that follows its commands, 0 for one found stopped (cosim.mpc.stall)."""
-        return np.repeat(self.stalls.moving(), 2)
-
-    def _solved(self, message: str, softened: bool) -> tuple[ControllerStatus, str]:
-        """The status and message of a solved sample: ROBOT_STOPPED while a robot is planned standing still,
-        SOFT_BOUNDS if only a plan with the tension bounds soft was found (``softened``)."""
-        if not self.stalls.stopped:
-            return (ControllerStatus.SOFT_BOUNDS if softened else ControllerStatus.OK), message
-        robots = ", ".join(robot_name(i + 1) for i in sorted(self.stalls.stopped))
-        then = ("holding the payload at " + ", ".join(f"{v:.3f}" for v in self.stalls.hold_point) + " m"
-                if self.settings.stall_response == "hold" else "tracking on")
-        return ControllerStatus.ROBOT_STOPPED, (f"{robots} stopped following the commands (slower than half the "
-                                                f"planned speed and by more than {self.settings.stall_speed:g} m/s): "
-                                                f"planned standing still, {then}")
-
-    def string_slack(self, ground_force: float) -> bool:
-        """Whether the payload's string is slack: the ground carries more than SLACK_GROUND_SHARE of the model
-        payload's weight m_P g [N] (what the physics says; a payload string shorter than the model's lifts the
-        measured payload above the model's by as much as a slack one, so the height cannot tell)."""
-        weight = self.plant.payload.mass * self.plant.environment.g
-        return bool(np.isfinite(ground_force) and ground_force > SLACK_GROUND_SHARE * weight)
-
-    def _lift_off(self, measured: np.ndarray, references: np.ndarray, slack: bool) -> np.ndarray:
-        """The references (N, 3) [m], while the payload's string is ``slack``: held over the measured payload,
-        rising from it at ``liftoff_speed`` at most, so that the string comes taut slowly and the snatch stays
-        small (docs/model.md)."""
-        if not slack:
-            return references
-        times = self.durations.cumsum()  # [s] from now to each node
-        lifted = references.copy()
-        lifted[:, 0:2] = measured[0:2]
-        lifted[:, 2] = np.minimum(references[:, 2], measured[2] + self.settings.liftoff_speed * times)
-        return lifted
-
-    def _output_offset(self, model_payload: np.ndarray, payload_position: np.ndarray | None) -> np.ndarray:
-        """The measured payload position less the model's [m] (``solve``); zero if not measured or not finite."""
-        if payload_position is None or not np.all(np.isfinite(payload_position)):
-            return np.zeros(3)
-        return np.asarray(payload_position, dtype=float) - model_payload
-
-    def _bridged(self) -> bool:
-        """Whether the latency is shorter than a sample (the observer then compares at t_k + tau)."""
-        s = self.settings
-        return s.horizon > 1 and s.latency < s.sample_time * (1.0 - 1e-9)
-
-    def _expect(self, stage: QpStage, u_nom: np.ndarray, x_nom: np.ndarray, wind: np.ndarray) -> None:
-        """Tell the observer the plan's node next to the next measurement (cosim.mpc.disturbance)."""
-        node = 1 if self._bridged() else 0
-        transition = stage.transitions[0]
-        if node:
-            transition = stage.transitions[1] @ transition
-        rows = self.model.layout.balloon_payload
-        self.observer.remember(x_nom[node], u_nom[1] if node else None, wind, transition[rows, self.n_kept:])
-        # each robot's velocity at the next sample: at x_1 (t + tau), then under a_1 for T_s - tau
-        velocities = np.array([[x_nom[0, self.kept_index(i, f)] for f in ("vx", "vy")] for i in range(self.n)])
-        if node:
-            velocities += u_nom[1, self.n:].reshape(self.n, 2) * (self.settings.sample_time - self.settings.latency)
-        self.stalls.expect(velocities)
-
-    def _start_estimate(self, x0: np.ndarray, trim: np.ndarray) -> None:
-        """At the first sample, the disturbances that make a state at rest a rest state of the model (the trim
-        before a move; cosim.mpc.disturbance), if the balloon and payload are at rest (every rate below REST_RATE)."""
-        if self.observer.active and np.abs(x0[self.model.layout.velocities]).max() < REST_RATE:
-            self.observer.estimate = trim.copy()
-
-    def _estimate(self, x0: np.ndarray, payload_height: float) -> np.ndarray:
-        """The optimised start state: x0's kept entries and the disturbance estimate, updated from x0
-        (cosim.mpc.disturbance; held while the measured ``payload_height`` [m] is near the ground)."""
-        observer, measured = self.observer, self.reduce(x0, self.observer.estimate)
-        if payload_height < self.settings.payload_min_z + self.settings.ground_clearance:
-            observer.forget()
-        elif observer.ready:
-            if observer.bridge_inputs is not None:
-                measured = self._functions["step_one"](measured, observer.bridge_inputs, observer.wind,
-                                                       self.settings.latency)[0].ravel()
-            rows = self.model.layout.balloon_payload
-            speed = float(np.linalg.norm(x0[self.model.layout.balloon_velocity]))
-            observer.update(measured[rows] - observer.expected[rows], speed / self.settings.disturbance_speed)
-        return self.reduce(x0, observer.estimate)
-
-    def _sqp(self, stage: QpStage, u_nom, x_nom):
-        """nmpc: QP steps about the latest iterate until the largest shooting gap is below
-        ``defect_tolerance`` or ``max_iterations``; (U, X, message, iterations), U None on failure.
-
-        Levenberg-Marquardt damping on the steps: none while the gaps shrink; after a step that
-        widened the largest gap, a proximal weight of ``step_damping`` (ten times more after each
-        further widening, a tenth after each narrowing). The loop is C (csrc/mpc_stage.c, cosim_sqp_solve).
-        """
-        s = self.settings
-        settings = CSqpSettings(self.stage_solver.shoot, s.max_iterations, s.defect_tolerance, s.step_damping)
-        return stage.sqp(u_nom, x_nom, settings)
-
-    def _finish(self, result: MpcResult, started: float) -> MpcResult:
-        self.committed = result.accelerations[:, 0:2].ravel().copy()
-        result.solve_time = time.perf_counter() - started
-        return result
-
-    def _static_balance(self, x0: np.ndarray, wind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Tensions [N] and disturbances that hold the balloon and payload still in state x0 (the first sample).
-
-        The accelerations are affine in both, ddq = f0 + B_T T + B_d d: T is the least-squares zero
-        (clipped to at least ``min_tension``: the previous tensions of the first input-change cost), and
-        d the least-squares zero of what T leaves, in the directions the tensions cannot take up
-        (cosim.mpc.disturbance's cut-off).
-        """
-        accelerations = self.model.layout.velocities  # their rows of dx/dt: ddq of the balloon and payload
-        u0, d0 = np.zeros(self.model.n_u), np.zeros(self.n_d)
-
-        def ddq(u, d):
-            return np.asarray(self.model.ode_disturbed(x0, u, wind, d)).ravel()[accelerations]
-
-        f0 = ddq(u0, d0)
-        b_t = np.column_stack([ddq(np.eye(self.model.n_u)[i], d0) - f0 for i in range(self.n)])
-        b_d = np.column_stack([ddq(u0, np.eye(self.n_d)[k]) - f0 for k in range(self.n_d)])
-        tensions, *_ = np.linalg.lstsq(b_t, -f0, rcond=None)
-        untaken = np.eye(len(f0)) - b_t @ np.linalg.pinv(b_t)
-        disturbance, *_ = np.linalg.lstsq(untaken @ b_d, -(untaken @ (f0 + b_t @ tensions)), rcond=DISTURBANCE_RCOND)
-        return np.maximum(tensions, self.settings.min_tension), disturbance
-
-    def _nominal(self, x0: np.ndarray, t_prev: np.ndarray, wind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Shifted previous plan (inputs and prediction), or holding the committed command."""
-        N = self.settings.horizon
-        if self._plan_u is not None:
-            u = np.vstack([self._plan_u[1:], self._plan_u[-1:]])
-            x = np.vstack([self._plan_x[1:], self._plan_x[-1:]])
-        else:
-            u = np.tile(np.concatenate([t_prev, np.zeros(2 * self.n)]), (N, 1))
-            x = None
-        u[:, self.n:] *= self.moving_axes()[None, :]
-        u[0, self.n:] = self.committed
-        if x is None or self.settings.formulation == "nmpc":
-            with np.errstate(over="ignore", invalid="ignore"):
-                rolled = self.rollout(x0, u, wind)
-            # a rollout under held tensions can run away (nothing keeps the tethers taut in it): then the
-            # held state is the nominal trajectory (seen: a balloon far lighter than its model, at its first sample)
-            x = rolled if np.all(np.isfinite(rolled)) and np.abs(rolled - x0).max() < RUNAWAY else np.tile(x0, (len(u), 1))
-        return u, x
-
-    def _result(self, status: int, message: str, iterations: int) -> MpcResult:
-        next_accel = self._plan_u[1, self.n:] if self.settings.horizon > 1 else np.zeros(2 * self.n)
-        accelerations = np.column_stack([next_accel.reshape(self.n, 2), np.zeros(self.n)])
-        outputs = self._functions["outputs"](self._plan_x.T)[0].T
-        return MpcResult(accelerations, status, 0.0, message, iterations, outputs)
-
-    def _fallback(self, x0: np.ndarray, message: str, iterations: int) -> MpcResult:
-        if self._plan_u is not None:
-            self._plan_u = np.vstack([self._plan_u[1:], self._plan_u[-1:]])
-            self._plan_x = np.vstack([self._plan_x[1:], self._plan_x[-1:]])
-            result = self._result(ControllerStatus.FALLBACK, f"solve failed ({message}): shifted previous plan", iterations)
-            return result
-        at = self.model.layout
-        velocities = np.nan_to_num(np.array([[x0[at.ugv_index(i, "vx")], x0[at.ugv_index(i, "vy")]] for i in range(self.n)]))
-        brake = np.clip(-velocities / self.settings.sample_time, -self.ugv.a_max, self.ugv.a_max)
-        return MpcResult(np.column_stack([brake, np.zeros(self.n)]), ControllerStatus.STOPPING, 0.0,
-                         f"solve failed ({message}): braking to rest", iterations)
-
-
-
-
-class QpStage:
-    """The QP of one sample about a nominal trajectory (cosim.mpc.qp), solved in C (csrc/mpc_stage.c).
-
-    The model is linearised at (x_k^nom, u_k^nom), k = 0..N-1 (x_0^nom = x0) and
-    discretised exactly: x_{k+1} = A_k x_k + B_k u_k + d_k, with d_k the exact affine
-    term (ltv) or, with the nonlinear shooting F_k = F(x_k^nom, u_k^nom) given (nmpc),
-    d_k = F_k - A_k x_k^nom - B_k u_k^nom, so that the QP's dynamics are exact at the
-    nominal point. Outputs and tether lengths are linearised at x_{k+1}^nom; the
-    tensions follow from the taut tethers and the states from the dynamics, which
-    leaves the accelerations a_1..a_{N-1} as the QP's variables.
-
-    The general rows (tension, speed, position and payload bounds, and a slack tether's length) are added
-    lazily: the QP is solved with the acceleration bounds and the rows whose nominal value is near a bound;
-    if that solution breaks a row left out, again with every row. A solution that keeps every bound is the
-    optimum of the whole QP. If none keeps them, the tension bounds become soft (``softened``): the plan that
-    comes nearest to them, recovering within the sample (a plant that differs from the model, a robot found
-    stopped whose tether goes slack). Not from a measurement whose tether lengths are far from the model's
-    (``plausible``: a master's all-zero first values gave a plan that drove the robots inwards at a_max).
-    Otherwise a QP without a solution is a failed solve (the controller falls back).
-
-    The tethers' effective lengths the taut rows hold are measured, not taken from the model, at the first
-    solve of the sample (csrc/mpc_stage.c, effective_lengths), and kept for its later SQP iterations: a plant
-    tether 1 % shorter than ``tether.length`` made every rigid taut row ask for a 4 cm stretch at once (no
-    plan had non-negative tensions). Rigid rows (three tethers) hold K_i = K_i(x0); elastic rows (more than
-    three) K_i = L_i^2 + e_i T_i, so L_i = sqrt(K_i(x0)) - T_i / k with T_i the tensions of the plan now
-    applying. A length further than LENGTH_BAND from the model's (a slack tether; a master's all-zero first
-    measurement) and a tether let go slack (cosim.mpc.stall) keep the model's length.
-    """
-
-    def __init__(self, controller: MpcController, x0, refs, t_prev, wind):
-        c = controller
-        self.c, self.x0, self.refs, self.wind, self.t_prev = c, x0, refs, wind, t_prev
-        # K the taut rows hold [m^2], set at the first solve of the sample, and whether plausible
-        self.lengths = {"lengths_sq": np.zeros(c.n), "have": False, "plausible": False}
-        self.transitions: np.ndarray | None = None  # dx_{k+1}/dx_k of the latest prediction, tensions eliminated
-        self.softened = False  # whether the last solution needed the tension bounds soft (``solve``)
-        self.N = c.settings.horizon
-
-    @property
-    def lengths_sq(self) -> np.ndarray:
-        """The squared lengths [m^2] the taut rows hold (after the first ``solve``)."""
-        return self.lengths["lengths_sq"]
-
-    def _data(self, u_nom, x_nom, shooting) -> dict:
-        """What the C stage takes (cosim.mpc.stage.StageSolver.solve) for this sample's QP about u_nom, x_nom."""
-        c, s = self.c, self.c.settings
-        offset = c.output_offset  # the box is for the measured payload: the model's is offset from it
-        limits = RowLimits(s.min_tension, s.max_speed, s.max_ugv_position,
-                           (ctypes.c_double * 3)(*(np.array([-s.max_payload_horizontal, -s.max_payload_horizontal,
-                                                             s.payload_min_z]) - offset)),
-                           (ctypes.c_double * 3)(*(np.array([s.max_payload_horizontal, s.max_payload_horizontal,
-                                                             s.payload_max_z]) - offset)),
-                           (c.plant.tethers.length - SLACK_MARGIN) ** 2)
-        stopped = np.zeros(c.n, dtype=bool)
-        stopped[sorted(c.stalls.stopped)] = True
-        return {"x0": self.x0, "u_nom": u_nom, "x_nom": x_nom, "shooting": shooting, "wind": self.wind,
-                "refs": self.refs, "t_prev": self.t_prev, "committed": c.committed, "stopped": stopped,
-                "state_rows": c.state_cost.rows, "state_targets": c.state_cost.targets, "limits": limits}
-
-    def solve(self, u_nom, x_nom, shooting, damping: float = 0.0):
-        """(U (N, nu), X (N, nx), message), or (None, None, message) when the QP has no solution (class
-        docstring); ``damping`` the nmpc step's Levenberg-Marquardt weight, relative to the Hessian."""
-        c = self.c
-        outcome = c.stage_solver.solve(self._data(u_nom, x_nom, shooting), self.lengths,
-                                       (c.first_hold, c.zero_order_hold), damping)
-        self.transitions, self.softened = outcome.transitions, outcome.softened
-        return outcome.u, outcome.x, outcome.message
-
-    def sqp(self, u_nom, x_nom, settings: CSqpSettings):
-        """(U, X, message, iterations) of the nmpc loop from u_nom, x_nom (MpcController._sqp)."""
-        c = self.c
-        outcome = c.stage_solver.sqp(self._data(u_nom, x_nom, None), self.lengths, (c.first_hold, c.zero_order_hold),
-                                     settings)
-        self.transitions, self.softened = outcome.transitions, outcome.softened
-        return outcome.u, outcome.x, outcome.message, outcome.iterations
+    def hold_point(self) -> np.ndarray | None:
+        """[m]: the measured payload when the first robot was found stopped (None: none found)."""
+        return self.core.view("hold_point").copy() if self.core.flag("have_hold") else None
 
 
 @dataclass(frozen=True)

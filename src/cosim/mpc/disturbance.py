@@ -32,77 +32,14 @@ offset-free construction; Pannocchia and Rawlings 2003). lambda = 0 switches it 
 
 The estimate is held while the payload is within ``ground_clearance`` of the ground:
 the ground's reaction is a force the model lacks only until lift-off.
+
+The observer is C (csrc/mpc_controller.c: estimate, expect; the least-squares step by one-sided Jacobi,
+cosim_lstsq), part of each sample of cosim.mpc.core.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass, field
-
-import numpy as np
 
 #: Relative singular-value cut-off of the least-squares step: directions of d that move the prediction less than
 #: this fraction of the most visible one are left alone (the taut tethers take them up; estimating them would
 #: amplify noise into forces the tensions then absorb, down to infeasible tension bounds).
 RCOND = 1e-2
-
-
-@dataclass
-class DisturbanceObserver:
-    """The estimate d and what its next update needs (the module docstring)."""
-
-    gain: float  # lambda
-    n_d: int
-    estimate: np.ndarray = field(init=False)
-    expected: np.ndarray | None = None  # the plan's node to compare with, optimised states
-    bridge_inputs: np.ndarray | None = None  # u over [t_k, t_k + tau] (None: tau = T_s, no carrying over)
-    wind: np.ndarray | None = None  # the wind [m/s] the plan assumed
-    sensitivity: np.ndarray | None = None  # S, rows: the balloon and payload states
-
-    def __post_init__(self) -> None:
-        self.estimate = np.zeros(self.n_d)
-
-    @property
-    def active(self) -> bool:
-        """Whether it estimates at all (gain > 0)."""
-        return self.gain > 0.0
-
-    @property
-    def ready(self) -> bool:
-        """Whether a plan is there to compare the next measurement with."""
-        return self.active and self.expected is not None
-
-    def update(self, error: np.ndarray, relative_speed: float = 0.0) -> None:
-        """One step towards the force explaining ``error`` = measured - expected (balloon and payload rows),
-        with the gain divided by 1 + ``relative_speed``^2 (the module docstring)."""
-        if not self.ready:
-            return
-        step, *_ = np.linalg.lstsq(self.sensitivity, error, rcond=RCOND)
-        if np.all(np.isfinite(step)):
-            self.estimate = self.estimate + self.gain / (1.0 + relative_speed**2) * step
-
-    def remember(self, expected: np.ndarray, bridge_inputs: np.ndarray | None, wind: np.ndarray,
-                 sensitivity: np.ndarray) -> None:
-        """What this sample's plan predicts for the next measurement (the module docstring)."""
-        self.expected = expected.copy()
-        self.bridge_inputs = None if bridge_inputs is None else bridge_inputs.copy()
-        self.wind, self.sensitivity = wind.copy(), sensitivity.copy()
-
-    def forget(self) -> None:
-        """No plan to compare the next measurement with (after a failed solve, or on the ground)."""
-        self.expected = self.bridge_inputs = self.wind = self.sensitivity = None
-
-    def as_data(self) -> dict:
-        """Plain lists (an FMU state saves them)."""
-        def listed(array):
-            return None if array is None else np.asarray(array).tolist()
-        return {"estimate": listed(self.estimate), "expected": listed(self.expected),
-                "bridge_inputs": listed(self.bridge_inputs), "wind": listed(self.wind),
-                "sensitivity": listed(self.sensitivity)}
-
-    def restore(self, data: dict) -> None:
-        """Back to ``as_data``'s state."""
-        def array(value):
-            return None if value is None else np.array(value, dtype=float)
-        self.estimate, self.expected = array(data["estimate"]), array(data["expected"])
-        self.bridge_inputs, self.wind = array(data["bridge_inputs"]), array(data["wind"])
-        self.sensitivity = array(data["sensitivity"])

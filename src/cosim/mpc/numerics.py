@@ -18,19 +18,27 @@ from pathlib import Path
 import numpy as np
 
 from ..clib import CSRC_FOLDER, PROJECT_FLAGS, ProjectLibrary
+from ..controller_status import ControllerStatus
 from ..errors import CosimError
 
 #: DAQP's C sources, pinned (csrc/daqp/README.md records where they come from and their digest).
 DAQP_FOLDER = CSRC_FOLDER / "daqp"
 DAQP_VERSION = "0.11.0"
-MPC_NUMERICS = ProjectLibrary(
-    "mpc_numerics",
-    (CSRC_FOLDER / "mpc_numerics.c", CSRC_FOLDER / "mpc_qp.c", CSRC_FOLDER / "mpc_stage.c",
-     *sorted(DAQP_FOLDER.glob("*.c"))),
-    (CSRC_FOLDER / "mpc_numerics.h", CSRC_FOLDER / "mpc_qp.h", CSRC_FOLDER / "mpc_stage.h",
-     *sorted(DAQP_FOLDER.glob("*.h"))),
-    # DAQP's time limit needs its timer (PROFILING), which needs POSIX's clock_gettime
-    (*PROJECT_FLAGS, "-DPROFILING", "-D_POSIX_C_SOURCE=200809L"))
+
+
+def status_defines() -> tuple[str, ...]:
+    """-DCOSIM_STATUS_OK=0 ...: cosim.controller_status's codes, which the C sample reports (csrc/mpc_controller.h)."""
+    return tuple(f"-DCOSIM_STATUS_{status.name}={status.value}" for status in ControllerStatus)
+
+
+#: The C sources of the MPC, in the order they are compiled, and their headers.
+MPC_SOURCES = (CSRC_FOLDER / "mpc_numerics.c", CSRC_FOLDER / "mpc_qp.c", CSRC_FOLDER / "mpc_stage.c",
+               CSRC_FOLDER / "mpc_controller.c", *sorted(DAQP_FOLDER.glob("*.c")))
+MPC_HEADERS = (CSRC_FOLDER / "mpc_numerics.h", CSRC_FOLDER / "mpc_qp.h", CSRC_FOLDER / "mpc_stage.h",
+               CSRC_FOLDER / "mpc_controller.h", *sorted(DAQP_FOLDER.glob("*.h")))
+#: DAQP's time limit needs its timer (PROFILING), which needs POSIX's clock_gettime.
+MPC_DEFINES = ("-DPROFILING", "-D_POSIX_C_SOURCE=200809L", *status_defines())
+MPC_NUMERICS = ProjectLibrary("mpc_numerics", MPC_SOURCES, MPC_HEADERS, (*PROJECT_FLAGS, *MPC_DEFINES))
 #: Return values of the C (mpc_numerics.h).
 SINGULAR, BAD_SIZE = 1, 2
 
@@ -87,6 +95,12 @@ class MpcNumerics:
                                                      ctypes.POINTER(ctypes.c_ubyte), *[_DOUBLES] * 7]
         library.cosim_condense.restype = None
         library.cosim_condense.argtypes = [_INT, _INT, _INT, *[_DOUBLES] * 6]
+        library.cosim_lstsq_work_size.restype = size
+        library.cosim_lstsq_work_size.argtypes = [_INT, _INT]
+        for name in ("cosim_lstsq", "cosim_untaken_projector"):
+            getattr(library, name).restype = None
+        library.cosim_lstsq.argtypes = [_INT, _INT, _DOUBLES, _DOUBLES, ctypes.c_double, _DOUBLES, _DOUBLES]
+        library.cosim_untaken_projector.argtypes = [_INT, _INT, _DOUBLES, ctypes.c_double, _DOUBLES, _DOUBLES]
         library.cosim_qp_solve.argtypes = [_INT, _INT, *[_DOUBLES] * 5, ctypes.POINTER(_INT), _INT, ctypes.c_double,
                                            _DOUBLES, ctypes.POINTER(_INT)]
 
@@ -161,6 +175,23 @@ class MpcNumerics:
         self.c.cosim_condense(stages, nx, nu, *map(_pointer, (a, b, d, x0, g, c)))
         return g, c
 
+
+    def lstsq(self, a: np.ndarray, b: np.ndarray, rcond: float) -> np.ndarray:
+        """x (n) minimising |A x - b|, of least norm, A (m, n), singular values below rcond times the largest
+        left out (csrc/mpc_controller.h, one-sided Jacobi; the disturbance observer's and the static balance's)."""
+        a, b = _doubles(a), _doubles(b)
+        m, n = a.shape
+        x, work = np.empty(n), np.empty(self.c.cosim_lstsq_work_size(m, n))
+        self.c.cosim_lstsq(m, n, _pointer(a), _pointer(b), rcond, _pointer(x), _pointer(work))
+        return x
+
+    def untaken_projector(self, a: np.ndarray, rcond: float) -> np.ndarray:
+        """P = I - A A^+ (m, m), A (m, n): the projector onto what A's columns cannot reach."""
+        a = _doubles(a)
+        m, n = a.shape
+        p, work = np.empty((m, m)), np.empty(self.c.cosim_lstsq_work_size(m, n))
+        self.c.cosim_untaken_projector(m, n, _pointer(a), rcond, _pointer(p), _pointer(work))
+        return p
 
     def qp_solve(self, hessian, gradient, rows, upper, lower, sense, iteration_limit: int = 0,
                  time_limit: float = 0.0) -> tuple[np.ndarray, int, int]:

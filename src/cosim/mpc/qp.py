@@ -23,7 +23,7 @@ cosim.mpc.controller becomes
 
 a dense QP in 6 (N - 1) variables, with y_k ~ y_k^nom + C_y,k (x_k - x_k^nom).
 DAQP (a dual active-set method for small dense QPs, exact active set; compiled from its pinned C sources,
-csrc/daqp) solves it, in csrc/mpc_stage.c (cosim.mpc.controller.QpStage). Everything here is C
+csrc/daqp) solves it, in csrc/mpc_stage.c (called by each sample, csrc/mpc_controller.c). Everything here is C
 (csrc/mpc_numerics.c through cosim.mpc.numerics); this module gives the pieces numpy shapes.
 """
 

@@ -1,24 +1,21 @@
-"""One QP of the MPC built and solved in C (csrc/mpc_stage.c), from Python through ctypes.
+"""The MPC's QP stage (csrc/mpc_stage.h) as ctypes structures, for the C sample (cosim.mpc.core).
 
 ``StageSolver`` holds what does not change from sample to sample (sizes, weights, the model's linearisation
-as a function in CasADi's calling convention, the workspace); ``StageSolver.solve`` runs one QP of
-cosim.mpc.controller.QpStage. The linearisation is the compiled library's symbol when the model code is
-compiled (cosim.mpc.codegen), else a ctypes callback into CasADi's interpreter.
+and shooting as functions in CasADi's calling convention, the SQP's settings). A model function is the
+compiled library's symbol when the model code is compiled (cosim.mpc.codegen), else a ctypes callback into
+CasADi's interpreter (``casadi_function``).
 """
 
 from __future__ import annotations
 
 import ctypes
-from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from .numerics import MpcNumerics, RowLimits
 
 _DOUBLES = ctypes.POINTER(ctypes.c_double)
-_BYTES = ctypes.POINTER(ctypes.c_ubyte)
 _INTS = ctypes.POINTER(ctypes.c_int)
 EVAL = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(_DOUBLES), ctypes.POINTER(_DOUBLES),
                         ctypes.POINTER(ctypes.c_longlong), _DOUBLES, ctypes.c_int)
@@ -43,32 +40,8 @@ class CStageModel(ctypes.Structure):
                 ("speed_index", _INTS), ("position_index", _INTS)]
 
 
-class CStageInput(ctypes.Structure):
-    """CosimStageInput (csrc/mpc_stage.h)."""
-
-    _fields_ = [("x0", _DOUBLES), ("u_nom", _DOUBLES), ("x_nom", _DOUBLES), ("shooting", _DOUBLES),
-                ("wind", _DOUBLES), ("refs", _DOUBLES), ("t_prev", _DOUBLES), ("committed", _DOUBLES),
-                ("stopped", _BYTES), ("state_rows", _DOUBLES), ("state_targets", _DOUBLES), ("ns", ctypes.c_int),
-                ("limits", RowLimits), ("damping", ctypes.c_double), ("lengths_sq", _DOUBLES),
-                ("have_lengths", ctypes.c_int), ("plausible", ctypes.c_int), ("first_scale", _DOUBLES),
-                ("scale", _DOUBLES), ("first_scaled", ctypes.c_int), ("scaled", ctypes.c_int)]
-
-
-class CStageResult(ctypes.Structure):
-    """CosimStageResult (csrc/mpc_stage.h)."""
-
-    _fields_ = [("u", _DOUBLES), ("x", _DOUBLES), ("transitions", _DOUBLES), ("flag", ctypes.c_int),
-                ("iterations", ctypes.c_int), ("all_rows", ctypes.c_int), ("all_flag", ctypes.c_int),
-                ("all_iterations", ctypes.c_int), ("softened", ctypes.c_int), ("retry_flag", ctypes.c_int),
-                ("retry_iterations", ctypes.c_int), ("solved", ctypes.c_int)]
-
-
 def _pointer(array: np.ndarray | None, kind=_DOUBLES):
     return None if array is None else array.ctypes.data_as(kind)
-
-
-def _doubles(array) -> np.ndarray:
-    return np.ascontiguousarray(array, dtype=float)
 
 
 def casadi_function(fn: ca.Function, library: Path | None) -> tuple[CFunction, object]:
@@ -107,33 +80,14 @@ class CSqpSettings(ctypes.Structure):
                 ("step_damping", ctypes.c_double)]
 
 
-class CSqpResult(ctypes.Structure):
-    """CosimSqpResult (csrc/mpc_stage.h)."""
-
-    _fields_ = [("iterations", ctypes.c_int), ("converged", ctypes.c_int), ("gap", ctypes.c_double)]
-
-
-@dataclass
-class StageOutcome:
-    """What one stage solve returned (csrc/mpc_stage.h, CosimStageResult)."""
-
-    u: np.ndarray | None  # (N, 3 nt), None without a plan
-    x: np.ndarray | None  # (N, nx)
-    transitions: np.ndarray  # (N, nx, nx)
-    message: str
-    softened: bool
-    iterations: int = 1  # SQP iterations (nmpc)
-
-
 class StageSolver:
-    """The constant part of every QpStage of one controller, and its workspace."""
+    """The constant part of every sample's QP of one controller (CosimStageModel) and the SQP's settings
+    (CosimSqpSettings), with the arrays and functions they point to kept alive."""
 
-    def __init__(self, numerics: MpcNumerics, sizes: dict, linear: tuple[CFunction, object], arrays: dict,
-                 shoot: tuple[CFunction, object] | None = None):
-        self.numerics = numerics
+    def __init__(self, sizes: dict, linear: tuple[CFunction, object], arrays: dict, shoot: tuple[CFunction, object],
+                 sqp: dict):
         self._keep = {name: np.ascontiguousarray(value) for name, value in arrays.items()}
-        self._owners = (linear[1], None if shoot is None else shoot[1])
-        self.shoot = None if shoot is None else shoot[0]
+        self._owners = (linear[1], shoot[1])
         k = self._keep
         self.model = CStageModel(sizes["N"], sizes["nx"], sizes["nt"], sizes["ny"], sizes["split"],
                                  sizes["sample_time"], sizes["latency"], _pointer(k["params"]), linear[0],
@@ -141,96 +95,4 @@ class StageSolver:
                                  sizes["length_band"], _pointer(k["output_weights"]), _pointer(k["tension_weights"]),
                                  _pointer(k["accel_hessian"]), _pointer(k["accel_gradient_map"]), sizes["a_max"],
                                  _pointer(k["speed_index"], _INTS), _pointer(k["position_index"], _INTS))
-        library = numerics.c
-        library.cosim_stage_work_size.restype = ctypes.c_size_t
-        library.cosim_stage_work_size.argtypes = [ctypes.POINTER(CStageModel), ctypes.c_int]
-        library.cosim_stage_solve.argtypes = [ctypes.POINTER(CStageModel), ctypes.POINTER(CStageInput),
-                                              ctypes.POINTER(CStageResult), _DOUBLES]
-        library.cosim_sqp_work_size.restype = ctypes.c_size_t
-        library.cosim_sqp_work_size.argtypes = [ctypes.POINTER(CStageModel), ctypes.POINTER(CSqpSettings), ctypes.c_int]
-        library.cosim_sqp_solve.argtypes = [ctypes.POINTER(CStageModel), ctypes.POINTER(CSqpSettings),
-                                            ctypes.POINTER(CStageInput), _DOUBLES, _DOUBLES,
-                                            ctypes.POINTER(CStageResult), ctypes.POINTER(CSqpResult), _DOUBLES]
-        self._work: np.ndarray | None = None
-
-    def set_latency(self, latency: float) -> None:
-        """The first interval's length [s] (MpcController.set_latency)."""
-        self.model.latency = float(latency)
-
-    def solve(self, data: dict, lengths: dict, holds: tuple, damping: float) -> StageOutcome:
-        """One QP: ``data`` holds x0, u_nom, x_nom, shooting (or None), wind, refs, t_prev, committed, stopped,
-        state_rows, state_targets and limits; ``lengths`` carries lengths_sq, have and plausible from call to
-        call of a sample; ``holds`` the two ZeroOrderHold objects (first interval, the others), whose balancing
-        is carried from sample to sample. Raises numpy.linalg.LinAlgError when a system is singular."""
-        return self._run(data, lengths, holds, damping, None)
-
-    def sqp(self, data: dict, lengths: dict, holds: tuple, settings: CSqpSettings) -> StageOutcome:
-        """nmpc: QP steps from data's u_nom, x_nom (``solve``'s arguments; the shooting computed in C) until the
-        gaps close or ``settings.max_iterations`` (csrc/mpc_stage.h, cosim_sqp_solve)."""
-        return self._run(data, lengths, holds, 0.0, settings)
-
-    def _run(self, data: dict, lengths: dict, holds: tuple, damping: float, sqp: CSqpSettings | None) -> StageOutcome:
-        m = self.model
-        N, nx, nt = m.N, m.nx, m.nt
-        arrays = {name: None if data.get(name) is None else _doubles(data[name]) for name in
-                  ("x0", "u_nom", "x_nom", "shooting", "wind", "refs", "t_prev", "committed", "state_rows",
-                   "state_targets")}
-        if sqp is not None:  # the SQP writes its iterates into these: the caller's arrays stay as they were
-            arrays["u_nom"], arrays["x_nom"] = arrays["u_nom"].copy(), arrays["x_nom"].copy()
-        stopped = np.ascontiguousarray(data["stopped"], dtype=np.uint8)
-        ns = len(arrays["state_targets"])
-        scales, scaled = [np.ones(nx), np.ones(nx)], [0, 0]
-        for i, hold in enumerate(holds):
-            if hold.state_scale is not None and len(hold.state_scale) <= nx:
-                scales[i][:len(hold.state_scale)] = hold.state_scale
-                scaled[i] = len(hold.state_scale)
-        given = CStageInput(*(_pointer(arrays[name]) for name in ("x0", "u_nom", "x_nom", "shooting", "wind", "refs",
-                                                                  "t_prev", "committed")),
-                            _pointer(stopped, _BYTES), _pointer(arrays["state_rows"]), _pointer(arrays["state_targets"]),
-                            ns, data["limits"], damping, _pointer(lengths["lengths_sq"]), int(lengths["have"]),
-                            int(lengths["plausible"]), _pointer(scales[0]), _pointer(scales[1]), scaled[0], scaled[1])
-        u, x, transitions = np.empty((N, 3 * nt)), np.empty((N, nx)), np.empty((N, nx, nx))
-        result, progress = CStageResult(_pointer(u), _pointer(x), _pointer(transitions)), CSqpResult()
-        library = self.numerics.c
-        size = (library.cosim_stage_work_size(ctypes.byref(m), ns) if sqp is None
-                else library.cosim_sqp_work_size(ctypes.byref(m), ctypes.byref(sqp), ns))
-        if self._work is None or len(self._work) < size:
-            self._work = np.empty(size)
-        if sqp is None:
-            status = library.cosim_stage_solve(ctypes.byref(m), ctypes.byref(given), ctypes.byref(result),
-                                               _pointer(self._work))
-        else:
-            status = library.cosim_sqp_solve(ctypes.byref(m), ctypes.byref(sqp), ctypes.byref(given),
-                                             _pointer(arrays["u_nom"]), _pointer(arrays["x_nom"]), ctypes.byref(result),
-                                             ctypes.byref(progress), _pointer(self._work))
-        for i, hold in enumerate(holds):
-            count = (given.first_scaled, given.scaled)[i]
-            hold.state_scale = scales[i][:count].copy() if count else hold.state_scale
-        lengths["have"], lengths["plausible"] = bool(given.have_lengths), bool(given.plausible)
-        if status == 1:
-            raise np.linalg.LinAlgError("a linear system of the stage is singular or not finite")
-        if status != 0:
-            raise ValueError(f"the stage's model function or sizes failed (C status {status})")
-        message = _message(result, N)
-        if sqp is not None and result.solved:
-            message = (f"{'converged' if progress.converged else 'stopped'}: gap {progress.gap:.1e} after "
-                       f"{progress.iterations} SQP iterations")
-            u, x = arrays["u_nom"], arrays["x_nom"]
-        return StageOutcome(u if result.solved else None, x if result.solved else None, transitions, message,
-                            bool(result.softened), progress.iterations if sqp is not None else 1)
-
-
-def _message(result: CStageResult, horizon: int) -> str:
-    """The solver's words, as the Python stage said them."""
-    if horizon == 1:
-        return "no free inputs"
-    first = _daqp_words(result.flag, result.iterations)
-    message = f"{_daqp_words(result.all_flag, result.all_iterations)} (all bounds)" if result.all_rows else first
-    if result.softened:
-        message += f"; {_daqp_words(result.retry_flag, result.retry_iterations)} with the tension bounds soft"
-    return message
-
-
-def _daqp_words(flag: int, iterations: int) -> str:
-    return (f"daqp solved in {iterations} iterations" if flag in (1, 2)
-            else f"daqp exit flag {flag} after {iterations} iterations")
+        self.sqp_settings = CSqpSettings(shoot[0], sqp["max_iterations"], sqp["defect_tolerance"], sqp["step_damping"])

@@ -20,61 +20,15 @@ What the others do then (``stall_response``): "hold" (default) holds the payload
 when the robot was found stopped, a safe stop: with one tether anchored to a fixed point the balloon
 can only move on a sphere about it, and the rest of the task may be out of reach (moving the payload
 on drags the balloon down). "continue" keeps tracking the reference as far as the plans reach.
+
+The monitor is C (csrc/mpc_controller.c, cosim_mpc_check_stalls), part of each sample of cosim.mpc.core.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Literal
-
-import numpy as np
 
 
 StallResponse = Literal["hold", "continue"]
 #: What the other robots do once one is found stopped (the module docstring).
 STALL_RESPONSES: tuple[str, ...] = ("hold", "continue")
-
-
-@dataclass
-class StallMonitor:
-    """Which robots stopped following their commands (the module docstring)."""
-
-    stall_speed: float  # [m/s] shortfall of the measured speed that finds a robot stopped; inf: never
-    count: int  # robots
-    expected: np.ndarray | None = None  # (count, 2) [m/s]: the plan's velocity of each robot at the next sample
-    stopped: set[int] = field(default_factory=set)  # 0-based robot indices
-    hold_point: np.ndarray | None = None  # [m]: the measured payload when the first robot was found stopped
-
-    def check(self, measured: np.ndarray, payload: np.ndarray) -> list[int]:
-        """The robots newly found stopped by their measured velocities (count, 2) [m/s]; they join ``stopped``,
-        and the first one found sets ``hold_point`` to the measured ``payload`` position [m]."""
-        if self.expected is None:
-            return []
-        planned = np.linalg.norm(self.expected, axis=1)
-        shortfall = planned - np.linalg.norm(np.asarray(measured, dtype=float), axis=1)
-        found = [i for i in range(self.count)
-                 if shortfall[i] > max(self.stall_speed, 0.5 * planned[i]) and i not in self.stopped]
-        if found and self.hold_point is None:
-            self.hold_point = np.asarray(payload, dtype=float).copy()
-        self.stopped.update(found)
-        return found
-
-    def expect(self, velocities: np.ndarray | None) -> None:
-        """The plan's velocities of every robot (count, 2) [m/s] at the next sample (None: no plan)."""
-        self.expected = None if velocities is None else np.asarray(velocities, dtype=float).copy()
-
-    def moving(self) -> np.ndarray:
-        """(count,) 1.0 for a robot that follows its commands, 0.0 for one found stopped."""
-        return np.array([0.0 if i in self.stopped else 1.0 for i in range(self.count)])
-
-    def as_data(self) -> dict:
-        """Plain data for an FMU state."""
-        def listed(array):
-            return None if array is None else array.tolist()
-        return {"expected": listed(self.expected), "stopped": sorted(self.stopped), "hold_point": listed(self.hold_point)}
-
-    def restore(self, data: dict) -> None:
-        """Back to ``as_data()``."""
-        self.expected = None if data["expected"] is None else np.array(data["expected"], dtype=float)
-        self.stopped = set(int(i) for i in data["stopped"])
-        self.hold_point = None if data["hold_point"] is None else np.array(data["hold_point"], dtype=float)

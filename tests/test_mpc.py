@@ -8,6 +8,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from cosim.controller_status import ControllerStatus
 from cosim.equilibrium import EquilibriumSolver
 from cosim.errors import ParameterError
 from cosim.mpc.controller import MpcController, MpcSettings
@@ -205,3 +206,48 @@ def test_a_first_sample_whose_nominal_rollout_runs_away_still_plans(built_fmus, 
     overrides = {"mpc.balloon.mass": 0.3, "plant.balloon.mass": 0.5, "mpc.controller.kind": kind}
     assert run(archive, RunOptions(out=tmp_path / "run", stop_time=3.0, overrides=overrides)).status == "completed"
     assert set(read_results(tmp_path / "run")["mpc.status"]) == {0.0}
+
+
+def _closed_loop_on_the_model(controller: MpcController, x: np.ndarray, seconds: int) -> list:
+    """Each sample's MpcResult over ``seconds`` of the paper's reference, the plant the prediction model itself
+    (the plan's first interval rolled out through the nonlinear shooting, the headings held)."""
+    from cosim.reference import PAPER_WAYPOINTS, WaypointTable
+
+    table, results = WaypointTable.parse(PAPER_WAYPOINTS), []
+    for second in range(seconds):
+        results.append(controller.solve(x, table.at(second + np.arange(1, controller.settings.horizon + 1))))
+        reached = controller.rollout(controller.reduce(x, controller.estimate), controller.plan_u, np.zeros(3))[0]
+        x = x.copy()
+        x[controller.kept] = reached[:controller.n_kept]
+    return results
+
+
+@pytest.mark.parametrize("formulation, options, seconds", [("ltv", {}, 8), ("nmpc", {}, 8),
+                                                           ("ltv", {"min_tension": 20.0}, 1)])
+def test_a_sample_allocates_nothing(rest_state, formulation, options, seconds):
+    """DAQP takes its workspace from an arena in the controller's preallocated work (csrc/mpc_arena.h): over a
+    closed loop no QP allocation falls back to the heap; nor in the largest QP, every tension row soft
+    (min_tension above what the balloon's lift allows: status soft_bounds; one sample, the plan's tensions
+    would not hold the model's tethers taut)."""
+    x, _, _ = rest_state
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation=formulation, **options))
+    results = _closed_loop_on_the_model(controller, x, seconds)
+    expected = ControllerStatus.SOFT_BOUNDS if options else ControllerStatus.OK
+    assert [r.status for r in results] == [expected] * seconds, [r.message for r in results]
+    assert [r.heap_allocations for r in results] == [0] * seconds
+
+
+@pytest.mark.parametrize("formulation", ["ltv", "nmpc"])
+def test_a_spent_time_budget_ends_the_solve_honestly(rest_state, formulation):
+    """mpc.time_budget: with a budget no QP can keep (1 ns) the sample falls back and says why (braking at the
+    first sample, the shifted plan later); with none the same samples solve."""
+    x, _, _ = rest_state
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(formulation=formulation, time_budget=1e-9))
+    first = controller.solve(x, np.tile([0.1, -0.1, 0.5], (15, 1)))
+    assert first.status == ControllerStatus.STOPPING and first.out_of_time, first.message
+    assert "time budget" in first.message
+    controller.core.config.settings.time_budget = 0.0
+    assert controller.solve(x, np.tile([0.1, -0.1, 0.5], (15, 1))).status == ControllerStatus.OK
+    controller.core.config.settings.time_budget = 1e-9
+    later = controller.solve(x, np.tile([0.1, -0.1, 0.5], (15, 1)))
+    assert later.status == ControllerStatus.FALLBACK and "time budget" in later.message, later.message

@@ -458,6 +458,8 @@ static void references(const CosimMpc *c, const CosimMpcMemory *m, const double 
 /* -- messages ---------------------------------------------------------------------------------------------- */
 
 static int daqp_words(char *out, size_t size, int flag, int iterations) {
+    if (flag == COSIM_QP_TIME_LIMIT)
+        return snprintf(out, size, "daqp stopped at the time budget after %d iterations", iterations);
     if (flag == 1 || flag == 2) return snprintf(out, size, "daqp solved in %d iterations", iterations);
     return snprintf(out, size, "daqp exit flag %d after %d iterations", flag, iterations);
 }
@@ -587,12 +589,13 @@ static CosimStageInput stage_input(const CosimMpc *c, CosimMpcMemory *m, int ns,
     in.scale = m->scale;
     in.first_scaled = (int)*m->first_scaled;
     in.scaled = (int)*m->scaled;
+    in.deadline = s->time_budget > 0.0 ? cosim_clock() + s->time_budget : 0.0;
     return in;
 }
 
 /* The QP (ltv) or the SQP (nmpc) from the nominal trajectory; 0, a C status, the plan in w->plan_u, plan_x. */
 static int optimise(const CosimMpc *c, CosimMpcMemory *m, CosimStageInput *in, SampleWork *w, CosimStageResult *stage,
-                    int *iterations, char *message, size_t size) {
+                    int *iterations, int *out_of_time, int *heap_allocations, char *message, size_t size) {
     int N = c->stage.N, nx = c->stage.nx, nu = nu_of(c), status;
     memset(stage, 0, sizeof *stage);
     stage->u = w->plan_u;
@@ -603,15 +606,19 @@ static int optimise(const CosimMpc *c, CosimMpcMemory *m, CosimStageInput *in, S
         memset(&progress, 0, sizeof progress);
         status = cosim_sqp_solve(&c->stage, &c->sqp, in, w->u_nom, w->x_nom, stage, &progress, w->stage);
         *iterations = progress.iterations;
+        *heap_allocations = progress.heap_allocations;
+        *out_of_time = progress.out_of_time;
         if (status == 0 && stage->solved) {
-            snprintf(message, size, "%s: gap %.1e after %d SQP iterations", progress.converged ? "converged" : "stopped",
-                     progress.gap, progress.iterations);
+            snprintf(message, size, "%s: gap %.1e after %d SQP iterations%s", progress.converged ? "converged" : "stopped",
+                     progress.gap, progress.iterations, progress.out_of_time ? " (the time budget spent)" : "");
             memcpy(w->plan_u, w->u_nom, (size_t)N * nu * sizeof(double));
             memcpy(w->plan_x, w->x_nom, (size_t)N * nx * sizeof(double));
         }
     } else {
         status = cosim_stage_solve(&c->stage, in, stage, w->stage);
         *iterations = 1;
+        *heap_allocations = stage->heap_allocations;
+        *out_of_time = stage->out_of_time;
     }
     *m->first_scaled = in->first_scaled;
     *m->scaled = in->scaled;
@@ -636,6 +643,8 @@ int cosim_mpc_plan(const CosimMpc *c, double *memory, const double *z0, const do
     if (N < 1 || nt < 1 || nt > COSIM_MAX_ROBOTS) return COSIM_BAD_SIZE;
     cosim_mpc_memory_bind(c, memory, &m);
     carve_work(c, work, &w);
+    result->iterations = result->out_of_time = result->heap_allocations = 0;
+    result->message[0] = '\0';
     memcpy(w.z0, z0, (size_t)nx * sizeof(double));
     memcpy(w.t_prev, t_prev, (size_t)nt * sizeof(double));
     memcpy(w.refs, refs, (size_t)N * c->stage.ny * sizeof(double));
@@ -644,7 +653,8 @@ int cosim_mpc_plan(const CosimMpc *c, double *memory, const double *z0, const do
     for (i = 0; i < nt; i++) stopped[i] = (unsigned char)(m.stopped[i] != 0.0);
     ns = cosim_mpc_state_cost(c, memory, w.state_rows, w.state_targets);
     in = stage_input(c, &m, ns, &w, wind, stopped);
-    status = optimise(c, &m, &in, &w, &stage, &result->iterations, result->message, sizeof result->message);
+    status = optimise(c, &m, &in, &w, &stage, &result->iterations, &result->out_of_time, &result->heap_allocations,
+                      result->message, sizeof result->message);
     *solved = status == 0 && stage.solved;
     *softened = stage.softened;
     if (*solved) {
@@ -693,7 +703,7 @@ int cosim_mpc_sample(const CosimMpc *c, double *memory, const CosimMpcMeasuremen
     if (N < 1 || nt < 1 || nt > COSIM_MAX_ROBOTS || c->n_kept + c->n_d != nx) return COSIM_BAD_SIZE;
     cosim_mpc_memory_bind(c, memory, &m);
     carve_work(c, work, &w);
-    result->iterations = 0;
+    result->iterations = result->out_of_time = result->heap_allocations = 0;
     result->message[0] = '\0';
     if (!refuse_state(c, &m, measured->state, result)) {
         reduce(c, measured->state, NULL, w.z0);
@@ -726,7 +736,8 @@ int cosim_mpc_sample(const CosimMpc *c, double *memory, const CosimMpcMeasuremen
         status = cosim_mpc_nominal(c, memory, w.z0, w.t_prev, wind, w.u_nom, w.x_nom, work);
         if (status) return status;
         in = stage_input(c, &m, ns, &w, wind, stopped);
-        status = optimise(c, &m, &in, &w, &stage, &result->iterations, result->message, sizeof result->message);
+        status = optimise(c, &m, &in, &w, &stage, &result->iterations, &result->out_of_time, &result->heap_allocations,
+                      result->message, sizeof result->message);
         ok = status == 0 && stage.solved && all_finite(w.plan_u, (size_t)N * nu) && all_finite(w.plan_x, (size_t)N * nx);
         if (ok) {
             memcpy(m.plan_u, w.plan_u, (size_t)N * nu * sizeof(double));

@@ -32,6 +32,7 @@ typedef struct {
     double rest_rate;                            /* [m/s, rad/s]: every balloon and payload rate below: at rest */
     double runaway;                              /* a nominal rollout departing further than this has run away */
     double min_radius;                           /* [m]: a robot this close to the centroid has no formation row */
+    double time_budget;                          /* [s] of wall time for a sample's solve (0: none) */
     /* w / scale of the formation's sideways offsets, the yaw, the yaw rate and the robots' speeds (0: none) */
     double weight_formation, weight_heading, weight_heading_rate, weight_speed;
 } CosimMpcSettings;
@@ -82,6 +83,8 @@ typedef struct {
     double *accelerations;          /* out: n x 3, ax, ay [m/s^2] and alpha = 0 [rad/s^2] */
     int status;                     /* COSIM_STATUS_* */
     int iterations;                 /* QP or SQP iterations */
+    int out_of_time;                /* the time budget ended the solve */
+    int heap_allocations;           /* the QP solver's allocations that did not fit its arena (0 expected) */
     char message[COSIM_MESSAGE_SIZE];
 } CosimMpcResult;
 

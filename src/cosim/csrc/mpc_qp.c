@@ -4,7 +4,7 @@
 #include "api.h"
 
 int cosim_qp_solve(int n, int m, double *hessian, double *gradient, double *rows, double *upper, double *lower,
-                   int *sense, int iteration_limit, double time_limit, double *w, int *iterations) {
+                   int *sense, int iteration_limit, double time_limit, CosimArena *arena, double *w, int *iterations) {
     DAQPProblem problem;
     DAQPSettings settings;
     DAQPResult result;
@@ -26,7 +26,9 @@ int cosim_qp_solve(int n, int m, double *hessian, double *gradient, double *rows
     result.x = w;
     result.lam = 0;
     result.iter = 0;
+    cosim_arena_use(arena);
     daqp_quadprog(&result, &problem, &settings);
+    cosim_arena_use(NULL);
     *iterations = result.iter;
     return result.exitflag;
 }

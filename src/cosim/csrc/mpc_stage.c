@@ -3,6 +3,7 @@
 
 #include <math.h>
 #include <string.h>
+#include <time.h>
 
 #include "mpc_qp.h"
 
@@ -18,6 +19,7 @@ typedef struct {
     double *rows, *lower, *upper, *qp_hessian, *qp_gradient, *qp_rows, *qp_upper, *qp_lower, *w;
     unsigned char *slack_stage, *slack, *near, *soft;
     int *sense;
+    unsigned char *arena;
     const double **arg;
     double **res, *casadi_w;
     long long *iw;
@@ -48,12 +50,19 @@ static size_t carve(const CosimStageModel *m, int ns, double *base, Work *w) {
     TAKE(slack_stage, doubles_for_bytes((size_t)N * nt)); TAKE(slack, doubles_for_bytes((size_t)nt));
     TAKE(near, doubles_for_bytes((size_t)capacity)); TAKE(soft, doubles_for_bytes((size_t)capacity));
     TAKE(sense, doubles_for_bytes(sizeof(int) * (size_t)(nf + capacity)));
+    TAKE(arena, doubles_for_bytes(cosim_arena_bound(nf, nf + capacity, capacity)));
     TAKE(arg, doubles_for_bytes(sizeof(double *) * (size_t)(m->linear.n_arg + 1)));
     TAKE(res, doubles_for_bytes(sizeof(double *) * (size_t)(m->linear.n_res + 1)));
     TAKE(iw, doubles_for_bytes(sizeof(long long) * (size_t)(m->linear.n_iw + 1)));
     TAKE(casadi_w, m->linear.n_w + 1);
 #undef TAKE
     return used;
+}
+
+double cosim_clock(void) {
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)now.tv_sec + 1e-9 * (double)now.tv_nsec;
 }
 
 size_t cosim_stage_work_size(const CosimStageModel *model, int ns) {
@@ -159,9 +168,11 @@ static int predict(const CosimStageModel *m, CosimStageInput *in, Work *w) {
 
 /* DAQP on the bounds and the general rows marked in ``use`` (NULL: all), ``soften`` extra rows soft
  * (the first ``soften`` rows); returns DAQP's flag (found: 1 or 2 and w finite), w in w->w. */
-static int solve_rows(const CosimStageModel *m, Work *w, int count, const unsigned char *use, int soften,
-                      int *iterations) {
-    int nf = (m->N - 1) * 2 * m->nt, r, i, used = 0, flag;
+static int solve_rows(const CosimStageModel *m, const CosimStageInput *in, Work *w, int count,
+                      const unsigned char *use, int soften, CosimStageResult *out, int *iterations) {
+    int nf = (m->N - 1) * 2 * m->nt, r, i, used = 0, flag, capacity = (m->N - 1) * (6 * m->nt + 3) + 1;
+    double time_limit = 0.0;
+    CosimArena arena;
     for (i = 0; i < nf; i++) {
         w->qp_upper[i] = w->upper[count + i];
         w->qp_lower[i] = w->lower[count + i];
@@ -183,8 +194,22 @@ static int solve_rows(const CosimStageModel *m, Work *w, int count, const unsign
     }
     memcpy(w->qp_hessian, w->hessian, (size_t)nf * nf * sizeof(double));
     memcpy(w->qp_gradient, w->gradient, (size_t)nf * sizeof(double));
+    if (in->deadline > 0.0) { /* the time left; none left: as DAQP's own time limit */
+        time_limit = in->deadline - cosim_clock();
+        if (!(time_limit > 0.0)) {
+            *iterations = 0;
+            out->out_of_time = 1;
+            return COSIM_QP_TIME_LIMIT;
+        }
+    }
+    arena.base = w->arena;
+    arena.size = cosim_arena_bound(nf, nf + capacity, capacity);
+    arena.used = arena.high_water = 0;
+    arena.heap_allocations = 0;
     flag = cosim_qp_solve(nf, used, w->qp_hessian, w->qp_gradient, w->qp_rows, w->qp_upper, w->qp_lower, w->sense, 0,
-                          0.0, w->w, iterations);
+                          time_limit, &arena, w->w, iterations);
+    out->heap_allocations += arena.heap_allocations;
+    if (flag == COSIM_QP_TIME_LIMIT) out->out_of_time = 1;
     for (i = 0; i < nf && (flag == 1 || flag == 2); i++)
         if (!isfinite(w->w[i])) flag = -100;
     return flag;
@@ -231,6 +256,7 @@ int cosim_stage_solve(const CosimStageModel *m, CosimStageInput *in, CosimStageR
     carve(m, in->ns, work, &w);
     out->flag = out->iterations = out->all_rows = out->all_flag = out->all_iterations = 0;
     out->softened = out->retry_flag = out->retry_iterations = out->solved = 0;
+    out->out_of_time = out->heap_allocations = 0;
     status = predict(m, in, &w);
     if (status) return status;
     for (k = 1; k < N; k++) memcpy(w.w_nom + (size_t)(k - 1) * na, in->u_nom + (size_t)k * nu + nt, (size_t)na * sizeof(double));
@@ -253,14 +279,14 @@ int cosim_stage_solve(const CosimStageModel *m, CosimStageInput *in, CosimStageR
         write_plan(m, in, &w, out);
         return 0;
     }
-    out->flag = solve_rows(m, &w, count, w.near, 0, &out->iterations);
+    out->flag = solve_rows(m, in, &w, count, w.near, 0, out, &out->iterations);
     if (found(out->flag) && breaks_a_row_left_out(nf, count, &w)) {
         out->all_rows = 1;
-        out->all_flag = solve_rows(m, &w, count, NULL, 0, &out->all_iterations);
+        out->all_flag = solve_rows(m, in, &w, count, NULL, 0, out, &out->all_iterations);
     }
     out->solved = out->all_rows ? found(out->all_flag) : found(out->flag);
-    if (!out->solved && (in->plausible || any_stopped)) { /* no plan keeps every tether above T_min: the nearest */
-        out->retry_flag = solve_rows(m, &w, count, NULL, (N - 1) * nt, &out->retry_iterations);
+    if (!out->solved && !out->out_of_time && (in->plausible || any_stopped)) { /* no plan keeps the tensions: the nearest */
+        out->retry_flag = solve_rows(m, in, &w, count, NULL, (N - 1) * nt, out, &out->retry_iterations);
         out->softened = out->solved = found(out->retry_flag);
     }
     if (out->solved) write_plan(m, in, &w, out);
@@ -314,13 +340,24 @@ int cosim_sqp_solve(const CosimStageModel *m, const CosimSqpSettings *sqp, Cosim
     if (sqp->max_iterations < 1) return COSIM_BAD_SIZE;
     status = shoot_all(m, sqp, in, u_nom, x_nom, shooting, scratch, &gap);
     if (status) return status;
-    progress->iterations = progress->converged = 0;
+    progress->iterations = progress->converged = progress->out_of_time = progress->heap_allocations = 0;
     progress->gap = gap;
     in->shooting = shooting;
     for (iteration = 1; iteration <= sqp->max_iterations; iteration++) {
+        if (iteration > 1 && in->deadline > 0.0 && cosim_clock() >= in->deadline) { /* the budget is spent */
+            progress->out_of_time = 1;
+            break;
+        }
         in->damping = damping;
         progress->iterations = iteration;
         status = cosim_stage_solve(m, in, result, work);
+        progress->heap_allocations += result->heap_allocations;
+        if (result->out_of_time) progress->out_of_time = 1;
+        if (status == 0 && result->out_of_time && result->solved == 0 && iteration > 1) { /* the last solved iterate stands */
+            result->solved = 1;
+            progress->iterations = iteration - 1;
+            break;
+        }
         if (status || !result->solved) return status;
         memcpy(u_nom, result->u, (size_t)N * nu * sizeof(double));
         memcpy(x_nom, result->x, (size_t)N * nx * sizeof(double));

@@ -51,6 +51,7 @@ typedef struct {
     /* the zero-order holds' balancing, carried from sample to sample (cosim_zoh) */
     double *first_scale, *scale;      /* split each */
     int first_scaled, scaled;
+    double deadline;                  /* [s] of cosim_clock: no QP runs past it (0: none) */
 } CosimStageInput;
 
 typedef struct {
@@ -59,9 +60,14 @@ typedef struct {
     int all_rows, all_flag, all_iterations;     /* re-solved with every row */
     int softened, retry_flag, retry_iterations; /* re-solved with the tension rows soft */
     int solved;                       /* 1: u, x hold the plan */
+    int out_of_time;                  /* a QP stopped at the deadline (or was not started: it had passed) */
+    int heap_allocations;             /* DAQP allocations that did not fit its arena (mpc_arena.h; 0 expected) */
 } CosimStageResult;
 
 size_t cosim_stage_work_size(const CosimStageModel *model, int ns);
+
+/* A monotonic clock [s] (the deadlines'). */
+double cosim_clock(void);
 
 /* 0 (result->solved tells whether a plan was found), COSIM_SINGULAR (a singular system: no plan), or
  * another nonzero status (a model function failed, or sizes out of range). */
@@ -78,13 +84,15 @@ typedef struct {
 
 typedef struct {
     int iterations, converged;
+    int out_of_time;            /* the deadline stopped the iterations */
+    int heap_allocations;       /* over every QP (CosimStageResult) */
     double gap;                 /* the largest shooting gap |F(x_k, u_k) - x_{k+1}| of the last iterate */
 } CosimSqpResult;
 
 size_t cosim_sqp_work_size(const CosimStageModel *model, const CosimSqpSettings *sqp, int ns);
 
 /* QP steps about the latest iterate (u_nom N x nu, x_nom N x nx, both in/out) until the largest shooting gap is
- * below defect_tolerance or max_iterations: after a step that widened the largest gap, the next ones are damped
+ * below defect_tolerance or max_iterations or in->deadline: after a step that widened the largest gap, the next ones are damped
  * by step_damping (ten times more after each further widening, a tenth after each narrowing, none below a
  * hundredth). ``in->shooting`` is the workspace's. result->solved 0: a QP had no solution (the iterate is the
  * last one that had). Returns as cosim_stage_solve. */

@@ -143,6 +143,9 @@ class MpcSettings:
     payload_min_z: float = quantity(0.0, "m", "lowest payload height z_P, the ground (soft)")
     payload_max_z: float = quantity(10.0, "m", "highest payload height z_P (soft)")
     max_iterations: int = quantity(60, "1", "SQP iteration limit per sample (nmpc); 1 is a real-time iteration")
+    time_budget: float = quantity(0.0, "s", "wall time a sample's solve may take (0: no limit): the QP solver stops "
+                                  "at it (ltv: the sample falls back), the SQP keeps its last iterate (nmpc)",
+                                  NON_NEGATIVE)
     defect_tolerance: float = quantity(1e-8, "1", "largest shooting gap of a converged nmpc solution", POSITIVE)
     step_damping: float = quantity(0.01, "1", "nmpc: weight of |w - w_nom|^2 on an SQP step after one that widened "
                                              "the gaps, relative to the QP Hessian's largest entry (Levenberg-Marquardt; "
@@ -180,6 +183,8 @@ class MpcResult:
     solve_time: float
     message: str = ""
     iterations: int = 0
+    out_of_time: bool = False  # the time budget ended the solve
+    heap_allocations: int = 0  # the QP solver's allocations beyond its preallocated arena (0 expected)
 
 
 class MpcController:
@@ -252,7 +257,8 @@ class MpcController:
             max_payload_horizontal=s.max_payload_horizontal, payload_min_z=s.payload_min_z,
             payload_max_z=s.payload_max_z, slack_limit_sq=(plant.tethers.length - SLACK_MARGIN) ** 2,
             slack_ground_force=SLACK_GROUND_SHARE * plant.payload.mass * plant.environment.g, rest_rate=REST_RATE,
-            runaway=RUNAWAY, min_radius=MIN_RADIUS, weight_formation=s.weight_formation / s.formation_scale,
+            runaway=RUNAWAY, min_radius=MIN_RADIUS, time_budget=s.time_budget,
+            weight_formation=s.weight_formation / s.formation_scale,
             weight_heading=s.weight_heading / s.heading_scale, weight_heading_rate=s.weight_heading / s.heading_rate_scale,
             weight_speed=s.weight_ugv_speed / s.ugv_speed_scale)
 
@@ -408,7 +414,7 @@ class MpcController:
         wind = np.zeros(3) if wind is None else wind
         outcome = self.core.sample(x0, references, wind, payload_position, ground_force)
         return MpcResult(outcome.accelerations, outcome.status, time.perf_counter() - started, outcome.message,
-                         outcome.iterations)
+                         outcome.iterations, outcome.out_of_time, outcome.heap_allocations)
 
     def stopped_robots(self) -> list[int]:
         """The 0-based robots found stopped (cosim.mpc.stall)."""

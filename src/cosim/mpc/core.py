@@ -31,7 +31,7 @@ class CMpcSettings(ctypes.Structure):
     _fields_ += [("stall_hold", ctypes.c_int)]
     _fields_ += [(name, ctypes.c_double) for name in (
         "max_speed", "max_ugv_position", "max_payload_horizontal", "payload_min_z", "payload_max_z", "slack_limit_sq",
-        "slack_ground_force", "rest_rate", "runaway", "min_radius", "weight_formation", "weight_heading",
+        "slack_ground_force", "rest_rate", "runaway", "min_radius", "time_budget", "weight_formation", "weight_heading",
         "weight_heading_rate", "weight_speed")]
 
 
@@ -69,6 +69,7 @@ class CMpcResult(ctypes.Structure):
     """CosimMpcResult (csrc/mpc_controller.h)."""
 
     _fields_ = [("accelerations", _DOUBLES), ("status", ctypes.c_int), ("iterations", ctypes.c_int),
+                ("out_of_time", ctypes.c_int), ("heap_allocations", ctypes.c_int),
                 ("message", ctypes.c_char * MESSAGE_SIZE)]
 
 
@@ -89,12 +90,15 @@ class StateLayoutIndices:
 
 @dataclass
 class SampleOutcome:
-    """What one sample returned: accelerations (n, 3) [m/s^2, rad/s^2], status, iterations, message."""
+    """What one sample returned: accelerations (n, 3) [m/s^2, rad/s^2], status, iterations, message, whether the
+    time budget ended the solve, and the QP solver's allocations that did not fit its arena (0 expected)."""
 
     accelerations: np.ndarray
     status: ControllerStatus
     iterations: int
     message: str
+    out_of_time: bool = False
+    heap_allocations: int = 0
 
 
 def _pointer(array: np.ndarray | None, kind=_DOUBLES):
@@ -186,7 +190,8 @@ class MpcCore:
         _check(self.c.cosim_mpc_sample(ctypes.byref(self.config), _pointer(self.memory), ctypes.byref(measurement),
                                        ctypes.byref(result), _pointer(self.work)), "the MPC sample")
         return SampleOutcome(accelerations, ControllerStatus(result.status), int(result.iterations),
-                             result.message.decode(errors="replace"))
+                             result.message.decode(errors="replace"), bool(result.out_of_time),
+                             int(result.heap_allocations))
 
     def static_balance(self, state, wind) -> tuple[np.ndarray, np.ndarray]:
         """(tensions [N], disturbances) holding the balloon and payload still in the full state."""

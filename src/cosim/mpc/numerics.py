@@ -33,9 +33,10 @@ def status_defines() -> tuple[str, ...]:
 
 #: The C sources of the MPC, in the order they are compiled, and their headers.
 MPC_SOURCES = (CSRC_FOLDER / "mpc_numerics.c", CSRC_FOLDER / "mpc_qp.c", CSRC_FOLDER / "mpc_stage.c",
-               CSRC_FOLDER / "mpc_controller.c", *sorted(DAQP_FOLDER.glob("*.c")))
+               CSRC_FOLDER / "mpc_controller.c", CSRC_FOLDER / "mpc_arena.c",  # the arena before DAQP (mpc_arena.h)
+               *sorted(DAQP_FOLDER.glob("*.c")))
 MPC_HEADERS = (CSRC_FOLDER / "mpc_numerics.h", CSRC_FOLDER / "mpc_qp.h", CSRC_FOLDER / "mpc_stage.h",
-               CSRC_FOLDER / "mpc_controller.h", *sorted(DAQP_FOLDER.glob("*.h")))
+               CSRC_FOLDER / "mpc_controller.h", CSRC_FOLDER / "mpc_arena.h", *sorted(DAQP_FOLDER.glob("*.h")))
 #: DAQP's time limit needs its timer (PROFILING), which needs POSIX's clock_gettime.
 MPC_DEFINES = ("-DPROFILING", "-D_POSIX_C_SOURCE=200809L", *status_defines())
 MPC_NUMERICS = ProjectLibrary("mpc_numerics", MPC_SOURCES, MPC_HEADERS, (*PROJECT_FLAGS, *MPC_DEFINES))
@@ -102,7 +103,7 @@ class MpcNumerics:
         library.cosim_lstsq.argtypes = [_INT, _INT, _DOUBLES, _DOUBLES, ctypes.c_double, _DOUBLES, _DOUBLES]
         library.cosim_untaken_projector.argtypes = [_INT, _INT, _DOUBLES, ctypes.c_double, _DOUBLES, _DOUBLES]
         library.cosim_qp_solve.argtypes = [_INT, _INT, *[_DOUBLES] * 5, ctypes.POINTER(_INT), _INT, ctypes.c_double,
-                                           _DOUBLES, ctypes.POINTER(_INT)]
+                                           ctypes.c_void_p, _DOUBLES, ctypes.POINTER(_INT)]
 
     def balanced_norm(self, envelope: np.ndarray, scale: np.ndarray) -> float:
         """The 1-norm of D^-1 |A| D, D = diag(scale), A (n, n)."""
@@ -204,7 +205,7 @@ class MpcNumerics:
         w, iterations = np.zeros(n), _INT(0)
         flag = self.c.cosim_qp_solve(n, rows.shape[0], _pointer(hessian), _pointer(gradient), _pointer(rows),
                                      _pointer(upper), _pointer(lower), sense.ctypes.data_as(ctypes.POINTER(_INT)),
-                                     iteration_limit, time_limit, _pointer(w), ctypes.byref(iterations))
+                                     iteration_limit, time_limit, None, _pointer(w), ctypes.byref(iterations))
         return w, int(flag), int(iterations.value)
 
 

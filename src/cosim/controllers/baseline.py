@@ -47,15 +47,13 @@ def baseline_command(
     ugv_positions: np.ndarray,
     ugv_velocities: np.ndarray,
 ) -> np.ndarray:
-    """UGV accelerations (n x 3) [m/s2, m/s2, rad/s2] from the law in the module docstring."""
-    error = np.asarray(reference, dtype=float) - payload_position
-    a_formation = gains.kp * error[:2] - gains.kd * payload_velocity[:2]
-    offsets = ugv_positions - ugv_positions.mean(axis=0)
-    radial = offsets / np.maximum(np.linalg.norm(offsets, axis=1, keepdims=True), 1e-9)
-    a_radial = -(gains.kz * error[2] - gains.kdz * payload_velocity[2]) * radial
-    a_relative = -gains.kv * (ugv_velocities - ugv_velocities.mean(axis=0))
-    a = np.clip(a_formation + a_radial + a_relative, -gains.a_max, gains.a_max)
-    return np.column_stack([a, np.zeros(len(a))])
+    """UGV accelerations (n x 3) [m/s2, m/s2, rad/s2] from the law in the module docstring (in C: csrc/baseline.c,
+    which the native Mpc.fmu runs)."""
+    from ..mpc.numerics import mpc_numerics
+
+    values = (gains.kp, gains.kd, gains.kz, gains.kdz, gains.kv, gains.a_max)
+    return mpc_numerics().baseline_command(values, reference, payload_position, payload_velocity, ugv_positions,
+                                           ugv_velocities)
 
 
 def baseline_gains(values: Mapping[str, Any]) -> BaselineGains:

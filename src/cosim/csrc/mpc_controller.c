@@ -97,6 +97,34 @@ void cosim_untaken_projector(int m, int n, const double *a, double rcond, double
     }
 }
 
+/* -- the constant parts --------------------------------------------------------------------------------------- */
+
+#define STATICALLY_DETERMINATE_TETHERS 3
+
+void cosim_mpc_qp_constants(int N, int nt, const CosimMpcWeights *weights, double *output_weights,
+                            double *tension_weights, double *accel_hessian, double *accel_gradient_map) {
+    int na = 2 * nt, nf = (N - 1) * na, r, k;
+    double c = weights->accel_change, c2 = c * c;
+    for (r = 0; r < 5; r++) output_weights[r] = r < 3 ? weights->position : weights->swing_rate;
+    for (r = 0; r < nt; r++) tension_weights[r] = weights->tension_change;
+    for (r = 0; r < nf * nf; r++) accel_hessian[r] = 0.0;
+    for (r = 0; r < nf * na; r++) accel_gradient_map[r] = 0.0;
+    for (r = 0; r < nf; r++) {
+        int block = r / na;
+        accel_hessian[r * nf + r] = block < N - 2 ? 2.0 * c2 : c2; /* a_k in two differences, the last in one */
+        if (block < N - 2) {
+            accel_hessian[r * nf + r + na] = -c2;
+            accel_hessian[(r + na) * nf + r] = -c2;
+        }
+    }
+    for (k = 0; k < na && k < nf; k++) accel_gradient_map[k * na + k] = c2;
+}
+
+void cosim_mpc_compliance(int nt, double length, double stiffness, double *compliance) {
+    int i;
+    for (i = 0; i < nt; i++) compliance[i] = nt <= STATICALLY_DETERMINATE_TETHERS ? 0.0 : 2.0 * length / stiffness;
+}
+
 /* -- memory ---------------------------------------------------------------------------------------------------- */
 
 /* Lay the memory out from ``block`` (NULL: only count); its size in doubles. */

@@ -123,6 +123,21 @@ int cosim_mpc_plan(const CosimMpc *mpc, double *memory, const double *z0, const 
                    const double *wind, const double *u_nom, const double *x_nom, double *u, double *x,
                    double *lengths_sq, int *solved, int *softened, CosimMpcResult *result, double *work);
 
+/* The cost's weights (cosim.mpc.controller.MpcSettings: weight / scale of each). */
+typedef struct {
+    double position, swing_rate, tension_change, accel_change;
+} CosimMpcWeights;
+
+/* The QP's constant parts for horizon N and nt robots (na = 2 nt accelerations per interval, nf = (N - 1) na):
+ * output_weights (5: W_y of the payload position, then the swing rates), tension_weights (nt), and, with
+ * c = accel_change and D the difference (D w)_k = a_k - a_{k-1} over w = a_1..a_{N-1} (a_0 committed),
+ * accel_hessian = c^2 D'D (nf x nf) and accel_gradient_map = c^2 D' [I; 0; ...] (nf x na). */
+void cosim_mpc_qp_constants(int N, int nt, const CosimMpcWeights *weights, double *output_weights,
+                            double *tension_weights, double *accel_hessian, double *accel_gradient_map);
+/* e_i [m^2/N] (nt): how much tether i's squared length grows per newton in the taut rows: 0 for at most three
+ * tethers (statics fixes their tensions), else 2 L / k (cosim.mpc.prediction.taut_compliance states why). */
+void cosim_mpc_compliance(int nt, double length, double stiffness, double *compliance);
+
 /* Minimum-norm least squares: x (n) minimising |A x - b| (A m x n, row-major), singular values below
  * rcond times the largest left out; by one-sided Jacobi. ``work``: cosim_lstsq_work_size doubles. */
 size_t cosim_lstsq_work_size(int m, int n);

@@ -70,9 +70,9 @@ from .numerics import mpc_numerics
 from ..controller_status import ControllerStatus
 from .disturbance import RCOND as DISTURBANCE_RCOND
 from .formation import MIN_RADIUS
-from .prediction import PredictionModel, taut_compliance
+from .prediction import PredictionModel
 from .stall import STALL_RESPONSES, StallResponse
-from .qp import QP_SOLVERS, difference_operator
+from .qp import QP_SOLVERS
 from .stage import StageSolver, casadi_function
 from ..robot_layout import ROBOT_PREFIX
 
@@ -200,14 +200,15 @@ class MpcController:
         self.model = self.parametric.bound(plant)  # ... and bound to this plant's values
         self.n = self.model.n_ugv
         self.n_u = 3 * self.n  # tensions, then ax, ay per UGV
-        self.compliance = taut_compliance(plant)  # [m^2/N]; nonzero: more than three tethers share the load
         self._select = self._input_selection()
         self.kept = self._kept_states()
         self.n_kept, self.n_d = len(self.kept), self.model.n_d
         self.n_x = self.n_kept + self.n_d  # the kept model states, then the disturbances (cosim.mpc.disturbance)
         self._functions = self._compile()
-        self.qp_constants = _QpConstants.of(self)
         self.numerics = mpc_numerics(tuple(prebuilt))  # the compiled controller (cosim.mpc.numerics)
+        # [m^2/N] (cosim.mpc.numerics.MpcNumerics.compliance); nonzero: more than three tethers share the load
+        self.compliance = self.numerics.compliance(self.n, plant.tethers.length, plant.tethers.stiffness)
+        self.qp_constants = QpConstants.of(self)
         self.split = self.model.layout.balloon_payload.stop  # the UGV rows after x_BP are double integrators
         self.stage_solver = self._stage_solver(self.split)
         self.core = MpcCore(self.numerics, self.stage_solver, settings.formulation == "nmpc", self._layout_indices(),
@@ -426,8 +427,9 @@ class MpcController:
 
 
 @dataclass(frozen=True)
-class _QpConstants:
-    """The parts of the QP that do not change from sample to sample."""
+class QpConstants:
+    """The parts of the QP that do not change from sample to sample (csrc/mpc_controller.h,
+    cosim_mpc_qp_constants), and where the robots' speeds and positions sit in the optimised states."""
 
     output_weights: np.ndarray  # W_y, diagonal (5)
     tension_weights: np.ndarray  # W_T, diagonal (n)
@@ -435,21 +437,13 @@ class _QpConstants:
     accel_gradient_map: np.ndarray  # D' W_a^2 e_1: the a_0 term of the change cost's gradient
     speed_index: list[int]  # vx, vy of every UGV in the optimised states
     position_index: list[int]  # x, y of every UGV
-    lower: np.ndarray  # acceleration bounds of w
-    upper: np.ndarray
 
     @classmethod
-    def of(cls, c: MpcController) -> _QpConstants:
-        s, n, N = c.settings, c.n, c.settings.horizon
-        output_weights = np.r_[[s.weight_position / s.position_scale] * 3, [s.weight_swing_rate / s.swing_rate_scale] * 2]
-        tension_weights = np.full(n, s.weight_tension_change / s.tension_scale)
-        accel_weights = np.tile(np.full(2 * n, s.weight_accel_change / s.accel_scale), N - 1)
-        # (a_k - a_{k-1}) for k = 1..N-1: D w - [a_0; 0; ...]
-        difference = accel_weights[:, None] * difference_operator(N - 1, 2 * n)
-        first = np.zeros(((N - 1) * 2 * n, 2 * n))
-        first[:2 * n] = np.eye(2 * n)[:len(first)]  # no rows with a horizon of one sample
-        a_max = np.full((N - 1) * 2 * n, c.ugv.a_max)
-        return cls(output_weights, tension_weights, difference.T @ difference,
-                   difference.T @ (accel_weights[:, None] * first),
+    def of(cls, c: MpcController) -> QpConstants:
+        """The constants of controller c's settings."""
+        s, n = c.settings, c.n
+        weights = (s.weight_position / s.position_scale, s.weight_swing_rate / s.swing_rate_scale,
+                   s.weight_tension_change / s.tension_scale, s.weight_accel_change / s.accel_scale)
+        return cls(*c.numerics.qp_constants(s.horizon, n, weights),
                    [c.kept_index(i, f) for i in range(n) for f in ("vx", "vy")],
-                   [c.kept_index(i, f) for i in range(n) for f in ("x", "y")], -a_max, a_max)
+                   [c.kept_index(i, f) for i in range(n) for f in ("x", "y")])

@@ -31,12 +31,12 @@ def status_defines() -> tuple[str, ...]:
     return tuple(f"-DCOSIM_STATUS_{status.name}={status.value}" for status in ControllerStatus)
 
 
-#: The C sources of the MPC, in the order they are compiled, and their headers.
-MPC_SOURCES = (CSRC_FOLDER / "mpc_numerics.c", CSRC_FOLDER / "mpc_qp.c", CSRC_FOLDER / "mpc_stage.c",
-               CSRC_FOLDER / "mpc_controller.c", CSRC_FOLDER / "mpc_arena.c",  # the arena before DAQP (mpc_arena.h)
-               *sorted(DAQP_FOLDER.glob("*.c")))
-MPC_HEADERS = (CSRC_FOLDER / "mpc_numerics.h", CSRC_FOLDER / "mpc_qp.h", CSRC_FOLDER / "mpc_stage.h",
-               CSRC_FOLDER / "mpc_controller.h", CSRC_FOLDER / "mpc_arena.h", *sorted(DAQP_FOLDER.glob("*.h")))
+#: The C sources of the MPC, in the order they are compiled (one translation unit: the arena before DAQP,
+#: mpc_arena.h), and their headers.
+MPC_SOURCES = tuple(CSRC_FOLDER / name for name in ("mpc_numerics.c", "mpc_qp.c", "mpc_stage.c", "mpc_controller.c",
+                                                    "baseline.c", "mpc_arena.c")) + tuple(sorted(DAQP_FOLDER.glob("*.c")))
+MPC_HEADERS = tuple(CSRC_FOLDER / name for name in ("mpc_numerics.h", "mpc_qp.h", "mpc_stage.h", "mpc_controller.h",
+                                                    "baseline.h", "mpc_arena.h")) + tuple(sorted(DAQP_FOLDER.glob("*.h")))
 #: DAQP's time limit needs its timer (PROFILING), which needs POSIX's clock_gettime.
 MPC_DEFINES = ("-DPROFILING", "-D_POSIX_C_SOURCE=200809L", *status_defines())
 MPC_NUMERICS = ProjectLibrary("mpc_numerics", MPC_SOURCES, MPC_HEADERS, (*PROJECT_FLAGS, *MPC_DEFINES))
@@ -96,6 +96,12 @@ class MpcNumerics:
                                                      ctypes.POINTER(ctypes.c_ubyte), *[_DOUBLES] * 7]
         library.cosim_condense.restype = None
         library.cosim_condense.argtypes = [_INT, _INT, _INT, *[_DOUBLES] * 6]
+        library.cosim_mpc_qp_constants.restype = None
+        library.cosim_mpc_qp_constants.argtypes = [_INT, _INT, ctypes.c_void_p, *[_DOUBLES] * 4]
+        library.cosim_baseline_command.restype = None
+        library.cosim_baseline_command.argtypes = [ctypes.c_void_p, _INT, *[_DOUBLES] * 6]
+        library.cosim_mpc_compliance.restype = None
+        library.cosim_mpc_compliance.argtypes = [_INT, ctypes.c_double, ctypes.c_double, _DOUBLES]
         library.cosim_lstsq_work_size.restype = size
         library.cosim_lstsq_work_size.argtypes = [_INT, _INT]
         for name in ("cosim_lstsq", "cosim_untaken_projector"):
@@ -193,6 +199,39 @@ class MpcNumerics:
         p, work = np.empty((m, m)), np.empty(self.c.cosim_lstsq_work_size(m, n))
         self.c.cosim_untaken_projector(m, n, _pointer(a), rcond, _pointer(p), _pointer(work))
         return p
+
+    def baseline_command(self, gains: tuple[float, ...], reference, payload, payload_velocity, positions,
+                         velocities) -> np.ndarray:
+        """(n, 3) [m/s^2, rad/s^2]: the baseline PD law (csrc/baseline.h) for ``gains`` (kp, kd, kz, kdz, kv,
+        a_max) and robots at ``positions``, ``velocities`` (n, 2)."""
+        positions, velocities = _doubles(positions), _doubles(velocities)
+        out = np.empty((len(positions), 3))
+        self.c.cosim_baseline_command(ctypes.byref((ctypes.c_double * 6)(*gains)), len(positions),
+                                      *map(_pointer, map(_doubles, (reference, payload, payload_velocity))),
+                                      _pointer(positions), _pointer(velocities), _pointer(out))
+        return out
+
+    def qp_constants(self, horizon: int, robots: int, weights: tuple[float, float, float, float]):
+        """(W_y (5), W_T (n), the acceleration-change Hessian (nf, nf), its gradient map (nf, 2 n)) for
+        ``weights`` = weight / scale of the position, swing rate, tension change, acceleration change."""
+        nf, na = (horizon - 1) * 2 * robots, 2 * robots
+        out = (np.empty(5), np.empty(robots), np.empty((nf, nf)), np.empty((nf, na)))
+        self.c.cosim_mpc_qp_constants(horizon, robots, ctypes.byref((ctypes.c_double * 4)(*weights)),
+                                      *map(_pointer, out))
+        return out
+
+    def compliance(self, robots: int, length: float, stiffness: float) -> np.ndarray:
+        """e_i [m^2/N]: how much tether i's squared length K_i grows per newton of its tension in the taut rows.
+
+        Three tethers (the paper): 0, rigid tethers K_i = L^2 (eq. 7); statics fixes their tensions. More:
+        self-stress patterns (on a ring of four, (+, -, +, -)) pull on the balloon with no net force or
+        torque, so rigid tethers leave them undetermined (the taut rows are singular); the tethers' own
+        elasticity decides how they share the load, K_i = (L + T_i / k)^2 ~ L^2 + (2 L / k) T_i, with
+        k = ``stiffness``, the plant's elastic tethers' (N/m), and L = ``length`` [m].
+        """
+        out = np.empty(robots)
+        self.c.cosim_mpc_compliance(robots, length, stiffness, _pointer(out))
+        return out
 
     def qp_solve(self, hessian, gradient, rows, upper, lower, sense, iteration_limit: int = 0,
                  time_limit: float = 0.0) -> tuple[np.ndarray, int, int]:

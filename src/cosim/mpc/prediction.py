@@ -103,25 +103,6 @@ class StateLayout:
         return x
 
 
-#: The most tethers whose tensions statics fixes: with more, some tension patterns put no net load on the balloon.
-STATICALLY_DETERMINATE_TETHERS = 3
-
-
-def taut_compliance(params: PlantParams) -> np.ndarray:
-    """e_i [m^2/N]: how much tether i's squared length K_i grows per newton of its tension in the taut rows.
-
-    Three tethers (the paper): 0, rigid tethers K_i = L^2 (eq. 7); statics fixes their tensions. More:
-    self-stress patterns (on a ring of four, (+, -, +, -)) pull on the balloon with no net force or
-    torque, so rigid tethers leave them undetermined (the taut rows are singular); the tethers' own
-    elasticity decides how they share the load, K_i = (L + T_i / k)^2 ~ L^2 + (2 L / k) T_i, with
-    k = tether.stiffness, the plant's elastic tethers' (N/m).
-    """
-    tethers = params.tethers
-    if tethers.count <= STATICALLY_DETERMINATE_TETHERS:
-        return np.zeros(tethers.count)
-    return np.full(tethers.count, 2.0 * tethers.length / tethers.stiffness)
-
-
 def pendulum_direction(phi: ca.SX, theta: ca.SX) -> ca.SX:
     """e_P(phi_P, theta_P): unit vector from the payload anchor to the payload."""
     return ca.vertcat(-ca.sin(theta), ca.sin(phi) * ca.cos(theta), -ca.cos(phi) * ca.cos(theta))

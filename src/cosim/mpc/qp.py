@@ -3,7 +3,7 @@
 Stage models x_{k+1} = A_k x_k + B_k u_k + d_k (k = 0..N-1, from the linearisation),
 u_k = [T_k (tensions), a_k (UGV accelerations)], and the taut tethers linearised at
 x_{k+1}, C_k x_{k+1} - E T_k = h_k (E = diag(e), each tether's compliance e_i >= 0 in
-its squared length, cosim.mpc.prediction.taut_compliance), fix the tensions of every
+its squared length, cosim.mpc.numerics.MpcNumerics.compliance), fix the tensions of every
 stage: C_k B_T,k - E is square (one tether length per tension), so
 
     T_k = F_k x_k + J_k a_k + t_k                 (``eliminate_tensions``)
@@ -78,9 +78,3 @@ def condense(a_d: np.ndarray, b_d: np.ndarray, d: np.ndarray, x0: np.ndarray,
     zero and are skipped. Computed by csrc/mpc_numerics.c (cosim.mpc.numerics).
     """
     return (numerics or mpc_numerics()).condense(a_d, b_d, d, x0)
-
-
-def difference_operator(n_stages: int, nu: int) -> np.ndarray:
-    """D with (D U)_k = u_k - u_{k-1} (u_{-1} is supplied separately)."""
-    size = n_stages * nu
-    return np.eye(size) - np.eye(size, k=-nu)

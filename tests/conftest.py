@@ -79,6 +79,25 @@ def built_fmus(tmp_path_factory) -> dict:
 
 
 @pytest.fixture(scope="session")
+def pythonfmu_fmus(built_fmus, tmp_path_factory) -> dict:
+    """The session's FMUs with Mpc the pythonfmu build of the comparison (``python -m fmus.build --pythonfmu``),
+    in a folder of their own: {name: path}."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = tmp_path_factory.mktemp("pythonfmu")
+    completed = subprocess.run([sys.executable, "-m", "fmus.build", "Mpc", "--pythonfmu", "--out", str(out)],
+                               capture_output=True, text=True)
+    assert completed.returncode == 0, completed.stderr
+    for name, path in built_fmus.items():
+        if name != "Mpc":
+            shutil.copy2(path, out / path.name)
+    return {Path(p).stem: Path(p) for p in out.glob("*.fmu")}
+
+
+@pytest.fixture(scope="session")
 def fmus_for_robots(built_fmus):
     """build(n) -> {name: path}: the session's FMUs with BalloonPlant, Mpc and Profile for n robots, built on
     first request into the session folder's variant subfolder (fmus.variants.variant_folder), as `cosim build

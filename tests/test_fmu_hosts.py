@@ -26,7 +26,7 @@ REFUSED = {
     "Ugv": ("a_max", -1.0),
     "Wind": ("time_constant", -1.0),
     "Profile": ("t_accel", -1.0),
-    "Mpc": ("baseline.a_max", -1.0),
+    "Mpc": ("mpc.sample_time", -1.0),
     "UgvSerialBridge": ("a_max", -1.0),
 }
 

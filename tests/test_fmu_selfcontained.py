@@ -34,9 +34,9 @@ os._exit(0)  # skip pythonfmu 0.7's exit-time use-after-free (see orchestrator.f
 NATIVE = NATIVE_FMUS  # they refuse at fmi2ExitInitializationMode with fmi2Error
 
 
-def test_a_python_fmu_runs_with_the_library_it_carries(built_fmus, tmp_path):
+def test_a_python_fmu_runs_with_the_library_it_carries(pythonfmu_fmus, tmp_path):
     completed = subprocess.run(
-        [sys.executable, "-c", SCRIPT, str(built_fmus["Mpc"])],
+        [sys.executable, "-c", SCRIPT, str(pythonfmu_fmus["Mpc"])],
         capture_output=True, text=True, cwd=tmp_path, timeout=300, check=False,
     )
     assert completed.returncode == 0, completed.stderr[-2000:] + completed.stdout[-2000:]
@@ -55,9 +55,9 @@ def test_native_fmus_hold_a_binary_without_python_and_their_sources(built_fmus):
         assert b"Py_" not in binary and b"libpython" not in binary
 
 
-def test_python_fmus_declare_their_requirements(built_fmus):
-    for name, path in built_fmus.items():
-        if name in NATIVE:
+def test_python_fmus_declare_their_requirements(pythonfmu_fmus):
+    for name, path in pythonfmu_fmus.items():
+        if name != "Mpc":
             continue
         with zipfile.ZipFile(path) as archive:
             requirements = archive.read("resources/requirements.txt").decode().split()

@@ -62,43 +62,50 @@ def test_one_compiled_library_serves_every_parameter_value(tmp_path, monkeypatch
     assert model_code == sorted(r.library.name for r in first.compile_reports)
 
 
-def test_mpc_fmu_carries_its_model_code_and_a_run_compiles_nothing(built_fmus, tmp_path):
-    """`cosim run paper_closed_loop` with an empty, fresh compile cache: the cache folder is never made, the log
-    has no compile note, and the MPC tracks the paper's task (exit code 0)."""
-    with zipfile.ZipFile(built_fmus["Mpc"]) as archive:
+def test_the_pythonfmu_mpc_carries_its_model_code_and_a_run_compiles_nothing(pythonfmu_fmus, tmp_path):
+    """The comparison build (``fmus.build --pythonfmu``): `cosim run paper_closed_loop` with an empty, fresh compile
+    cache never makes the cache folder, the log has no compile note, and the MPC tracks the paper's task."""
+    with zipfile.ZipFile(pythonfmu_fmus["Mpc"]) as archive:
         carried = [n for n in archive.namelist() if n.startswith("resources/compiled/") and n.endswith(".so")]
     assert sorted(n.split("/")[-1].split("_")[1] for n in carried) == ["linear", "numerics", "shoot"]
-    cache = tmp_path / "no-cache-yet"
-    env = {**os.environ, "COSIM_JIT_CACHE": str(cache), "COSIM_BUILD_DIR": str(build_folder(built_fmus, tmp_path))}
-    done = subprocess.run([sys.executable, "-m", "balloon_app", "run", str(ROOT / "balloon_app" / "scenarios" /
-                           "paper_closed_loop.toml"), "--out", str(tmp_path / "run")], capture_output=True, text=True,
-                          env=env, timeout=900)
+    done, cache = run_with_cache(pythonfmu_fmus, tmp_path, tmp_path / "no-cache-yet")
     assert done.returncode == 0, done.stderr
     assert not cache.exists(), sorted(cache.rglob("*"))
     assert "compiled on first use" not in done.stderr and "interpreter" not in done.stderr
 
 
-def test_a_setting_the_build_did_not_compile_for_is_compiled_on_first_use_and_said(built_fmus, tmp_path):
-    """mpc.substeps = 4 (the build compiled 5): the shooting code is compiled into the cache, and the log says so."""
-    cache = tmp_path / "cache"
-    env = {**os.environ, "COSIM_JIT_CACHE": str(cache), "COSIM_BUILD_DIR": str(build_folder(built_fmus, tmp_path))}
-    done = subprocess.run([sys.executable, "-m", "balloon_app", "run", str(ROOT / "balloon_app" / "scenarios" /
-                           "paper_closed_loop.toml"), "--out", str(tmp_path / "run"), "--stop-time", "2",
-                           "--set", "mpc.mpc.substeps=4"], capture_output=True, text=True, env=env, timeout=900)
+@pytest.mark.parametrize("build", ["native", "pythonfmu"])
+def test_another_number_of_substeps_compiles_nothing(built_fmus, pythonfmu_fmus, tmp_path, build):
+    """mpc.substeps = 4 (the default is 5): the shooting code is one RK4 step, of which the C takes ``substeps`` per
+    interval, so neither build compiles anything, and the run tracks."""
+    fmus = built_fmus if build == "native" else pythonfmu_fmus
+    done, cache = run_with_cache(fmus, tmp_path, tmp_path / "cache", "--stop-time", "2", "--set", "mpc.mpc.substeps=4")
     assert done.returncode in (0, 3), done.stderr
-    assert "mpc_shoot compiled on first use" in done.stderr and "mpc_linear compiled" not in done.stderr
-    assert [p.name.split("_")[1] for p in cache.iterdir()] == ["shoot"]
+    assert not cache.exists() and "compiled on first use" not in done.stderr
 
 
-def test_code_that_cannot_be_compiled_runs_in_the_interpreter_and_the_log_says_why(built_fmus, tmp_path):
-    """mpc.substeps = 4 with a compile cache that cannot be made (under a file): the shooting code runs in CasADi's
-    interpreter, the run still completes, and the log says so with the reason (it fell back without a word)."""
+def run_with_cache(fmus: dict, folder: Path, cache: Path, *options: str) -> tuple[subprocess.CompletedProcess, Path]:
+    """`cosim run paper_closed_loop` on ``fmus`` with the compile cache at ``cache``."""
+    env = {**os.environ, "COSIM_JIT_CACHE": str(cache), "COSIM_BUILD_DIR": str(build_folder(fmus, folder))}
+    done = subprocess.run([sys.executable, "-m", "balloon_app", "run", str(ROOT / "balloon_app" / "scenarios" /
+                           "paper_closed_loop.toml"), "--out", str(folder / "run"), *options], capture_output=True,
+                          text=True, env=env, timeout=900)
+    return done, cache
+
+
+def test_code_that_cannot_be_compiled_runs_in_the_interpreter_and_the_notes_say_why(tmp_path, monkeypatch):
+    """A compile cache that cannot be made (under a file) and no build's libraries for the model code: the model
+    functions run in CasADi's interpreter, the controller still solves, and its notes say so with the reason (it
+    fell back without a word once)."""
+    from cosim.controllers.mpc_law import compile_notes
+
+    numerics, reason = MPC_NUMERICS.compile_into(tmp_path / "prebuilt")  # the MPC's own C, as an FMU carries it
+    assert not reason, reason
     blocked = tmp_path / "a-file"
     blocked.write_text("")
-    env = {**os.environ, "COSIM_JIT_CACHE": str(blocked / "cache"), "COSIM_BUILD_DIR": str(build_folder(built_fmus, tmp_path))}
-    done = subprocess.run([sys.executable, "-m", "balloon_app", "run", str(ROOT / "balloon_app" / "scenarios" /
-                           "paper_closed_loop.toml"), "--out", str(tmp_path / "run"), "--stop-time", "2",
-                           "--set", "mpc.mpc.substeps=4"], capture_output=True, text=True, env=env, timeout=900)
-    assert done.returncode in (0, 3), done.stderr
-    assert "mpc_shoot runs in CasADi's interpreter (slower)" in done.stderr, done.stderr
-    assert "mpc_linear" not in done.stderr  # the build's library serves it
+    monkeypatch.setenv("COSIM_JIT_CACHE", str(blocked / "cache"))
+    controller = MpcController(PlantParams(), UgvParams(), MpcSettings(), (numerics.parent,))
+    notes = compile_notes(controller.compile_reports)
+    assert len(notes) == 2 and all("runs in CasADi's interpreter (slower)" in n for n in notes), notes
+    state = np.zeros(controller.model.layout.size)
+    assert np.all(np.isfinite(controller.solve(state, np.zeros((15, 3))).accelerations))

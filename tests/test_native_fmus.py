@@ -25,7 +25,9 @@ HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "host.c"
 NATIVE = NATIVE_FMUS
 #: Real inputs or parameters that make each native FMU move (the rest would leave it still).
 MOVING = {"Ugv": {"ax": 0.05}, "BalloonPlant": {"ugv1.vx": 0.05}, "Wind": {"intensity": 0.3, "mean_x": 1.0},
-          "Profile": {"amplitude": 0.04, "start": 0.2}}
+          "Profile": {"amplitude": 0.04, "start": 0.2},
+          "Mpc": {"balloon.z": 3.0, "payload.z": 0.4, "ugv1.x": 3.5, "ugv2.x": -1.75, "ugv2.y": 3.03, "ugv3.x": -1.75,
+                  "ugv3.y": -3.03, "mpc.sample_time": 0.25}}
 
 
 def unpacked(fmu: Path, folder: Path) -> Path:
@@ -34,16 +36,97 @@ def unpacked(fmu: Path, folder: Path) -> Path:
     return folder
 
 
+#: Outputs that are measured wall times, not results.
+WALL_TIME_OUTPUTS = {"solve_time"}
+MASTER_SOURCE = Path(__file__).resolve().parent / "c_host" / "master.c"
+
+
+def compiled_c_program(source: Path, out: Path) -> Path:
+    """A C program of tests/c_host compiled against fmpy's FMI headers."""
+    import fmpy
+
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-I", str(headers), "-o", str(out), str(source), "-ldl"],
+                   check=True, capture_output=True, text=True)
+    return out
+
+
 @pytest.fixture(scope="module")
 def host(tmp_path_factory) -> Path:
     """tests/c_host/host.c compiled against the FMI headers the FMU ships."""
-    import fmpy
+    return compiled_c_program(HOST_SOURCE, tmp_path_factory.mktemp("host") / "host")
 
-    out = tmp_path_factory.mktemp("host") / "host"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", "-I", str(headers), "-o", str(out), str(HOST_SOURCE), "-ldl"],
-                   check=True, capture_output=True, text=True)
-    return out
+
+@pytest.fixture(scope="module")
+def master(tmp_path_factory) -> Path:
+    """tests/c_host/master.c: a co-simulation master in C."""
+    return compiled_c_program(MASTER_SOURCE, tmp_path_factory.mktemp("master") / "master")
+
+
+TYPE_CODES = {"Real": "r", "Integer": "i", "Boolean": "b", "String": "s", "Enumeration": "i"}
+
+
+def master_plan(archive: Path, folder: Path, probes: list[tuple[str, str]]) -> Path:
+    """The plan of tests/c_host/master.c for the scenario ``archive``: its components (unpacked under
+    ``folder``), their start values and steps, its connections by value reference, and ``probes``."""
+    from orchestrator.run import load_scenario
+    from orchestrator.scenario import Scenario
+
+    scenario: Scenario = load_scenario(archive)
+    lines, variables = [], {}
+    for component in scenario.components:
+        unpacked_to = unpacked(component.fmu, folder / component.name)
+        md = read_model_description(str(unpacked_to))
+        variables[component.name] = {v.name: v for v in md.modelVariables}
+        library = unpacked_to / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+        lines.append(f"fmu {component.name} {library} {md.guid} {(unpacked_to / 'resources').as_uri()} "
+                     f"{scenario.step_of(component.name)}")
+    for component in scenario.components:
+        for name, value in component.parameters.items():
+            v = variables[component.name][name]
+            text = str(int(value)) if v.type == "Boolean" else (repr(float(value)) if v.type == "Real" else str(value))
+            lines.append(f"set {component.name} {TYPE_CODES[v.type]} {v.valueReference} {text}")
+    for c in scenario.connections:
+        source = variables[c.source.component][c.source.variable]
+        target = variables[c.target.component][c.target.variable]
+        lines.append(f"connect {c.source.component} {TYPE_CODES[source.type]} {source.valueReference} "
+                     f"{c.target.component} {target.valueReference}")
+    lines += [f"probe {component} {variables[component][name].valueReference}" for component, name in probes]
+    lines.append(f"run {scenario.start_ns} {scenario.stop_ns} {scenario.base_step_ns}")
+    plan = folder / "plan.txt"
+    plan.write_text("\n".join(lines) + "\n")
+    return plan
+
+
+def test_a_c_master_with_an_empty_environment_runs_the_papers_closed_loop(master, built_fmus, tmp_path):
+    """The paper's whole closed loop (BalloonPlant, three Ugv, Mpc: every FMU native) in tests/c_host/master.c, a
+    master in C run under `env -i` (no Python anywhere), with orchestrator.master's Jacobi call sequence: the
+    payload's trajectory over the 40 s equals `cosim run`'s within 1e-9 m, and the task is done (within 3 cm of
+    the last waypoint, 1, -1, 0.1 m, from 30 s on)."""
+    from orchestrator.results import read_results
+    from orchestrator.run import RunOptions, run
+
+    from balloon_app.library import SCENARIO_SOURCES
+
+    archive = pack_source(SCENARIO_SOURCES / "paper_closed_loop.toml", built_fmus["Ugv"].parent, tmp_path / "paper.ssp")
+    plan = master_plan(archive, tmp_path / "fmus", [("plant", f"payload.{axis}") for axis in "xyz"])
+    done = subprocess.run(["env", "-i", str(master), str(plan)], capture_output=True, text=True, timeout=600,
+                          check=False)
+    assert done.returncode == 0, done.stderr[-3000:]
+    rows = np.array([[float(v) for v in line.split()] for line in done.stdout.splitlines()])
+    result = run(archive, RunOptions(out=tmp_path / "run"))
+    assert result.status == "completed"
+    d = read_results(tmp_path / "run")
+    ours = {float(t): k for k, t in enumerate(np.round(rows[:, 0], 9))}
+    matched = [(ours[round(float(t), 9)], k) for k, t in enumerate(d["time"]) if round(float(t), 9) in ours]
+    assert len(matched) == len(d["time"]) and rows[-1, 0] == pytest.approx(40.0)
+    for column, axis in enumerate("xyz", start=1):
+        theirs = np.asarray(d[f"plant.payload.{axis}"])
+        difference = max(abs(rows[i, column] - theirs[k]) for i, k in matched)
+        assert difference <= 1e-9, (axis, difference)
+    settled = rows[:, 0] >= 30.0
+    error = np.sqrt((rows[settled, 1] - 1.0) ** 2 + (rows[settled, 2] + 1.0) ** 2 + (rows[settled, 3] - 0.1) ** 2)
+    assert error.max() < 0.03
 
 
 def host_run(host: Path, fmu: Path, folder: Path, steps: int, step: float, values: dict[str, float],
@@ -188,7 +271,8 @@ def test_fmpy_rebuilds_the_binary_from_the_shipped_sources(built_fmus, tmp_path,
     original = simulate_fmu(str(built_fmus[name]), stop_time=2.0, step_size=0.05, output_interval=0.05,
                             start_values=values)
     for column in original.dtype.names:
-        assert np.abs(rebuilt[column] - original[column]).max() <= 1e-12, column
+        if column not in WALL_TIME_OUTPUTS:
+            assert np.abs(rebuilt[column] - original[column]).max() <= 1e-12, column
 
 
 def bridge_before_the_link(fmu: Path) -> tuple:
@@ -338,19 +422,67 @@ def test_a_native_binary_needs_only_the_c_library_and_libm(built_fmus, tmp_path,
     assert needed <= SYSTEM_LIBRARIES, needed
 
 
-def test_bare_libcosim_runs_the_native_robots_at_rest(tmp_path, built_fmus):
+@pytest.fixture(scope="module")
+def bare_python(tmp_path_factory) -> Path:
+    """The Python of a fresh virtual environment with libcosimpy and nothing of this project."""
+    environment = tmp_path_factory.mktemp("bare") / "venv"
+    venv.EnvBuilder(with_pip=True).create(environment)
+    python = environment / "bin" / "python"
+    installed = subprocess.run([str(python), "-m", "pip", "install", "--quiet", "libcosimpy"], capture_output=True,
+                               text=True, timeout=900, check=False)
+    assert installed.returncode == 0, installed.stderr[-2000:]
+    return python
+
+
+#: A libcosim run of an .ssp (argv[1]) for argv[2] seconds at 0.05 s, printing "RESULT component.variable=value ..."
+#: of the argv[3:] after the last step; it first checks that nothing of this project can be imported.
+LIBCOSIM_RUN = (
+    "import sys, importlib.util\n"
+    "assert all(importlib.util.find_spec(m) is None for m in ('fmpy', 'casadi', 'cosim', 'orchestrator'))\n"
+    "from libcosimpy.CosimExecution import CosimExecution\n"
+    "from libcosimpy.CosimObserver import CosimObserver\n"
+    "execution = CosimExecution.from_ssp_file(sys.argv[1], step_size=int(0.05e9))\n"
+    "observer = CosimObserver.create_last_value()\n"
+    "execution.add_observer(observer)\n"
+    "index = {i.name.decode(): i.index for i in execution.slave_infos()}\n"
+    "refs = {n: {v.name.decode(): v.reference for v in execution.slave_variables(index[n])} for n in index}\n"
+    "execution.simulate_until(int(round(float(sys.argv[2]) * 1e9)))\n"
+    "values = [observer.last_real_values(index[c], [refs[c][v]])[0] for c, v in (a.split('.', 1) for a in sys.argv[3:])]\n"
+    "print('RESULT', *(f'{a}={v!r}' for a, v in zip(sys.argv[3:], values)))\n"
+)
+
+
+def test_bare_libcosim_runs_the_papers_whole_closed_loop(tmp_path, built_fmus, bare_python):
+    """libcosim with nothing of this project (no fmpy, casadi, cosim: every FMU native, the MPC too) runs the
+    paper's closed loop packed as an .ssp: the payload ends within 3 cm of the last waypoint (1, -1, 0.1 m), and
+    where `cosim run` puts it (within 1e-6 m: the same FMUs under another master)."""
+    from balloon_app.library import SCENARIO_SOURCES
+    from orchestrator.results import read_results
+    from orchestrator.run import RunOptions, run
+
+    archive = pack_source(SCENARIO_SOURCES / "paper_closed_loop.toml", built_fmus["Ugv"].parent, tmp_path / "paper.ssp")
+    probes = [f"plant.payload.{axis}" for axis in "xyz"]
+    done = subprocess.run([str(bare_python), "-c", LIBCOSIM_RUN, str(archive), "40", *probes], capture_output=True,
+                          text=True, timeout=600, cwd=tmp_path, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")][-1]
+    theirs = {k: float(v) for k, v in (pair.split("=") for pair in result.split()[1:])}
+    assert np.hypot(np.hypot(theirs["plant.payload.x"] - 1.0, theirs["plant.payload.y"] + 1.0),
+                    theirs["plant.payload.z"] - 0.1) < 0.03, theirs
+    assert run(archive, RunOptions(out=tmp_path / "run")).status == "completed"
+    ours = read_results(tmp_path / "run")
+    for probe in probes:
+        assert abs(float(ours[probe][-1]) - theirs[probe]) < 1e-6, (probe, float(ours[probe][-1]), theirs[probe])
+
+
+def test_bare_libcosim_runs_the_native_robots_at_rest(tmp_path, built_fmus, bare_python):
     """libcosim in a fresh virtual environment with libcosimpy and nothing of this project (no fmpy, no casadi, no
     cosim) runs robots_at_rest packed as an .ssp (BalloonPlant and three Ugv, all native): the payload stays at its
     rest state (within 1e-9 m over 2 s) and the robots where the formation put them."""
     from balloon_app.library import SCENARIO_SOURCES
 
     archive = pack_source(SCENARIO_SOURCES / "robots_at_rest.toml", built_fmus["Ugv"].parent, tmp_path / "rest.ssp")
-    environment = tmp_path / "bare"
-    venv.EnvBuilder(with_pip=True).create(environment)
-    python = environment / "bin" / "python"
-    installed = subprocess.run([str(python), "-m", "pip", "install", "--quiet", "libcosimpy"], capture_output=True,
-                               text=True, timeout=900, check=False)
-    assert installed.returncode == 0, installed.stderr[-2000:]
+    python = bare_python
     script = (
         "import sys, importlib.util\n"
         "assert all(importlib.util.find_spec(m) is None for m in ('fmpy', 'casadi', 'cosim', 'orchestrator'))\n"

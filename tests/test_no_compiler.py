@@ -18,7 +18,7 @@ from cosim.clib import c_compiler
 
 #: Executable names of C (and C++) compilers and preprocessors, hidden from PATH here.
 COMPILER = re.compile(r"(cc|c89|c99|cpp|c\+\+|tcc|(.*-)?(gcc|g\+\+|cpp)(-[0-9.]+)?|clang.*)")
-NATIVE = ("BalloonPlant", "Ugv", "Wind", "Profile")
+NATIVE = ("BalloonPlant", "Ugv", "Wind", "Profile", "Mpc")
 
 
 def path_without_compilers(folder: Path) -> str:

@@ -73,6 +73,11 @@ class NativeModel:
     #: The parameters this build was made with (e.g. robots = 6), recorded in modelDescription.xml
     #: (cosim.fmi.description.write_build_parameters).
     build_parameters: dict[str, int] = field(default_factory=dict)
+    #: C files written into sources/ and compiled, by name (e.g. one translation unit that includes library
+    #: sources which must be compiled together: the MPC's arena before DAQP).
+    generated_sources: dict[str, str] = field(default_factory=dict)
+    #: Library sources copied into sources/ but compiled only through a generated source that includes them.
+    included_only: tuple[str, ...] = ()
 
 
 def c_identifier(name: str) -> str:
@@ -82,6 +87,15 @@ def c_identifier(name: str) -> str:
 
 def _c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+
+
+def _c_constant(value: object) -> str:
+    """A #define's text: a tuple as an initialiser {a, b, ...}, a str as a C string, a number as itself."""
+    if isinstance(value, tuple):
+        return "{" + ", ".join(_c_constant(v) for v in value) + "}"
+    if isinstance(value, str):
+        return _c_string(value)
+    return repr(value)
 
 
 def _c_number(value: float) -> str:
@@ -112,7 +126,7 @@ def variables_header(model: NativeModel, guid: str) -> str:
                 _c_string(v.unit or ""),
             ]) + "},"
         )
-    constants = [f"#define {name} {value!r}" for name, value in model.constants.items()]
+    constants = [f"#define {name} {_c_constant(value)}" for name, value in model.constants.items()]
     reals = {v.name: k for k, v in enumerate(v for v in model.variables if v.type == "Real")}
     vectors = []
     for name, members in model.vectors.items():
@@ -262,8 +276,11 @@ def build_native(model: NativeModel, out: Path) -> Path:
         for name in FMI_HEADERS:
             shutil.copy(fmi_headers_folder() / name, sources_dir / name)
         (sources_dir / "model_variables.h").write_text(variables_header(model, guid))
+        for name, text in model.generated_sources.items():
+            (sources_dir / name).write_text(text)
         generated_c, _generated_h = generated_functions(model, sources_dir)
-        c_sources = ["fmi2_cs.c", model.c_file, generated_c, *(p.name for p in model.library_sources if p.suffix == ".c")]
+        c_sources = ["fmi2_cs.c", model.c_file, generated_c, *model.generated_sources,
+                     *(p.name for p in model.library_sources if p.suffix == ".c" and p.name not in model.included_only)]
         ElementTree(build_description(model, c_sources)).write(sources_dir / "buildDescription.xml",
                                                                encoding="UTF-8", xml_declaration=True)
         ElementTree(model_description(model, guid, c_sources)).write(root / "modelDescription.xml",

@@ -12,7 +12,8 @@
 #define ARENA_ALLOCATIONS 64  /* more than DAQP makes in one solve: each may lose an alignment's bytes */
 #define ARENA_MARGIN 4096     /* [bytes] */
 
-static __thread CosimArena *current_arena = NULL;
+/* initial-exec: the library needs no __tls_get_addr (the dynamic loader's), only libc and libm */
+static __thread CosimArena *current_arena __attribute__((tls_model("initial-exec"))) = NULL;
 
 void cosim_arena_use(CosimArena *arena) {
     current_arena = arena;

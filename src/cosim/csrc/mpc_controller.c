@@ -157,7 +157,7 @@ void cosim_mpc_memory_bind(const CosimMpc *c, double *block, CosimMpcMemory *m) 
 typedef struct {
     double *z0, *measured, *u_nom, *x_nom, *refs, *state_rows, *state_targets, *lengths_sq, *t_prev, *trim;
     double *plan_u, *plan_x, *transitions, *sensitivity, *refs3, *error, *step;
-    double *model, *y, *yx, *k, *kx, *f0, *bt, *bd, *projector, *lhs, *rhs, *lstsq, *u0;
+    double *model, *y, *yx, *k, *kx, *f0, *bt, *bd, *projector, *lhs, *rhs, *lstsq, *u0, *between;
     const double **arg;
     double **res, *eval_w;
     long long *iw;
@@ -184,6 +184,7 @@ static size_t carve_work(const CosimMpc *c, double *base, SampleWork *w) {
     TAKE(model, (size_t)nx * width); TAKE(y, ny); TAKE(yx, (size_t)ny * nx); TAKE(k, nt); TAKE(kx, (size_t)nt * nx);
     TAKE(f0, nv); TAKE(bt, (size_t)nv * nt); TAKE(bd, (size_t)nv * nd); TAKE(projector, (size_t)nv * nv);
     TAKE(lhs, (size_t)nv * nd); TAKE(rhs, nv); TAKE(lstsq, cosim_lstsq_work_size(lstsq_m, lstsq_n)); TAKE(u0, nu);
+    TAKE(between, nx);
     TAKE(arg, sample_doubles(sizeof(double *) * (size_t)n_arg));
     TAKE(res, sample_doubles(sizeof(double *) * (size_t)n_res));
     TAKE(iw, sample_doubles(sizeof(long long) * (size_t)n_iw)); TAKE(eval_w, n_w);
@@ -213,16 +214,10 @@ static int linear_at(const CosimMpc *c, const double *z, const double *u, const 
     return c->stage.linear.eval(w->arg, w->res, w->iw, w->eval_w, 0) != 0 ? COSIM_BAD_SIZE + 1 : 0;
 }
 
-/* The RK4 shooting of z under u over dt [s] into next (nx). */
+/* The RK4 shooting of z under u over dt [s] into next (nx; not z). */
 static int shoot(const CosimMpc *c, const double *z, const double *u, const double *wind, double dt, double *next,
                  SampleWork *w) {
-    w->arg[0] = z;
-    w->arg[1] = u;
-    w->arg[2] = wind;
-    w->arg[3] = &dt;
-    w->arg[4] = c->stage.params;
-    w->res[0] = next;
-    return c->sqp.shoot.eval(w->arg, w->res, w->iw, w->eval_w, 0) != 0 ? COSIM_BAD_SIZE + 2 : 0;
+    return cosim_shoot(&c->stage, &c->sqp, z, u, wind, dt, next, w->between, w->arg, w->res, w->iw, w->eval_w);
 }
 
 /* The optimised state of a full state x: its kept entries, then the disturbances d (NULL: zero). */

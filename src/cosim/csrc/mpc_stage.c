@@ -299,7 +299,28 @@ size_t cosim_sqp_work_size(const CosimStageModel *m, const CosimSqpSettings *sqp
     const CosimFunction *f = &sqp->shoot;
     return cosim_stage_work_size(m, ns) + (size_t)m->N * m->nx +
            doubles_for_bytes(sizeof(double *) * (size_t)(f->n_arg + f->n_res + 2)) +
-           doubles_for_bytes(sizeof(long long) * (size_t)(f->n_iw + 1)) + (size_t)f->n_w + 1;
+           doubles_for_bytes(sizeof(long long) * (size_t)(f->n_iw + 1)) + (size_t)f->n_w + 1 + (size_t)m->nx;
+}
+
+int cosim_shoot(const CosimStageModel *m, const CosimSqpSettings *sqp, const double *x, const double *u,
+                const double *wind, double dt, double *next, double *between, const double **arg, double **res,
+                long long *iw, double *w) {
+    double h = dt / sqp->substeps;
+    const double *from = x;
+    int step;
+    if (sqp->substeps < 1) return COSIM_BAD_SIZE;
+    for (step = 0; step < sqp->substeps; step++) { /* alternating buffers, the last step into next */
+        double *to = (sqp->substeps - 1 - step) % 2 == 0 ? next : between;
+        arg[0] = from;
+        arg[1] = u;
+        arg[2] = wind;
+        arg[3] = &h;
+        arg[4] = m->params;
+        res[0] = to;
+        if (sqp->shoot.eval(arg, res, iw, w, 0) != 0) return COSIM_BAD_SIZE + 2;
+        from = to;
+    }
+    return 0;
 }
 
 /* F(x_k, u_k) for k = 0..N-1, x_0 = x0 and x_k = x_nom[k - 1], over the latency, then the sample time; the
@@ -312,17 +333,14 @@ static int shoot_all(const CosimStageModel *m, const CosimSqpSettings *sqp, cons
     long long *iw = (long long *)(void *)(scratch + doubles_for_bytes(sizeof(double *) * (size_t)(f->n_arg + f->n_res + 2)));
     double *w = scratch + doubles_for_bytes(sizeof(double *) * (size_t)(f->n_arg + f->n_res + 2)) +
                 doubles_for_bytes(sizeof(long long) * (size_t)(f->n_iw + 1));
+    double *between = w + f->n_w + 1; /* nx: the RK4 steps' intermediate state */
     int N = m->N, nx = m->nx, nu = 3 * m->nt, k, r;
     double largest = 0.0;
     for (k = 0; k < N; k++) {
         double dt = k == 0 ? m->latency : m->sample_time;
-        arg[0] = k == 0 ? in->x0 : x_nom + (size_t)(k - 1) * nx;
-        arg[1] = u_nom + (size_t)k * nu;
-        arg[2] = in->wind;
-        arg[3] = &dt;
-        arg[4] = m->params;
-        res[0] = shooting + (size_t)k * nx;
-        if (f->eval(arg, res, iw, w, 0) != 0) return COSIM_BAD_SIZE + 2;
+        if (cosim_shoot(m, sqp, k == 0 ? in->x0 : x_nom + (size_t)(k - 1) * nx, u_nom + (size_t)k * nu, in->wind, dt,
+                        shooting + (size_t)k * nx, between, arg, res, iw, w) != 0)
+            return COSIM_BAD_SIZE + 2;
         for (r = 0; r < nx; r++) {
             double gap_r = fabs(shooting[k * nx + r] - x_nom[k * nx + r]);
             if (!(gap_r <= largest)) largest = isnan(gap_r) ? INFINITY : gap_r;

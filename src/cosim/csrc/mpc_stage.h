@@ -74,9 +74,10 @@ double cosim_clock(void);
 int cosim_stage_solve(const CosimStageModel *model, CosimStageInput *in, CosimStageResult *result, double *work);
 
 /* The nmpc formulation: sequential quadratic programming on the multiple-shooting NLP (cosim.mpc.controller,
- * MpcController._sqp). ``shoot`` (x, u, wind, dt, p) -> the RK4 shooting over dt [s]. */
+ * MpcController._sqp). The shooting over an interval dt is ``substeps`` RK4 steps of dt / substeps. */
 typedef struct {
-    CosimFunction shoot;
+    CosimFunction shoot;        /* (x, u, wind, h, p) -> one RK4 step of h [s] */
+    int substeps;               /* RK4 steps per interval (cosim_shoot) */
     int max_iterations;         /* >= 1 (1: a real-time iteration) */
     double defect_tolerance;    /* the largest shooting gap of a converged solution */
     double step_damping;        /* the proximal weight after a step that widened the gaps (0: none) */
@@ -90,6 +91,12 @@ typedef struct {
 } CosimSqpResult;
 
 size_t cosim_sqp_work_size(const CosimStageModel *model, const CosimSqpSettings *sqp, int ns);
+
+/* The shooting of x (nx) under u over dt [s]: sqp->substeps RK4 steps into next (nx), through ``between``
+ * (nx; neither is x); the generated function's arg, res, iw and w given. 0, or nonzero when it failed. */
+int cosim_shoot(const CosimStageModel *model, const CosimSqpSettings *sqp, const double *x, const double *u,
+                const double *wind, double dt, double *next, double *between, const double **arg, double **res,
+                long long *iw, double *w);
 
 /* QP steps about the latest iterate (u_nom N x nu, x_nom N x nx, both in/out) until the largest shooting gap is
  * below defect_tolerance or max_iterations or in->deadline: after a step that widened the largest gap, the next ones are damped

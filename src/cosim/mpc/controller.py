@@ -211,7 +211,7 @@ class MpcController:
         self.qp_constants = QpConstants.of(self)
         self.split = self.model.layout.balloon_payload.stop  # the UGV rows after x_BP are double integrators
         self.stage_solver = self._stage_solver(self.split)
-        self.core = MpcCore(self.numerics, self.stage_solver, settings.formulation == "nmpc", self._layout_indices(),
+        self.core = MpcCore(self.numerics, self.stage_solver, settings.formulation == "nmpc", self.layout_indices(),
                             self.n_d, self._core_settings(), ROBOT_PREFIX + "%d")
         self.durations = np.r_[settings.latency, np.full(settings.horizon - 1, settings.sample_time)]  # [s]
 
@@ -235,10 +235,10 @@ class MpcController:
                   "speed_index": np.array(q.speed_index, dtype=np.intc),
                   "position_index": np.array(q.position_index, dtype=np.intc)}
         sqp = {"max_iterations": s.max_iterations, "defect_tolerance": s.defect_tolerance,
-               "step_damping": s.step_damping}
+               "step_damping": s.step_damping, "substeps": s.substeps}
         return StageSolver(sizes, casadi_function(*self._linear_code), arrays, casadi_function(*self._shoot_code), sqp)
 
-    def _layout_indices(self) -> StateLayoutIndices:
+    def layout_indices(self) -> StateLayoutIndices:
         """Where the C sample reads the full state (cosim.mpc.prediction.StateLayout)."""
         at = self.model.layout
         return StateLayoutIndices(
@@ -309,7 +309,10 @@ class MpcController:
             self._linear_code, self._shoot_code = (raw_linear, linear_report.library), (raw_step, step_report.library)
         p = ca.DM(parameter_vector(self.plant))
         x, u, wind, dt = ca.MX.sym("x", self.n_x), ca.MX.sym("u", self.n_u), ca.MX.sym("wind", 3), ca.MX.sym("dt")
-        step = ca.Function("mpc_shoot_bound", [x, u, wind, dt], [step(x, u, wind, dt, p)])
+        reached, substeps = x, self.settings.substeps
+        for _ in range(substeps):  # as the C shoots: ``substeps`` RK4 steps of dt / substeps
+            reached = step(reached, u, wind, dt / substeps, p)
+        step = ca.Function("mpc_shoot_bound", [x, u, wind, dt], [reached])
         z = ca.SX.sym("x", self.n_x)
         outputs = densified(ca.Function("mpc_outputs", [z], [self.model.output(self._full_state(z))]))
         return {"rollout": DenseCall(step.mapaccum(N)), "outputs": DenseCall(outputs.map(N))}
@@ -323,8 +326,9 @@ class MpcController:
     def model_functions(self) -> tuple[ca.Function, ca.Function]:
         """The model's compiled parts, dense, with the physical parameters an input p (cosim.mpc.parametric):
         mpc_linear (x, u, wind, p) -> ([A, B, c]', y, (dy/dx)', K, (dK/dx)') of dx/dt = A x + B u + c, and
-        mpc_shoot (x, u, wind, dt, p) -> the RK4 shooting over dt [s]; x the optimised states and the
-        disturbances (dd/dt = 0), u the tensions and accelerations (``_input_selection``)."""
+        mpc_shoot (x, u, wind, h, p) -> one RK4 step of h [s] (the C takes ``substeps`` of them per interval, so
+        the compiled code serves every mpc.substeps); x the optimised states and the disturbances (dd/dt = 0),
+        u the tensions and accelerations (``_input_selection``)."""
         m, p = self.parametric, self.parametric.parameters
         x, u, wind, dt = ca.SX.sym("x", self.n_x), ca.SX.sym("u", self.n_u), ca.SX.sym("wind", 3), ca.SX.sym("dt")
         u_model = ca.DM(self._select) @ u
@@ -338,7 +342,7 @@ class MpcController:
         linear = ca.Function("mpc_linear", [x, u, wind, p], [ca.horzcat(f_x, f_u, f - f_x @ x - f_u @ u).T,
                                                             y, ca.jacobian(y, x).T, k, ca.jacobian(k, x).T])
         step = ca.Function("mpc_shoot", [x, u, wind, dt, p],
-                           [ca.vertcat(m.shoot_disturbed(full, u_model, wind, d, dt, p)[kept], d)]).expand()
+                           [ca.vertcat(m.rk4_step(full, u_model, wind, d, dt, [p])[kept], d)]).expand()
         return densified(linear), densified(step)
 
     def rollout(self, x0: np.ndarray, inputs: np.ndarray, wind: np.ndarray) -> np.ndarray:

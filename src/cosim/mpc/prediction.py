@@ -217,14 +217,18 @@ class PredictionModel:
     def _rk4(self, x: ca.SX, u: ca.SX, wind: ca.SX, d: ca.SX, duration: float | ca.SX, substeps: int,
              extra: list[ca.SX]) -> ca.SX:
         h = duration / substeps
-        ode = self.ode_disturbed
         for _ in range(substeps):
-            k1 = ode(x, u, wind, d, *extra)
-            k2 = ode(x + 0.5 * h * k1, u, wind, d, *extra)
-            k3 = ode(x + 0.5 * h * k2, u, wind, d, *extra)
-            k4 = ode(x + h * k3, u, wind, d, *extra)
-            x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            x = self.rk4_step(x, u, wind, d, h, extra)
         return x
+
+    def rk4_step(self, x: ca.SX, u: ca.SX, wind: ca.SX, d: ca.SX, h: float | ca.SX, extra: list[ca.SX]) -> ca.SX:
+        """One classical Runge-Kutta step of h [s] of dx/dt = f(x, u, wind, d) (``extra``: [p] or [])."""
+        ode = self.ode_disturbed
+        k1 = ode(x, u, wind, d, *extra)
+        k2 = ode(x + 0.5 * h * k1, u, wind, d, *extra)
+        k3 = ode(x + 0.5 * h * k2, u, wind, d, *extra)
+        k4 = ode(x + h * k3, u, wind, d, *extra)
+        return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 #: The Functions of a PredictionModel (each takes p last when the model is parametric).

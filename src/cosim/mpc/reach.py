@@ -19,21 +19,34 @@ from __future__ import annotations
 import math
 
 import casadi as ca
-import numpy as np
 
 from ..bodies import payload_anchor_body, tether_anchor_body
 from ..parameters import PlantParams
 from ..reference import WaypointTable
+from .parametric import parameter_vector, symbolic_params
 
 #: A tether steeper than this elevation above the horizontal [rad] holds the balloon sideways only weakly.
 STEEP_TETHER = math.radians(75.0)
 
 
+def geometry_function(params: PlantParams) -> ca.Function:
+    """mpc_geometry (p) -> (h - z_P, R cos e) [m]: how far the tether anchors stand above a payload hanging
+    straight below the balloon, and how far they are from the balloon's axis; p the model's physical parameters
+    (cosim.mpc.parametric: the native Mpc.fmu's reach check calls its generated C)."""
+    symbols, p = symbolic_params(params)
+    anchor = tether_anchor_body(symbols, 0)  # R [cos e cos a, cos e sin a, sin e]
+    height = symbols.payload.tether_length - payload_anchor_body(symbols)[2] + anchor[2]
+    return ca.Function("mpc_geometry", [p], [height, ca.sqrt(anchor[0] ** 2 + anchor[1] ** 2)])
+
+
+def _geometry(params: PlantParams) -> tuple[float, float]:
+    height, radius = geometry_function(params)(parameter_vector(params))
+    return float(height), float(radius)
+
+
 def anchor_height_over_payload(params: PlantParams) -> float:
     """h - z_P [m]: how far the tether anchors stand above a payload hanging straight below the balloon."""
-    anchor_z = float(ca.DM(tether_anchor_body(params, 0))[2])  # R sin e
-    payload_anchor_z = float(ca.DM(payload_anchor_body(params))[2])  # -R
-    return params.payload.tether_length - payload_anchor_z + anchor_z
+    return _geometry(params)[0]
 
 
 def highest_payload(params: PlantParams) -> float:
@@ -43,8 +56,8 @@ def highest_payload(params: PlantParams) -> float:
 
 def ring_radius(params: PlantParams, payload_height: float) -> float:
     """rho [m]: the robots' distance from the balloon's axis with the payload hanging at ``payload_height``."""
-    height = payload_height + anchor_height_over_payload(params)
-    anchor_r = float(np.hypot(*np.asarray(ca.DM(tether_anchor_body(params, 0))).ravel()[0:2]))  # R cos e
+    above, anchor_r = _geometry(params)
+    height = payload_height + above
     return math.sqrt(max(params.tethers.length**2 - height**2, 0.0)) + anchor_r
 
 

@@ -76,8 +76,8 @@ def casadi_function(fn: ca.Function, library: Path | None) -> tuple[CFunction, o
 class CSqpSettings(ctypes.Structure):
     """CosimSqpSettings (csrc/mpc_stage.h)."""
 
-    _fields_ = [("shoot", CFunction), ("max_iterations", ctypes.c_int), ("defect_tolerance", ctypes.c_double),
-                ("step_damping", ctypes.c_double)]
+    _fields_ = [("shoot", CFunction), ("substeps", ctypes.c_int), ("max_iterations", ctypes.c_int),
+                ("defect_tolerance", ctypes.c_double), ("step_damping", ctypes.c_double)]
 
 
 class StageSolver:
@@ -95,4 +95,5 @@ class StageSolver:
                                  sizes["length_band"], _pointer(k["output_weights"]), _pointer(k["tension_weights"]),
                                  _pointer(k["accel_hessian"]), _pointer(k["accel_gradient_map"]), sizes["a_max"],
                                  _pointer(k["speed_index"], _INTS), _pointer(k["position_index"], _INTS))
-        self.sqp_settings = CSqpSettings(shoot[0], sqp["max_iterations"], sqp["defect_tolerance"], sqp["step_damping"])
+        self.sqp_settings = CSqpSettings(shoot[0], sqp["substeps"], sqp["max_iterations"], sqp["defect_tolerance"],
+                                         sqp["step_damping"])

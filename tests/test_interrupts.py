@@ -64,7 +64,7 @@ def _signalled_pair(ssp: Path, jobs: list[tuple[Path, float, int]]) -> list[tupl
     started = time.monotonic()
     processes = []
     for out, _delay, _signum in jobs:
-        command = [*COSIM, "run", str(ssp), "--out", str(out), "--stop-time", "4", "--real-time", "2", "--quiet"]
+        command = [*COSIM, "run", str(ssp), "--out", str(out), "--stop-time", "6", "--real-time", "2", "--quiet"]
         processes.append(subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                           preexec_fn=_default_signals))
     for process, (_out, delay, signum) in sorted(zip(processes, jobs), key=lambda pair: pair[1][1]):
@@ -80,7 +80,9 @@ def _signalled_pair(ssp: Path, jobs: list[tuple[Path, float, int]]) -> list[tupl
 
 
 def test_signals_at_random_moments_always_exit_with_their_code_and_keep_metadata(warm_paper, tmp_path):
-    """30 runs of the paper scenario (2 s of wall time each): 24 SIGINT, 6 SIGTERM, anywhere from start-up on."""
+    """30 runs of the paper scenario (3 s of wall time each, paced; the start-up before them): 24 SIGINT, 6 SIGTERM,
+    anywhere from start-up on (at most 2.6 s in: with every FMU native the start-up takes well under 0.4 s, so each
+    signal falls within the run)."""
     rng = random.Random(20261215)
     jobs = [(tmp_path / f"run{k}", rng.uniform(0.3, 2.6), signal.SIGINT if k % 5 else signal.SIGTERM)
             for k in range(30)]

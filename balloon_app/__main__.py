@@ -1,5 +1,7 @@
 """``python -m balloon_app`` and the ``cosim`` command: signals caught first, then the application loaded."""
 
+import os
+
 from orchestrator.interrupts import InterruptFlag, catch_signals
 
 
@@ -7,6 +9,9 @@ def main() -> int:
     """The ``cosim`` entry point: a Ctrl-C while the libraries load is taken like any other (exit 130)."""
     early = InterruptFlag()
     catch_signals(early)
+    # The command's arrays are small: numpy's OpenBLAS threads would only spin (a core each after start-up, in
+    # every process a campaign starts). A user's own setting is kept.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from balloon_app.cli import main as cosim
 
     return cosim(None, early)

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import importlib.util
+import os
 import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +23,33 @@ def ensure_built(scenario: str = "paper_closed_loop") -> Path:
     if not (BUILD / "scenarios" / f"{scenario}.ssp").exists():
         subprocess.run([sys.executable, "-m", "balloon_app", "build"], check=True, cwd=REPO)
     return BUILD
+
+
+def reference_environment(worktree: Path, scratch: Path) -> dict:
+    """The environment in which `python -m balloon_app` is the reference's."""
+    return {**os.environ, "PYTHONPATH": f"{worktree / 'src'}{os.pathsep}{worktree}",
+            "COSIM_BUILD_DIR": str(worktree / "build"), "COSIM_JIT_CACHE": str(scratch / "reference-jit")}
+
+
+#: Packages a reference build's Mpc.fmu imports that this checkout no longer needs (93d5320's pythonfmu Mpc).
+REFERENCE_REQUIREMENTS = {"daqp": "daqp==0.11.0", "threadpoolctl": "threadpoolctl>=3.1"}
+
+
+@contextmanager
+def reference_checkout(reference: str, scratch: Path) -> Iterator[Path]:
+    """The reference commit in a detached git worktree under ``scratch``, its FMUs built by its own `cosim build`
+    (in reference_environment), removed afterwards. Installs what its FMUs import if missing."""
+    worktree = scratch / "reference"
+    subprocess.run(["git", "worktree", "add", "--detach", "--quiet", str(worktree), reference], cwd=REPO, check=True)
+    try:
+        missing = [r for module, r in REFERENCE_REQUIREMENTS.items() if importlib.util.find_spec(module) is None]
+        if missing:
+            subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", *missing], check=True)
+        subprocess.run([sys.executable, "-m", "balloon_app", "build"], cwd=worktree, check=True,
+                       env=reference_environment(worktree, scratch), capture_output=True)
+        yield worktree
+    finally:
+        subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=REPO, check=False)
 
 
 def timed(function, repeat: int = 5) -> list[float]:

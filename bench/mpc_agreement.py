@@ -8,13 +8,12 @@ The default reference, 93d5320, is the last commit whose MPC numerics were numpy
 condensing, QP assembly and SQP loop; DAQP from the daqp package). It is checked out in a scratch git worktree,
 its FMUs built there by its own `cosim build`, and every scenario run by its own `cosim` (its sources first on
 the module path, its build folder, a compile cache of its own) with the same options as this checkout's. The
-reference's Mpc.fmu imports the daqp package: installed if missing (`pip install daqp==0.11.0`).
+reference's Mpc.fmu imports daqp and threadpoolctl: installed if missing (bench/common.py).
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import os
 import subprocess
 import sys
@@ -23,30 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
-from common import REPO, ensure_built
+from common import REPO, ensure_built, reference_checkout, reference_environment
 
 REFERENCE = "93d5320"
 #: The shipped scenarios with Mpc.fmu (the others are feed-forward or at rest).
 SCENARIOS = ("paper_closed_loop", "paper_ground_start", "paper_wind", "paper_four_robots", "paper_six_robots",
              "mars_tracking")
 TOLERANCE = {"ltv": 1e-6, "nmpc": 1e-5}  # [m]
-
-
-def reference_environment(worktree: Path, scratch: Path) -> dict:
-    """The environment in which `python -m balloon_app` is the reference's."""
-    return {**os.environ, "PYTHONPATH": f"{worktree / 'src'}{os.pathsep}{worktree}",
-            "COSIM_BUILD_DIR": str(worktree / "build"), "COSIM_JIT_CACHE": str(scratch / "reference-jit")}
-
-
-def checkout(reference: str, scratch: Path) -> Path:
-    """The reference in a detached worktree under ``scratch``, its FMUs built."""
-    worktree = scratch / "reference"
-    subprocess.run(["git", "worktree", "add", "--detach", "--quiet", str(worktree), reference], cwd=REPO, check=True)
-    if importlib.util.find_spec("daqp") is None:
-        subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "daqp==0.11.0"], check=True)
-    subprocess.run([sys.executable, "-m", "balloon_app", "build"], cwd=worktree, check=True,
-                   env=reference_environment(worktree, scratch), capture_output=True)
-    return worktree
 
 
 def run(scenario: str, kind: str, out: Path, cwd: Path, env: dict) -> tuple[int, Path]:
@@ -84,29 +66,25 @@ def main() -> int:
     args = parser.parse_args()
     ensure_built()
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True).stdout.strip()
-    with tempfile.TemporaryDirectory() as folder:
+    with tempfile.TemporaryDirectory() as folder, reference_checkout(args.reference, Path(folder)) as worktree:
         scratch = Path(folder)
-        worktree = checkout(args.reference, scratch)
-        try:
-            print(f"payload position, this checkout ({head}) against {args.reference}, largest difference over the run:")
-            print(f"{'scenario':20s} {'kind':5s} {'difference [m]':>15s} {'bound [m]':>10s}  verdict   exit codes  "
-                  f"solve median ours / reference")
-            failures = 0
-            for scenario in args.scenarios:
-                for kind in ("ltv", "nmpc"):
-                    ours = run(scenario, kind, scratch / "ours" / f"{scenario}-{kind}", REPO, dict(os.environ))
-                    theirs = run(scenario, kind, scratch / "theirs" / f"{scenario}-{kind}", worktree,
-                                 reference_environment(worktree, scratch))
-                    difference = payload_difference(ours[1], theirs[1])
-                    agrees = difference <= TOLERANCE[kind] and ours[0] == theirs[0]
-                    failures += not agrees
-                    ours_time, theirs_time = median_solve_time(ours[1]), median_solve_time(theirs[1])
-                    print(f"{scenario:20s} {kind:5s} {difference:15.2e} {TOLERANCE[kind]:10.0e}  "
-                          f"{'agrees' if agrees else 'DIFFERS':8s}  {ours[0]} / {theirs[0]}       "
-                          f"{ours_time * 1e3:5.1f} / {theirs_time * 1e3:5.1f} ms ({theirs_time / ours_time:.2f} x)")
-            print(f"{failures} of {2 * len(args.scenarios)} runs differ")
-        finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=REPO, check=False)
+        print(f"payload position, this checkout ({head}) against {args.reference}, largest difference over the run:")
+        print(f"{'scenario':20s} {'kind':5s} {'difference [m]':>15s} {'bound [m]':>10s}  verdict   exit codes  "
+              f"solve median ours / reference")
+        failures = 0
+        for scenario in args.scenarios:
+            for kind in ("ltv", "nmpc"):
+                ours = run(scenario, kind, scratch / "ours" / f"{scenario}-{kind}", REPO, dict(os.environ))
+                theirs = run(scenario, kind, scratch / "theirs" / f"{scenario}-{kind}", worktree,
+                             reference_environment(worktree, scratch))
+                difference = payload_difference(ours[1], theirs[1])
+                agrees = difference <= TOLERANCE[kind] and ours[0] == theirs[0]
+                failures += not agrees
+                ours_time, theirs_time = median_solve_time(ours[1]), median_solve_time(theirs[1])
+                print(f"{scenario:20s} {kind:5s} {difference:15.2e} {TOLERANCE[kind]:10.0e}  "
+                      f"{'agrees' if agrees else 'DIFFERS':8s}  {ours[0]} / {theirs[0]}       "
+                      f"{ours_time * 1e3:5.1f} / {theirs_time * 1e3:5.1f} ms ({theirs_time / ours_time:.2f} x)")
+        print(f"{failures} of {2 * len(args.scenarios)} runs differ")
     return 1 if failures else 0
 
 

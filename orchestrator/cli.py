@@ -160,7 +160,10 @@ def main(argv: list[str] | None = None, application: Application = ENGINE,
         args.interrupt = interrupt
         args.application = application
         try:
-            return commands[args.command].execute(args)
+            code = commands[args.command].execute(args)
+            # a signal after the command's last look at the flag (its work done) still ends it with the signal's code
+            interrupt.raise_if_requested("after the command had done its work (what it wrote is whole)")
+            return code
         except Interrupted as stop:
             print(f"{application.prog} {args.command}: {stop}", file=sys.stderr)
             return stop.exit_code

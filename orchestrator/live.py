@@ -31,7 +31,6 @@ import signal
 import threading
 import time
 from dataclasses import dataclass, field
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
 
 from .interrupts import InterruptFlag
@@ -52,11 +51,16 @@ function liveFetch(path, options = {}) {
 </script>"""
 
 
-class _Server(ThreadingHTTPServer):
-    """One thread per request and a listen backlog that holds many polling pages."""
+def _server(address: tuple[str, int], handler: type) -> Any:
+    """A ThreadingHTTPServer (one thread per request) with a listen backlog that holds many polling pages.
+    (http.server is imported here, by a run with a live view only: it costs every other run's start-up.)"""
+    from http.server import ThreadingHTTPServer
 
-    request_queue_size = BACKLOG
-    daemon_threads = True
+    class Server(ThreadingHTTPServer):
+        request_queue_size = BACKLOG
+        daemon_threads = True
+
+    return Server(address, handler)
 
 
 @dataclass(frozen=True)
@@ -113,7 +117,7 @@ class LiveView:
         self._page = (page.html if page is not None else GENERIC_PAGE).encode()
         self.token = secrets.token_urlsafe(24)
         self.refused = 0  # requests refused for their Host, Origin or token
-        self._server = _Server((HOST, port), self._handler())
+        self._server = _server((HOST, port), self._handler())
         port = self._server.server_address[1]
         self._hosts = {f"{HOST}:{port}", f"localhost:{port}"}
         self._origins = {f"http://{h}" for h in self._hosts}
@@ -182,6 +186,8 @@ class LiveView:
         return ok
 
     def _handler(self) -> type:
+        from http.server import BaseHTTPRequestHandler
+
         view = self
 
         class Handler(BaseHTTPRequestHandler):

@@ -83,6 +83,7 @@ class CsvRecorder:
         self._formats: list = []
         self._last_flush = time.monotonic()
         self._plain = True  # no String column: rows are written without the csv module
+        self._by_repr = True
 
     def simulation_initialized(self, observable: Observable) -> None:
         """Resolve the columns, open results.csv, write the header and the initial row."""
@@ -91,6 +92,7 @@ class CsvRecorder:
         self.units = {str(e): v.unit for e, v in zip(self.columns, variables)}
         self._formats = [_FORMATS[v.type] for v in variables]
         self._plain = all(v.type != "String" for v in variables)
+        self._by_repr = all(v.type in ("Real", "Integer") for v in variables)  # repr is each cell's format
         self._reader = observable.reader(self.columns)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "w", newline="")
@@ -105,11 +107,13 @@ class CsvRecorder:
 
     def _write_row(self, observable: Observable) -> None:
         self.last_time = ns_to_seconds(observable.time_ns)
-        row = [f(value) for f, value in zip(self._formats, self._reader.read())]
+        values = self._reader.read()
+        # Reals and Integers (the common case) are all written by repr: one map, no per-cell call
+        cells = map(repr, values) if self._by_repr else [f(value) for f, value in zip(self._formats, values)]
         if self._plain:  # numbers only: no cell needs CSV quoting
-            self._file.write(repr(self.last_time) + "," + ",".join(row) + "\n")
+            self._file.write(repr(self.last_time) + "," + ",".join(cells) + "\n")
         else:
-            self._writer.writerow([repr(self.last_time)] + row)
+            self._writer.writerow([repr(self.last_time), *cells])
         self._after_row()
 
     def _after_row(self) -> None:

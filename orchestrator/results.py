@@ -39,11 +39,19 @@ def read_results(folder: Path) -> dict[str, np.ndarray]:
         raise ScenarioError(f"{path}: not a results file of `cosim run` (its first column must be 'time')")
     check_results_shape(path, header, rows, text.endswith("\n"), read_metadata(folder))
     try:
-        table = np.array([[float(v) if v not in ("", "None") else np.nan for v in row] for row in rows])
+        table = _numbers(rows)
     except ValueError as error:
         raise ScenarioError(f"{path}: not a results file of `cosim run` (a cell is not a number: {error})") from None
     table = table.reshape(-1, len(header))
     return {name: table[:, k] for k, name in enumerate(header)}
+
+
+def _numbers(rows: list[list[str]]) -> np.ndarray:
+    """The cells as floats, empty (a value not yet known) and "None" cells NaN; ValueError for any other text."""
+    try:
+        return np.array(rows, dtype=float)  # every cell a number: numpy parses them at once
+    except ValueError:
+        return np.array([[float(v) if v not in ("", "None") else np.nan for v in row] for row in rows])
 
 
 def check_results_shape(path: Path, header: list[str], rows: list[list[str]], whole_last_line: bool,

@@ -50,12 +50,16 @@ class ValueBlock:
         self._groups = group_by_type(self.variables)
         real_refs = self._groups.get("Real", ([], []))[1]
         self._reals = instance.real_block(real_refs) if real_refs else None
+        #: Every variable a Real, so one fmi2GetReal gives the values in order (the common case, read every step).
+        self._only_reals = set(self._groups) == {"Real"}
 
     def __len__(self) -> int:
         return len(self.variables)
 
     def read(self) -> list[Any]:
         """Current values, one per variable, in order."""
+        if self._only_reals:
+            return self._reals.get()
         values: list[Any] = [None] * len(self.variables)
         for kind, (positions, refs) in self._groups.items():
             got = self._reals.get() if kind == "Real" else self._instance.get_typed(kind, refs)

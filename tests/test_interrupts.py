@@ -165,11 +165,38 @@ def test_campaign_interrupted_keeps_finished_runs_and_resumes(mock_fmus, tmp_pat
 
 @pytest.mark.parametrize("delay", [0.0, 0.05, 0.25])
 def test_a_signal_while_the_libraries_load_is_taken_like_any_other(warm_paper, tmp_path, delay):
-    """The entry point (balloon_app.__main__) catches signals before it imports numpy, fmpy and casadi: a signal
-    ``delay`` after that (the imports take about a second) ends the run like any other."""
+    """The entry point (balloon_app.__main__) catches signals before it imports numpy and fmpy: a signal ``delay``
+    after that (the imports take a few tenths of a second; the run, paced, 2 s after them) ends the run like any
+    other."""
     out = tmp_path / "o"
-    done = interrupted([*COSIM, "run", str(warm_paper), "--out", str(out), "--stop-time", "4", "--quiet"], delay=delay,
-                       after_handlers=True)
+    done = interrupted([*COSIM, "run", str(warm_paper), "--out", str(out), "--stop-time", "4", "--real-time", "2",
+                        "--quiet"], delay=delay, after_handlers=True)
     assert done.returncode == 130, done.stderr[-1500:]
     assert "Traceback" not in done.stderr and "KeyboardInterrupt" not in done.stderr
     assert json.loads((out / "metadata.json").read_text())["status"] == "interrupted"
+
+
+def test_a_signal_after_the_commands_last_look_still_ends_it_with_the_signals_code(tmp_path, monkeypatch, mock_fmus):
+    """A signal that arrives once the run has done its last step (its flag set after the run's last check, as a
+    Ctrl-C during the judging or the writing of metadata.json) ends the command with 130, not 0: the run's
+    record stays whole and completed, and the message says the signal came after the work."""
+    import orchestrator.cli as cli
+    import orchestrator.run as engine_run
+    from orchestrator.interrupts import InterruptFlag
+
+    from .test_engine import LOOP
+
+    flag = InterruptFlag()
+    real_run = engine_run.run  # (cmd_run imports it when it runs)
+
+    def run_then_signal(*args, **kwargs):
+        result = real_run(*args, **kwargs)
+        flag.signum = signal.SIGINT  # what the handler does, after the run's last look at the flag
+        return result
+
+    monkeypatch.setattr(engine_run, "run", run_then_signal)
+    scenario = tmp_path / "loop.toml"
+    scenario.write_text(LOOP.replace("MOCKS", str(mock_fmus["Gain"].parent)))
+    code = cli.main(["run", str(scenario), "--out", str(tmp_path / "out"), "--quiet"], interrupt=flag)
+    assert code == 130
+    assert json.loads((tmp_path / "out" / "metadata.json").read_text())["status"] == "completed"

@@ -1,11 +1,13 @@
-"""Native FMUs in any host: a C program with an empty environment, fmpy without this project, a rebuild
-from the shipped sources, valgrind, and agreement with the pythonfmu build of the same model."""
+"""Native FMUs in any host: C programs with an empty environment (one FMU; the whole closed loop), fmpy and
+libcosim without this project, a rebuild from the shipped sources, valgrind."""
 
 from __future__ import annotations
 
+import importlib.util
 import re
 import shutil
 import subprocess
+import sys
 import venv
 import zipfile
 from pathlib import Path
@@ -38,7 +40,7 @@ def unpacked(fmu: Path, folder: Path) -> Path:
 
 #: Outputs that are measured wall times, not results.
 WALL_TIME_OUTPUTS = {"solve_time"}
-MASTER_SOURCE = Path(__file__).resolve().parent / "c_host" / "master.c"
+C_MASTER = Path(__file__).resolve().parent.parent / "examples" / "c_master"
 
 
 def compiled_c_program(source: Path, out: Path) -> Path:
@@ -57,76 +59,56 @@ def host(tmp_path_factory) -> Path:
     return compiled_c_program(HOST_SOURCE, tmp_path_factory.mktemp("host") / "host")
 
 
-@pytest.fixture(scope="module")
-def master(tmp_path_factory) -> Path:
-    """tests/c_host/master.c: a co-simulation master in C."""
-    return compiled_c_program(MASTER_SOURCE, tmp_path_factory.mktemp("master") / "master")
-
-
-TYPE_CODES = {"Real": "r", "Integer": "i", "Boolean": "b", "String": "s", "Enumeration": "i"}
-
-
-def master_plan(archive: Path, folder: Path, probes: list[tuple[str, str]]) -> Path:
-    """The plan of tests/c_host/master.c for the scenario ``archive``: its components (unpacked under
-    ``folder``), their start values and steps, its connections by value reference, and ``probes``."""
-    from orchestrator.run import load_scenario
-    from orchestrator.scenario import Scenario
-
-    scenario: Scenario = load_scenario(archive)
-    lines, variables = [], {}
-    for component in scenario.components:
-        unpacked_to = unpacked(component.fmu, folder / component.name)
-        md = read_model_description(str(unpacked_to))
-        variables[component.name] = {v.name: v for v in md.modelVariables}
-        library = unpacked_to / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
-        lines.append(f"fmu {component.name} {library} {md.guid} {(unpacked_to / 'resources').as_uri()} "
-                     f"{scenario.step_of(component.name)}")
-    for component in scenario.components:
-        for name, value in component.parameters.items():
-            v = variables[component.name][name]
-            text = str(int(value)) if v.type == "Boolean" else (repr(float(value)) if v.type == "Real" else str(value))
-            lines.append(f"set {component.name} {TYPE_CODES[v.type]} {v.valueReference} {text}")
-    for c in scenario.connections:
-        source = variables[c.source.component][c.source.variable]
-        target = variables[c.target.component][c.target.variable]
-        lines.append(f"connect {c.source.component} {TYPE_CODES[source.type]} {source.valueReference} "
-                     f"{c.target.component} {target.valueReference}")
-    lines += [f"probe {component} {variables[component][name].valueReference}" for component, name in probes]
-    lines.append(f"run {scenario.start_ns} {scenario.stop_ns} {scenario.base_step_ns}")
-    plan = folder / "plan.txt"
-    plan.write_text("\n".join(lines) + "\n")
-    return plan
-
-
-def test_a_c_master_with_an_empty_environment_runs_the_papers_closed_loop(master, built_fmus, tmp_path):
-    """The paper's whole closed loop (BalloonPlant, three Ugv, Mpc: every FMU native) in tests/c_host/master.c, a
-    master in C run under `env -i` (no Python anywhere), with orchestrator.master's Jacobi call sequence: the
-    payload's trajectory over the 40 s equals `cosim run`'s within 1e-9 m, and the task is done (within 3 cm of
-    the last waypoint, 1, -1, 0.1 m, from 30 s on)."""
+def test_the_c_master_example_runs_the_papers_closed_loop_with_an_empty_environment(built_fmus, tmp_path):
+    """examples/c_master as the README runs it: the paper's whole closed loop (BalloonPlant, three Ugv, Mpc: every
+    FMU native) in master.c, a master in C under `env -i` (no Python anywhere), with orchestrator.master's Jacobi
+    call sequence: the payload's trajectory over the 40 s equals `cosim run`'s within 1e-9 m, and the task is done
+    (within 3 cm of the last waypoint, 1, -1, 0.1 m, from 30 s on)."""
     from orchestrator.results import read_results
     from orchestrator.run import RunOptions, run
 
     from balloon_app.library import SCENARIO_SOURCES
 
     archive = pack_source(SCENARIO_SOURCES / "paper_closed_loop.toml", built_fmus["Ugv"].parent, tmp_path / "paper.ssp")
-    plan = master_plan(archive, tmp_path / "fmus", [("plant", f"payload.{axis}") for axis in "xyz"])
-    done = subprocess.run(["env", "-i", str(master), str(plan)], capture_output=True, text=True, timeout=600,
-                          check=False)
+    done = subprocess.run([sys.executable, str(C_MASTER / "run.py"), str(archive), "--out", str(tmp_path / "c")],
+                          capture_output=True, text=True, timeout=600, check=False)
     assert done.returncode == 0, done.stderr[-3000:]
-    rows = np.array([[float(v) for v in line.split()] for line in done.stdout.splitlines()])
+    ours = read_results_csv(tmp_path / "c" / "results.csv")
     result = run(archive, RunOptions(out=tmp_path / "run"))
     assert result.status == "completed"
-    d = read_results(tmp_path / "run")
-    ours = {float(t): k for k, t in enumerate(np.round(rows[:, 0], 9))}
-    matched = [(ours[round(float(t), 9)], k) for k, t in enumerate(d["time"]) if round(float(t), 9) in ours]
-    assert len(matched) == len(d["time"]) and rows[-1, 0] == pytest.approx(40.0)
-    for column, axis in enumerate("xyz", start=1):
-        theirs = np.asarray(d[f"plant.payload.{axis}"])
-        difference = max(abs(rows[i, column] - theirs[k]) for i, k in matched)
-        assert difference <= 1e-9, (axis, difference)
-    settled = rows[:, 0] >= 30.0
-    error = np.sqrt((rows[settled, 1] - 1.0) ** 2 + (rows[settled, 2] + 1.0) ** 2 + (rows[settled, 3] - 0.1) ** 2)
+    theirs = read_results(tmp_path / "run")
+    assert ours["time"].shape == theirs["time"].shape and np.abs(ours["time"] - theirs["time"]).max() < 1e-9
+    for axis in "xyz":
+        column = f"plant.payload.{axis}"
+        assert np.abs(ours[column] - theirs[column]).max() <= 1e-9, column
+    settled = ours["time"] >= 30.0
+    error = np.sqrt((ours["plant.payload.x"][settled] - 1.0) ** 2 + (ours["plant.payload.y"][settled] + 1.0) ** 2 +
+                    (ours["plant.payload.z"][settled] - 0.1) ** 2)
     assert error.max() < 0.03
+
+
+def read_results_csv(path: Path) -> dict[str, np.ndarray]:
+    """A CSV file with a header row, as columns."""
+    header, *rows = path.read_text().splitlines()
+    table = np.array([[float(v) for v in row.split(",")] for row in rows])
+    return {name: table[:, k] for k, name in enumerate(header.split(","))}
+
+
+@pytest.mark.parametrize("plan, message", [
+    ("fmu a b c d\n", "plan: cannot read"),
+    ("".join(f"probe x {k}\n" for k in range(3)), "plan: no fmu x"),
+    ("run 0 10 0\n", "plan: no run line"),
+])
+def test_the_c_master_refuses_a_bad_plan_with_exit_2_naming_it(tmp_path, plan, message):
+    """master.c reads its plan first and refuses what it cannot run (exit 2, one line on stderr) before it
+    instantiates anything."""
+    spec = importlib.util.spec_from_file_location("c_master_run", C_MASTER / "run.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    master = module.compile_master(tmp_path / "master")
+    (tmp_path / "plan.txt").write_text(plan)
+    done = module.run_master(master, tmp_path / "plan.txt")
+    assert done.returncode == 2 and message in done.stderr, done.stderr
 
 
 def host_run(host: Path, fmu: Path, folder: Path, steps: int, step: float, values: dict[str, float],

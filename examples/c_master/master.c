@@ -2,7 +2,7 @@
  *
  * master PLAN
  *
- * PLAN is a text file, one statement per line (tests/test_c_host_closed_loop.py writes it from a scenario):
+ * PLAN is a text file, one statement per line (run.py beside this file writes it from an .ssp):
  *   fmu NAME LIBRARY GUID RESOURCES_URI STEP_NS     a component (in stepping order), its communication step [ns]
  *   set NAME TYPE VR VALUE                          a start value (TYPE r, i, b or s; s: the rest of the line)
  *   connect SOURCE TYPE VR TARGET VR                an output to an input (TYPE r, i or b)
@@ -88,6 +88,19 @@ static void check(fmi2Status status, const char *what, const Fmu *fmu) {
     if (status == fmi2OK) return;
     fprintf(stderr, "%s of %s returned %d\n", what, fmu->name, (int)status);
     failed = 1;
+}
+
+/* Exit 2 naming the bound when a plan holds more statements of one kind than this master has room for. */
+static void room(int used, int most, const char *what) {
+    if (used < most) return;
+    fprintf(stderr, "plan: more than %d %s statements\n", most, what);
+    exit(2);
+}
+
+/* Exit code 2, naming a plan line that is not one of the statements of this file's header. */
+static int unreadable(const char *line) {
+    fprintf(stderr, "plan: cannot read '%s'\n", line);
+    return 2;
 }
 
 static int find(const char *name) {
@@ -181,38 +194,42 @@ int main(int argc, char **argv) {
         char word[16], a[256], b[4096], c[4096], d[256], e[64];
         line[strcspn(line, "\n")] = '\0';
         if (sscanf(line, "%15s", word) != 1) continue;
-        if (strcmp(word, "fmu") == 0 && n_fmus < MAX_FMUS) {
+        if (strcmp(word, "fmu") == 0) {
             Fmu *f = &fmus[n_fmus];
-            if (sscanf(line, "fmu %63s %4095s %4095s %255s %63s", f->name, b, c, d, e) != 5) return 2;
+            room(n_fmus, MAX_FMUS, "fmu");
+            if (sscanf(line, "fmu %63s %4095s %4095s %255s %63s", f->name, b, c, d, e) != 5) return unreadable(line);
             load(f, b);
             f->step_ns = atoll(e);
             f->c = f->instantiate(f->name, fmi2CoSimulation, c, d, &callbacks, fmi2False, fmi2False);
             if (f->c == NULL) { fprintf(stderr, "fmi2Instantiate of %s failed\n", f->name); return 1; }
             n_fmus++;
-        } else if (strcmp(word, "set") == 0 && n_sets < MAX_SETS) {
-            Setting *s = &sets[n_sets++];
+        } else if (strcmp(word, "set") == 0) {
+            Setting *s = &sets[n_sets];
             char type[4];
+            room(n_sets++, MAX_SETS, "set");
             int consumed = 0;
-            if (sscanf(line, "set %255s %3s %u %n", a, type, &s->vr, &consumed) < 3) return 2;
+            if (sscanf(line, "set %255s %3s %u %n", a, type, &s->vr, &consumed) < 3) return unreadable(line);
             s->fmu = find(a);
             s->type = type[0];
             s->text = strdup(line + consumed);
-        } else if (strcmp(word, "connect") == 0 && n_connections < MAX_CONNECTIONS) {
-            Connection *x = &connections[n_connections++];
+        } else if (strcmp(word, "connect") == 0) {
+            Connection *x = &connections[n_connections];
             char type[4], target[256];
-            if (sscanf(line, "connect %255s %3s %u %255s %u", a, type, &x->source_vr, target, &x->target_vr) != 5) return 2;
+            room(n_connections++, MAX_CONNECTIONS, "connect");
+            if (sscanf(line, "connect %255s %3s %u %255s %u", a, type, &x->source_vr, target, &x->target_vr) != 5)
+                return unreadable(line);
             x->source = find(a);
             x->target = find(target);
             x->type = type[0];
-        } else if (strcmp(word, "probe") == 0 && n_probes < MAX_PROBES) {
-            if (sscanf(line, "probe %255s %u", a, &probe_vr[n_probes]) != 2) return 2;
+        } else if (strcmp(word, "probe") == 0) {
+            room(n_probes, MAX_PROBES, "probe");
+            if (sscanf(line, "probe %255s %u", a, &probe_vr[n_probes]) != 2) return unreadable(line);
             probe_fmu[n_probes++] = find(a);
         } else if (strcmp(word, "run") == 0) {
-            if (sscanf(line, "run %lld %lld %lld", &start, &stop, &base) != 3) return 2;
+            if (sscanf(line, "run %lld %lld %lld", &start, &stop, &base) != 3) return unreadable(line);
             have_run = 1;
         } else {
-            fprintf(stderr, "plan: cannot read '%s'\n", line);
-            return 2;
+            return unreadable(line);
         }
     }
     fclose(plan);

@@ -1,6 +1,6 @@
-"""doStep cost of each FMU at a 0.05 s communication step (Mpc's also against its Python core called directly:
-the cost of FMI and pythonfmu), and the wall time of 60 s of plant + 3 UGVs under fmpy (our master) and under
-libcosim.
+"""doStep cost of each FMU at a 0.05 s communication step through fmpy (Mpc's averaged over its samples, one a
+second, and the steps that hold between them), and the wall time of 60 s of plant + 3 UGVs under fmpy (our master)
+and under libcosim.
 
     python bench/fmu_step_cost.py
 """
@@ -47,24 +47,6 @@ def fmi_step_cost(path: Path, inputs: dict) -> float:
     return cost
 
 
-def direct_step_cost(component, inputs: dict) -> float:
-    """Median microseconds per cycle of the same component core, without FMI."""
-    component.initialize()
-    outputs = [v.name for v in component.variables if v.causality == "output"]
-    t = [0.0]
-
-    def cycle():
-        for _ in range(STEPS):
-            for name, value in inputs.items():
-                component.set(name, value)
-            component.step(t[0], DT)
-            for name in outputs:
-                component.get(name)
-            t[0] += DT
-
-    return median(timed(cycle, 3)) / STEPS * 1e6
-
-
 def plant_and_ugvs_60s(build: Path) -> tuple[float, float]:
     """Wall seconds for 60 s of plant + 3 UGVs (Case 1 motion): (our master, libcosim)."""
     from dataclasses import replace
@@ -108,25 +90,18 @@ def plant_and_ugvs_60s(build: Path) -> tuple[float, float]:
     return ours, theirs
 
 
-def main() -> int:
-    from cosim.fmi.controller_component import ControllerComponent
+#: Each FMU with inputs that make it move (Mpc: a balloon and payload aloft over a ring of robots).
+CASES = {"BalloonPlant": {"ugv1.vx": 0.01}, "Ugv": {"ax": 0.01},
+         "Mpc": {"balloon.z": 3.0, "payload.z": 0.4, "payload.x": 0.01, "ugv1.x": 3.5, "ugv2.x": -1.75, "ugv2.y": 3.03,
+                 "ugv3.x": -1.75, "ugv3.y": -3.03}}
 
+
+def main() -> int:
     build = ensure_built()
     fmus = build / "fmus"
-    cases = [
-        ("BalloonPlant", None, {"ugv1.vx": 0.01}),  # native: no Python core to compare with
-        ("Ugv", None, {"ax": 0.01}),
-        ("Mpc", ControllerComponent(), {"payload.x": 0.01, "ugv1.x": 3.5, "ugv2.y": 3.0}),
-    ]
     print(f"doStep cost at a {DT} s communication step (set inputs + doStep + get every Real output), median us:")
-    print(f"{'FMU':14s} {'fmpy+FMI':>10s} {'direct':>10s} {'FMI/direct':>11s}")
-    for name, component, inputs in cases:
-        fmi = fmi_step_cost(fmus / f"{name}.fmu", inputs)
-        if component is None:
-            print(f"{name:14s} {fmi:10.1f} {'native':>10s} {'':>11s}")
-            continue
-        direct = direct_step_cost(component, inputs)
-        print(f"{name:14s} {fmi:10.1f} {direct:10.1f} {fmi / direct:11.2f}")
+    for name, inputs in CASES.items():
+        print(f"  {name:14s} {fmi_step_cost(fmus / f'{name}.fmu', inputs):10.1f}")
     ours, theirs = plant_and_ugvs_60s(build)
     print(f"60 s of plant + 3 UGVs at {DT} s: our master (fmpy) {ours:.2f} s wall, libcosim {theirs:.2f} s wall, "
           f"ratio ours/libcosim {ours / theirs:.2f}, real-time factor (ours) {60 / ours:.1f}")

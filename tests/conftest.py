@@ -63,11 +63,8 @@ def rigid_solver(rigid_model) -> EquilibriumSolver:
 
 @pytest.fixture(scope="session")
 def built_fmus(tmp_path_factory) -> dict:
-    """The three FMUs, built once per test session into a temporary folder: {name: path}.
-
-    Built in a subprocess, like `cosim build`: once an FMU has run in this process,
-    ``import pythonfmu`` may resolve to that FMU's embedded copy, which has no binaries.
-    """
+    """Every FMU, built once per test session into a temporary folder, in a subprocess like `cosim build`:
+    {name: path}."""
     import subprocess
     import sys
     from pathlib import Path
@@ -76,25 +73,6 @@ def built_fmus(tmp_path_factory) -> dict:
     completed = subprocess.run([sys.executable, "-m", "fmus.build", "--out", str(out)], capture_output=True, text=True)
     assert completed.returncode == 0, completed.stderr
     return {Path(p).stem: Path(p) for p in completed.stdout.split()}
-
-
-@pytest.fixture(scope="session")
-def pythonfmu_fmus(built_fmus, tmp_path_factory) -> dict:
-    """The session's FMUs with Mpc the pythonfmu build of the comparison (``python -m fmus.build --pythonfmu``),
-    in a folder of their own: {name: path}."""
-    import shutil
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    out = tmp_path_factory.mktemp("pythonfmu")
-    completed = subprocess.run([sys.executable, "-m", "fmus.build", "Mpc", "--pythonfmu", "--out", str(out)],
-                               capture_output=True, text=True)
-    assert completed.returncode == 0, completed.stderr
-    for name, path in built_fmus.items():
-        if name != "Mpc":
-            shutil.copy2(path, out / path.name)
-    return {Path(p).stem: Path(p) for p in out.glob("*.fmu")}
 
 
 @pytest.fixture(scope="session")

@@ -161,26 +161,3 @@ def test_plant_restarts_at_the_equilibrium_of_inputs_first_seen_at_the_first_ste
     assert plant.get_values(["payload.z"])["payload.z"] == pytest.approx(_equilibrium_payload_height(3.8), abs=1e-9)
     plant.free()
     fmu.cleanup()
-
-
-def test_a_pythonfmu_fmu_refuses_to_run_another_cosim_than_it_carries(pythonfmu_fmus, tmp_path):
-    """This process has imported cosim (the checkout's); an FMU carrying other cosim sources (an older build
-    under a newer installation) would run this process's code against its own modelDescription.xml, every
-    variable after a new one at a shifted value reference (seen: Mpc.fmu read a_max = 0). It must refuse."""
-    import zipfile
-
-    stale = tmp_path / "Mpc.fmu"
-    with zipfile.ZipFile(pythonfmu_fmus["Mpc"]) as source, zipfile.ZipFile(stale, "w") as target:
-        for item in source.infolist():
-            data = source.read(item)
-            if item.filename == "resources/cosim/errors.py":
-                data += b"\n# an older release\n"
-            target.writestr(item, data)
-    fmu = Fmu(stale)
-    with pytest.raises(FmuCallError, match="fmi2ExitInitializationMode") as info:
-        initialise(fmu, {})
-    assert "differs from the one this FMU carries (1 of its files differ, first errors.py)" in str(info.value)
-    fmu.cleanup()
-    fmu = Fmu(pythonfmu_fmus["Mpc"])  # the FMU as built from this checkout still runs here
-    initialise(fmu, {}).terminate()
-    fmu.cleanup()

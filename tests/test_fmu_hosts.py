@@ -162,9 +162,9 @@ def test_the_readme_fmu_example_exits_cleanly_in_100_fresh_processes(built_fmus)
     assert codes == [0] * 100, {c: codes.count(c) for c in set(codes)}
 
 
-def test_a_python_fmu_under_plain_fmpy_exits_cleanly_in_30_fresh_processes(built_fmus):
-    """pythonfmu's interpreter state is released at exit (cosim.fmi.slave.release_at_exit); before, about one
-    process in 60 aborted at exit under plain fmpy."""
+def test_mpc_under_plain_fmpy_exits_cleanly_in_30_fresh_processes(built_fmus):
+    """Mpc.fmu under plain fmpy, 30 fresh processes: each exits 0 (as the pythonfmu Mpc.fmu, about one process in
+    60 once aborted at exit)."""
     code = ("import sys\nfrom fmpy import simulate_fmu\n"
             "simulate_fmu(sys.argv[1], stop_time=3.0, step_size=1.0, start_values={'controller.kind': 'baseline'})\n")
     with ThreadPoolExecutor(max_workers=2) as pool:

@@ -6,6 +6,8 @@ switched one step late (Case 1 moved the payload 9.3 cm differently)."""
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,9 +17,11 @@ from balloon_app.library import SCENARIO_SOURCES
 from orchestrator.results import read_results
 from orchestrator.run import RunOptions, load_scenario, run
 
-from cosim.fmi.component import EVENT_TOLERANCE
 
 PAYLOAD = [f"plant.payload.{a}" for a in "xyz"]
+#: The native FMUs' tolerance on switching times, of the last step (fmus/native/c/cosim_fmu.h).
+EVENT_TOLERANCE = float(re.search(r"#define EVENT_TOLERANCE (\S+)", (Path(__file__).resolve().parent.parent / "fmus" /
+                                  "native" / "c" / "cosim_fmu.h").read_text()).group(1))
 
 
 class AccumulatingHost:

@@ -1,5 +1,6 @@
-"""The MPC's model code, compiled once with the physical parameters an input (cosim.mpc.parametric) and carried
-by Mpc.fmu from the build: a run compiles nothing, and no parameter value makes it compile again.
+"""The MPC's model code, generated once with the physical parameters an input (cosim.mpc.parametric): Mpc.fmu
+carries it compiled, so a run compiles nothing; the Python controller (tests, benches) compiles it once into its
+cache, and no parameter value makes it compile again.
 
 Independent expectations: the parametric functions with p bound to a plant's values must equal the model built
 from that plant's numbers (the equations folded with constants, cosim.mpc.prediction), on a plant far from the
@@ -11,7 +12,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import zipfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -62,24 +62,10 @@ def test_one_compiled_library_serves_every_parameter_value(tmp_path, monkeypatch
     assert model_code == sorted(r.library.name for r in first.compile_reports)
 
 
-def test_the_pythonfmu_mpc_carries_its_model_code_and_a_run_compiles_nothing(pythonfmu_fmus, tmp_path):
-    """The comparison build (``fmus.build --pythonfmu``): `cosim run paper_closed_loop` with an empty, fresh compile
-    cache never makes the cache folder, the log has no compile note, and the MPC tracks the paper's task."""
-    with zipfile.ZipFile(pythonfmu_fmus["Mpc"]) as archive:
-        carried = [n for n in archive.namelist() if n.startswith("resources/compiled/") and n.endswith(".so")]
-    assert sorted(n.split("/")[-1].split("_")[1] for n in carried) == ["linear", "numerics", "shoot"]
-    done, cache = run_with_cache(pythonfmu_fmus, tmp_path, tmp_path / "no-cache-yet")
-    assert done.returncode == 0, done.stderr
-    assert not cache.exists(), sorted(cache.rglob("*"))
-    assert "compiled on first use" not in done.stderr and "interpreter" not in done.stderr
-
-
-@pytest.mark.parametrize("build", ["native", "pythonfmu"])
-def test_another_number_of_substeps_compiles_nothing(built_fmus, pythonfmu_fmus, tmp_path, build):
-    """mpc.substeps = 4 (the default is 5): the shooting code is one RK4 step, of which the C takes ``substeps`` per
-    interval, so neither build compiles anything, and the run tracks."""
-    fmus = built_fmus if build == "native" else pythonfmu_fmus
-    done, cache = run_with_cache(fmus, tmp_path, tmp_path / "cache", "--stop-time", "2", "--set", "mpc.mpc.substeps=4")
+def test_another_number_of_substeps_compiles_nothing(built_fmus, tmp_path):
+    """mpc.substeps = 4 (the default is 5): Mpc.fmu's shooting code is one RK4 step, of which the C takes
+    ``substeps`` per interval, so nothing is compiled (the compile cache is never made), and the run tracks."""
+    done, cache = run_with_cache(built_fmus, tmp_path, tmp_path / "cache", "--stop-time", "2", "--set", "mpc.mpc.substeps=4")
     assert done.returncode in (0, 3), done.stderr
     assert not cache.exists() and "compiled on first use" not in done.stderr
 
@@ -97,7 +83,7 @@ def test_code_that_cannot_be_compiled_runs_in_the_interpreter_and_the_notes_say_
     """A compile cache that cannot be made (under a file) and no build's libraries for the model code: the model
     functions run in CasADi's interpreter, the controller still solves, and its notes say so with the reason (it
     fell back without a word once)."""
-    from cosim.controllers.mpc_law import compile_notes
+    from cosim.mpc.codegen import compile_notes
 
     numerics, reason = MPC_NUMERICS.compile_into(tmp_path / "prebuilt")  # the MPC's own C, as an FMU carries it
     assert not reason, reason

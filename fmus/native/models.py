@@ -22,7 +22,7 @@ from cosim.wind import WIND_FMU_PARAMETERS, wind_fmu_functions
 from cosim.controller_status import ControllerStatus
 from cosim.mpc.numerics import MPC_DEFINES, MPC_HEADERS, MPC_SOURCES
 from cosim.parameters import UgvParams
-from generate import NativeBuildError, NativeModel
+from generate import NativeBuildError, NativeModel, c_identifier
 
 #: The rest-state search and its decisions, written once in the model library (cosim.rest_state) and compiled into
 #: the plant.
@@ -105,28 +105,32 @@ def mpc_library_unit() -> str:
 def mpc_native(robots: int = N_UGV) -> NativeModel:
     """Mpc.fmu for ``robots`` robots, native: the MPC's sample and the baseline law of src/cosim/csrc over
     fmus/native/c/mpc.c, its model functions (MpcController.model_functions) generated as C."""
-    from cosim.fmi.controller_component import BALLOON_INPUTS, PAYLOAD_INPUTS, controller_variables, ControllerComponent
+    from cosim.controllers.registry import CONTROLLERS
+    from cosim.controllers.timing import COMPUTE_TIMES, STEP_TOLERANCE
+    from cosim.fmi.controller_variables import (BALLOON_INPUTS, PAYLOAD_INPUTS, controller_variables, default_values,
+                                                model_params)
+    from cosim.mpc.qp import QP_SOLVERS
+    from cosim.mpc.stall import STALL_RESPONSES
     from cosim.mpc.controller import (LENGTH_BAND, REST_RATE, RUNAWAY, SLACK_GROUND_SHARE, SLACK_MARGIN, MpcController,
                                       MpcSettings)
     from cosim.mpc.disturbance import RCOND
     from cosim.mpc.formation import MIN_RADIUS
     from cosim.mpc.prediction import DISTURBANCE_FIELDS
     from cosim.mpc.reach import STEEP_TETHER, geometry_function
-    from cosim.controllers.law import UGV_FIELDS
-    from cosim.controllers.timing import STEP_TOLERANCE
     from cosim.presets import shared_values
-    from cosim.robot_layout import COMMAND, ROBOT_PREFIX, robot_name
+    from cosim.robot_layout import COMMAND, MOTION, ROBOT_PREFIX, robot_name
 
     settings = MpcSettings(code_generation=False)
-    component = ControllerComponent(robots)
-    controller = MpcController(component.model_params(), UgvParams(a_max=component.values["a_max"]), settings)
+    defaults = default_values(robots)
+    model = model_params(defaults, robots)
+    controller = MpcController(model, UgvParams(a_max=defaults["a_max"]), settings)
     at, n = controller.model.layout, controller.n
     balloon = [name for name in BALLOON_INPUTS]
     swing, swing_rates = ["payload.phi", "payload.theta"], ["payload.dphi", "payload.dtheta"]
     full_state = (balloon[0:6] + swing + balloon[6:12] + swing_rates +
-                  [f"{robot_name(i + 1)}.{f}" for i in range(n) for f in UGV_FIELDS])
+                  [f"{robot_name(i + 1)}.{f}" for i in range(n) for f in MOTION])
     if len(full_state) != at.size or not set(full_state) <= set(BALLOON_INPUTS) | set(PAYLOAD_INPUTS) | {
-            f"{robot_name(i + 1)}.{f}" for i in range(n) for f in UGV_FIELDS}:
+            f"{robot_name(i + 1)}.{f}" for i in range(n) for f in MOTION}:
         raise NativeBuildError(f"Mpc: the measured state does not match the prediction model's layout ({at.size})")
     indices = controller.layout_indices()
     q = controller.qp_constants
@@ -143,6 +147,8 @@ def mpc_native(robots: int = N_UGV) -> NativeModel:
         "SLACK_GROUND_SHARE": SLACK_GROUND_SHARE, "REST_RATE": REST_RATE, "RUNAWAY": RUNAWAY, "MIN_RADIUS": MIN_RADIUS,
         "DISTURBANCE_RCOND": RCOND, "STEP_TOLERANCE": STEP_TOLERANCE, "STEEP_TETHER_DEG": math.degrees(STEEP_TETHER),
         **{f"COSIM_STATUS_{status.name}": status.value for status in ControllerStatus},
+        **choice_constants("KIND", tuple(CONTROLLERS)), **choice_constants("TIMING", COMPUTE_TIMES),
+        **choice_constants("STALL", STALL_RESPONSES), **choice_constants("SOLVER", QP_SOLVERS),
     }
     commands = tuple(f"{robot_name(i + 1)}.{c}" for i in range(n) for c in COMMAND)
     library = (*MPC_SOURCES, *MPC_HEADERS)
@@ -151,11 +157,11 @@ def mpc_native(robots: int = N_UGV) -> NativeModel:
         description="Payload controller computing the accelerations of the UGVs (controller.kind selects the law; "
                     "native: the MPC's C and generated model functions)",
         variables=tuple(controller_variables(robots)),
-        functions=(*controller.model_functions(), geometry_function(component.model_params())),
+        functions=(*controller.model_functions(), geometry_function(model)),
         c_file="mpc.c",
         state_size=constants["MEMORY_DOUBLES"] + 2 * len(commands) + 2 * controller.n_d + 24,
         constants=constants,
-        vectors={"P": tuple(shared_values(component.model_params()).keys()), "X": tuple(full_state),
+        vectors={"P": tuple(shared_values(model).keys()), "X": tuple(full_state),
                  "PAYLOAD": ("payload.x", "payload.y", "payload.z"),
                  "PAYLOAD_VELOCITY": ("payload.vx", "payload.vy", "payload.vz"), "WIND": WIND_NAMES,
                  "CMD": commands, "EST": tuple(f"estimate.{name}" for name in DISTURBANCE_FIELDS),
@@ -165,6 +171,13 @@ def mpc_native(robots: int = N_UGV) -> NativeModel:
         included_only=tuple(path.name for path in MPC_SOURCES),
         build_parameters={"robots": robots},
     )
+
+
+def choice_constants(prefix: str, names: tuple[str, ...]) -> dict[str, object]:
+    """A string parameter's allowed values for the C: PREFIX_CHOICES (the names, in order), PREFIX_COUNT, and
+    PREFIX_NAME, each name's index (so the C branches on the Python list, written once)."""
+    return {f"{prefix}_CHOICES": tuple(names), f"{prefix}_COUNT": len(names),
+            **{f"{prefix}_{c_identifier(name).upper()}": k for k, name in enumerate(names)}}
 
 
 def mpc_memory_doubles(controller, horizon: int) -> int:

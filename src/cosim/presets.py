@@ -17,7 +17,7 @@ from .parameters import ENV_FIELDS, PlantParams, mars_plant, quantity_fields
 
 #: The groups of parameters the plant and the controller's prediction model share: (FMU name prefix, PlantParams
 #: field, the group's fields shared; None: all). Mpc.fmu declares them under the plant's names
-#: (cosim.fmi.controller_component), so a scenario binds one shared value to both.
+#: (cosim.fmi.controller_variables), so a scenario binds one shared value to both.
 SHARED_GROUPS: tuple[tuple[str, str, tuple[str, ...] | None], ...] = (
     ("env", "environment", ENV_FIELDS),
     ("balloon", "balloon", None),

@@ -34,8 +34,8 @@ enum { S_MEMORY = 0, S_HAS_NEXT = MEMORY_DOUBLES, S_NEXT_SAMPLE, S_HAS_LATENCY, 
 
 typedef char state_fits_in_n_state[S_END <= N_STATE ? 1 : -1];
 
-enum { KIND_LTV = 0, KIND_NMPC = 1, KIND_BASELINE = 2 };
-enum { TIMING_INSTANT = 0, TIMING_MEASURED = 1, TIMING_BUDGET = 2 };
+/* The string parameters' choices and their indices (KIND_*, TIMING_*, STALL_*, SOLVER_*) come from the Python
+   lists, written once there (fmus/native/models.py, choice_constants). */
 
 static const int KEPT[N_KEPT] = KEPT_INDICES;
 static const int FULL_POSITION[2 * NT] = FULL_POSITION_INDICES;
@@ -44,7 +44,7 @@ static const int SPEED_INDEX[2 * NT] = SPEED_INDICES;
 static const int POSITION_INDEX[2 * NT] = POSITION_INDICES;
 
 typedef struct {
-    int kind, timing;
+    int kind, timing, stall; /* indices into KIND_CHOICES, TIMING_CHOICES, STALL_CHOICES */
     CosimMpc mpc;
     CosimBaselineGains gains;
     double params[N_P], compliance[NT], output_weights[5], tension_weights[NT];
@@ -218,14 +218,17 @@ static int integer_at_least_one(Instance *instance, const char *name, int value)
 
 /* The choices and the checks beyond the declared ranges (cosim.mpc.controller.MpcSettings and the kinds'). */
 static int check_parameters(Instance *instance, Controller *c) {
-    static const char *const kinds[] = {"ltv", "nmpc", "baseline"}, *const timings[] = {"instant", "measured", "budget"};
-    static const char *const responses[] = {"hold", "continue"}, *const solvers[] = {"daqp"};
+    static const char *const kinds[] = KIND_CHOICES, *const timings[] = TIMING_CHOICES;
+    static const char *const responses[] = STALL_CHOICES, *const solvers[] = SOLVER_CHOICES;
     int problems = 0, horizon = instance->data.integers[I_MPC_HORIZON];
-    c->kind = choice(instance, "controller.kind", instance->data.strings[S_CONTROLLER_KIND], kinds, 3);
-    c->timing = choice(instance, "timing.compute_time", instance->data.strings[S_TIMING_COMPUTE_TIME], timings, 3);
+    c->kind = choice(instance, "controller.kind", instance->data.strings[S_CONTROLLER_KIND], kinds, KIND_COUNT);
+    c->timing = choice(instance, "timing.compute_time", instance->data.strings[S_TIMING_COMPUTE_TIME], timings,
+                       TIMING_COUNT);
     problems += (c->kind < 0) + (c->timing < 0);
-    problems += choice(instance, "mpc.stall_response", instance->data.strings[S_MPC_STALL_RESPONSE], responses, 2) < 0;
-    problems += choice(instance, "mpc.qp_solver", instance->data.strings[S_MPC_QP_SOLVER], solvers, 1) < 0;
+    c->stall = choice(instance, "mpc.stall_response", instance->data.strings[S_MPC_STALL_RESPONSE], responses,
+                      STALL_COUNT);
+    problems += c->stall < 0;
+    problems += choice(instance, "mpc.qp_solver", instance->data.strings[S_MPC_QP_SOLVER], solvers, SOLVER_COUNT) < 0;
     problems += integer_at_least_one(instance, "mpc.horizon", horizon);
     problems += integer_at_least_one(instance, "mpc.substeps", instance->data.integers[I_MPC_SUBSTEPS]);
     problems += integer_at_least_one(instance, "mpc.max_iterations", instance->data.integers[I_MPC_MAX_ITERATIONS]);
@@ -327,7 +330,7 @@ static int build_mpc(Instance *instance, Controller *c) {
     g->ground_clearance = real(instance, R_MPC_GROUND_CLEARANCE);
     g->min_tension = real(instance, R_MPC_MIN_TENSION);
     g->stall_speed = real(instance, R_MPC_STALL_SPEED);
-    g->stall_hold = strcmp(instance->data.strings[S_MPC_STALL_RESPONSE], "hold") == 0;
+    g->stall_hold = c->stall == STALL_HOLD;
     g->max_speed = real(instance, R_MPC_MAX_SPEED);
     g->max_ugv_position = real(instance, R_MPC_MAX_UGV_POSITION);
     g->max_payload_horizontal = real(instance, R_MPC_MAX_PAYLOAD_HORIZONTAL);

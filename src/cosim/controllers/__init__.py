@@ -1,1 +1,1 @@
-"""Controllers that compute the UGV accelerations (the baseline law; the MPCs)."""
+"""The control laws Mpc.fmu offers: their names (registry), the baseline law and the compute-timing parameters."""

@@ -13,15 +13,11 @@ UGVs inwards raises the payload). Yaw acceleration is zero.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass, fields
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..parameters import NON_NEGATIVE, bound_problems, build_parameters, quantity, raise_if_problems
-from .law import Command, ControllerSetup, Measurement
-from ..controller_status import ControllerStatus
+from ..parameters import NON_NEGATIVE, bound_problems, quantity, raise_if_problems
 
 
 @dataclass(frozen=True)
@@ -54,48 +50,3 @@ def baseline_command(
     values = (gains.kp, gains.kd, gains.kz, gains.kdz, gains.kv, gains.a_max)
     return mpc_numerics().baseline_command(values, reference, payload_position, payload_velocity, ugv_positions,
                                            ugv_velocities)
-
-
-def baseline_gains(values: Mapping[str, Any]) -> BaselineGains:
-    """BaselineGains from the baseline.* parameter values (ParameterError naming them)."""
-    names = [f.name for f in fields(BaselineGains)]
-    (gains,) = build_parameters([("BaselineGains", "baseline",
-                                  lambda: BaselineGains(**{n: values[f"baseline.{n}"] for n in names}))])
-    return gains
-
-
-class BaselineLaw:
-    """The PD law as a controller kind (gains from the FMU's baseline.* parameters)."""
-
-    horizon = 1
-    notes: list[str] = []
-
-    def __init__(self, gains: BaselineGains):
-        self.gains = gains
-
-    @classmethod
-    def from_setup(cls, setup: ControllerSetup) -> "BaselineLaw":
-        """Gains from the baseline.* parameter values."""
-        return cls(baseline_gains(setup.values))
-
-    @classmethod
-    def check(cls, values: Mapping[str, Any]) -> None:
-        """ParameterError for bad baseline.* values (checked whichever kind runs)."""
-        baseline_gains(values)
-
-    def sample(self, t: float, measured: Measurement, preview: np.ndarray) -> Command:
-        """The law of the module docstring, towards the next reference."""
-        m = measured
-        accelerations = baseline_command(self.gains, preview[0], m.payload_position, m.payload_velocity,
-                                         m.ugv_field("x", "y"), m.ugv_field("vx", "vy"))
-        return Command(accelerations, ControllerStatus.OK)
-
-    def set_latency(self, latency: float) -> None:
-        """Nothing: the law does not predict."""
-
-    def memory(self) -> None:
-        """Nothing: the law has no state."""
-        return None
-
-    def restore(self, memory: None) -> None:
-        """Nothing to restore."""

@@ -6,12 +6,12 @@ from the measurement at t is published at the end of the first communication ste
 after t + d, d the solve's measured wall time (or ``compute_budget``): n = max(1, ceil(d / h)) steps of
 h. "instant" is n = 1 (the command one step after the measurement, as before). A command that takes
 effect after the next sample was due (n h > T_s) is late (ControllerStatus.LATE); the controller is
-busy until then and skips the samples that fall due meanwhile.
+busy until then and skips the samples that fall due meanwhile. Mpc.fmu's C implements it (fmus/native/c/mpc.c);
+these are its parameters.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -38,11 +38,3 @@ class ComputeTiming:
         if self.compute_time not in COMPUTE_TIMES:
             problems.append(f"ComputeTiming.compute_time = {self.compute_time!r}: allowed: {', '.join(COMPUTE_TIMES)}")
         raise_if_problems(problems)
-
-    def delay(self, solve_time: float) -> float:
-        """The time [s] the computation is taken to last, given its measured ``solve_time`` [s]."""
-        return {"instant": 0.0, "measured": solve_time, "budget": self.compute_budget}[self.compute_time]
-
-    def steps(self, solve_time: float, step: float) -> int:
-        """Communication steps of ``step`` [s] from the measurement to the command taking effect (at least 1)."""
-        return max(1, math.ceil(self.delay(solve_time) / step - STEP_TOLERANCE))

@@ -1,8 +1,5 @@
-"""Pieces of an FMI 2.0 modelDescription.xml from the Variable declarations, shared by both FMU builds.
-
-The Python FMUs complete the XML pythonfmu writes (cosim.fmi.slave); the native
-FMUs write it whole (fmus/native/generate.py). Both take units, ranges and the
-model structure from here, so the two descriptions of one FMU agree.
+"""Pieces of an FMI 2.0 modelDescription.xml from the Variable declarations: units, ranges, the model structure
+and the build parameters, for the native FMUs' generator (fmus/native/generate.py), which writes it whole.
 """
 
 from __future__ import annotations

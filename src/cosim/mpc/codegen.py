@@ -40,6 +40,18 @@ class CompileReport:
     reason: str = ""
 
 
+def compile_notes(reports: list[CompileReport]) -> list[str]:
+    """What the model code costs, for a log: compiled now (not found compiled), or not compiled at all (CasADi's
+    interpreter, slower, with the reason)."""
+    notes = []
+    for report in reports:
+        if report.library is None:
+            notes.append(f"{report.name} runs in CasADi's interpreter (slower): {report.reason}")
+        elif report.built:
+            notes.append(f"{report.name} compiled on first use into {report.library}")
+    return notes
+
+
 def cache_dir() -> Path:
     """The folder of compiled libraries (see the module docstring)."""
     if os.environ.get("COSIM_JIT_CACHE"):

@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Literal
 
 import casadi as ca
@@ -172,6 +172,12 @@ class MpcSettings:
             problems.append(f"MpcSettings.payload_min_z = {self.payload_min_z!r}, payload_max_z = "
                             f"{self.payload_max_z!r}: the lowest height must be below the highest")
         raise_if_problems(problems)
+
+
+def mpc_setting_names() -> list[str]:
+    """The MpcSettings fields Mpc.fmu takes as mpc.* parameters (the formulation is its controller.kind; the
+    latency its communication step)."""
+    return [f.name for f in fields(MpcSettings) if f.name not in ("formulation", "latency")]
 
 
 @dataclass

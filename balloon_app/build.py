@@ -18,6 +18,7 @@ from pathlib import Path
 from orchestrator.errors import ScenarioError
 from orchestrator.outputs import writable_folder
 from orchestrator.packing import pack_scenario
+from orchestrator.run import unpack_ahead
 
 from .firmware import firmware_sim
 from .library import SCENARIO_SOURCES, model_library, source_checkout
@@ -47,7 +48,8 @@ def robot_counts_built(fmu_dir: Path) -> set[int]:
 def build_all(out: Path, robots: tuple[int, ...] = ()) -> list[Path]:
     """FMUs into out/fmus (for the default robot count, the shipped scenarios' counts, ``robots`` and every count
     built before into the folder, on demand or ahead: a stale build would refuse to run), every shipped scenario
-    (scenarios/*.toml) into out/scenarios/NAME.ssp."""
+    (scenarios/*.toml) into out/scenarios/NAME.ssp, each unpacked ahead into the cache of unpacked archives (so the
+    first run after the build unpacks nothing)."""
     from cosim.errors import ParameterError
     from cosim.parameters import N_UGV, check_robot_count
     from fmus.variants import variant_folder
@@ -66,6 +68,7 @@ def build_all(out: Path, robots: tuple[int, ...] = ()) -> list[Path]:
     library = model_library(out)
     for source in sources:
         built.append(pack_scenario(source, out / "scenarios" / f"{source.stem}.ssp", fmu_dir, library))
+        unpack_ahead(built[-1])
     if source_checkout() is not None:  # the robot firmware's host simulation (firmware/ is not in the wheel)
         built.append(firmware_sim(out / "firmware"))
     return built

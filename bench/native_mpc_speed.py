@@ -2,8 +2,8 @@
 
 1. the paper's 40 s closed loop through the `cosim` command (`python -m balloon_app run`), process start
    included, as a real-time factor (ltv and nmpc; the median of --runs runs after the first);
-2. the first run after the build (a fresh cache of unpacked archives; the compile cache as the build left it,
-   fresh for this checkout, whose runs compile nothing) against that median;
+2. the first run after the build (the caches of unpacked archives and of compiled code as the build left
+   them) against that median;
 3. Mpc.fmu's solve_time at its samples whose status is ok: the medians of ltv and of nmpc (iterated to
    convergence, the default), from one run each;
 4. the wind campaign (scenarios/campaigns/wind_robustness.toml's distributions, --campaign-runs runs)
@@ -12,9 +12,10 @@
 
 The pythonfmu peer is the reference commit (default 93d5320, the last whose Mpc.fmu was a pythonfmu FMU with
 the MPC's numerics in numpy and the controller in Python), checked out in a scratch worktree, built by its own
-`cosim build` and run by its own `cosim` (bench/common.py). This checkout runs as built (`cosim build`). Both
-run as a user's would: Python's bytecode cache on (PYTHONDONTWRITEBYTECODE unset), each with caches of its own
-in the scratch folder, one after the other. Numbers only; the issue's goals are printed beside them.
+`cosim build` and run by its own `cosim` (bench/common.py); this checkout is built here by its `cosim build`
+into the scratch folder. Both run as a user's would: their sources compiled to bytecode first (as an
+installation does), each with a build folder and caches of its own, one after the other. Numbers only; the
+issue's goals are printed beside them.
 
     python bench/native_mpc_speed.py [--runs N] [--campaign-runs N] [--reference COMMIT]
 """
@@ -63,8 +64,8 @@ class Side:
 
 
 def user_environment(base: dict[str, str], scratch: Path) -> dict[str, str]:
-    """``base`` with the bytecode cache on, a fresh cache of unpacked archives in ``scratch``, and the compile cache
-    ``base`` names (the one its build filled, as a user's run has it) or else a fresh one."""
+    """``base`` with the bytecode cache on, a cache of unpacked archives in ``scratch``, and the compile cache
+    ``base`` names (the one its build filled, as a user's run has it) or else one in ``scratch``."""
     env = {k: v for k, v in base.items() if k != "PYTHONDONTWRITEBYTECODE"}
     env.setdefault("COSIM_JIT_CACHE", str(scratch / "jit-cache"))
     env["COSIM_CACHE_DIR"] = str(scratch / "archives")
@@ -116,8 +117,16 @@ def campaign_rate(side: Side, runs: int, workers: int) -> dict[str, float]:
             "degraded": record["degraded"]}
 
 
+def compile_bytecode(side: Side) -> None:
+    """Python's bytecode of the side's sources, as an installation compiles it (so that no first run pays it)."""
+    folders = [str(side.checkout / name) for name in ("src", "orchestrator", "balloon_app", "fmus")]
+    subprocess.run([sys.executable, "-m", "compileall", "-q", *folders], check=True, capture_output=True,
+                   env=side.environment)
+
+
 def measure(side: Side, runs: int, campaign_runs: int, workers: int) -> dict[str, float]:
     """Every number of the module docstring for one side."""
+    compile_bytecode(side)
     result = {"first_run_s": paper_run(side, "ltv", "first")[0]}
     for kind in ("ltv", "nmpc"):
         measured = [paper_run(side, kind, f"{kind}_{k}") for k in range(runs)]
@@ -167,7 +176,12 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="cosim-bench-") as folder, \
             reference_checkout(args.reference, Path(folder)) as worktree:
         scratch = Path(folder)
-        sides = [Side("native", REPO, user_environment(dict(os.environ), scratch / "native"), scratch / "native"),
+        native = Side("native", REPO, {**user_environment(dict(os.environ), scratch / "native"),
+                                       "COSIM_BUILD_DIR": str(scratch / "native" / "build")}, scratch / "native")
+        _, built = native.cosim("build")  # this checkout's `cosim build`, in the side's own folders and caches
+        if built.returncode != 0:
+            raise SystemExit(f"cosim build exited {built.returncode}: {built.stderr.strip()[-400:]}")
+        sides = [native,
                  Side("pythonfmu", worktree, user_environment(reference_environment(worktree, scratch),
                                                               scratch / "pythonfmu"), scratch / "pythonfmu")]
         native, python = (measure(side, args.runs, args.campaign_runs, workers) for side in sides)

@@ -106,6 +106,15 @@ def load_scenario(path: Path, library: ModelLibrary | None = None) -> Scenario:
     return read_ssd(locate_ssd(path), label=path)
 
 
+def unpack_ahead(archive: Path) -> None:
+    """Unpack a scenario archive and every FMU it holds into the cache of unpacked archives (orchestrator.cache),
+    as its first run would: a build that calls this leaves its first run nothing to unpack."""
+    from .cache import extracted
+
+    for component in read_ssd(locate_ssd(Path(archive)), label=Path(archive)).components:
+        extracted(component.fmu, "fmu")
+
+
 def find_scenario(path: Path, library: ModelLibrary) -> Path:
     """``path`` itself if it exists or looks like a file; else NAME.ssp of the library's scenario folders."""
     if path.exists() or path.suffix or len(path.parts) > 1:

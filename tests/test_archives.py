@@ -161,7 +161,7 @@ def digests(folder: Path) -> dict[str, str]:
 
 
 def test_rebuilds_from_the_same_sources_are_byte_identical_and_add_nothing_to_the_cache(tmp_path, cache_dir):
-    """Every FMU (native and pythonfmu) and a packed scenario, built twice into different folders."""
+    """Every FMU and a packed scenario, built twice into different folders."""
     from balloon_app.build import pack_source
     from balloon_app.library import SCENARIO_SOURCES
 
@@ -179,3 +179,19 @@ def test_rebuilds_from_the_same_sources_are_byte_identical_and_add_nothing_to_th
     with zipfile.ZipFile(tmp_path / "one" / "fmus" / "Ugv.fmu") as archive:
         binary = archive.read("binaries/linux64/Ugv.so")
     assert str(tmp_path).encode() not in binary and b"/tmp/" not in binary
+
+
+def test_a_scenario_unpacked_ahead_leaves_its_first_run_nothing_to_unpack(tmp_path, cache_dir, built_fmus):
+    """orchestrator.run.unpack_ahead (what `cosim build` does for every scenario it packs): the .ssp and each FMU
+    in it are in the cache, and the first run then adds no entry and touches no file of it."""
+    from balloon_app.build import pack_source
+    from balloon_app.library import SCENARIO_SOURCES
+    from orchestrator.run import RunOptions, run, unpack_ahead
+
+    archive = pack_source(SCENARIO_SOURCES / "robots_at_rest.toml", built_fmus["Ugv"].parent, tmp_path / "rest.ssp")
+    unpack_ahead(archive)
+    kinds = sorted(entry.kind for entry in cache.entries())
+    assert kinds == ["fmu", "fmu", "ssp"]  # BalloonPlant and Ugv (once for the three robots), the scenario
+    before = {p: p.stat().st_mtime_ns for p in cached_files(cache_dir)}
+    assert run(archive, RunOptions(out=tmp_path / "run", stop_time=0.1)).status == "completed"
+    assert {p: p.stat().st_mtime_ns for p in cached_files(cache_dir)} == before

@@ -149,8 +149,9 @@ except Exception as error:
 
 def readme_fmpy_example(fmu_dir: Path) -> str:
     """The README's fmpy lines of 'Using the FMUs in other tools', with the built FMUs' folder."""
-    block = re.search(r"## Using the FMUs in other tools\s+```python\n(.*?)```", README.read_text(), re.S).group(1)
-    lines = [line for line in block.splitlines() if "fmpy" in line or "simulate_fmu(" in line]
+    section = README.read_text().split("## Using the FMUs in other tools", 1)[1]
+    block = next(b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "simulate_fmu(" in b)
+    lines = [line.strip() for line in block.splitlines() if "fmpy" in line or "simulate_fmu(" in line]
     return "\n".join(lines).replace("build/fmus/", f"{fmu_dir}/")
 
 

@@ -27,30 +27,22 @@ class WaypointTable:
 
     @classmethod
     def parse(cls, text: str, name: str = "reference.waypoints") -> "WaypointTable":
-        """Parse the text form; a bad row raises ParameterError naming row and content."""
-        rows = [r.strip() for r in text.replace("\n", ";").split(";") if r.strip()]
-        problems, times, positions = [], [], []
-        for k, row in enumerate(rows, start=1):
-            try:
-                values = [float(v) for v in row.replace(",", " ").split()]
-            except ValueError:
-                problems.append(f"{name} row {k} = {row!r}: must be four numbers 't x y z'")
-                continue
-            if len(values) != 4 or not np.all(np.isfinite(values)):
-                problems.append(f"{name} row {k} = {row!r}: must be four finite numbers 't x y z'")
-                continue
-            if times and values[0] <= times[-1]:
-                problems.append(f"{name} row {k} = {row!r}: time {values[0]} s must be after {times[-1]} s")
-                continue
-            times.append(values[0])
-            positions.append(tuple(values[1:]))
-        if not rows:
-            problems.append(f"{name} = {text!r}: needs at least one row 't x y z'")
+        """Parse the text form (csrc/waypoints.c, which Mpc.fmu runs); ParameterError naming each bad row and its
+        content."""
+        from .mpc.numerics import mpc_numerics
+
+        times, positions, problems = mpc_numerics().parse_waypoints(str(text), name)
         if problems:
             raise ParameterError(problems)
-        return cls(tuple(times), tuple(positions))
+        return cls(tuple(map(float, times)), tuple(tuple(map(float, row)) for row in positions))
 
     def at(self, t: float | np.ndarray) -> np.ndarray:
-        """Reference position(s) at time(s) t, shape (3,) or (len(t), 3) [m]."""
-        index = np.searchsorted(np.asarray(self.times), t, side="right") - 1
-        return np.asarray(self.positions)[np.clip(index, 0, len(self.times) - 1)]
+        """Reference position(s) at time(s) t, shape (3,) or (len(t), 3) [m]: the row that holds then
+        (csrc/waypoints.c's cosim_waypoint_index, as Mpc.fmu looks it up)."""
+        from .mpc.numerics import mpc_numerics
+
+        lookup, times = mpc_numerics().waypoint_index, np.asarray(self.times, dtype=float)
+        positions = np.asarray(self.positions)
+        if np.ndim(t) == 0:
+            return positions[lookup(times, float(t))]
+        return positions[[lookup(times, float(v)) for v in np.ravel(t)]].reshape(*np.shape(t), 3)

@@ -22,6 +22,7 @@
 #include "cosim_fmu.h"
 #include "mpc_controller.h"
 #include "mpc_generated.h"
+#include "waypoints.h"
 
 #define NT N_ROBOTS
 #define NU (3 * N_ROBOTS)
@@ -59,89 +60,29 @@ static double real(const Instance *instance, unsigned int index) { return instan
 static double *state(Instance *instance) { return instance->data.state; }
 static Controller *controller(const Instance *instance) { return (Controller *)instance->model_private; }
 
-/* -- the waypoints: rows "t x y z" (cosim.reference.WaypointTable states the form) -------------------------- */
+/* -- the waypoints: rows "t x y z" (csrc/waypoints.c, which cosim.reference calls too) ------------------------ */
 
-/* One row's text into four finite numbers; 1, or 0 (not four numbers), -1 (not finite). */
-static int parse_row(const char *start, size_t length, double *row) {
-    char buffer[512], *p, *stop;
-    int count = 0;
-    if (length >= sizeof buffer) return 0;
-    memcpy(buffer, start, length);
-    buffer[length] = '\0';
-    for (p = buffer; *p; p++) if (*p == ',') *p = ' ';
-    for (p = buffer;;) {
-        double value;
-        while (*p == ' ' || *p == '\t' || *p == '\r') p++;
-        if (*p == '\0') break;
-        value = strtod(p, &stop);
-        if (stop == p) return 0;
-        if (count < 4) row[count] = value;
-        count++;
-        p = stop;
-    }
-    if (count != 4) return count == 0 ? 0 : -2;
-    return isfinite(row[0]) && isfinite(row[1]) && isfinite(row[2]) && isfinite(row[3]) ? 1 : -1;
+static void log_waypoint_problem(void *instance, const char *message) {
+    cosim_log((Instance *)instance, fmi2Error, "%s", message);
 }
 
 /* Parse reference.waypoints into c (allocated); the number of problems logged. */
 static int parse_waypoints(Instance *instance, Controller *c) {
-    const char *text = instance->data.strings[S_REFERENCE_WAYPOINTS], *cursor = text;
-    int capacity = 1, problems = 0, number = 0;
-    for (cursor = text; *cursor; cursor++) capacity += *cursor == ';' || *cursor == '\n';
+    const char *text = instance->data.strings[S_REFERENCE_WAYPOINTS];
+    int capacity = cosim_waypoint_capacity(text);
     c->times = (double *)cosim_allocate(instance, sizeof(double) * (size_t)capacity);
     c->positions = (double *)cosim_allocate(instance, sizeof(double) * 3 * (size_t)capacity);
     if (!c->times || !c->positions) {
         cosim_log(instance, fmi2Error, "reference.waypoints: out of memory for %d rows", capacity);
         return 1;
     }
-    c->rows = 0;
-    for (cursor = text; *cursor || cursor == text;) {
-        const char *start = cursor, *end = cursor;
-        double row[4];
-        size_t length;
-        int parsed;
-        while (*end && *end != ';' && *end != '\n') end++;
-        cursor = *end ? end + 1 : end;
-        while (start < end && (*start == ' ' || *start == '\t' || *start == '\r')) start++;
-        length = (size_t)(end - start);
-        while (length > 0 && (start[length - 1] == ' ' || start[length - 1] == '\t' || start[length - 1] == '\r')) length--;
-        if (length == 0) {
-            if (!*end) break;
-            continue;
-        }
-        number++;
-        parsed = parse_row(start, length, row);
-        if (parsed == 0) {
-            cosim_log(instance, fmi2Error, "reference.waypoints row %d = '%.*s': must be four numbers 't x y z'", number,
-                      (int)length, start);
-            problems++;
-        } else if (parsed < 0) {
-            cosim_log(instance, fmi2Error, "reference.waypoints row %d = '%.*s': must be four finite numbers 't x y z'",
-                      number, (int)length, start);
-            problems++;
-        } else if (c->rows > 0 && row[0] <= c->times[c->rows - 1]) {
-            cosim_log(instance, fmi2Error, "reference.waypoints row %d = '%.*s': time %g s must be after %g s", number,
-                      (int)length, start, row[0], c->times[c->rows - 1]);
-            problems++;
-        } else {
-            c->times[c->rows] = row[0];
-            memcpy(c->positions + 3 * c->rows, row + 1, 3 * sizeof(double));
-            c->rows++;
-        }
-        if (!*end) break;
-    }
-    if (number == 0) {
-        cosim_log(instance, fmi2Error, "reference.waypoints = '%s': needs at least one row 't x y z'", text);
-        problems++;
-    }
-    return problems;
+    return cosim_parse_waypoints(text, "reference.waypoints", c->times, c->positions, capacity, &c->rows,
+                                 log_waypoint_problem, instance);
 }
 
 /* The reference [m] at time t: the last row at or before t (the first before it). */
 static const double *waypoint_at(const Controller *c, double t) {
-    int k = 0;
-    while (k + 1 < c->rows && c->times[k + 1] <= t) k++;
-    return c->positions + 3 * k;
+    return c->positions + 3 * cosim_waypoint_index(c->times, c->rows, t);
 }
 
 /* -- the references the tethers and the workspace allow (cosim.mpc.reach states the rules) ------------------ */

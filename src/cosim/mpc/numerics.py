@@ -33,16 +33,17 @@ def status_defines() -> tuple[str, ...]:
 
 #: The C sources of the MPC, in the order they are compiled (one translation unit: the arena before DAQP,
 #: mpc_arena.h), and their headers.
-MPC_SOURCES = tuple(CSRC_FOLDER / name for name in ("mpc_numerics.c", "mpc_qp.c", "mpc_stage.c", "mpc_controller.c",
-                                                    "baseline.c", "mpc_arena.c")) + tuple(sorted(DAQP_FOLDER.glob("*.c")))
-MPC_HEADERS = tuple(CSRC_FOLDER / name for name in ("mpc_numerics.h", "mpc_qp.h", "mpc_stage.h", "mpc_controller.h",
-                                                    "baseline.h", "mpc_arena.h")) + tuple(sorted(DAQP_FOLDER.glob("*.h")))
+#: The project's C of the MPC (and the waypoint parser Mpc.fmu and cosim.reference share), then DAQP's.
+MPC_UNITS = ("mpc_numerics", "mpc_qp", "mpc_stage", "mpc_controller", "baseline", "mpc_arena", "waypoints")
+MPC_SOURCES = tuple(CSRC_FOLDER / f"{name}.c" for name in MPC_UNITS) + tuple(sorted(DAQP_FOLDER.glob("*.c")))
+MPC_HEADERS = tuple(CSRC_FOLDER / f"{name}.h" for name in MPC_UNITS) + tuple(sorted(DAQP_FOLDER.glob("*.h")))
 #: DAQP's time limit needs its timer (PROFILING), which needs POSIX's clock_gettime.
 MPC_DEFINES = ("-DPROFILING", "-D_POSIX_C_SOURCE=200809L", *status_defines())
 MPC_NUMERICS = ProjectLibrary("mpc_numerics", MPC_SOURCES, MPC_HEADERS, (*PROJECT_FLAGS, *MPC_DEFINES))
 #: Return values of the C (mpc_numerics.h).
 SINGULAR, BAD_SIZE = 1, 2
 
+_WAYPOINT_PROBLEM = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p)
 _DOUBLES = ctypes.POINTER(ctypes.c_double)
 _INT = ctypes.c_int
 
@@ -108,6 +109,10 @@ class MpcNumerics:
             getattr(library, name).restype = None
         library.cosim_lstsq.argtypes = [_INT, _INT, _DOUBLES, _DOUBLES, ctypes.c_double, _DOUBLES, _DOUBLES]
         library.cosim_untaken_projector.argtypes = [_INT, _INT, _DOUBLES, ctypes.c_double, _DOUBLES, _DOUBLES]
+        library.cosim_waypoint_capacity.argtypes = [ctypes.c_char_p]
+        library.cosim_parse_waypoints.argtypes = [ctypes.c_char_p, ctypes.c_char_p, _DOUBLES, _DOUBLES, _INT,
+                                                  ctypes.POINTER(_INT), _WAYPOINT_PROBLEM, ctypes.c_void_p]
+        library.cosim_waypoint_index.argtypes = [_DOUBLES, _INT, ctypes.c_double]
         library.cosim_qp_solve.argtypes = [_INT, _INT, *[_DOUBLES] * 5, ctypes.POINTER(_INT), _INT, ctypes.c_double,
                                            ctypes.c_void_p, _DOUBLES, ctypes.POINTER(_INT)]
 
@@ -199,6 +204,21 @@ class MpcNumerics:
         p, work = np.empty((m, m)), np.empty(self.c.cosim_lstsq_work_size(m, n))
         self.c.cosim_untaken_projector(m, n, _pointer(a), rcond, _pointer(p), _pointer(work))
         return p
+
+    def parse_waypoints(self, text: str, name: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        """(times (rows,) [s], positions (rows, 3) [m], problems: one line each) of the text form (csrc/waypoints.c)."""
+        encoded = text.encode("utf-8")
+        capacity = self.c.cosim_waypoint_capacity(encoded)
+        times, positions, rows, problems = np.zeros(capacity), np.zeros((capacity, 3)), _INT(0), []
+        told = _WAYPOINT_PROBLEM(lambda _context, message: problems.append(message.decode("utf-8", "replace")))
+        self.c.cosim_parse_waypoints(encoded, name.encode("utf-8"), _pointer(times), _pointer(positions), capacity,
+                                     ctypes.byref(rows), told, None)
+        return times[:rows.value].copy(), positions[:rows.value].copy(), problems
+
+    def waypoint_index(self, times: np.ndarray, t: float) -> int:
+        """The row that holds at ``t`` [s]: the last at or before it, the first before the first (csrc/waypoints.c)."""
+        times = _doubles(times)
+        return int(self.c.cosim_waypoint_index(_pointer(times), len(times), float(t)))
 
     def baseline_command(self, gains: tuple[float, ...], reference, payload, payload_velocity, positions,
                          velocities) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""Which payload references the tethers and the workspace allow: checked when Mpc.fmu initialises.
+"""Which payload references the tethers and the workspace allow: checked when Mpc.fmu initialises (its C,
+fmus/native/c/mpc.c, over ``geometry_function`` generated as C), by the rules below.
 
 With the payload hanging straight below the balloon at height z_P, the tether anchors stand at
 h = z_P + l_P + R + R sin e above the ground (l_P the payload string, R the balloon's radius, e the
@@ -22,7 +23,6 @@ import casadi as ca
 
 from ..bodies import payload_anchor_body, tether_anchor_body
 from ..parameters import PlantParams
-from ..reference import WaypointTable
 from .parametric import parameter_vector, symbolic_params
 
 #: A tether steeper than this elevation above the horizontal [rad] holds the balloon sideways only weakly.
@@ -59,35 +59,3 @@ def ring_radius(params: PlantParams, payload_height: float) -> float:
     above, anchor_r = _geometry(params)
     height = payload_height + above
     return math.sqrt(max(params.tethers.length**2 - height**2, 0.0)) + anchor_r
-
-
-def reach_problems(params: PlantParams, waypoints: WaypointTable, workspace: float, payload_box: tuple,
-                   name: str = "reference.waypoints") -> tuple[list[str], list[str]]:
-    """(refusals, warnings) of the waypoints, each naming its row; ``workspace`` [m] bounds |x|, |y| of every
-    robot, ``payload_box`` = (max |x_P|, |y_P|, lowest z_P, highest z_P) [m]."""
-    refusals, warnings = [], []
-    top = highest_payload(params)
-    n = params.tethers.count
-    horizontal, low, high = payload_box
-    for k, (t, (x, y, z)) in enumerate(zip(waypoints.times, waypoints.positions), start=1):
-        row = f"{name} row {k} (t = {t:g} s, payload at {x:g}, {y:g}, {z:g} m)"
-        if z > top:
-            refusals.append(f"{row}: above the highest the tethers reach, {top:.3f} m (tether.length "
-                            f"{params.tethers.length:g} m less the string, the balloon's radius and its anchors' height)")
-            continue
-        if not (low <= z <= high) or max(abs(x), abs(y)) > horizontal:
-            refusals.append(f"{row}: outside the MPC's payload box (|x|, |y| <= {horizontal:g} m, "
-                            f"{low:g} <= z <= {high:g} m)")
-            continue
-        elevation = math.asin(min((z + anchor_height_over_payload(params)) / params.tethers.length, 1.0))
-        if elevation > STEEP_TETHER:
-            warnings.append(f"{row}: the tethers stand at {math.degrees(elevation):.0f} deg, steeper than "
-                            f"{math.degrees(STEEP_TETHER):.0f} deg: they hold the balloon sideways only weakly")
-        rho, reach = ring_radius(params, z), max(abs(x), abs(y))
-        if reach + rho * math.cos(math.pi / n) > workspace:
-            refusals.append(f"{row}: the robots' ring (radius {rho:.2f} m) leaves the workspace |x|, |y| <= "
-                            f"{workspace:g} m (mpc.max_ugv_position)")
-        elif reach + rho > workspace:
-            warnings.append(f"{row}: a robot of the ring (radius {rho:.2f} m) may leave the workspace |x|, |y| <= "
-                            f"{workspace:g} m (mpc.max_ugv_position), as the formation is turned")
-    return refusals, warnings

@@ -434,6 +434,15 @@ LIBCOSIM_RUN = (
 )
 
 
+def libcosim_values(python: Path, archive: Path, stop: float, probes: list[str], cwd: Path) -> dict[str, float]:
+    """LIBCOSIM_RUN in ``python`` (an environment without this project): the probes' values at ``stop`` [s]."""
+    done = subprocess.run([str(python), "-c", LIBCOSIM_RUN, str(archive), repr(stop), *probes], capture_output=True,
+                          text=True, timeout=600, cwd=cwd, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")][-1]  # libcosim logs to stdout
+    return {k: float(v) for k, v in (pair.split("=") for pair in result.split()[1:])}
+
+
 def test_bare_libcosim_runs_the_papers_whole_closed_loop(tmp_path, built_fmus, bare_python):
     """libcosim with nothing of this project (no fmpy, casadi, cosim: every FMU native, the MPC too) runs the
     paper's closed loop packed as an .ssp: the payload ends within 3 cm of the last waypoint (1, -1, 0.1 m), and
@@ -444,11 +453,7 @@ def test_bare_libcosim_runs_the_papers_whole_closed_loop(tmp_path, built_fmus, b
 
     archive = pack_source(SCENARIO_SOURCES / "paper_closed_loop.toml", built_fmus["Ugv"].parent, tmp_path / "paper.ssp")
     probes = [f"plant.payload.{axis}" for axis in "xyz"]
-    done = subprocess.run([str(bare_python), "-c", LIBCOSIM_RUN, str(archive), "40", *probes], capture_output=True,
-                          text=True, timeout=600, cwd=tmp_path, check=False)
-    assert done.returncode == 0, done.stderr[-2000:]
-    result = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")][-1]
-    theirs = {k: float(v) for k, v in (pair.split("=") for pair in result.split()[1:])}
+    theirs = libcosim_values(bare_python, archive, 40.0, probes, tmp_path)
     assert np.hypot(np.hypot(theirs["plant.payload.x"] - 1.0, theirs["plant.payload.y"] + 1.0),
                     theirs["plant.payload.z"] - 0.1) < 0.03, theirs
     assert run(archive, RunOptions(out=tmp_path / "run")).status == "completed"
@@ -464,29 +469,9 @@ def test_bare_libcosim_runs_the_native_robots_at_rest(tmp_path, built_fmus, bare
     from balloon_app.library import SCENARIO_SOURCES
 
     archive = pack_source(SCENARIO_SOURCES / "robots_at_rest.toml", built_fmus["Ugv"].parent, tmp_path / "rest.ssp")
-    python = bare_python
-    script = (
-        "import sys, importlib.util\n"
-        "assert all(importlib.util.find_spec(m) is None for m in ('fmpy', 'casadi', 'cosim', 'orchestrator'))\n"
-        "from libcosimpy.CosimExecution import CosimExecution\n"
-        "from libcosimpy.CosimObserver import CosimObserver\n"
-        "execution = CosimExecution.from_ssp_file(sys.argv[1], step_size=int(0.05e9))\n"
-        "observer = CosimObserver.create_last_value()\n"
-        "execution.add_observer(observer)\n"
-        "index = {i.name.decode(): i.index for i in execution.slave_infos()}\n"
-        "refs = {n: {v.name.decode(): v.reference for v in execution.slave_variables(index[n])} for n in index}\n"
-        "def read(component, name):\n"
-        "    return observer.last_real_values(index[component], [refs[component][name]])[0]\n"
-        "execution.simulate_until(int(0.05e9))\n"
-        "first = [read('plant', 'payload.z'), read('plant', 'balloon.z'), read('ugv2', 'x')]\n"
-        "execution.simulate_until(int(2e9))\n"
-        "print('RESULT', *first, read('plant', 'payload.z'), read('plant', 'balloon.z'), read('ugv2', 'x'))\n"
-    )
-    done = subprocess.run([str(python), "-c", script, str(archive)], capture_output=True, text=True, timeout=300,
-                          cwd=tmp_path, check=False)
-    assert done.returncode == 0, done.stderr[-2000:]
-    result = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")]  # libcosim logs to stdout too
-    payload0, balloon0, ugv2_x0, payload1, balloon1, ugv2_x1 = map(float, result[-1].split()[1:])
+    probes = ["plant.payload.z", "plant.balloon.z", "ugv2.x"]
+    payload0, balloon0, ugv2_x0 = (libcosim_values(bare_python, archive, 0.05, probes, tmp_path)[p] for p in probes)
+    payload1, balloon1, ugv2_x1 = (libcosim_values(bare_python, archive, 2.0, probes, tmp_path)[p] for p in probes)
     assert balloon0 > 2.0 and abs(balloon1 - balloon0) < 1e-9 and abs(payload1 - payload0) < 1e-9
     assert ugv2_x0 == pytest.approx(3.95 * np.cos(2 * np.pi / 3), abs=1e-9) and ugv2_x1 == ugv2_x0
 

@@ -5,7 +5,7 @@
 2. the first run after the build (the caches of unpacked archives and of compiled code as the build left
    them) against that median;
 3. Mpc.fmu's solve_time at its samples whose status is ok: the medians of ltv and of nmpc (iterated to
-   convergence, the default), from one run each;
+   convergence, the default), pooled over the --runs runs of each (one run's 40 samples give a noisy median);
 4. the wind campaign (scenarios/campaigns/wind_robustness.toml's distributions, --campaign-runs runs)
    through `cosim campaign` with one worker per core: runs per core-hour, from the command's wall time (the
    start of its local cluster included) times the workers.
@@ -131,7 +131,8 @@ def measure(side: Side, runs: int, campaign_runs: int, workers: int) -> dict[str
     for kind in ("ltv", "nmpc"):
         measured = [paper_run(side, kind, f"{kind}_{k}") for k in range(runs)]
         result[f"{kind}_wall_s"] = median([wall for wall, _ in measured])
-        result[f"{kind}_solve_s"] = float(np.median(ok_solve_times(measured[0][1])))
+        pooled = np.concatenate([ok_solve_times(folder) for _, folder in measured])
+        result[f"{kind}_solve_s"] = float(np.median(pooled))
     result.update(campaign_rate(side, campaign_runs, workers))
     return result
 
@@ -156,7 +157,7 @@ def report(native: dict, python: dict, runs: int, campaign_runs: int, workers: i
         python["first_run_s"] / native["first_run_s"], "as fast as later runs", 2)
     for kind in ("ltv", "nmpc"):
         ours, theirs = 1e3 * native[f"{kind}_solve_s"], 1e3 * python[f"{kind}_solve_s"]
-        row(f"solve time median [ms], {kind} (samples with status ok)", ours, theirs, theirs / ours,
+        row(f"solve time median [ms], {kind} (ok samples of {runs} runs)", ours, theirs, theirs / ours,
             f">= {GOALS['solve_ratio']:.0f} x faster", 2)
     ours, theirs = native["runs_per_core_hour"], python["runs_per_core_hour"]
     row(f"wind campaign, {campaign_runs} runs, {workers} workers: runs per core-hour", ours, theirs, ours / theirs,

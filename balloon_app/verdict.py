@@ -24,7 +24,6 @@ from typing import Any
 import numpy as np
 
 from cosim.controller_status import ControllerStatus
-from orchestrator.results import read_results
 from orchestrator.verdict import FinishedRun, Verdict
 
 #: The criteria a [task] table may hold, with their defaults (None: not judged).
@@ -36,7 +35,7 @@ CRITERIA: dict[str, Any] = {"degraded_share": 0.1, "tolerance": None, "settle_ti
 def judge_run(run: FinishedRun) -> Verdict:
     """The verdict on one finished run (the module docstring)."""
     task = task_criteria(run.task)
-    d = read_results(run.folder)
+    d = run.results()
     t = d["time"]
     if t.size == 0:
         return Verdict(("no results were recorded: nothing to judge",))

@@ -22,6 +22,12 @@ worker and kept there content-addressed in the cache; each run works in a
 temporary folder of its worker, and its row (and with ``keep_results`` its
 results.csv and metadata.json) comes back through Dask.
 
+Speed: a worker keeps the FMUs it loaded from run to run
+(orchestrator.cluster.InstanceReuse: fmi2Reset between runs; with
+``reuse_instances`` False, ``--fresh-instances``, anew every run), and without
+``keep_results`` a run's rows stay in memory for its verdict and metrics
+(orchestrator.recording): no results.csv is written and read back.
+
 Time limits: each run ends as failed after ``run_timeout`` seconds of wall
 time (default: RUN_TIMEOUT_FACTOR times its simulated time, at least
 MIN_RUN_TIMEOUT_S); the campaign ends (exit 1, finished rows kept) when no run
@@ -52,13 +58,13 @@ from .application import MetricSet, ModelLibrary
 from .campaign_spec import CampaignSpec
 from .checks import check_parameters, parameter_name_problem
 from .archives import folder_entries, write_reproducible_zip
-from .cluster import ArchiveShipment, ClusterOptions, ShippedArchive, dask_client, remote_security, shipped_archive
+from .cluster import (ArchiveShipment, ClusterOptions, InstanceReuse, ShippedArchive, dask_client, remote_security,
+                      shipped_archive, worker_pool)
 from .errors import OrchestratorError, ScenarioError
 from .interrupts import Interrupted, InterruptFlag
 from .master import load_fmus
 from .outputs import locked_folder, prepare_output, writable_folder
 from .recording import write_json_atomically
-from .results import read_results
 from .packing import pack_scenario
 from .run import FINISHED, RunOptions, find_scenario, load_scenario, run
 from .scenario import Scenario
@@ -86,6 +92,7 @@ class RunTask:
     keep_results: bool
     library: ModelLibrary
     run_timeout: float  # [s] of wall time
+    reuse_instances: bool = True  # take the worker's InstancePool (orchestrator.cluster.worker_pool)
 
 
 @dataclass
@@ -108,11 +115,12 @@ def run_one(task: RunTask, digest: str) -> dict[str, Any]:
         try:
             result = run(shipped_archive(digest), RunOptions(
                 out=folder, stop_time=task.stop_time, overrides=task.parameters, library=task.library,
-                wall_limit=task.run_timeout))
+                wall_limit=task.run_timeout, write_results=task.keep_results,
+                pool=worker_pool() if task.reuse_instances else None))
             row.update(status=result.status, error=result.verdict.reason if result.verdict.degraded else result.error,
                        stopped_at_s=result.stopped_at)
-            if (folder / "results.csv").exists():
-                row.update(task.metrics.compute(read_results(folder), task.metric_options, task.settle_time))
+            if result.recorded is not None or (folder / "results.csv").exists():
+                row.update(task.metrics.compute(result.results(folder), task.metric_options, task.settle_time))
         except ScenarioError as error:
             row.update(status="failed", error=str(error))
         except Exception as error:  # noqa: BLE001 - the boundary of a run: a failure becomes its row, never a lost campaign
@@ -218,6 +226,7 @@ class CampaignOptions:
     tls_key: Path | None = None
     run_timeout: float | None = None  # [s] of wall time per run (None: from the scenario's stop time)
     no_progress_timeout: float | None = None  # [s] without a finished run (None: twice the run timeout + 60 s)
+    reuse_instances: bool = True  # a worker keeps its FMUs loaded from run to run (fmi2Reset between runs)
 
     def cluster(self) -> ClusterOptions:
         """Where the runs go."""
@@ -326,6 +335,7 @@ def _results(client: Any, spec: CampaignSpec, tasks: list[RunTask], archive: Shi
     from distributed import wait
 
     client.register_plugin(ArchiveShipment(archive))  # once to every worker, also to those that join later
+    client.register_plugin(InstanceReuse())
     futures = {client.submit(run_one, task, archive.digest, key=f"{spec.name}-run-{task.index}", pure=False): task
                for task in tasks}
     pending = set(futures)
@@ -415,7 +425,8 @@ def _write_metadata(store: CampaignStore, rows: list[dict[str, Any]], status: st
 
 def _task(spec: CampaignSpec, k: int, options: CampaignOptions, run_timeout: float) -> RunTask:
     return RunTask(k, spec.seed, str(spec.scenario), spec.draw(k), spec.stop_time, spec.settle_time, spec.metrics,
-                   dict(spec.metric_options), options.keep_results, options.library, run_timeout)
+                   dict(spec.metric_options), options.keep_results, options.library, run_timeout,
+                   options.reuse_instances)
 
 
 def _result_of(future, task: RunTask) -> dict[str, Any]:

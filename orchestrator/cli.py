@@ -107,6 +107,9 @@ def add_campaign_options(campaign: argparse.ArgumentParser) -> None:
     campaign.add_argument("--keep-failed", action="store_true",
                           help="on resume, keep the failed runs' rows instead of running them again")
     campaign.add_argument("--overwrite", action="store_true", help="replace another campaign found in the folder")
+    campaign.add_argument("--fresh-instances", action="store_true",
+                          help="load and instantiate every run's FMUs anew (default: a worker reuses them through "
+                               "fmi2Reset; for an FMU whose reset does not bring back its start)")
 
 
 def add_pack_options(pack: argparse.ArgumentParser) -> None:
@@ -352,7 +355,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
 
     options = CampaignOptions(args.scheduler, args.workers, args.keep_results, args.keep_failed, args.overwrite,
                               progress, args.plot_against, args.interrupt, args.application.library,
-                              args.tls_ca_file, args.tls_cert, args.tls_key, args.run_timeout, args.no_progress_timeout)
+                              args.tls_ca_file, args.tls_cert, args.tls_key, args.run_timeout, args.no_progress_timeout,
+                              reuse_instances=not args.fresh_instances)
     try:
         result = run_campaign(spec, args.out, options)
     finally:

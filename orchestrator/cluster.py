@@ -17,6 +17,10 @@ worker plugin (``ArchiveShipment``): every worker, also one that joins later or 
 it once into its own cache (``<cache>/campaign/<sha256>/scenario.ssp``), and a run there reads it from that
 path (``shipped_archive``). Workers therefore share no filesystem with the client.
 
+Loaded FMUs stay loaded: a second worker plugin (``InstanceReuse``) gives each worker an
+orchestrator.fmu.InstancePool, so that a worker's runs after its first take their instances reset (fmi2Reset)
+instead of reading, loading and instantiating the FMUs again (``worker_pool``).
+
 Lost workers: the local cluster lets the scheduler run a task again on another worker ``RETRIES`` times
 after the worker running it died (Dask's ``distributed.scheduler.allowed-failures``); a remote scheduler
 keeps its own setting (Dask's default: 3).
@@ -36,6 +40,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from .cache import cache_root
 from .errors import ScenarioError
+from .fmu import InstancePool
 
 SCHEMES = ("tcp", "tls")
 #: Times a run whose worker died is started again on another worker (local cluster).
@@ -163,3 +168,38 @@ class ArchiveShipment(WorkerPlugin):
         partial = path.with_name(f".scenario.{os.getpid()}.partial")
         partial.write_bytes(self.archive.data)
         os.replace(partial, path)
+
+
+#: The name of the InstanceReuse plugin on every worker.
+INSTANCE_REUSE = "cosim-instance-reuse"
+
+
+class InstanceReuse(WorkerPlugin):
+    """An InstancePool for each worker, its instances freed when the worker closes."""
+
+    name = INSTANCE_REUSE
+
+    def __init__(self) -> None:
+        self.pool: InstancePool | None = None
+
+    def setup(self, worker: Any) -> None:
+        """A pool for this worker."""
+        self.pool = InstancePool()
+
+    def teardown(self, worker: Any) -> None:
+        """Free the pool's instances."""
+        if self.pool is not None:
+            self.pool.close()
+
+
+def worker_pool() -> InstancePool | None:
+    """The InstanceReuse pool of the Dask worker running the calling task (None outside a worker, or if the
+    worker has no such plugin)."""
+    from distributed import get_worker
+
+    try:
+        worker = get_worker()
+    except ValueError:
+        return None
+    plugin = worker.plugins.get(INSTANCE_REUSE)
+    return getattr(plugin, "pool", None)

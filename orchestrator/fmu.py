@@ -12,6 +12,7 @@ co-simulation FMU.
 
 from __future__ import annotations
 
+import threading
 import weakref
 from ctypes import byref
 from dataclasses import dataclass
@@ -65,13 +66,24 @@ class Fmu:
             raise ScenarioError(f"FMU file {self.path} has no co-simulation interface")
         self.unzip_dir = extracted(self.path, "fmu")
         self.variables = {v.name: v for v in self.model_description.modelVariables}
+        self._signature = file_signature(self.path)
 
     def instantiate(self, name: str, on_message: Callable[[LogMessage], None] | None = None) -> "FmuInstance":
         """A new co-simulation instance called ``name``; ``on_message`` also receives its log messages."""
         return FmuInstance(self, name, on_message)
 
+    def signature(self) -> tuple[str, int, int]:
+        """The file's file_signature, as it was when read."""
+        return self._signature
+
     def cleanup(self) -> None:
         """Nothing to delete: the unpacked folder is the shared cache's (orchestrator.cache)."""
+
+
+def file_signature(path: Path) -> tuple[str, int, int]:
+    """(resolved path, size, modification time [ns]) of an FMU file: what an InstancePool tells files apart by."""
+    status = path.stat()
+    return str(path.resolve()), status.st_size, status.st_mtime_ns
 
 
 class FmuInstance:
@@ -222,6 +234,21 @@ class FmuInstance:
         """fmi2Terminate."""
         self._call("fmi2Terminate", self._slave.terminate)
 
+    def reset(self) -> None:
+        """fmi2Reset: back to the state right after fmi2Instantiate (every variable at its start value)."""
+        self._call("fmi2Reset", self._slave.reset)
+
+    def rebind(self, on_message: Callable[[LogMessage], None] | None) -> None:
+        """Start afresh for another run: no messages kept, ``on_message`` told of new ones (InstancePool)."""
+        self.messages = []
+        self._on_message = on_message
+        _INSTANCES[self.name] = self
+
+    def detach(self) -> None:
+        """Forget the run's messages and its receiver of new ones (an idle instance of an InstancePool)."""
+        self.messages = []
+        self._on_message = None
+
     def free(self) -> None:
         """fmi2FreeInstance, then unload the library (once; later calls do nothing)."""
         if not self._freed:
@@ -229,6 +256,69 @@ class FmuInstance:
             self._slave.fmi2FreeInstance(self._slave.component)
             release_pythonfmu_state(self._slave.dll)
             self._slave.freeLibrary()
+
+
+class InstancePool:
+    """Instances kept from one run to the next in one process (a campaign's worker), so that a run loads and
+    instantiates nothing another run of the same FMUs already did.
+
+    Call order: ``fmu(path)`` (the Fmu of a file, read once) -> ``take(fmu, name, on_message)`` (an idle
+    instance of that file and name, rebound to the new run, or a new one) -> the run -> ``give_back(instance,
+    reusable)`` (after fmi2Terminate: fmi2Reset and kept, or freed if the run failed or the reset did) ->
+    ``close()`` (frees every idle instance). An FMU file that changed on disk (size, modification time) is
+    read and instantiated anew.
+    """
+
+    def __init__(self) -> None:
+        self._fmus: dict[tuple[str, int, int], Fmu] = {}
+        self._idle: dict[tuple[tuple[str, int, int], str], list[FmuInstance]] = {}
+        self._lock = threading.Lock()  # a worker with several threads runs several runs at once
+
+    def fmu(self, path: str | Path) -> Fmu:
+        """The Fmu of the file at ``path``, read the first time only (and again once the file changed)."""
+        key = file_signature(Path(path))
+        with self._lock:
+            if key not in self._fmus:
+                self._fmus[key] = Fmu(path)
+            return self._fmus[key]
+
+    def take(self, fmu: Fmu, name: str, on_message: Callable[[LogMessage], None] | None = None) -> FmuInstance:
+        """An instance of ``fmu`` called ``name``, reset at its start values: an idle one or a new one."""
+        with self._lock:
+            idle = self._idle.get((fmu.signature(), name))
+            instance = idle.pop() if idle else None
+        if instance is None:
+            return fmu.instantiate(name, on_message)
+        instance.rebind(on_message)
+        return instance
+
+    def give_back(self, instance: FmuInstance, reusable: bool) -> None:
+        """Keep a terminated instance for the next run (fmi2Reset), or free it if not ``reusable`` or if the
+        reset fails."""
+        if reusable:
+            try:
+                instance.reset()
+            except FmuCallError:
+                reusable = False
+        if not reusable:
+            instance.free()
+            return
+        instance.detach()
+        with self._lock:
+            self._idle.setdefault((instance.fmu.signature(), instance.name), []).append(instance)
+
+    def idle(self) -> int:
+        """How many instances wait for a run."""
+        with self._lock:
+            return sum(len(instances) for instances in self._idle.values())
+
+    def close(self) -> None:
+        """Free every idle instance."""
+        with self._lock:
+            idle, self._idle = self._idle, {}
+        for instances in idle.values():
+            for instance in instances:
+                instance.free()
 
 
 class RealBlock:

@@ -33,7 +33,7 @@ from typing import Any
 from .algorithms import ALGORITHM_TYPES, Algorithm
 from .checks import CheckReport, check_scenario
 from .errors import FmuCallError, ScenarioError
-from .fmu import Fmu, FmuInstance, LogMessage
+from .fmu import Fmu, FmuInstance, InstancePool, LogMessage
 from .messages import MessageLog
 from .observation import Manipulable, Manipulator, Modifier, Observer
 from .scenario import Endpoint, Scenario
@@ -96,9 +96,10 @@ class Exchange:
 class Simulation:
     """One co-simulation run of a scenario (see the module docstring for the call order)."""
 
-    def __init__(self, scenario: Scenario, fmus: dict[str, Fmu] | None = None):
+    def __init__(self, scenario: Scenario, fmus: dict[str, Fmu] | None = None, pool: InstancePool | None = None):
         self.scenario = scenario
-        self._fmus = fmus if fmus is not None else load_fmus(scenario)
+        self._pool = pool  # where instances come from and go back to (None: instantiated and freed here)
+        self._fmus = fmus if fmus is not None else load_fmus(scenario, pool=pool)
         descriptions = {c.name: self._fmus[c.name].model_description for c in scenario.components}
         self.report: CheckReport = check_scenario(scenario, descriptions)
         self.instances: dict[str, FmuInstance] = {}
@@ -112,6 +113,7 @@ class Simulation:
         self._manipulators: list[Manipulator] = []
         self._view = SimulationView(self)
         self._initialized = False
+        self._failed = False  # an FMU call failed: the instances are not given back to a pool
         self.messages = MessageLog()  # what the FMUs logged at warning level or above, with the time
 
     def model_description(self, component: str) -> Any:
@@ -150,7 +152,9 @@ class Simulation:
         start = ns_to_seconds(self.scenario.start_ns)
         stop = None if self.scenario.stop_ns is None else ns_to_seconds(self.scenario.stop_ns)
         for component in self.scenario.components:
-            instance = self._fmus[component.name].instantiate(component.name, self._keep_message)
+            fmu = self._fmus[component.name]
+            instance = (fmu.instantiate(component.name, self._keep_message) if self._pool is None
+                        else self._pool.take(fmu, component.name, self._keep_message))
             self.instances[component.name] = instance
             instance.set_values(component.parameters)
             instance.setup_experiment(start, stop)
@@ -176,6 +180,13 @@ class Simulation:
         """Advance by one base step (raises FmuCallError naming the component and the time)."""
         if not self._initialized:
             raise ScenarioError("Simulation.step() called before initialize()")
+        try:
+            self._step()
+        except FmuCallError:
+            self._failed = True
+            raise
+
+    def _step(self) -> None:
         t = self.time_ns
         for manipulator in self._manipulators:
             manipulator.step_commencing(self._view)
@@ -192,14 +203,21 @@ class Simulation:
             observer.step_complete(self._view)
 
     def close(self) -> None:
-        """Terminate and free every instance (also after a failure), then delete the extracted FMUs."""
+        """Terminate and free every instance (also after a failure), then delete the extracted FMUs; with a pool,
+        the instances of a run whose every call succeeded go back to it instead."""
+        terminated = True
         for instance in self.instances.values():
             try:
                 if self._initialized:
                     instance.terminate()
             except FmuCallError:
-                pass
-            instance.free()
+                terminated = False
+        reusable = self._initialized and terminated and not self._failed
+        for instance in self.instances.values():
+            if self._pool is None:
+                instance.free()
+            else:
+                self._pool.give_back(instance, reusable)
         for fmu in {id(f): f for f in self._fmus.values()}.values():
             fmu.cleanup()
         self.instances = {}
@@ -298,9 +316,10 @@ def initialization_refusal(sim: Simulation, refusal: FmuCallError) -> ScenarioEr
     return ScenarioError(f"refused at initialisation, before time 0: {cause}")
 
 
-def load_fmus(scenario: Scenario, missing_hint: str = "build it first") -> dict[str, Fmu]:
-    """One Fmu per distinct file, shared by the components that use it; ``missing_hint``: what the user does
-    about a missing file (ModelLibrary.missing_fmu_hint)."""
+def load_fmus(scenario: Scenario, missing_hint: str = "build it first", pool: InstancePool | None = None
+              ) -> dict[str, Fmu]:
+    """One Fmu per distinct file, shared by the components that use it (the pool's, if given); ``missing_hint``:
+    what the user does about a missing file (ModelLibrary.missing_fmu_hint)."""
     missing = sorted({str(c.fmu) for c in scenario.components if not c.fmu.exists()})
     if missing:
         raise ScenarioError(f"scenario {scenario.name!r}: FMU file(s) not found: {', '.join(missing)} ({missing_hint})")
@@ -309,6 +328,6 @@ def load_fmus(scenario: Scenario, missing_hint: str = "build it first") -> dict[
     for c in scenario.components:
         key = str(c.fmu)
         if key not in by_file:
-            by_file[key] = Fmu(c.fmu)
+            by_file[key] = Fmu(c.fmu) if pool is None else pool.fmu(c.fmu)
         result[c.name] = by_file[key]
     return result

@@ -4,6 +4,11 @@ results.csv: first column ``time`` [s], then one column per recorded variable
 named ``component.variable``. Rows are flushed to disk at least every
 ``flush_interval`` wall seconds and when the recorder is closed, so a run that
 fails or is interrupted keeps every completed step. Units go to metadata.json.
+
+The recorder also keeps the numbers it wrote, up to ``memory_cells`` cells (MEMORY_CELLS: 32 MiB of float64),
+so that the run's judge and a campaign's metrics get them without reading results.csv back (``recorded()``).
+Kept ``in_memory_only``, the rows go to the file only if they outgrow that memory (then all of them, and the
+rest as they come); a run whose results are thrown away afterwards (a campaign's) writes none.
 """
 
 from __future__ import annotations
@@ -12,6 +17,7 @@ import csv
 import json
 import os
 import time
+from array import array
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -64,11 +70,16 @@ def resolve_recorded(observable: Observable, requested: list[Endpoint] | None) -
     return result
 
 
+#: The most cells (time included) a recorder keeps in memory besides writing them: 32 MiB of float64.
+MEMORY_CELLS = 4 * 1024 * 1024
+
+
 class CsvRecorder:
-    """Observer writing results.csv; ``record_every`` base steps per row (1: every step)."""
+    """Observer writing results.csv; ``record_every`` base steps per row (1: every step); see the module
+    docstring for the copy it keeps in memory."""
 
     def __init__(self, path: Path, variables: list[Endpoint] | None = None, record_every: int = 1,
-                 flush_interval: float = 0.5):
+                 flush_interval: float = 0.5, memory_cells: int = MEMORY_CELLS, in_memory_only: bool = False):
         self.path = Path(path)
         self._requested = variables
         self.record_every = max(1, int(record_every))
@@ -84,6 +95,9 @@ class CsvRecorder:
         self._last_flush = time.monotonic()
         self._plain = True  # no String column: rows are written without the csv module
         self._by_repr = True
+        self._memory_cells = memory_cells
+        self._memory: array | None = array("d")  # the rows as numbers (None: given up, see _keep)
+        self._deferred = in_memory_only  # rows not yet written to the file (kept in memory only)
 
     def simulation_initialized(self, observable: Observable) -> None:
         """Resolve the columns, open results.csv, write the header and the initial row."""
@@ -93,12 +107,19 @@ class CsvRecorder:
         self._formats = [_FORMATS[v.type] for v in variables]
         self._plain = all(v.type != "String" for v in variables)
         self._by_repr = all(v.type in ("Real", "Integer") for v in variables)  # repr is each cell's format
+        if not self._plain:  # a String column has no number to keep: the file is the only copy
+            self._memory, self._deferred = None, False
         self._reader = observable.reader(self.columns)
+        if not self._deferred:
+            self._open_file()
+        self._write_row(observable)
+
+    def _open_file(self) -> None:
+        """Create results.csv with its header."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "w", newline="")
         self._writer = csv.writer(self._file)
         self._writer.writerow(["time"] + [str(c) for c in self.columns])
-        self._write_row(observable)
 
     def step_complete(self, observable: Observable) -> None:
         """Write a row every ``record_every`` steps."""
@@ -108,18 +129,60 @@ class CsvRecorder:
     def _write_row(self, observable: Observable) -> None:
         self.last_time = ns_to_seconds(observable.time_ns)
         values = self._reader.read()
+        self._keep(values)
+        if not self._deferred:
+            self._write_cells(self.last_time, values)
+        self._after_row()
+
+    def _write_cells(self, time_s: float, values: list) -> None:
+        """One row of results.csv."""
         # Reals and Integers (the common case) are all written by repr: one map, no per-cell call
         cells = map(repr, values) if self._by_repr else [f(value) for f, value in zip(self._formats, values)]
         if self._plain:  # numbers only: no cell needs CSV quoting
-            self._file.write(repr(self.last_time) + "," + ",".join(cells) + "\n")
+            self._file.write(repr(time_s) + "," + ",".join(cells) + "\n")
         else:
-            self._writer.writerow([repr(self.last_time), *cells])
-        self._after_row()
+            self._writer.writerow([repr(time_s), *cells])
+
+    def _keep(self, values: list) -> None:
+        """Add the row to the copy in memory; past ``memory_cells`` (or for a value that is no number) the copy
+        is given up, after the deferred rows have gone to the file."""
+        if self._memory is None:
+            return
+        if len(self._memory) + 1 + len(values) <= self._memory_cells:
+            try:
+                self._memory.append(self.last_time)
+                self._memory.extend(values)
+                return
+            except TypeError:  # None: a value not known yet
+                del self._memory[len(self._memory) - (len(self._memory) % (1 + len(self.columns))):]
+        if self._deferred:
+            self._spill()
+        self._memory = None
+
+    def _spill(self) -> None:
+        """Write every row kept in memory only to results.csv; from now on rows go to the file as they come."""
+        self._open_file()
+        width = 1 + len(self.columns)
+        kinds = [float if f is repr else int for f in self._formats]  # Integers and Booleans were stored exactly
+        for start in range(0, len(self._memory), width):
+            row = self._memory[start:start + width]
+            self._write_cells(row[0], [kind(v) for kind, v in zip(kinds, row[1:])])
+        self._deferred = False
+
+    def recorded(self) -> dict[str, Any] | None:
+        """The rows written as {column: numpy array} (results.csv's columns, as read_results gives them), or None
+        if the recorder did not keep them all (more than ``memory_cells``, a String column)."""
+        if self._memory is None:
+            return None
+        import numpy as np
+
+        table = np.frombuffer(self._memory, dtype=float).reshape(-1, 1 + len(self.columns)).copy()
+        return {name: table[:, k] for k, name in enumerate(["time", *map(str, self.columns)])}
 
     def _after_row(self) -> None:
         self.rows_written += 1
         now = time.monotonic()
-        if now - self._last_flush >= self.flush_interval:
+        if self._file is not None and now - self._last_flush >= self.flush_interval:
             self._file.flush()
             self._last_flush = now
 

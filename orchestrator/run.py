@@ -21,6 +21,7 @@ from .application import ModelLibrary
 from .cache import cache_root
 from .errors import FmuCallError, RunTimeout, ScenarioError
 from .events import EventFile, EventPlayer, check_event_targets, check_event_times, load_events
+from .fmu import InstancePool
 from .interrupts import Interrupted, InterruptFlag
 from .live import LivePage, LiveView
 from .checks import check_sample_periods
@@ -62,6 +63,8 @@ class RunOptions:
     announce: Callable[[str], None] | None = None  # told the live view's URL once it serves
     distribution: str | None = None  # the installed package whose version metadata.json records
     wall_limit: float | None = None  # [s] of wall time after which the run ends as failed (checked between steps)
+    write_results: bool = True  # False: results.csv only if the rows outgrow the recorder's memory (orchestrator.recording)
+    pool: InstancePool | None = None  # instances kept between runs in this process (orchestrator.fmu.InstancePool)
 
     def check(self) -> None:
         """ScenarioError naming every bad option at once."""
@@ -89,6 +92,15 @@ class RunResult:
     metadata: dict = field(default_factory=dict)
     error: str | None = None
     verdict: Verdict = field(default_factory=Verdict)
+    recorded: dict | None = None  # results.csv's columns as numpy arrays, if the recorder kept them all
+
+    def results(self, folder: Path) -> dict:
+        """The recorded columns: the recorder's copy, else results.csv read back from ``folder``."""
+        if self.recorded is not None:
+            return self.recorded
+        from .results import read_results
+
+        return read_results(folder)
 
     @property
     def finished(self) -> bool:
@@ -278,7 +290,7 @@ def run_scenario(scenario: Scenario, options: RunOptions, source: Path | None = 
     the file it came from, recorded with its checksum in metadata.json."""
     scenario, events, end_ns = prepare_scenario(scenario, options)
     # loads and checks the FMUs: a refused scenario leaves the folder as it was
-    sim = Simulation(scenario, load_fmus(scenario, options.library.missing_fmu_hint))
+    sim = Simulation(scenario, load_fmus(scenario, options.library.missing_fmu_hint, options.pool), options.pool)
     descriptions = {c.name: sim.model_description(c.name) for c in scenario.components}
     if events is not None:
         check_event_targets(events, {name: {v.name: v for v in md.modelVariables} for name, md in descriptions.items()})
@@ -321,11 +333,13 @@ class _Run:
                                                                                      end_ns, out)
         factor = options.real_time if options.real_time is not None else (1.0 if is_paced(options) else None)
         self.pacer = RealTimePacer(factor, ns_to_seconds(scenario.base_step_ns)) if factor else None
-        self.recorder = CsvRecorder(out / "results.csv", options.record, options.record_every)
+        self.recorder = CsvRecorder(out / "results.csv", options.record, options.record_every,
+                                    in_memory_only=not options.write_results)
         self.live = _live_view(options, self.pacer)
         self.meta = _base_metadata(scenario, source, options, end_ns, sim)
         self.started = time.perf_counter()
         self.status, self.error, self.verdict = "failed", None, Verdict()
+        self.recorded: dict | None = None  # the recorder's copy of the rows, taken by finish()
 
     def execute(self) -> RunResult:
         """Advance to the end (or the first failure or interrupt), then write the record; Interrupted after it
@@ -359,7 +373,7 @@ class _Run:
             where = f"; results up to then are in {self.out}" if self.recorder.rows_written else ""
             raise Interrupted(interrupted.signum, f"at {self._now()}{where}")
         return RunResult(self.status, ns_to_seconds(self.sim.time_ns), self.meta["wall_time"], self.meta, self.error,
-                         self.verdict)
+                         self.verdict, self.recorded)
 
     def finish(self) -> dict:
         """Close the results, judge a completed run and write metadata.json; returns the record."""
@@ -371,8 +385,10 @@ class _Run:
                          wall_time=wall, real_time_factor=simulated / wall if wall > 0 else None,
                          units=self.recorder.units, real_time=None if self.pacer is None else self.pacer.summary(),
                          hil=self.options.hil, fmu_messages=self.sim.messages.as_data())
+        self.recorded = self.recorder.recorded()
         if self.status == "completed":
-            self.verdict = _judged(self.options, FinishedRun(self.out, dict(self.meta), self.scenario.task_criteria))
+            self.verdict = _judged(self.options, FinishedRun(self.out, dict(self.meta), self.scenario.task_criteria,
+                                                             self.recorded))
             if self.verdict.degraded:
                 self.status = "degraded"
             self.meta.update(status=self.status, verdict=self.verdict.as_data())

@@ -4,7 +4,7 @@ A co-simulation can reach its stop time while the system failed at what it was f
 controller that gave up, a quantity far from its target). The engine cannot tell:
 it knows no model. An application registers a ``Judge`` (ModelLibrary.judge); after every
 run that reaches its stop time the engine gives it the run (``FinishedRun``: its folder with
-results.csv, its metadata and the scenario's ``[task]`` criteria) and takes back a Verdict.
+results.csv, its metadata, the scenario's ``[task]`` criteria and the recorded columns) and takes back a Verdict.
 A degraded verdict makes the run's status "degraded" (metadata.json holds the reasons;
 ``cosim run`` exits with DEGRADED_EXIT and prints them in one line). A judge that finds
 nothing to judge (no criteria, no columns it knows) returns a clean verdict.
@@ -23,11 +23,21 @@ DEGRADED_EXIT = 3
 
 @dataclass(frozen=True)
 class FinishedRun:
-    """What a judge is given: the results folder, metadata.json's content so far, the [task] criteria."""
+    """What a judge is given: the results folder, metadata.json's content so far, the [task] criteria, and the
+    recorded columns if the recorder kept them (``results()`` gives them either way)."""
 
     folder: Path
     metadata: Mapping[str, Any]
     task: Mapping[str, Any]
+    recorded: Mapping[str, Any] | None = None
+
+    def results(self) -> Mapping[str, Any]:
+        """results.csv as {column: numpy array}: the recorder's copy, else read from the folder."""
+        if self.recorded is not None:
+            return self.recorded
+        from .results import read_results
+
+        return read_results(self.folder)
 
 
 @dataclass(frozen=True)

@@ -318,3 +318,41 @@ def test_workers_need_no_shared_filesystem(campaign, tmp_path):
     kept = sorted((tmp_path / "remote" / "runs").glob("run-*/results.csv"))
     assert len(kept) == 4 and all(len(p.read_text().splitlines()) > 10 for p in kept[:1])
     assert list((home / ".cache" / "cosim-orchestrator" / "campaign").glob("*/scenario.ssp"))
+
+
+def test_workers_that_reuse_their_instances_give_the_rows_of_fresh_instances(paper_ssp, tmp_path):
+    """The paper's closed loop, four runs with other payload masses and winds on two workers: the rows with the
+    instances reused through fmi2Reset (the default) equal those with every run's FMUs instantiated anew."""
+    from balloon_app.cli import application
+
+    spec_file = tmp_path / "spec.toml"
+    spec_file.write_text(f'name = "reuse"\nscenario = "{paper_ssp}"\nruns = 4\nseed = 3\nstop_time = 12.0\n'
+                         'settle_time = 8.0\n\n[parameters]\n'
+                         '"plant.payload.mass" = { distribution = "uniform", low = 0.9, high = 1.1 }\n')
+    app = application()
+    spec = load_spec(spec_file, app)
+    reused = run_campaign(spec, tmp_path / "reused", CampaignOptions(workers=2, library=app.library))
+    fresh = run_campaign(spec, tmp_path / "fresh", CampaignOptions(workers=2, library=app.library,
+                                                                   reuse_instances=False))
+    measured_on_the_wall_clock = {"wall_time_s", "solve_time_median_s", "solve_time_max_s"}
+    rows = [[{k: v for k, v in row.items() if k not in measured_on_the_wall_clock}
+             for row in _read_table(result.table)] for result in (reused, fresh)]
+    assert rows[0] == rows[1]
+    assert all(row["status"] == "completed" for row in rows[0]) and all(np.isfinite(row["tracking_rms_m"])
+                                                                        for row in rows[0])
+    assert len({row["tracking_rms_m"] for row in rows[0]}) == 4
+
+
+def _has_a_pool() -> bool:
+    from orchestrator.cluster import worker_pool
+
+    return worker_pool() is not None
+
+
+def test_every_worker_of_a_campaign_has_an_instance_pool(tmp_path):
+    from orchestrator.cluster import ClusterOptions, InstanceReuse, dask_client, worker_pool
+
+    assert worker_pool() is None  # outside a worker
+    with dask_client(ClusterOptions(workers=2), tmp_path / "scratch") as client:
+        client.register_plugin(InstanceReuse())
+        assert client.gather([client.submit(_has_a_pool, pure=False) for _ in range(4)]) == [True] * 4

@@ -14,8 +14,8 @@ The pythonfmu peer is the reference commit (default 93d5320, the last whose Mpc.
 the MPC's numerics in numpy and the controller in Python), checked out in a scratch worktree, built by its own
 `cosim build` and run by its own `cosim` (bench/common.py); this checkout is built here by its `cosim build`
 into the scratch folder. Both run as a user's would: their sources compiled to bytecode first (as an
-installation does), each with a build folder and caches of its own, one after the other. Numbers only; the
-issue's goals are printed beside them.
+installation does), each with a build folder and caches of its own; their paper runs alternate (measure).
+Numbers only; the issue's goals are printed beside them.
 
     python bench/native_mpc_speed.py [--runs N] [--campaign-runs N] [--reference COMMIT]
 """
@@ -124,17 +124,25 @@ def compile_bytecode(side: Side) -> None:
                    env=side.environment)
 
 
-def measure(side: Side, runs: int, campaign_runs: int, workers: int) -> dict[str, float]:
-    """Every number of the module docstring for one side."""
-    compile_bytecode(side)
-    result = {"first_run_s": paper_run(side, "ltv", "first")[0]}
+def measure(sides: list[Side], runs: int, campaign_runs: int, workers: int) -> list[dict[str, float]]:
+    """Every number of the module docstring for each side; the sides' paper runs alternate (A B A B ...), so that
+    a change of the machine's speed during the bench (a shared host's) falls on both alike."""
+    results: list[dict[str, float]] = []
+    for side in sides:
+        compile_bytecode(side)
+        results.append({"first_run_s": paper_run(side, "ltv", "first")[0]})
     for kind in ("ltv", "nmpc"):
-        measured = [paper_run(side, kind, f"{kind}_{k}") for k in range(runs)]
-        result[f"{kind}_wall_s"] = median([wall for wall, _ in measured])
-        pooled = np.concatenate([ok_solve_times(folder) for _, folder in measured])
-        result[f"{kind}_solve_s"] = float(np.median(pooled))
-    result.update(campaign_rate(side, campaign_runs, workers))
-    return result
+        measured: list[list[tuple[float, Path]]] = [[] for _ in sides]
+        for k in range(runs):
+            for side, runs_of_side in zip(sides, measured):
+                runs_of_side.append(paper_run(side, kind, f"{kind}_{k}"))
+        for result, runs_of_side in zip(results, measured):
+            result[f"{kind}_wall_s"] = median([wall for wall, _ in runs_of_side])
+            pooled = np.concatenate([ok_solve_times(folder) for _, folder in runs_of_side])
+            result[f"{kind}_solve_s"] = float(np.median(pooled))
+    for side, result in zip(sides, results):
+        result.update(campaign_rate(side, campaign_runs, workers))
+    return results
 
 
 def report(native: dict, python: dict, runs: int, campaign_runs: int, workers: int, reference: str) -> None:
@@ -185,7 +193,7 @@ def main() -> int:
         sides = [native,
                  Side("pythonfmu", worktree, user_environment(reference_environment(worktree, scratch),
                                                               scratch / "pythonfmu"), scratch / "pythonfmu")]
-        native, python = (measure(side, args.runs, args.campaign_runs, workers) for side in sides)
+        native, python = measure(sides, args.runs, args.campaign_runs, workers)
         report(native, python, args.runs, args.campaign_runs, workers, args.reference)
     return 0
 

@@ -382,3 +382,47 @@ def test_least_squares_by_jacobi_equals_numpys(shape, rank):
         assert np.abs(numerics.lstsq(a, b, rcond) - expected).max() <= 1e-9 * (1.0 + np.abs(expected).max())
     projector = numerics.untaken_projector(a, 1e-12)
     assert np.abs(projector - (np.eye(m) - a @ np.linalg.pinv(a, rcond=1e-12))).max() < 1e-10
+
+
+def test_the_avx2_copy_of_the_hot_loops_gives_the_bits_of_the_portable_build(tmp_path):
+    """csrc/mpc_numerics.c's COSIM_HOT loops (a second copy for AVX2, picked when the library loads) against a
+    build without that copy (-DCOSIM_PORTABLE): the discretisation, the elimination and the condensing of
+    models of the MPC's sizes (16 coupled states, 21 integrator states, 9 inputs, 14 stages) agree to the bit."""
+    import ctypes
+    import platform
+    import subprocess
+    from dataclasses import replace
+
+    from cosim.clib import c_compiler
+    from cosim.mpc.codegen import cache_dir
+    from cosim.mpc.numerics import MPC_NUMERICS, MpcNumerics
+
+    default_library, reason = MPC_NUMERICS.find((), cache_dir())
+    assert not reason
+    if platform.system() == "Linux" and platform.machine() == "x86_64" and c_compiler() == ["cc"]:
+        symbols = subprocess.run(["nm", str(default_library)], capture_output=True, text=True, check=True).stdout
+        assert "top_product.avx2" in symbols  # the copy under test is there
+    portable_library, reason = replace(MPC_NUMERICS, flags=(*MPC_NUMERICS.flags, "-DCOSIM_PORTABLE")).compile_into(tmp_path)
+    assert not reason
+    portable, default = MpcNumerics(ctypes.CDLL(str(portable_library))), mpc_numerics()
+    rng = np.random.default_rng(24)
+    stages, coupled, fixed, inputs = 14, 16, 21, 9
+    n = coupled + fixed
+    models = np.zeros((stages, n, n + inputs + 1))
+    models[:, :coupled, :n] = rng.normal(size=(stages, coupled, n)) * 0.3
+    models[:, :coupled, n:] = rng.normal(size=(stages, coupled, inputs + 1))
+    for k in range(7):  # robots' double integrators: position <- velocity <- input
+        models[:, coupled + k, coupled + 7 + k] = 1.0
+        models[:, coupled + 7 + k, n + k % inputs] = 1.0
+    results = [library.zoh(models, coupled, 0.5, None) for library in (portable, default)]
+    for ours, theirs in zip(*results):
+        assert np.array_equal(ours, theirs)
+    a_d, b_d, d, _ = results[0]
+    taut = rng.normal(size=(stages, 3, n)), rng.normal(size=(stages, 3))
+    eliminated = [library.eliminate_tensions(a_d, b_d, d, *taut, 3) for library in (portable, default)]
+    for ours, theirs in zip(*eliminated):
+        assert np.array_equal(ours, theirs)
+    _, _, _, a, b, dd = eliminated[0]
+    x0 = rng.normal(size=n)
+    for ours, theirs in zip(portable.condense(a, b, dd, x0), default.condense(a, b, dd, x0)):
+        assert np.array_equal(ours, theirs)

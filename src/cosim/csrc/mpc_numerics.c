@@ -11,10 +11,24 @@ static const double PADE13[14] = {64764752532480000.0, 32382376266240000.0, 7771
                                   40840800.0,          960960.0,            16380.0,
                                   182.0,               1.0};
 
+/* The loops that take a sample's time, compiled twice where GCC can pick one when the library loads (GCC 6+,
+ * x86-64 Linux: an ELF ifunc whose resolver is linked in statically): for processors with AVX2 and for any
+ * x86-64, both at -O3 (GCC vectorises there). Both do the same operations in the same order (no fused
+ * multiply-add: the build's -ffp-contract=off; no reassociation), so they give the same bits, which
+ * tests/test_mpc_numerics.py checks against a build without the second copy (-DCOSIM_PORTABLE). Not with clang
+ * (`zig cc`): with its copies, the closed loop of its build moved the payload 1e-13 m off GCC's in a trial
+ * (cause not found), against the bit-for-bit agreement tests/test_no_compiler.py asks for. */
+#if defined(__x86_64__) && defined(__linux__) && !defined(COSIM_PORTABLE) && defined(__GNUC__) && \
+    !defined(__clang__) && __GNUC__ >= 6
+#define COSIM_HOT __attribute__((target_clones("avx2", "default"), optimize("O3")))
+#else
+#define COSIM_HOT
+#endif
+
 /* -- small dense linear algebra ------------------------------------------------------------------------- */
 
 /* C (r x c) = A (r x q) B (q x c). */
-static void multiply(int r, int q, int c, const double *restrict a, const double *restrict b, double *restrict out) {
+COSIM_HOT static void multiply(int r, int q, int c, const double *restrict a, const double *restrict b, double *restrict out) {
     int i, k, j;
     memset(out, 0, (size_t)r * (size_t)c * sizeof(double));
     for (i = 0; i < r; i++) {
@@ -27,7 +41,7 @@ static void multiply(int r, int q, int c, const double *restrict a, const double
 }
 
 /* C (r x c) += A (r x q) B (q x c), A with row stride lda, B and C with row strides ldb, ldc. */
-static void multiply_add(int r, int q, int c, const double *restrict a, int lda, const double *restrict b, int ldb,
+COSIM_HOT static void multiply_add(int r, int q, int c, const double *restrict a, int lda, const double *restrict b, int ldb,
                          double *restrict out, int ldc) {
     int i, k, j;
     for (i = 0; i < r; i++) {
@@ -40,7 +54,7 @@ static void multiply_add(int r, int q, int c, const double *restrict a, int lda,
 }
 
 /* Solve A X = B in place (A n x n destroyed, B n x nrhs overwritten by X) by LU with partial pivoting. */
-static int solve_in_place(int n, double *a, int nrhs, double *b) {
+COSIM_HOT static int solve_in_place(int n, double *a, int nrhs, double *b) {
     int col, row, j;
     for (col = 0; col < n; col++) {
         int pivot = col;
@@ -129,7 +143,7 @@ void cosim_balancing(int n, const double *envelope, const double *start, double 
 /* Top block row of A B for block upper-triangular A, B (n top rows, width n + m, common block bz m x m):
  * [A_x B_x, A_x B_y + A_y B_z]. B_z's zeros are skipped: the common block of the MPC's models is the robots'
  * double integrators, nilpotent, so its powers are sparse (Z^3 = 0). */
-static void top_product(int n, int m, const double *restrict a, const double *restrict b, const double *restrict bz,
+COSIM_HOT static void top_product(int n, int m, const double *restrict a, const double *restrict b, const double *restrict bz,
                         double *restrict out) {
     int w = n + m, i, k, j;
     memset(out, 0, (size_t)n * (size_t)w * sizeof(double));
@@ -144,7 +158,7 @@ static void top_product(int n, int m, const double *restrict a, const double *re
 }
 
 /* out = c0 A + c1 B + c2 C (count entries). */
-static void combine(size_t count, double c0, const double *a, double c1, const double *b, double c2, const double *c,
+COSIM_HOT static void combine(size_t count, double c0, const double *a, double c1, const double *b, double c2, const double *c,
                     double *out) {
     size_t i;
     for (i = 0; i < count; i++) out[i] = c0 * a[i] + c1 * b[i] + c2 * c[i];
@@ -160,7 +174,7 @@ typedef struct {
     double *z1, *z2, *z4, *z6, *inner, *odd, *u, *even, *v, *r, *t1, *t2, *t3;
 } BlockPowers;
 
-static int common_block(int m, const double *z1_in, BlockPowers *p) {
+COSIM_HOT static int common_block(int m, const double *z1_in, BlockPowers *p) {
     const double *b = PADE13;
     size_t count = (size_t)m * (size_t)m;
     size_t i;
@@ -186,7 +200,7 @@ static int common_block(int m, const double *z1_in, BlockPowers *p) {
 }
 
 /* One model's Pade-13 approximant (top row) of the scaled m1 (n x (n + m)) into result. */
-static int pade_top_row(int n, int m, const double *m1, const BlockPowers *p, double *result, double *work) {
+COSIM_HOT static int pade_top_row(int n, int m, const double *m1, const BlockPowers *p, double *result, double *work) {
     const double *b = PADE13;
     int w = n + m, i, j;
     size_t top = (size_t)n * (size_t)w;
@@ -223,7 +237,7 @@ static int pade_top_row(int n, int m, const double *m1, const BlockPowers *p, do
     return solve_in_place(n, den, w, result);
 }
 
-int cosim_expm_top_row(int K, int n, int m, const double *top, size_t stride, const double *z,
+COSIM_HOT int cosim_expm_top_row(int K, int n, int m, const double *top, size_t stride, const double *z,
                        const double *state_scale, double dt, double *result, double *result_z, double *work) {
     int w = n + m, k, i, j, squarings = 0, status = 0;
     size_t top_size = (size_t)n * (size_t)w, square = (size_t)m * (size_t)m;
@@ -316,7 +330,7 @@ size_t cosim_zoh_work_size(int K, int n, int m) {
            (size_t)K * (size_t)n * cols + cosim_expm_work_size(n, (int)cols - 1);
 }
 
-int cosim_zoh(int K, int n, int m, const double *models, int split, double dt, double *state_scale, int *scaled,
+COSIM_HOT int cosim_zoh(int K, int n, int m, const double *models, int split, double dt, double *state_scale, int *scaled,
               double *a_d, double *b_d, double *d, double *work) {
     int cols = n + m + 1, k, i, j, fixed, zm, status;
     size_t model_size = (size_t)n * (size_t)cols;
@@ -368,7 +382,7 @@ size_t cosim_eliminate_work_size(int nx, int nt, int na) {
     return (size_t)nt * (size_t)nt + (size_t)nt * (size_t)(nx + na + 1) + (size_t)nx;
 }
 
-int cosim_eliminate_tensions(int N, int nx, int nt, int na, const double *a_d, const double *b_d, const double *d,
+COSIM_HOT int cosim_eliminate_tensions(int N, int nx, int nt, int na, const double *a_d, const double *b_d, const double *d,
                              const double *taut_rows, const double *taut_rhs, const double *compliance,
                              const unsigned char *slack, double *f, double *j, double *t, double *a, double *b,
                              double *dd, double *work) {
@@ -437,7 +451,7 @@ int cosim_eliminate_tensions(int N, int nx, int nt, int na, const double *a_d, c
     return 0;
 }
 
-void cosim_condense(int N, int nx, int nu, const double *a, const double *b, const double *d, const double *x0,
+COSIM_HOT void cosim_condense(int N, int nx, int nu, const double *a, const double *b, const double *d, const double *x0,
                     double *g, double *c) {
     int k, r, col, q, width = N * nu;
     memset(g, 0, (size_t)(N + 1) * nx * width * sizeof(double));
@@ -463,7 +477,7 @@ void cosim_condense(int N, int nx, int nu, const double *a, const double *b, con
 
 /* -- the QP in the free accelerations ------------------------------------------------------------------------ */
 
-void cosim_qp_predict(int N, int nx, int nt, const double *f, const double *j, const double *t, const double *a,
+COSIM_HOT void cosim_qp_predict(int N, int nx, int nt, const double *f, const double *j, const double *t, const double *a,
                       const double *b, const double *dd, const double *x0, const double *committed, double *gamma,
                       double *offset, double *tension_rows, double *tension_offset) {
     int na = 2 * nt, nf = (N - 1) * na, k, r, c, q;
@@ -506,7 +520,7 @@ size_t cosim_qp_objective_work_size(int N, int nx, int nt, int ny, int ns) {
 }
 
 /* H += 2 row' row and f -= 2 row' rhs over the row's first ``length`` entries (the rest are zero). */
-static void add_row(int nf, int length, const double *row, double rhs, double *hessian, double *gradient) {
+COSIM_HOT static void add_row(int nf, int length, const double *row, double rhs, double *hessian, double *gradient) {
     int i, c;
     for (i = 0; i < length; i++) {
         double ri = row[i];
@@ -516,7 +530,7 @@ static void add_row(int nf, int length, const double *row, double rhs, double *h
     }
 }
 
-double cosim_qp_objective(int N, int nx, int nt, int ny, int ns, const double *gamma, const double *offset,
+COSIM_HOT double cosim_qp_objective(int N, int nx, int nt, int ny, int ns, const double *gamma, const double *offset,
                           const double *tension_rows, const double *tension_offset, const double *y,
                           const double *yx, const double *x_nom, const double *refs, const double *output_weights,
                           const double *tension_weights, const double *state_rows, const double *state_targets,
@@ -626,7 +640,7 @@ static double combine_states(int nx, int nf, const double *coefficients, const d
     return value;
 }
 
-int cosim_qp_rows(int N, int nx, int nt, int ny, const double *gamma, const double *offset,
+COSIM_HOT int cosim_qp_rows(int N, int nx, int nt, int ny, const double *gamma, const double *offset,
                   const double *tension_rows, const double *tension_offset, const double *y, const double *yx,
                   const double *k, const double *kx, const double *u_nom, const double *x_nom,
                   const unsigned char *slack, const int *speed_index, const int *position_index,

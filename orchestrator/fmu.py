@@ -24,6 +24,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
     calloc,
+    fmi2Integer,
     fmi2Real,
     fmi2ValueReference,
     fmi2CallbackAllocateMemoryTYPE,
@@ -145,9 +146,10 @@ class FmuInstance:
         kind = FmuStepDiscarded if function == "fmi2DoStep" and status == "discard" else FmuCallError
         raise kind(self.name, function, status, self.messages) from None
 
-    def real_block(self, refs: list[int]) -> "RealBlock":
-        """Fast repeated get/set of one fixed list of Real value references (the master's hot path)."""
-        return RealBlock(self, refs)
+    def block(self, kind: str, refs: list[int]) -> "NumberBlock | None":
+        """Fast repeated get/set of one fixed list of Real or Integer value references (the master's hot path);
+        None for the other types."""
+        return NumberBlock(self, kind, refs) if kind in NumberBlock.C_TYPES else None
 
     # -- variables -------------------------------------------------------------------------
     def value_reference(self, name: str) -> int:
@@ -321,35 +323,38 @@ class InstancePool:
                 instance.free()
 
 
-class RealBlock:
-    """One fixed list of Real variables of an instance, read or written through preallocated arrays.
+class NumberBlock:
+    """One fixed list of Real or Integer variables of an instance, read or written through preallocated arrays.
 
-    The same FMI functions as get_typed/set_typed("Real", ...), without building ctypes arrays per call;
-    every status is checked by FmuInstance._fail like any other call.
+    The same FMI functions as get_typed/set_typed(kind, ...), without building ctypes arrays per call; every
+    status is checked by FmuInstance._fail like any other call.
     """
 
-    def __init__(self, instance: FmuInstance, refs: list[int]):
+    C_TYPES = {"Real": fmi2Real, "Integer": fmi2Integer}
+
+    def __init__(self, instance: FmuInstance, kind: str, refs: list[int]):
         self._instance = instance
         self._count = len(refs)
         self._refs = (fmi2ValueReference * self._count)(*refs)
-        self._values = (fmi2Real * self._count)()
+        self._values = (self.C_TYPES[kind] * self._count)()
         self._component = instance._slave.component
-        self._get = instance._slave.dll.fmi2GetReal
-        self._set = instance._slave.dll.fmi2SetReal
+        self._get = getattr(instance._slave.dll, f"fmi2Get{kind}")
+        self._set = getattr(instance._slave.dll, f"fmi2Set{kind}")
+        self._get_name, self._set_name = f"fmi2Get{kind}", f"fmi2Set{kind}"
 
-    def get(self) -> list[float]:
+    def get(self) -> list:
         """The current values of the block's references."""
         status = self._get(self._component, self._refs, self._count, self._values)
         if status > 1:
-            self._instance._fail("fmi2GetReal", status)
+            self._instance._fail(self._get_name, status)
         return self._values[:]
 
-    def set(self, values: list[float]) -> None:
+    def set(self, values: list) -> None:
         """Set the block's references to ``values``."""
         self._values[:] = values
         status = self._set(self._component, self._refs, self._count, self._values)
         if status > 1:
-            self._instance._fail("fmi2SetReal", status)
+            self._instance._fail(self._set_name, status)
 
 
 # fmpy's native logger proxy keeps one Python logger for the whole process (the last one

@@ -291,10 +291,18 @@ class EndpointReader:
             positions.setdefault(endpoint.component, []).append(k)
         self._blocks = [(ks, ValueBlock(instances[c], [instances[c].variables[self.endpoints[k].variable] for k in ks]))
                         for c, ks in positions.items()]
+        #: Each component's endpoints together and in order (every output, as the recorder takes them by default):
+        #: the values are the blocks' values one after the other.
+        self._in_order = [k for ks, _ in self._blocks for k in ks] == list(range(len(self.endpoints)))
 
     def read(self) -> list[Any]:
         """Current values, one per endpoint."""
-        values: list[Any] = [None] * len(self.endpoints)
+        if self._in_order:
+            values: list[Any] = []
+            for _, block in self._blocks:
+                values += block.read()
+            return values
+        values = [None] * len(self.endpoints)
         for ks, block in self._blocks:
             for k, value in zip(ks, block.read()):
                 values[k] = value

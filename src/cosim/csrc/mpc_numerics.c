@@ -85,13 +85,15 @@ COSIM_HOT static int solve_in_place(int n, double *a, int nrhs, double *b) {
             for (j = 0; j < nrhs; j++) b[row * nrhs + j] -= factor * b[col * nrhs + j];
         }
     }
-    for (row = n - 1; row >= 0; row--) {
-        for (j = 0; j < nrhs; j++) {
-            double sum = b[row * nrhs + j];
-            int k;
-            for (k = row + 1; k < n; k++) sum -= a[row * n + k] * b[k * nrhs + j];
-            b[row * nrhs + j] = sum / a[row * n + row];
+    for (row = n - 1; row >= 0; row--) { /* each b[row][j] less a[row][k] b[k][j] for k in order, then divided */
+        double *target = b + (size_t)row * nrhs, pivot = a[row * n + row];
+        int k;
+        for (k = row + 1; k < n; k++) {
+            double factor = a[row * n + k];
+            const double *known = b + (size_t)k * nrhs;
+            for (j = 0; j < nrhs; j++) target[j] -= factor * known[j];
         }
+        for (j = 0; j < nrhs; j++) target[j] /= pivot;
     }
     return 0;
 }
@@ -395,31 +397,25 @@ COSIM_HOT int cosim_eliminate_tensions(int N, int nx, int nt, int na, const doub
         double *fk = f + (size_t)k * nt * nx, *jk = j + (size_t)k * nt * na, *tk = t + (size_t)k * nt;
         double *atk = a + (size_t)k * nx * nx, *btk = b + (size_t)k * nx * na, *dtk = dd + (size_t)k * nx;
         int status;
-        /* (C B_T - E) T = h - C (A x + B_a a + d): the matrix, and the right-hand side [C A, C B_a, h - C d] */
+        /* (C B_T - E) T = h - C (A x + B_a a + d): the matrix, and the right-hand side [C A, C B_a, h - C d];
+         * each entry a sum over q in order, accumulated row by row (the same operations as a dot product) */
         for (r = 0; r < nt; r++) {
-            for (c = 0; c < nt; c++) {
-                double sum = 0.0;
-                for (q = 0; q < nx; q++) sum += ck[r * nx + q] * bk[q * nb + c];
-                matrix[r * nt + c] = sum - (compliance && r == c ? compliance[r] : 0.0);
+            double *matrix_r = matrix + (size_t)r * nt, *rhs_r = rhs + (size_t)r * width, sum = 0.0;
+            for (c = 0; c < nt; c++) matrix_r[c] = 0.0;
+            for (c = 0; c < nx + na; c++) rhs_r[c] = 0.0;
+            for (q = 0; q < nx; q++) {
+                double crq = ck[r * nx + q];
+                const double *bq = bk + (size_t)q * nb, *aq = ak + (size_t)q * nx;
+                for (c = 0; c < nt; c++) matrix_r[c] += crq * bq[c];
+                for (c = 0; c < nx; c++) rhs_r[c] += crq * aq[c];
+                for (c = 0; c < na; c++) rhs_r[nx + c] += crq * bq[nt + c];
+                sum += crq * dk[q];
             }
-            for (c = 0; c < nx; c++) {
-                double sum = 0.0;
-                for (q = 0; q < nx; q++) sum += ck[r * nx + q] * ak[q * nx + c];
-                rhs[r * width + c] = sum;
-            }
-            for (c = 0; c < na; c++) {
-                double sum = 0.0;
-                for (q = 0; q < nx; q++) sum += ck[r * nx + q] * bk[q * nb + nt + c];
-                rhs[r * width + nx + c] = sum;
-            }
-            {
-                double sum = 0.0;
-                for (q = 0; q < nx; q++) sum += ck[r * nx + q] * dk[q];
-                rhs[r * width + nx + na] = hk[r] - sum;
-            }
+            if (compliance) matrix_r[r] -= compliance[r];
+            rhs_r[nx + na] = hk[r] - sum;
             if (slack && slack[(size_t)k * nt + r]) { /* T_k,r = 0: its row replaced */
-                for (c = 0; c < nt; c++) matrix[r * nt + c] = c == r ? 1.0 : 0.0;
-                for (c = 0; c < width; c++) rhs[r * width + c] = 0.0;
+                for (c = 0; c < nt; c++) matrix_r[c] = c == r ? 1.0 : 0.0;
+                for (c = 0; c < width; c++) rhs_r[c] = 0.0;
             }
         }
         status = solve_in_place(nt, matrix, width, rhs);
@@ -431,21 +427,17 @@ COSIM_HOT int cosim_eliminate_tensions(int N, int nx, int nt, int na, const doub
         }
         /* A~ = A + B_T F, B~ = B_a + B_T J, d~ = d + B_T t */
         for (r = 0; r < nx; r++) {
-            for (c = 0; c < nx; c++) {
-                double sum = ak[r * nx + c];
-                for (q = 0; q < nt; q++) sum += bk[r * nb + q] * fk[q * nx + c];
-                atk[r * nx + c] = sum;
+            double *at_r = atk + (size_t)r * nx, *bt_r = btk + (size_t)r * na, sum = dk[r];
+            memcpy(at_r, ak + (size_t)r * nx, (size_t)nx * sizeof(double));
+            memcpy(bt_r, bk + (size_t)r * nb + nt, (size_t)na * sizeof(double));
+            for (q = 0; q < nt; q++) {
+                double brq = bk[r * nb + q];
+                const double *fq = fk + (size_t)q * nx, *jq = jk + (size_t)q * na;
+                for (c = 0; c < nx; c++) at_r[c] += brq * fq[c];
+                for (c = 0; c < na; c++) bt_r[c] += brq * jq[c];
+                sum += brq * tk[q];
             }
-            for (c = 0; c < na; c++) {
-                double sum = bk[r * nb + nt + c];
-                for (q = 0; q < nt; q++) sum += bk[r * nb + q] * jk[q * na + c];
-                btk[r * na + c] = sum;
-            }
-            {
-                double sum = dk[r];
-                for (q = 0; q < nt; q++) sum += bk[r * nb + q] * tk[q];
-                dtk[r] = sum;
-            }
+            dtk[r] = sum;
         }
     }
     return 0;

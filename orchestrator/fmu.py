@@ -242,7 +242,7 @@ class FmuInstance:
 
     def rebind(self, on_message: Callable[[LogMessage], None] | None) -> None:
         """Start afresh for another run: no messages kept, ``on_message`` told of new ones (InstancePool)."""
-        self.messages = []
+        self.detach()
         self._on_message = on_message
         _INSTANCES[self.name] = self
 

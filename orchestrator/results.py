@@ -46,6 +46,12 @@ def read_results(folder: Path) -> dict[str, np.ndarray]:
     return {name: table[:, k] for k, name in enumerate(header)}
 
 
+def recorded_or_read(recorded: dict[str, np.ndarray] | None, folder: Path) -> dict[str, np.ndarray]:
+    """A run's columns: the recorder's copy in memory (orchestrator.recording) if it kept one, else results.csv
+    read back from ``folder``."""
+    return recorded if recorded is not None else read_results(folder)
+
+
 def _numbers(rows: list[list[str]]) -> np.ndarray:
     """The cells as floats, empty (a value not yet known) and "None" cells NaN; ValueError for any other text."""
     try:

@@ -96,11 +96,9 @@ class RunResult:
 
     def results(self, folder: Path) -> dict:
         """The recorded columns: the recorder's copy, else results.csv read back from ``folder``."""
-        if self.recorded is not None:
-            return self.recorded
-        from .results import read_results
+        from .results import recorded_or_read
 
-        return read_results(folder)
+        return recorded_or_read(self.recorded, folder)
 
     @property
     def finished(self) -> bool:

@@ -33,11 +33,9 @@ class FinishedRun:
 
     def results(self) -> Mapping[str, Any]:
         """results.csv as {column: numpy array}: the recorder's copy, else read from the folder."""
-        if self.recorded is not None:
-            return self.recorded
-        from .results import read_results
+        from .results import recorded_or_read
 
-        return read_results(self.folder)
+        return recorded_or_read(self.recorded, self.folder)
 
 
 @dataclass(frozen=True)

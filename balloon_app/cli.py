@@ -14,21 +14,24 @@ import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from orchestrator.application import Application, Command, RunProduct
 from orchestrator.cli import main as engine_main
 from orchestrator.cli import no_options
 from orchestrator.interrupts import InterruptFlag
 
-from cosim.parameters import ROBOT_COUNTS
-
 from .firmware import LINKS, ROBOT_PROGRAMS
-from .live_page import live_page
 from .library import DISTRIBUTION, default_build_folder, model_library
+
+if TYPE_CHECKING:
+    from orchestrator.live import LivePage
 
 
 def add_build_options(build: argparse.ArgumentParser) -> None:
     """The options of ``build``."""
+    from cosim.parameters import ROBOT_COUNTS
+
     build.add_argument("--out", type=Path, default=default_build_folder(),
                        help=f"build folder (default: {default_build_folder()})")
     build.add_argument("--robots", type=int, nargs="+", default=[], metavar="N",
@@ -277,12 +280,19 @@ def application() -> Application:
                     add_validate_model_options, cmd_validate_model),
         ),
         plotter=plot_figures,
-        live_page=live_page(),
+        live_page=balloon_live_page,
         run_products=(RunProduct("--animate", "write the run's 3D animation (animation.mp4) afterwards", animate_run),),
         metric_sets=(TRACKING,),
         default_metric_set=TRACKING.name,
         distribution=DISTRIBUTION,
     )
+
+
+def balloon_live_page() -> LivePage:
+    """The live view's page (balloon_app.live_page), made when a run serves one."""
+    from .live_page import live_page
+
+    return live_page()
 
 
 def main(argv: list[str] | None = None, interrupt: InterruptFlag | None = None) -> int:

@@ -159,7 +159,8 @@ class Application:
     commands: tuple[Command, ...] = ()
     plotter: Callable[[Path, Path | None], list[Path]] | None = None
     run_products: tuple[RunProduct, ...] = ()
-    live_page: Any = None  # an orchestrator.live.LivePage for `run --live` (None: a table of every value)
+    live_page: Callable[[], Any] | None = None  # gives the orchestrator.live.LivePage of `run --live`, called only
+    #                                             when a run serves one (None: a table of every value)
     metric_sets: tuple[MetricSet, ...] = ()
     default_metric_set: str = NO_METRICS.name
     distribution: str | None = None

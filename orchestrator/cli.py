@@ -131,8 +131,11 @@ def no_options(parser: argparse.ArgumentParser) -> None:
     """A command without options."""
 
 
-def build_parser(application: Application) -> argparse.ArgumentParser:
-    """The whole command line: the engine's commands and the application's."""
+def build_parser(application: Application, chosen: str | None = None) -> argparse.ArgumentParser:
+    """The whole command line: the engine's commands and the application's. With ``chosen`` (the command the
+    arguments name) only that command's options are added: configuring one may import what only it needs
+    (``cosim run`` then starts without the modules of robot-check or animate); the list of commands and their
+    help lines stay whole."""
     parser = argparse.ArgumentParser(prog=application.prog, description=application.description)
     sub = parser.add_subparsers(dest="command", required=True)
     for command in (*engine_commands(application), *application.commands):
@@ -140,6 +143,8 @@ def build_parser(application: Application) -> argparse.ArgumentParser:
             sub.add_parser(command.name, add_help=False, help=command.help)
             continue
         command_parser = sub.add_parser(command.name, help=command.help)
+        if chosen is not None and command.name != chosen:
+            continue
         command.configure(command_parser)
         if command.name == "run":
             for product in application.run_products:
@@ -159,7 +164,7 @@ def main(argv: list[str] | None = None, application: Application = ENGINE,
     if chosen is not None and chosen.passthrough is not None:
         return chosen.passthrough(argv[1:])
     with deferred_interrupts(interrupt) as interrupt:
-        args = build_parser(application).parse_args(argv)
+        args = build_parser(application, None if chosen is None else chosen.name).parse_args(argv)
         args.interrupt = interrupt
         args.application = application
         try:

@@ -14,8 +14,8 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from importlib import metadata as importlib_metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .application import ModelLibrary
 from .cache import cache_root
@@ -23,7 +23,6 @@ from .errors import FmuCallError, RunTimeout, ScenarioError
 from .events import EventFile, EventPlayer, check_event_targets, check_event_times, load_events
 from .fmu import InstancePool
 from .interrupts import Interrupted, InterruptFlag
-from .live import LivePage, LiveView
 from .checks import check_sample_periods
 from .master import Simulation, initialization_refusal, load_fmus
 from .outputs import RUN_FILES, claimed_folder
@@ -35,6 +34,10 @@ from .ssp import locate_ssd, read_ssd
 from .timebase import ns_to_seconds, seconds_to_ns
 from .toml_scenario import load_toml_scenario
 from .verdict import FinishedRun, Verdict
+from .versions import installed_version
+
+if TYPE_CHECKING:
+    from .live import LivePage, LiveView
 
 
 #: The statuses of a run that reached its stop time.
@@ -59,7 +62,8 @@ class RunOptions:
     interrupt: InterruptFlag = field(default_factory=InterruptFlag)  # checked between steps
     library: ModelLibrary = field(default_factory=ModelLibrary)  # presets, FMU and scenario folders, hardware bridge
     live: bool | None = None  # serve the live view (orchestrator.live); None: on with hil
-    live_page: LivePage | None = None  # the application's page (None: a table of every value)
+    live_page: Callable[[], LivePage] | None = None  # gives the application's page, called only when a run serves
+    #                                                 one (Application.live_page; None: a table of every value)
     announce: Callable[[str], None] | None = None  # told the live view's URL once it serves
     distribution: str | None = None  # the installed package whose version metadata.json records
     wall_limit: float | None = None  # [s] of wall time after which the run ends as failed (checked between steps)
@@ -209,10 +213,7 @@ def file_checksum(path: Path) -> str:
 def _versions(distribution: str | None) -> dict[str, str]:
     result = {"python": platform.python_version()}
     for package in ("fmpy", "numpy", *([distribution] if distribution else [])):
-        try:
-            result[package] = importlib_metadata.version(package)
-        except importlib_metadata.PackageNotFoundError:
-            result[package] = "not installed"
+        result[package] = installed_version(package)
     return result
 
 
@@ -424,7 +425,10 @@ def _live_view(options: RunOptions, pacer: RealTimePacer | None) -> LiveView | N
     wanted = options.live if options.live is not None else bool(options.hil)
     if not wanted:
         return None
-    return LiveView(options.live_page, options.interrupt, None if pacer is None else pacer.live)
+    from .live import LiveView  # its server's modules only for a run that serves it
+
+    page = None if options.live_page is None else options.live_page()
+    return LiveView(page, options.interrupt, None if pacer is None else pacer.live)
 
 
 def _advance(sim: Simulation, recorder: CsvRecorder, events: EventFile | None, pacer: RealTimePacer | None,

@@ -173,3 +173,53 @@ def test_plot_draws_the_figures_of_a_run(tmp_path, built_fmus):
     assert main(["run", str(archive), "--out", str(tmp_path / "run"), "--stop-time", "2", "--quiet", "--plot"]) == 0
     for name in ("payload_position", "swing_rates", "ugv_accelerations", "tensions"):
         assert (tmp_path / "run" / f"{name}.png").stat().st_size > 10_000
+
+
+def test_the_version_reader_gives_what_importlib_metadata_gives_for_every_installed_distribution():
+    from importlib import metadata
+
+    from orchestrator.versions import NOT_INSTALLED, installed_version
+
+    names = {d.metadata["Name"] for d in metadata.distributions() if d.metadata["Name"]}
+    assert len(names) > 20  # this environment's packages: fmpy, numpy, casadi, dask, ...
+    for name in sorted(names):
+        assert installed_version(name) == metadata.version(name), name
+        assert installed_version(name.upper().replace("-", "_")) == metadata.version(name), name
+    assert installed_version("no-such-distribution-here") == NOT_INSTALLED
+
+
+#: Modules only other commands need (robot-check's wire protocol, animate, the live view's server) and
+#: importlib.metadata (the email package): loading them made every `cosim run` start about 40 ms later.
+NOT_FOR_A_RUN = ("balloon_app.robot_check", "balloon_app.animation", "balloon_app.live_page", "orchestrator.live",
+                 "cosim.wire", "importlib.metadata", "email.message", "matplotlib")
+
+
+def test_a_run_loads_none_of_the_modules_only_other_commands_need(tmp_path, mock_fmus):
+    path = write_toml(tmp_path / "simple.toml", mock_fmus, SIMPLE)
+    script = ("import sys\nfrom balloon_app.__main__ import main\n"
+              f"sys.argv = ['cosim', 'run', {str(path)!r}, '--out', {str(tmp_path / 'o')!r}, '--quiet']\n"
+              "code = main()\nprint('modules:', code, *sorted(sys.modules))\n")
+    completed = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    _, code, *loaded = completed.stdout.splitlines()[-1].split()
+    assert code == "0", completed.stderr
+    assert "orchestrator.run" in loaded and "fmpy" in loaded  # the probe sees the run's own modules
+    assert sorted(set(NOT_FOR_A_RUN) & set(loaded)) == []
+    meta = json.loads((tmp_path / "o" / "metadata.json").read_text())
+    assert meta["versions"]["balloon-cosim"] not in ("", "not installed") and meta["versions"]["fmpy"]
+
+
+@pytest.mark.parametrize("command", ["run", "build", "robot-check", "animate", "campaign", "hil-bench"])
+def test_each_commands_help_lists_its_options_when_only_that_command_is_configured(command, capsys):
+    with pytest.raises(SystemExit) as done:
+        main([command, "--help"])
+    assert done.value.code == 0
+    text = capsys.readouterr().out
+    assert f"usage: cosim {command}" in text and text.count("--") >= 2, text
+
+
+def test_the_commands_list_names_every_command(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    text = capsys.readouterr().out
+    for command in ("run", "campaign", "build", "robot-check", "animate", "hil-bench", "validate-model"):
+        assert command in text

@@ -147,10 +147,12 @@ def variables_header(model: NativeModel, guid: str) -> str:
 
 
 def densified(function: ca.Function) -> ca.Function:
-    """The Function with dense outputs (column-major, every entry), as the C model reads them."""
+    """The Function with dense outputs (column-major, every entry), as the C model reads them, each subexpression
+    computed once (CasADi's cse merges the nodes that apply the same operation to the same operands, so the values
+    keep their bits: the plant's elastic sub-step 5152 -> 3770 operations, the MPC's RK4 step 10975 -> 10051)."""
     inputs = function.sx_in()
-    return ca.Function(function.name(), inputs, [ca.densify(o) for o in function.call(inputs)],
-                       function.name_in(), function.name_out())
+    outputs = ca.cse([ca.densify(o) for o in function.call(inputs)])
+    return ca.Function(function.name(), inputs, outputs, function.name_in(), function.name_out())
 
 
 def generated_functions(model: NativeModel, folder: Path) -> tuple[str, str]:

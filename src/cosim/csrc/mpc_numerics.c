@@ -40,15 +40,86 @@ COSIM_HOT static void multiply(int r, int q, int c, const double *restrict a, co
     }
 }
 
-/* C (r x c) += A (r x q) B (q x c), A with row stride lda, B and C with row strides ldb, ldc. */
-COSIM_HOT static void multiply_add(int r, int q, int c, const double *restrict a, int lda, const double *restrict b, int ldb,
-                         double *restrict out, int ldc) {
-    int i, k, j;
-    for (i = 0; i < r; i++) {
+/* Columns of a product's row that product_rows sums in registers at a time. */
+#define PRODUCT_BLOCK 16
+
+#if defined(__GNUC__)
+/* Four doubles that GCC and clang keep in one AVX register (two SSE2 ones in the default copy); each lane's
+ * arithmetic is the scalar one (no contraction: -ffp-contract=off). */
+typedef double Lanes __attribute__((vector_size(32), aligned(8), may_alias));
+
+/* out[s + 0..16) = sum over k of a[k] b[k][s + 0..16) for the three column offsets s = s0, s1, s2 at once (b with
+ * row stride ldb), k = 0, 1, ..., zeros of a skipped: twelve independent sums, so the additions' latency overlaps.
+ * Offsets may repeat (the same entries computed twice, to the same values). */
+COSIM_HOT static void product_blocks(int q, const double *restrict a, const double *restrict b, int ldb, int s0, int s1,
+                                     int s2, double *restrict out) {
+    const Lanes zero = {0.0, 0.0, 0.0, 0.0};
+    Lanes x0 = zero, x1 = zero, x2 = zero, x3 = zero, y0 = zero, y1 = zero, y2 = zero, y3 = zero;
+    Lanes z0 = zero, z1 = zero, z2 = zero, z3 = zero;
+    int k;
+    for (k = 0; k < q; k++) {
+        const double ak = a[k], *row = b + (size_t)k * ldb;
+        const Lanes *x = (const Lanes *)(const void *)(row + s0), *y = (const Lanes *)(const void *)(row + s1),
+                    *z = (const Lanes *)(const void *)(row + s2);
+        if (ak == 0.0) continue;
+        x0 += ak * x[0]; x1 += ak * x[1]; x2 += ak * x[2]; x3 += ak * x[3];
+        y0 += ak * y[0]; y1 += ak * y[1]; y2 += ak * y[2]; y3 += ak * y[3];
+        z0 += ak * z[0]; z1 += ak * z[1]; z2 += ak * z[2]; z3 += ak * z[3];
+    }
+    {
+        Lanes *x = (Lanes *)(void *)(out + s0), *y = (Lanes *)(void *)(out + s1), *z = (Lanes *)(void *)(out + s2);
+        x[0] = x0; x[1] = x1; x[2] = x2; x[3] = x3;
+        y[0] = y0; y[1] = y1; y[2] = y2; y[3] = y3;
+        z[0] = z0; z[1] = z1; z[2] = z2; z[3] = z3;
+    }
+}
+#else
+/* out[s + 0..16) = sum over k of a[k] b[k][s + 0..16) for s = s0, s1, s2 (b with row stride ldb), k = 0, 1, ...,
+ * zeros of a skipped. */
+static void product_blocks(int q, const double *restrict a, const double *restrict b, int ldb, int s0, int s1, int s2,
+                           double *restrict out) {
+    const int offsets[3] = {s0, s1, s2};
+    int block, k, j;
+    for (block = 0; block < 3; block++) {
+        double sum[PRODUCT_BLOCK] = {0.0};
+        const double *column = b + offsets[block];
         for (k = 0; k < q; k++) {
-            double aik = a[i * lda + k];
-            if (aik == 0.0) continue;
-            for (j = 0; j < c; j++) out[i * ldc + j] += aik * b[k * ldb + j];
+            if (a[k] == 0.0) continue;
+            for (j = 0; j < PRODUCT_BLOCK; j++) sum[j] += a[k] * column[(size_t)k * ldb + j];
+        }
+        memcpy(out + offsets[block], sum, sizeof sum);
+    }
+}
+#endif
+
+/* The first column of a row's block ``index`` of PRODUCT_BLOCK (the last one ends at column c, c >= the block). */
+static int block_start(int index, int c) {
+    int start = index * PRODUCT_BLOCK;
+    return start + PRODUCT_BLOCK > c ? c - PRODUCT_BLOCK : start;
+}
+
+/* C (r x c) = A (r x q) B (q x c), A with row stride lda, B and C with row strides ldb, ldc. Each entry is
+ * (((0 + A[i][0] B[0][j]) + A[i][1] B[1][j]) + ...), zeros of A skipped: a row's sums are taken PRODUCT_BLOCK
+ * columns at a time, three blocks together, in registers and stored once; when c is no multiple of the block, the
+ * last block ends at column c and overlaps the one before, whose entries it computes again to the same values. */
+COSIM_HOT static void product_rows(int r, int q, int c, const double *restrict a, int lda, const double *restrict b,
+                                   int ldb, double *restrict out, int ldc) {
+    int i, k, j, group, blocks = (c + PRODUCT_BLOCK - 1) / PRODUCT_BLOCK;
+    for (i = 0; i < r; i++) {
+        const double *a_row = a + (size_t)i * lda;
+        double *out_row = out + (size_t)i * ldc;
+        if (c < PRODUCT_BLOCK) {
+            for (j = 0; j < c; j++) out_row[j] = 0.0;
+            for (k = 0; k < q; k++) {
+                if (a_row[k] == 0.0) continue;
+                for (j = 0; j < c; j++) out_row[j] += a_row[k] * b[(size_t)k * ldb + j];
+            }
+            continue;
+        }
+        for (group = 0; group < blocks; group += 3) {
+            int last = blocks - 1;
+            product_blocks(q, a_row, b, ldb, block_start(group, c), block_start(group + 1 < last ? group + 1 : last, c),
+                           block_start(group + 2 < last ? group + 2 : last, c), out_row);
         }
     }
 }
@@ -148,8 +219,7 @@ void cosim_balancing(int n, const double *envelope, const double *start, double 
 COSIM_HOT static void top_product(int n, int m, const double *restrict a, const double *restrict b, const double *restrict bz,
                         double *restrict out) {
     int w = n + m, i, k, j;
-    memset(out, 0, (size_t)n * (size_t)w * sizeof(double));
-    multiply_add(n, n, w, a, w, b, w, out, w);
+    product_rows(n, n, w, a, w, b, w, out, w);
     for (k = 0; k < m; k++) {
         for (j = 0; j < m; j++) {
             double value = bz[k * m + j];
@@ -227,14 +297,9 @@ COSIM_HOT static int pade_top_row(int n, int m, const double *m1, const BlockPow
         result[i] = v[i] + u[i];
         v[i] -= u[i];
     }
-    for (i = 0; i < n; i++) {
-        for (j = 0; j < m; j++) {
-            double sum = 0.0;
-            int k;
-            for (k = 0; k < m; k++) sum += v[i * w + n + k] * p->r[k * m + j];
-            result[i * w + n + j] -= sum;
-        }
-    }
+    product_rows(n, m, m, v + n, w, p->r, m, mix, m); /* (V - U)_y R_z, into mix (free again) */
+    for (i = 0; i < n; i++)
+        for (j = 0; j < m; j++) result[i * w + n + j] -= mix[i * m + j];
     for (i = 0; i < n; i++) memcpy(den + (size_t)i * n, v + (size_t)i * w, (size_t)n * sizeof(double));
     return solve_in_place(n, den, w, result);
 }
@@ -457,13 +522,9 @@ COSIM_HOT void cosim_condense(int N, int nx, int nu, const double *a, const doub
             double sum = dk[r];
             for (q = 0; q < nx; q++) sum += ak[r * nx + q] * ck[q];
             cn[r] = sum;
-            for (q = 0; q < nx; q++) {
-                double arq = ak[r * nx + q];
-                if (arq == 0.0) continue;
-                for (col = 0; col < used; col++) gn[r * width + col] += arq * gk[q * width + col];
-            }
             for (col = 0; col < nu; col++) gn[r * width + used + col] = bk[r * nu + col];
         }
+        product_rows(nx, nx, used, ak, nx, gk, width, gn, width); /* A_k G_k, in the columns of u_0..u_{k-1} */
     }
 }
 

@@ -385,9 +385,10 @@ def test_least_squares_by_jacobi_equals_numpys(shape, rank):
 
 
 def test_the_avx2_copy_of_the_hot_loops_gives_the_bits_of_the_portable_build(tmp_path):
-    """csrc/mpc_numerics.c's COSIM_HOT loops (a second copy for AVX2, picked when the library loads) against a
-    build without that copy (-DCOSIM_PORTABLE): the discretisation, the elimination and the condensing of
-    models of the MPC's sizes (16 coupled states, 21 integrator states, 9 inputs, 14 stages) agree to the bit."""
+    """csrc/mpc_numerics.c's COSIM_HOT loops (a second copy for AVX2, picked when the library loads; the products'
+    sums in vector registers) against a build of plain C loops without that copy (-DCOSIM_PORTABLE): the
+    discretisation, the elimination and the condensing of models of the MPC's sizes (16 coupled states, 21
+    integrator states, 9 inputs, 14 stages) agree to the bit."""
     import ctypes
     import platform
     import subprocess

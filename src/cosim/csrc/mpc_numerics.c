@@ -43,9 +43,10 @@ COSIM_HOT static void multiply(int r, int q, int c, const double *restrict a, co
 /* Columns of a product's row that product_rows sums in registers at a time. */
 #define PRODUCT_BLOCK 16
 
-#if defined(__GNUC__)
+#if defined(__GNUC__) && !defined(COSIM_PORTABLE)
 /* Four doubles that GCC and clang keep in one AVX register (two SSE2 ones in the default copy); each lane's
- * arithmetic is the scalar one (no contraction: -ffp-contract=off). */
+ * arithmetic is the scalar one (no contraction: -ffp-contract=off). -DCOSIM_PORTABLE builds the plain C loop
+ * below instead (any C99 compiler; tests/test_mpc_numerics.py compares the two to the bit). */
 typedef double Lanes __attribute__((vector_size(32), aligned(8), may_alias));
 
 /* out[s + 0..16) = sum over k of a[k] b[k][s + 0..16) for the three column offsets s = s0, s1, s2 at once (b with

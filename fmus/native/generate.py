@@ -41,8 +41,9 @@ HERE = Path(__file__).resolve().parent
 C_SOURCES = HERE / "c"
 COMMON_SOURCES = ("fmi2_cs.c", "cosim_fmu.h")
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-#: Compiler flags: no fused multiply-add, so the C evaluates as CasADi's virtual machine does.
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Werror",
+#: Compiler flags: no fused multiply-add, so the C evaluates as CasADi's virtual machine does; math functions
+#: need not set errno (sqrt is then one instruction; values unchanged: IEEE 754 rounds sqrt correctly).
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-math-errno", "-Wall", "-Werror",
           "-Wno-unused-function", "-Wno-unused-variable")  # the generated code has unused helpers and sizes
 TYPE_PREFIX = {"Real": "R", "Integer": "I", "Boolean": "B", "String": "S"}
 TYPE_CODE = {"Real": "TYPE_REAL", "Integer": "TYPE_INTEGER", "Boolean": "TYPE_BOOLEAN", "String": "TYPE_STRING"}

@@ -125,7 +125,72 @@ COSIM_HOT static void product_rows(int r, int q, int c, const double *restrict a
     }
 }
 
-/* Solve A X = B in place (A n x n destroyed, B n x nrhs overwritten by X) by LU with partial pivoting. */
+#if defined(__GNUC__) && !defined(COSIM_PORTABLE)
+/* target[s + 0..16) -= f[k] rows[k][s + 0..16) for k = 0..count-1 in order (rows with row stride ld; zeros of f
+ * skipped if skip_zeros), for the three column offsets s = s0, s1, s2 at once: every block is loaded before any
+ * is stored, so an offset may repeat (the same block computed twice from the same values). */
+COSIM_HOT static void subtract_blocks(int count, const double *restrict f, const double *restrict rows, int ld, int s0,
+                                      int s1, int s2, double *restrict target, int skip_zeros) {
+    Lanes *x = (Lanes *)(void *)(target + s0), *y = (Lanes *)(void *)(target + s1), *z = (Lanes *)(void *)(target + s2);
+    Lanes x0 = x[0], x1 = x[1], x2 = x[2], x3 = x[3], y0 = y[0], y1 = y[1], y2 = y[2], y3 = y[3];
+    Lanes z0 = z[0], z1 = z[1], z2 = z[2], z3 = z[3];
+    int k;
+    for (k = 0; k < count; k++) {
+        const double fk = f[k], *row = rows + (size_t)k * ld;
+        const Lanes *u = (const Lanes *)(const void *)(row + s0), *v = (const Lanes *)(const void *)(row + s1),
+                    *t = (const Lanes *)(const void *)(row + s2);
+        if (skip_zeros && fk == 0.0) continue;
+        x0 -= fk * u[0]; x1 -= fk * u[1]; x2 -= fk * u[2]; x3 -= fk * u[3];
+        y0 -= fk * v[0]; y1 -= fk * v[1]; y2 -= fk * v[2]; y3 -= fk * v[3];
+        z0 -= fk * t[0]; z1 -= fk * t[1]; z2 -= fk * t[2]; z3 -= fk * t[3];
+    }
+    x[0] = x0; x[1] = x1; x[2] = x2; x[3] = x3;
+    y[0] = y0; y[1] = y1; y[2] = y2; y[3] = y3;
+    z[0] = z0; z[1] = z1; z[2] = z2; z[3] = z3;
+}
+#else
+/* target[s + 0..16) -= f[k] rows[k][s + 0..16) for k = 0..count-1 in order, for s = s0, s1, s2 (see above). */
+static void subtract_blocks(int count, const double *restrict f, const double *restrict rows, int ld, int s0, int s1,
+                            int s2, double *restrict target, int skip_zeros) {
+    const int offsets[3] = {s0, s1, s2};
+    double block[3][PRODUCT_BLOCK];
+    int b, k, j;
+    for (b = 0; b < 3; b++) memcpy(block[b], target + offsets[b], sizeof block[b]);
+    for (b = 0; b < 3; b++)
+        for (k = 0; k < count; k++) {
+            if (skip_zeros && f[k] == 0.0) continue;
+            for (j = 0; j < PRODUCT_BLOCK; j++) block[b][j] -= f[k] * rows[(size_t)k * ld + offsets[b] + j];
+        }
+    for (b = 0; b < 3; b++) memcpy(target + offsets[b], block[b], sizeof block[b]);
+}
+#endif
+
+/* target[0..width) -= f[k] rows[k][0..width) for k = 0..count-1 in order (rows with row stride ld, none of them
+ * target; zeros of f skipped if skip_zeros): three blocks of PRODUCT_BLOCK columns at a time in registers, the last
+ * three ending at column ``width`` (they may overlap each other, never a block of an earlier three, which is stored
+ * already), fewer than PRODUCT_BLOCK columns in a plain loop; each entry's terms in the same order. */
+COSIM_HOT static void subtract_rows(int count, const double *restrict f, const double *restrict rows, int ld,
+                                    double *restrict target, int width, int skip_zeros) {
+    const int triple = 3 * PRODUCT_BLOCK;
+    int start = 0, k, j;
+    for (; width - start >= PRODUCT_BLOCK; start += triple) {
+        int end = width - start > triple ? start + triple : width; /* the columns of these three: [start, end) */
+        subtract_blocks(count, f, rows, ld, start, start + PRODUCT_BLOCK < end - PRODUCT_BLOCK ? start + PRODUCT_BLOCK
+                        : end - PRODUCT_BLOCK, end - PRODUCT_BLOCK, target, skip_zeros);
+        if (end == width) return;
+    }
+    for (k = 0; k < count; k++) {
+        const double fk = f[k], *row = rows + (size_t)k * ld;
+        if (skip_zeros && fk == 0.0) continue;
+        for (j = start; j < width; j++) target[j] -= fk * row[j];
+    }
+}
+
+/* Solve A X = B in place (A n x n destroyed, B n x nrhs overwritten by X) by LU with partial pivoting: A's
+ * elimination column by column keeps its multipliers in place of the zeros it makes (rows swapped whole, B's with
+ * them), then B's rows take the multipliers in their order (forward) and the back substitution, each row as a
+ * whole (subtract_rows): every entry of X gets the operations, in the order, of the elimination that updates B
+ * at each column, so the same bits. */
 COSIM_HOT static int solve_in_place(int n, double *a, int nrhs, double *b) {
     int col, row, j;
     for (col = 0; col < n; col++) {
@@ -152,19 +217,15 @@ COSIM_HOT static int solve_in_place(int n, double *a, int nrhs, double *b) {
         }
         for (row = col + 1; row < n; row++) {
             double factor = a[row * n + col] / a[col * n + col];
+            a[row * n + col] = factor; /* the multiplier, for B's rows */
             if (factor == 0.0) continue;
             for (j = col + 1; j < n; j++) a[row * n + j] -= factor * a[col * n + j];
-            for (j = 0; j < nrhs; j++) b[row * nrhs + j] -= factor * b[col * nrhs + j];
         }
     }
+    for (row = 1; row < n; row++) subtract_rows(row, a + (size_t)row * n, b, nrhs, b + (size_t)row * nrhs, nrhs, 1);
     for (row = n - 1; row >= 0; row--) { /* each b[row][j] less a[row][k] b[k][j] for k in order, then divided */
         double *target = b + (size_t)row * nrhs, pivot = a[row * n + row];
-        int k;
-        for (k = row + 1; k < n; k++) {
-            double factor = a[row * n + k];
-            const double *known = b + (size_t)k * nrhs;
-            for (j = 0; j < nrhs; j++) target[j] -= factor * known[j];
-        }
+        subtract_rows(n - 1 - row, a + (size_t)row * n + row + 1, target + nrhs, nrhs, target, nrhs, 0);
         for (j = 0; j < nrhs; j++) target[j] /= pivot;
     }
     return 0;

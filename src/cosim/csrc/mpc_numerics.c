@@ -275,19 +275,35 @@ void cosim_balancing(int n, const double *envelope, const double *start, double 
 
 /* -- the exponential of block upper-triangular stacks ---------------------------------------------------- */
 
-/* Top block row of A B for block upper-triangular A, B (n top rows, width n + m, common block bz m x m):
- * [A_x B_x, A_x B_y + A_y B_z]. B_z's zeros are skipped: the common block of the MPC's models is the robots'
- * double integrators, nilpotent, so its powers are sparse (Z^3 = 0). */
+/* The nonzero entries of an m x m block, in row-major order: their rows and columns. */
+typedef struct {
+    int count, *row, *col;
+} Pattern;
+
+/* ``pattern`` = the nonzeros of the m x m block z, in row-major order (row and col: m * m ints each). */
+static void find_pattern(int m, const double *z, Pattern *pattern) {
+    int k, j;
+    pattern->count = 0;
+    for (k = 0; k < m; k++)
+        for (j = 0; j < m; j++)
+            if (z[k * m + j] != 0.0) {
+                pattern->row[pattern->count] = k;
+                pattern->col[pattern->count] = j;
+                pattern->count++;
+            }
+}
+
+/* Top block row of A B for block upper-triangular A, B (n top rows, width n + m, common block bz m x m with the
+ * nonzeros ``pattern``): [A_x B_x, A_x B_y + A_y B_z], B_z's nonzeros taken in row-major order (its zeros skipped:
+ * the common block of the MPC's models is the robots' double integrators, nilpotent, so its powers are sparse). */
 COSIM_HOT static void top_product(int n, int m, const double *restrict a, const double *restrict b, const double *restrict bz,
-                        double *restrict out) {
-    int w = n + m, i, k, j;
+                                  const Pattern *pattern, double *restrict out) {
+    int w = n + m, i, e;
     product_rows(n, n, w, a, w, b, w, out, w);
-    for (k = 0; k < m; k++) {
-        for (j = 0; j < m; j++) {
-            double value = bz[k * m + j];
-            if (value == 0.0) continue;
-            for (i = 0; i < n; i++) out[i * w + n + j] += a[i * w + n + k] * value;
-        }
+    for (e = 0; e < pattern->count; e++) {
+        int k = pattern->row[e], j = pattern->col[e];
+        double value = bz[k * m + j];
+        for (i = 0; i < n; i++) out[i * w + n + j] += a[i * w + n + k] * value;
     }
 }
 
@@ -298,15 +314,33 @@ COSIM_HOT static void combine(size_t count, double c0, const double *a, double c
     for (i = 0; i < count; i++) out[i] = c0 * a[i] + c1 * b[i] + c2 * c[i];
 }
 
+/* The common blocks whose nonzeros top_product takes from a Pattern: Z, Z^2, the inner, odd and even polynomials
+ * and the approximant R_z. */
+#define PATTERNS 6
+
 size_t cosim_expm_work_size(int n, int m) {
     size_t top = (size_t)n * (size_t)(n + m), square = (size_t)m * (size_t)m;
-    return 10u * top + 13u * square + (size_t)n * (size_t)n + 2u * (size_t)(n + m);
+    size_t pattern_doubles = (2u * square * sizeof(int) + sizeof(double) - 1) / sizeof(double);
+    return 10u * top + 13u * square + (size_t)n * (size_t)n + 2u * (size_t)(n + m) + PATTERNS * pattern_doubles;
 }
 
-/* The common block's polynomials, computed once for the stack. */
+/* The common block's polynomials, computed once for the stack, and the nonzeros of those top_product uses. */
 typedef struct {
     double *z1, *z2, *z4, *z6, *inner, *odd, *u, *even, *v, *r, *t1, *t2, *t3;
+    Pattern z1_nz, z2_nz, inner_nz, odd_nz, even_nz, r_nz;
 } BlockPowers;
+
+/* Point the patterns of ``p`` into ``memory`` (PATTERNS of them, 2 m^2 ints each). */
+static void place_patterns(int m, int *memory, BlockPowers *p) {
+    Pattern *patterns[PATTERNS] = {&p->z1_nz, &p->z2_nz, &p->inner_nz, &p->odd_nz, &p->even_nz, &p->r_nz};
+    size_t square = (size_t)m * (size_t)m;
+    int i;
+    for (i = 0; i < PATTERNS; i++) {
+        patterns[i]->count = 0;
+        patterns[i]->row = memory + 2u * square * (size_t)i;
+        patterns[i]->col = patterns[i]->row + square;
+    }
+}
 
 COSIM_HOT static int common_block(int m, const double *z1_in, BlockPowers *p) {
     const double *b = PADE13;
@@ -316,12 +350,17 @@ COSIM_HOT static int common_block(int m, const double *z1_in, BlockPowers *p) {
     multiply(m, m, m, p->z1, p->z1, p->z2);
     multiply(m, m, m, p->z2, p->z2, p->z4);
     multiply(m, m, m, p->z4, p->z2, p->z6);
+    find_pattern(m, p->z1, &p->z1_nz);
+    find_pattern(m, p->z2, &p->z2_nz);
     combine(count, b[13], p->z6, b[11], p->z4, b[9], p->z2, p->inner);
+    find_pattern(m, p->inner, &p->inner_nz);
     multiply(m, m, m, p->z6, p->inner, p->odd);
     for (i = 0; i < count; i++) p->odd[i] += b[7] * p->z6[i] + b[5] * p->z4[i] + b[3] * p->z2[i];
     for (i = 0; i < (size_t)m; i++) p->odd[i * (size_t)m + i] += b[1];
+    find_pattern(m, p->odd, &p->odd_nz);
     multiply(m, m, m, p->z1, p->odd, p->u);
     combine(count, b[12], p->z6, b[10], p->z4, b[8], p->z2, p->even);
+    find_pattern(m, p->even, &p->even_nz);
     multiply(m, m, m, p->z6, p->even, p->v);
     for (i = 0; i < count; i++) p->v[i] += b[6] * p->z6[i] + b[4] * p->z4[i] + b[2] * p->z2[i];
     for (i = 0; i < (size_t)m; i++) p->v[i * (size_t)m + i] += b[0];
@@ -330,7 +369,12 @@ COSIM_HOT static int common_block(int m, const double *z1_in, BlockPowers *p) {
         p->t1[i] = p->v[i] - p->u[i];
         p->r[i] = p->v[i] + p->u[i];
     }
-    return m > 0 ? solve_in_place(m, p->t1, m, p->r) : 0;
+    if (m > 0) {
+        int status = solve_in_place(m, p->t1, m, p->r);
+        if (status) return status;
+    }
+    find_pattern(m, p->r, &p->r_nz);
+    return 0;
 }
 
 /* One model's Pade-13 approximant (top row) of the scaled m1 (n x (n + m)) into result. */
@@ -340,18 +384,18 @@ COSIM_HOT static int pade_top_row(int n, int m, const double *m1, const BlockPow
     size_t top = (size_t)n * (size_t)w;
     double *m2 = work, *m4 = m2 + top, *m6 = m4 + top, *mix = m6 + top, *inner = mix + top, *u = inner + top,
            *v = u + top, *den = v + top;
-    top_product(n, m, m1, m1, p->z1, m2);
-    top_product(n, m, m2, m2, p->z2, m4);
-    top_product(n, m, m4, m2, p->z2, m6);
+    top_product(n, m, m1, m1, p->z1, &p->z1_nz, m2);
+    top_product(n, m, m2, m2, p->z2, &p->z2_nz, m4);
+    top_product(n, m, m4, m2, p->z2, &p->z2_nz, m6);
     /* U = M [M^6 (b13 M^6 + b11 M^4 + b9 M^2) + b7 M^6 + b5 M^4 + b3 M^2 + b1 I] */
     combine(top, b[13], m6, b[11], m4, b[9], m2, mix);
-    top_product(n, m, m6, mix, p->inner, inner);
+    top_product(n, m, m6, mix, p->inner, &p->inner_nz, inner);
     for (i = 0; i < (int)top; i++) inner[i] += b[7] * m6[i] + b[5] * m4[i] + b[3] * m2[i];
     for (i = 0; i < n; i++) inner[i * w + i] += b[1];
-    top_product(n, m, m1, inner, p->odd, u);
+    top_product(n, m, m1, inner, p->odd, &p->odd_nz, u);
     /* V = M^6 (b12 M^6 + b10 M^4 + b8 M^2) + b6 M^6 + b4 M^4 + b2 M^2 + b0 I */
     combine(top, b[12], m6, b[10], m4, b[8], m2, mix);
-    top_product(n, m, m6, mix, p->even, v);
+    top_product(n, m, m6, mix, p->even, &p->even_nz, v);
     for (i = 0; i < (int)top; i++) v[i] += b[6] * m6[i] + b[4] * m4[i] + b[2] * m2[i];
     for (i = 0; i < n; i++) v[i * w + i] += b[0];
     /* R = (V - U)^-1 (V + U), block by block: numerator's right block less (V - U)_y R_z, then the top rows */
@@ -379,6 +423,7 @@ COSIM_HOT int cosim_expm_top_row(int K, int n, int m, const double *top, size_t 
     p.z1 = zmem; p.z2 = p.z1 + square; p.z4 = p.z2 + square; p.z6 = p.z4 + square; p.inner = p.z6 + square;
     p.odd = p.inner + square; p.u = p.odd + square; p.even = p.u + square; p.v = p.even + square;
     p.r = p.v + square; p.t1 = p.r + square; p.t2 = p.t1 + square; p.t3 = p.t2 + square;
+    place_patterns(m, (int *)(void *)(column_scale + 2 * (n + m)), &p);
     /* C: powers of two bringing Y's balanced columns to 1-norms of at most one */
     for (j = 0; j < m; j++) {
         double largest = 0.0;
@@ -422,11 +467,12 @@ COSIM_HOT int cosim_expm_top_row(int K, int n, int m, const double *top, size_t 
     for (i = 0; i < squarings; i++) {
         for (k = 0; k < K; k++) {
             double *r = result + (size_t)k * top_size;
-            top_product(n, m, r, r, p.r, m1);
+            top_product(n, m, r, r, p.r, &p.r_nz, m1);
             memcpy(r, m1, top_size * sizeof(double));
         }
         multiply(m, m, m, p.r, p.r, p.t3);
         memcpy(p.r, p.t3, square * sizeof(double));
+        find_pattern(m, p.r, &p.r_nz);
     }
     for (k = 0; k < K; k++)
         for (i = 0; i < n; i++)

@@ -25,6 +25,13 @@ static const double PADE13[14] = {64764752532480000.0, 32382376266240000.0, 7771
 #define COSIM_HOT
 #endif
 
+/* fmax(running, value) for a running maximum that starts at a number: value if it is larger, else running (so a
+ * NaN value is passed over, as fmax does; equal values keep running, as glibc's fmax keeps its first argument);
+ * inline, where fmax is a call. */
+static inline double running_max(double running, double value) {
+    return value > running ? value : running;
+}
+
 /* -- small dense linear algebra ------------------------------------------------------------------------- */
 
 /* C (r x c) = A (r x q) B (q x c). */
@@ -250,7 +257,7 @@ void cosim_balancing(int n, const double *envelope, const double *start, double 
                      int max_iterations, double *scale, double *work) {
     double *positive = work, *w = work + (size_t)n * (size_t)n, *sums = w + n, largest = 0.0;
     int i, j, iteration;
-    for (i = 0; i < n * n; i++) largest = fmax(largest, fabs(envelope[i]));
+    for (i = 0; i < n * n; i++) largest = running_max(largest, fabs(envelope[i]));
     if (largest == 0.0) {
         for (i = 0; i < n; i++) scale[i] = 1.0;
         return;
@@ -264,8 +271,8 @@ void cosim_balancing(int n, const double *envelope, const double *start, double 
             for (i = 0; i < n; i++) sum += w[i] * positive[i * n + j];
             sums[j] = sum;
             low = fmin(low, sum / w[j]);
-            high = fmax(high, sum / w[j]);
-            top = fmax(top, sum);
+            high = running_max(high, sum / w[j]);
+            top = running_max(top, sum);
         }
         if (high <= (1.0 + tolerance) * low) break;
         for (j = 0; j < n; j++) w[j] = sums[j] / top;
@@ -430,7 +437,7 @@ COSIM_HOT int cosim_expm_top_row(int K, int n, int m, const double *top, size_t 
         for (k = 0; k < K; k++) {
             double sum = 0.0;
             for (i = 0; i < n; i++) sum += fabs(top[(size_t)k * stride + (size_t)i * w + n + j]) / state_scale[i];
-            largest = fmax(largest, sum * dt);
+            largest = running_max(largest, sum * dt);
         }
         input_scale[j] = largest > 0.0 ? exp2(-ceil(log2(largest))) : 1.0;
     }
@@ -441,13 +448,13 @@ COSIM_HOT int cosim_expm_top_row(int K, int n, int m, const double *top, size_t 
         for (j = 0; j < n; j++) {
             double sum = 0.0;
             for (i = 0; i < n; i++) sum += fabs(top[(size_t)k * stride + (size_t)i * w + j] * dt * column_scale[j] / state_scale[i]);
-            norm = fmax(norm, sum);
+            norm = running_max(norm, sum);
         }
     }
     for (j = 0; j < m; j++) {
         double sum = 1.0;
         for (i = 0; i < m; i++) sum += fabs(z[i * m + j] * dt * input_scale[j] / input_scale[i]);
-        norm = fmax(norm, sum);
+        norm = running_max(norm, sum);
     }
     if (!isfinite(norm)) return COSIM_SINGULAR;
     if (norm > COSIM_PADE13_THETA) squarings = (int)ceil(log2(norm / COSIM_PADE13_THETA));
@@ -519,7 +526,7 @@ COSIM_HOT int cosim_zoh(int K, int n, int m, const double *models, int split, do
     for (i = 0; i < split; i++)
         for (j = 0; j < split; j++) {
             double largest = 0.0;
-            for (k = 0; k < K; k++) largest = fmax(largest, fabs(models[(size_t)k * model_size + (size_t)i * cols + j]));
+            for (k = 0; k < K; k++) largest = running_max(largest, fabs(models[(size_t)k * model_size + (size_t)i * cols + j]));
             envelope[i * split + j] = largest * dt;
         }
     if (*scaled != split || cosim_balanced_norm(split, envelope, state_scale) > COSIM_PADE13_THETA) {
@@ -562,8 +569,8 @@ COSIM_HOT int cosim_eliminate_tensions(int N, int nx, int nt, int na, const doub
                              const unsigned char *slack, double *f, double *j, double *t, double *a, double *b,
                              double *dd, double *work) {
     int k, r, c, q, nb = nt + na, width = nx + na + 1;
-    double *matrix = work, *rhs = matrix + (size_t)nt * nt;
-    if (N < 1 || nx < 1 || nt < 1 || na < 0) return COSIM_BAD_SIZE;
+    double *matrix = work, *rhs = matrix + (size_t)nt * nt, *negated = rhs + (size_t)nt * width; /* nt <= nx */
+    if (N < 1 || nx < 1 || nt < 1 || na < 0 || nt > nx) return COSIM_BAD_SIZE;
     for (k = 0; k < N; k++) {
         const double *ak = a_d + (size_t)k * nx * nx, *bk = b_d + (size_t)k * nx * nb, *dk = d + (size_t)k * nx;
         const double *ck = taut_rows + (size_t)k * nt * nx, *hk = taut_rhs + (size_t)k * nt;
@@ -571,19 +578,14 @@ COSIM_HOT int cosim_eliminate_tensions(int N, int nx, int nt, int na, const doub
         double *atk = a + (size_t)k * nx * nx, *btk = b + (size_t)k * nx * na, *dtk = dd + (size_t)k * nx;
         int status;
         /* (C B_T - E) T = h - C (A x + B_a a + d): the matrix, and the right-hand side [C A, C B_a, h - C d];
-         * each entry a sum over q in order, accumulated row by row (the same operations as a dot product) */
+         * each entry a sum over q in order (product_rows passes over C's zeros, whose terms, of finite entries,
+         * would leave every sum's bits as they are: a sum from +0 is never -0) */
+        product_rows(nt, nx, nt, ck, nx, bk, nb, matrix, nt);               /* C B_T */
+        product_rows(nt, nx, nx, ck, nx, ak, nx, rhs, width);               /* C A */
+        product_rows(nt, nx, na, ck, nx, bk + nt, nb, rhs + nx, width);     /* C B_a */
         for (r = 0; r < nt; r++) {
             double *matrix_r = matrix + (size_t)r * nt, *rhs_r = rhs + (size_t)r * width, sum = 0.0;
-            for (c = 0; c < nt; c++) matrix_r[c] = 0.0;
-            for (c = 0; c < nx + na; c++) rhs_r[c] = 0.0;
-            for (q = 0; q < nx; q++) {
-                double crq = ck[r * nx + q];
-                const double *bq = bk + (size_t)q * nb, *aq = ak + (size_t)q * nx;
-                for (c = 0; c < nt; c++) matrix_r[c] += crq * bq[c];
-                for (c = 0; c < nx; c++) rhs_r[c] += crq * aq[c];
-                for (c = 0; c < na; c++) rhs_r[nx + c] += crq * bq[nt + c];
-                sum += crq * dk[q];
-            }
+            for (q = 0; q < nx; q++) sum += ck[r * nx + q] * dk[q];
             if (compliance) matrix_r[r] -= compliance[r];
             rhs_r[nx + na] = hk[r] - sum;
             if (slack && slack[(size_t)k * nt + r]) { /* T_k,r = 0: its row replaced */
@@ -599,17 +601,16 @@ COSIM_HOT int cosim_eliminate_tensions(int N, int nx, int nt, int na, const doub
             tk[r] = rhs[r * width + nx + na];
         }
         /* A~ = A + B_T F, B~ = B_a + B_T J, d~ = d + B_T t */
-        for (r = 0; r < nx; r++) {
+        for (r = 0; r < nx; r++) { /* x + b f as x - (-b) f, to the bit: subtract_rows, every term, in order */
             double *at_r = atk + (size_t)r * nx, *bt_r = btk + (size_t)r * na, sum = dk[r];
             memcpy(at_r, ak + (size_t)r * nx, (size_t)nx * sizeof(double));
             memcpy(bt_r, bk + (size_t)r * nb + nt, (size_t)na * sizeof(double));
             for (q = 0; q < nt; q++) {
-                double brq = bk[r * nb + q];
-                const double *fq = fk + (size_t)q * nx, *jq = jk + (size_t)q * na;
-                for (c = 0; c < nx; c++) at_r[c] += brq * fq[c];
-                for (c = 0; c < na; c++) bt_r[c] += brq * jq[c];
-                sum += brq * tk[q];
+                negated[q] = -bk[r * nb + q];
+                sum += bk[r * nb + q] * tk[q];
             }
+            subtract_rows(nt, negated, fk, nx, at_r, nx, 0);
+            subtract_rows(nt, negated, jk, na, bt_r, na, 0);
             dtk[r] = sum;
         }
     }
@@ -633,6 +634,28 @@ COSIM_HOT void cosim_condense(int N, int nx, int nu, const double *a, const doub
             for (col = 0; col < nu; col++) gn[r * width + used + col] = bk[r * nu + col];
         }
         product_rows(nx, nx, used, ak, nx, gk, width, gn, width); /* A_k G_k, in the columns of u_0..u_{k-1} */
+    }
+}
+
+COSIM_HOT void cosim_dot_rows(int count, const double *rows, size_t stride, const double *v, int length,
+                              const double *start, double *out) {
+    int r = 0, c;
+    for (; r + 4 <= count; r += 4) { /* four independent chains: the additions' latency overlaps */
+        const double *r0 = rows + (size_t)r * stride, *r1 = r0 + stride, *r2 = r1 + stride, *r3 = r2 + stride;
+        double s0 = start[r], s1 = start[r + 1], s2 = start[r + 2], s3 = start[r + 3];
+        for (c = 0; c < length; c++) {
+            s0 += r0[c] * v[c];
+            s1 += r1[c] * v[c];
+            s2 += r2[c] * v[c];
+            s3 += r3[c] * v[c];
+        }
+        out[r] = s0; out[r + 1] = s1; out[r + 2] = s2; out[r + 3] = s3;
+    }
+    for (; r < count; r++) {
+        const double *row = rows + (size_t)r * stride;
+        double sum = start[r];
+        for (c = 0; c < length; c++) sum += row[c] * v[c];
+        out[r] = sum;
     }
 }
 
@@ -746,7 +769,7 @@ COSIM_HOT double cosim_qp_objective(int N, int nx, int nt, int ny, int ns, const
         for (c = 0; c < na; c++) sum += accel_gradient_map[i * na + c] * committed[c];
         gradient[i] -= 2.0 * sum;
     }
-    for (i = 0; i < nf * nf; i++) scale = fmax(scale, fabs(hessian[i]));
+    for (i = 0; i < nf * nf; i++) scale = running_max(scale, fabs(hessian[i]));
     if (!(scale > 0.0)) scale = 1.0;
     if (damping > 0.0) { /* mu |w - w_nom|^2 (Levenberg-Marquardt), zero at a fixed point */
         double mu = damping * scale;

@@ -62,6 +62,11 @@ int cosim_eliminate_tensions(int N, int nx, int nt, int na, const double *a_d, c
                              const unsigned char *slack, double *f, double *j, double *t, double *a, double *b,
                              double *dd, double *work);
 
+/* out[r] = start[r] + sum over c of rows[r * stride + c] v[c] for r < count, each sum over c = 0, 1, ... in order (four
+ * rows at a time, their additions interleaved: the same bits as one row after the other). */
+void cosim_dot_rows(int count, const double *rows, size_t stride, const double *v, int length, const double *start,
+                    double *out);
+
 /* G ((N + 1) x nx x N nu) and c ((N + 1) x nx) with x_k = G_k U + c_k, k = 0..N (G_0 = 0, c_0 = x0), for
  * x_{k+1} = A_k x_k + B_k u_k + d_k (a N x nx x nx, b N x nx x nu, d N x nx). */
 void cosim_condense(int N, int nx, int nu, const double *a, const double *b, const double *d, const double *x0,

@@ -231,20 +231,12 @@ static int breaks_a_row_left_out(int nf, int count, const Work *w) {
 
 /* U = [T_k, a_k] (a_0 committed) and X = G w + c of the solution w. */
 static void write_plan(const CosimStageModel *m, const CosimStageInput *in, const Work *w, CosimStageResult *out) {
-    int N = m->N, nx = m->nx, nt = m->nt, na = 2 * nt, nu = 3 * nt, nf = (N - 1) * na, k, r, c;
-    for (k = 0; k < N; k++) {
-        for (r = 0; r < nt; r++) {
-            double sum = w->toff[k * nt + r];
-            for (c = 0; c < nf; c++) sum += w->trows[((size_t)k * nt + r) * nf + c] * w->w[c];
-            out->u[k * nu + r] = sum;
-        }
+    int N = m->N, nx = m->nx, nt = m->nt, na = 2 * nt, nu = 3 * nt, nf = (N - 1) * na, k, r;
+    for (k = 0; k < N; k++) { /* T_k = toff_k + trows_k w, then the accelerations */
+        cosim_dot_rows(nt, w->trows + (size_t)k * nt * nf, (size_t)nf, w->w, nf, w->toff + (size_t)k * nt, out->u + (size_t)k * nu);
         for (r = 0; r < na; r++) out->u[k * nu + nt + r] = k == 0 ? in->committed[r] : w->w[(k - 1) * na + r];
-        for (r = 0; r < nx; r++) {
-            double sum = w->offset[k * nx + r];
-            for (c = 0; c < nf; c++) sum += w->gamma[((size_t)k * nx + r) * nf + c] * w->w[c];
-            out->x[k * nx + r] = sum;
-        }
     }
+    cosim_dot_rows(N * nx, w->gamma, (size_t)nf, w->w, nf, w->offset, out->x); /* x_{k+1} = c_k + Gamma_k w, all k */
     memcpy(out->transitions, w->a, (size_t)N * nx * nx * sizeof(double));
 }
 

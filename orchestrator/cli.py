@@ -134,8 +134,8 @@ def no_options(parser: argparse.ArgumentParser) -> None:
 def build_parser(application: Application, chosen: str | None = None) -> argparse.ArgumentParser:
     """The whole command line: the engine's commands and the application's. With ``chosen`` (the command the
     arguments name) only that command's options are added: configuring one may import what only it needs
-    (``cosim run`` then starts without the modules of robot-check or animate); the list of commands and their
-    help lines stay whole."""
+    (``run`` then starts without the modules of the application's other commands); the list of commands and
+    their help lines stay whole."""
     parser = argparse.ArgumentParser(prog=application.prog, description=application.description)
     sub = parser.add_subparsers(dest="command", required=True)
     for command in (*engine_commands(application), *application.commands):

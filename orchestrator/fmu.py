@@ -59,13 +59,13 @@ class Fmu:
         self.path = Path(path)
         if not self.path.exists():
             raise ScenarioError(f"FMU file {self.path} does not exist")
-        try:
-            self.model_description = read_model_description(str(self.path))
+        self.unzip_dir = extracted(self.path, "fmu")  # ScenarioError for a file that is no (safe) zip archive
+        try:  # from the unpacked folder: the archive is not decompressed twice
+            self.model_description = read_model_description(str(self.unzip_dir))
         except Exception as error:  # fmpy raises plain exceptions for unreadable files
             raise ScenarioError(f"FMU file {self.path} cannot be read: {error}") from None
         if self.model_description.coSimulation is None:
             raise ScenarioError(f"FMU file {self.path} has no co-simulation interface")
-        self.unzip_dir = extracted(self.path, "fmu")
         self.variables = {v.name: v for v in self.model_description.modelVariables}
         self._signature = file_signature(self.path)
 

@@ -107,6 +107,9 @@ class Simulation:
         self.step_number = 0
         self.steps = {c.name: scenario.step_of(c.name) for c in scenario.components}
         self.order = self.report.gauss_seidel_order or tuple(c.name for c in scenario.components)
+        self._schedule = tuple((name, self.steps[name]) for name in self.order)  # (component, step [ns]) in order
+        self._step_seconds = {name: ns_to_seconds(step) for name, step in self.steps.items()}
+        self._now_seconds = 0.0  # the base step's start [s], for _do_step
         self.algorithm: Algorithm = ALGORITHM_TYPES[scenario.algorithm]()
         self._exchange: Exchange | None = None
         self._observers: list[Observer] = []
@@ -191,16 +194,21 @@ class Simulation:
         for manipulator in self._manipulators:
             manipulator.step_commencing(self._view)
         start = self.scenario.start_ns
-        due = [name for name in self.order if (t - start) % self.steps[name] == 0]
-        seconds = ns_to_seconds(t)
-        self.algorithm.step(due, self._exchange,
-                            lambda name: self.instances[name].do_step(seconds, ns_to_seconds(self.steps[name])))
+        self._now_seconds = ns_to_seconds(t)
+        self.algorithm.step(self._components_at(t - start), self._exchange, self._do_step)
         self.time_ns = t + self.scenario.base_step_ns
         self.step_number += 1
-        elapsed = self.time_ns - start
-        self._exchange.publish(self.algorithm.publish_after([n for n in self.order if elapsed % self.steps[n] == 0]))
+        self._exchange.publish(self.algorithm.publish_after(self._components_at(self.time_ns - start)))
         for observer in self._observers:
             observer.step_complete(self._view)
+
+    def _components_at(self, elapsed_ns: int) -> list[str]:
+        """The components whose communication steps divide ``elapsed_ns`` (due to step, or ending one), in order."""
+        return [name for name, step in self._schedule if elapsed_ns % step == 0]
+
+    def _do_step(self, name: str) -> None:
+        """fmi2DoStep of one component over its communication step from the base step's start."""
+        self.instances[name].do_step(self._now_seconds, self._step_seconds[name])
 
     def close(self) -> None:
         """Terminate and free every instance (also after a failure), then delete the extracted FMUs; with a pool,

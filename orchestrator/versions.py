@@ -17,7 +17,7 @@ NOT_INSTALLED = "not installed"
 
 
 def installed_version(name: str) -> str:
-    """The version of distribution ``name`` (any spelling: 'balloon-cosim', 'balloon_cosim'), or NOT_INSTALLED."""
+    """The version of distribution ``name`` (any spelling: 'my-package', 'My_Package'), or NOT_INSTALLED."""
     wanted = normalized_name(name)
     for entry in sys.path:
         folder = Path(entry or ".")

@@ -223,3 +223,35 @@ def test_the_commands_list_names_every_command(capsys):
     text = capsys.readouterr().out
     for command in ("run", "campaign", "build", "robot-check", "animate", "hil-bench", "validate-model"):
         assert command in text
+
+
+def test_the_command_ends_with_its_code_after_every_exit_function_and_with_its_output_whole(tmp_path, mock_fmus):
+    """orchestrator.process_exit: the process skips only the teardown of its modules; exit functions registered
+    during the command (here a temporary folder's removal, as tempfile and multiprocessing register theirs) still
+    run, the output is whole, and the exit code is the command's (0, then 2 for a user's error)."""
+    path = write_toml(tmp_path / "simple.toml", mock_fmus, SIMPLE)
+    scratch = tmp_path / "scratch"
+    script = ("import atexit, shutil, sys\nfrom pathlib import Path\nimport balloon_app.cli as cli\n"
+              "from balloon_app.__main__ import main\n"
+              f"folder = Path({str(scratch)!r}); folder.mkdir()\n"
+              "command = cli.main\n"
+              "def registering(*args):  # an exit function registered during the command, as tempfile's are\n"
+              "    atexit.register(shutil.rmtree, folder)\n"
+              "    code = command(*args)\n"
+              "    sys.stdout.write('x' * 100000)  # output still in its buffer when the command returns\n"
+              "    return code\n"
+              "cli.main = registering\n"
+              "sys.argv = ['cosim', *sys.argv[1:]]\n"
+              "raise SystemExit(main())\n")
+    done = subprocess.run([sys.executable, "-c", script, "run", str(path), "--out", str(tmp_path / "o"), "--quiet"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.endswith("x" * 100000) and "completed" in done.stdout
+    assert not scratch.exists()  # the exit function registered after the entry point's ran
+    assert json.loads((tmp_path / "o" / "metadata.json").read_text())["status"] == "completed"
+    scratch.mkdir()
+    refused = subprocess.run([sys.executable, "-c", script.replace("folder.mkdir()", "pass"), "run",
+                              str(tmp_path / "missing.toml"), "--out", str(tmp_path / "o2")],
+                             capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2 and "missing.toml: cannot be read" in refused.stderr
+    assert refused.stdout.endswith("x" * 100000) and not scratch.exists()

@@ -179,7 +179,7 @@ static size_t carve_work(const CosimMpc *c, double *base, SampleWork *w) {
     TAKE(z0, nx); TAKE(measured, nx); TAKE(u_nom, (size_t)N * nu); TAKE(x_nom, (size_t)N * nx);
     TAKE(refs, (size_t)N * ny); TAKE(state_rows, (size_t)ns * nx + 1); TAKE(state_targets, ns + 1);
     TAKE(lengths_sq, nt); TAKE(t_prev, nt); TAKE(trim, nd);
-    TAKE(plan_u, (size_t)N * nu); TAKE(plan_x, (size_t)N * nx); TAKE(transitions, (size_t)N * nx * nx);
+    TAKE(plan_u, (size_t)N * nu); TAKE(plan_x, (size_t)N * nx); TAKE(transitions, (size_t)2 * nx * nx);
     TAKE(sensitivity, (size_t)split * nd); TAKE(refs3, (size_t)N * 3); TAKE(error, split); TAKE(step, nd);
     TAKE(model, (size_t)nx * width); TAKE(y, ny); TAKE(yx, (size_t)ny * nx); TAKE(k, nt); TAKE(kx, (size_t)nt * nx);
     TAKE(f0, nv); TAKE(bt, (size_t)nv * nt); TAKE(bd, (size_t)nv * nd); TAKE(projector, (size_t)nv * nv);

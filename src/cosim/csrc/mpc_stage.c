@@ -237,7 +237,7 @@ static void write_plan(const CosimStageModel *m, const CosimStageInput *in, cons
         for (r = 0; r < na; r++) out->u[k * nu + nt + r] = k == 0 ? in->committed[r] : w->w[(k - 1) * na + r];
     }
     cosim_dot_rows(N * nx, w->gamma, (size_t)nf, w->w, nf, w->offset, out->x); /* x_{k+1} = c_k + Gamma_k w, all k */
-    memcpy(out->transitions, w->a, (size_t)N * nx * nx * sizeof(double));
+    memcpy(out->transitions, w->a, (size_t)(N < 2 ? N : 2) * nx * nx * sizeof(double)); /* the observer's two */
 }
 
 int cosim_stage_solve(const CosimStageModel *m, CosimStageInput *in, CosimStageResult *out, double *work) {

@@ -55,7 +55,8 @@ typedef struct {
 } CosimStageInput;
 
 typedef struct {
-    double *u, *x, *transitions;      /* out: N x 3 nt, N x nx, N x nx x nx (dx_{k+1}/dx_k, tensions eliminated) */
+    double *u, *x, *transitions;      /* out: N x 3 nt, N x nx, and the first two dx_{k+1}/dx_k (min(N, 2) x nx x nx,
+                                       * tensions eliminated: what the observer needs) */
     int flag, iterations;             /* DAQP's on the rows near a bound */
     int all_rows, all_flag, all_iterations;     /* re-solved with every row */
     int softened, retry_flag, retry_iterations; /* re-solved with the tension rows soft */

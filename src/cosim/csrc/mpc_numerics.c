@@ -34,19 +34,6 @@ static inline double running_max(double running, double value) {
 
 /* -- small dense linear algebra ------------------------------------------------------------------------- */
 
-/* C (r x c) = A (r x q) B (q x c). */
-COSIM_HOT static void multiply(int r, int q, int c, const double *restrict a, const double *restrict b, double *restrict out) {
-    int i, k, j;
-    memset(out, 0, (size_t)r * (size_t)c * sizeof(double));
-    for (i = 0; i < r; i++) {
-        for (k = 0; k < q; k++) {
-            double aik = a[i * q + k];
-            if (aik == 0.0) continue;
-            for (j = 0; j < c; j++) out[i * c + j] += aik * b[k * c + j];
-        }
-    }
-}
-
 /* Columns of a product's row that product_rows sums in registers at a time. */
 #define PRODUCT_BLOCK 16
 
@@ -130,6 +117,11 @@ COSIM_HOT static void product_rows(int r, int q, int c, const double *restrict a
                            block_start(group + 2 < last ? group + 2 : last, c), out_row);
         }
     }
+}
+
+/* C (r x c) = A (r x q) B (q x c), all three dense with rows of their own widths. */
+static void multiply(int r, int q, int c, const double *restrict a, const double *restrict b, double *restrict out) {
+    product_rows(r, q, c, a, q, b, c, out, c);
 }
 
 #if defined(__GNUC__) && !defined(COSIM_PORTABLE)

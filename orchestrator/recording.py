@@ -4,6 +4,8 @@ results.csv: first column ``time`` [s], then one column per recorded variable
 named ``component.variable``. Rows are flushed to disk at least every
 ``flush_interval`` wall seconds and when the recorder is closed, so a run that
 fails or is interrupted keeps every completed step. Units go to metadata.json.
+A number is written as the shortest text that reads back as the same float (orjson's format, e.g. 0.00001,
+1e+16; a row holding nan or inf is written by Python's repr, the only one with text for those).
 
 The recorder also keeps the numbers it wrote, up to ``memory_cells`` cells (MEMORY_CELLS: 32 MiB of float64),
 so that the run's judge and a campaign's metrics get them without reading results.csv back (``recorded()``).
@@ -22,6 +24,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+import orjson
 
 from .errors import OrchestratorError, ScenarioError
 from .interrupts import Interrupted
@@ -68,6 +72,19 @@ def resolve_recorded(observable: Observable, requested: list[Endpoint] | None) -
     if problems:
         raise ScenarioError("\n".join(problems))
     return result
+
+
+def number_row(time_s: float, values: list) -> str:
+    """The CSV row ``time_s,values...\\n`` of floats and ints, each cell the shortest text that reads back as
+    the same number: orjson's (its float format is shortest round-trip), or repr where orjson has none
+    (nan and inf, which it writes as null; an int beyond 64 bits)."""
+    try:
+        text = orjson.dumps([time_s, *values])
+    except orjson.JSONEncodeError:
+        text = b"null"
+    if b"null" in text:
+        return ",".join(map(repr, [time_s, *values])) + "\n"
+    return text[1:-1].decode("ascii") + "\n"
 
 
 #: The most cells (time included) a recorder keeps in memory besides writing them: 32 MiB of float64.
@@ -136,8 +153,10 @@ class CsvRecorder:
 
     def _write_cells(self, time_s: float, values: list) -> None:
         """One row of results.csv."""
-        # Reals and Integers (the common case) are all written by repr: one map, no per-cell call
-        cells = map(repr, values) if self._by_repr else [f(value) for f, value in zip(self._formats, values)]
+        if self._by_repr:  # Reals and Integers (the common case): the whole row in one call
+            self._file.write(number_row(time_s, values))
+            return
+        cells = [f(value) for f, value in zip(self._formats, values)]
         if self._plain:  # numbers only: no cell needs CSV quoting
             self._file.write(repr(time_s) + "," + ",".join(cells) + "\n")
         else:

@@ -42,9 +42,11 @@ C_SOURCES = HERE / "c"
 COMMON_SOURCES = ("fmi2_cs.c", "cosim_fmu.h")
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 #: Compiler flags: no fused multiply-add, so the C evaluates as CasADi's virtual machine does; math functions
-#: need not set errno (sqrt is then one instruction; values unchanged: IEEE 754 rounds sqrt correctly).
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-math-errno", "-Wall", "-Werror",
-          "-Wno-unused-function", "-Wno-unused-variable")  # the generated code has unused helpers and sizes
+#: need not set errno (sqrt is then one instruction; values unchanged: IEEE 754 rounds sqrt correctly); calls
+#: within the library go straight to its own functions, which may be inlined (-fno-semantic-interposition:
+#: with -fPIC alone every call of a global function, down to CasADi's casadi_sq, went through the PLT).
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-math-errno", "-fno-semantic-interposition",
+          "-Wall", "-Werror", "-Wno-unused-function", "-Wno-unused-variable")  # generated code: unused helpers, sizes
 TYPE_PREFIX = {"Real": "R", "Integer": "I", "Boolean": "B", "String": "S"}
 TYPE_CODE = {"Real": "TYPE_REAL", "Integer": "TYPE_INTEGER", "Boolean": "TYPE_BOOLEAN", "String": "TYPE_STRING"}
 CAUSALITY_CODE = {"parameter": "CAUSALITY_PARAMETER", "input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT"}

@@ -335,14 +335,16 @@ int cosim_mpc_state_cost(const CosimMpc *c, const double *memory, double *rows, 
 /* (0 or 1) per robot: 0 for one found stopped. */
 static double moving(const CosimMpcMemory *m, int robot) { return m->stopped[robot] != 0.0 ? 0.0 : 1.0; }
 
-int cosim_mpc_nominal(const CosimMpc *c, const double *memory, const double *z0, const double *t_prev,
-                      const double *wind, double *u, double *x, double *work) {
+/* cosim_mpc_nominal; *rolled_out 1 if x is the shooting of u from z0 (kept: it did not run away). */
+static int nominal(const CosimMpc *c, const double *memory, const double *z0, const double *t_prev,
+                   const double *wind, double *u, double *x, double *work, int *rolled_out) {
     /* the shifted previous plan, or the held tensions under no acceleration; a stopped robot's axes zero, the
      * committed command first; rolled out (no plan, or nmpc) unless the rollout runs away */
     CosimMpcMemory m;
     SampleWork w;
     int N = c->stage.N, nx = c->stage.nx, nt = n_robots(c), nu = nu_of(c), k, r, have_x = 0, status;
     double largest = 0.0;
+    *rolled_out = 0;
     cosim_mpc_memory_bind(c, (double *)memory, &m);
     carve_work(c, work, &w);
     if (*m.have_plan != 0.0) {
@@ -371,7 +373,15 @@ int cosim_mpc_nominal(const CosimMpc *c, const double *memory, const double *z0,
     }
     if (!(largest < c->settings.runaway)) /* ran away (nothing keeps the tethers taut under held tensions) */
         for (k = 0; k < N; k++) memcpy(x + (size_t)k * nx, z0, (size_t)nx * sizeof(double));
+    else
+        *rolled_out = 1;
     return 0;
+}
+
+int cosim_mpc_nominal(const CosimMpc *c, const double *memory, const double *z0, const double *t_prev,
+                      const double *wind, double *u, double *x, double *work) {
+    int rolled_out;
+    return nominal(c, memory, z0, t_prev, wind, u, x, work, &rolled_out);
 }
 
 void cosim_mpc_check_stalls(const CosimMpc *c, double *memory, const double *x, const double *payload) {
@@ -719,7 +729,7 @@ int cosim_mpc_sample(const CosimMpc *c, double *memory, const CosimMpcMeasuremen
     CosimStageInput in;
     CosimStageResult stage;
     SampleWork w;
-    int N = c->stage.N, nx = c->stage.nx, nt = n_robots(c), nu = nu_of(c), i, ns, status, slack, ok;
+    int N = c->stage.N, nx = c->stage.nx, nt = n_robots(c), nu = nu_of(c), i, ns, status, slack, ok, rolled_out;
     double model_payload[3], payload[3], zero_wind[3] = {0.0, 0.0, 0.0};
     const double *wind = measured->wind ? measured->wind : zero_wind;
     unsigned char stopped[COSIM_MAX_ROBOTS];
@@ -756,9 +766,10 @@ int cosim_mpc_sample(const CosimMpc *c, double *memory, const CosimMpcMeasuremen
         status = estimate(c, &m, measured->state, payload[2], &w);
         if (status) return status;
         ns = cosim_mpc_state_cost(c, memory, w.state_rows, w.state_targets);
-        status = cosim_mpc_nominal(c, memory, w.z0, w.t_prev, wind, w.u_nom, w.x_nom, work);
+        status = nominal(c, memory, w.z0, w.t_prev, wind, w.u_nom, w.x_nom, work, &rolled_out);
         if (status) return status;
         in = stage_input(c, &m, ns, &w, wind, stopped);
+        in.rolled_out = rolled_out;
         status = optimise(c, &m, &in, &w, &stage, &result->iterations, &result->out_of_time, &result->heap_allocations,
                       result->message, sizeof result->message);
         ok = status == 0 && stage.solved && all_finite(w.plan_u, (size_t)N * nu) && all_finite(w.plan_x, (size_t)N * nx);

@@ -535,7 +535,7 @@ COSIM_HOT int cosim_zoh(int K, int n, int m, const double *models, int split, do
     for (k = 0; k < K; k++) {
         const double *r = result + (size_t)k * split * cols;
         double *ak = a_d + (size_t)k * n * n, *bk = b_d + (size_t)k * n * m, *dk = d + (size_t)k * n;
-        memset(ak, 0, (size_t)n * n * sizeof(double));
+        for (i = split; i < n; i++) memset(ak + (size_t)i * n, 0, (size_t)split * sizeof(double)); /* the rest is set */
         for (i = 0; i < split; i++) {
             memcpy(ak + (size_t)i * n, r + (size_t)i * cols, (size_t)n * sizeof(double));
             memcpy(bk + (size_t)i * m, r + (size_t)i * cols + n, (size_t)m * sizeof(double));
@@ -612,7 +612,7 @@ COSIM_HOT int cosim_eliminate_tensions(int N, int nx, int nt, int na, const doub
 COSIM_HOT void cosim_condense(int N, int nx, int nu, const double *a, const double *b, const double *d, const double *x0,
                     double *g, double *c) {
     int k, r, col, q, width = N * nu;
-    memset(g, 0, (size_t)(N + 1) * nx * width * sizeof(double));
+    memset(g, 0, (size_t)nx * width * sizeof(double)); /* G_0 = 0: x_0 is given */
     if (c != x0) memcpy(c, x0, (size_t)nx * sizeof(double)); /* x0 may be c_0 already (cosim_qp_predict) */
     for (k = 0; k < N; k++) {
         const double *ak = a + (size_t)k * nx * nx, *bk = b + (size_t)k * nx * nu, *dk = d + (size_t)k * nx;
@@ -624,6 +624,7 @@ COSIM_HOT void cosim_condense(int N, int nx, int nu, const double *a, const doub
             for (q = 0; q < nx; q++) sum += ak[r * nx + q] * ck[q];
             cn[r] = sum;
             for (col = 0; col < nu; col++) gn[r * width + used + col] = bk[r * nu + col];
+            memset(gn + (size_t)r * width + used + nu, 0, (size_t)(width - used - nu) * sizeof(double)); /* u_{k+1}.. */
         }
         product_rows(nx, nx, used, ak, nx, gk, width, gn, width); /* A_k G_k, in the columns of u_0..u_{k-1} */
     }

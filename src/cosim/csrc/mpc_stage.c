@@ -348,8 +348,12 @@ int cosim_sqp_solve(const CosimStageModel *m, const CosimSqpSettings *sqp, Cosim
     double *shooting = work + cosim_stage_work_size(m, in->ns), *scratch = shooting + (size_t)N * nx;
     double damping = 0.0, previous_gap = 0.0, gap = 0.0;
     if (sqp->max_iterations < 1) return COSIM_BAD_SIZE;
-    status = shoot_all(m, sqp, in, u_nom, x_nom, shooting, scratch, &gap);
-    if (status) return status;
+    if (in->rolled_out) { /* F(x_k, u_k) = x_{k+1}^nom already: what shoot_all would find, to the bit */
+        memcpy(shooting, x_nom, (size_t)N * nx * sizeof(double));
+    } else {
+        status = shoot_all(m, sqp, in, u_nom, x_nom, shooting, scratch, &gap);
+        if (status) return status;
+    }
     progress->iterations = progress->converged = progress->out_of_time = progress->heap_allocations = 0;
     progress->gap = gap;
     in->shooting = shooting;

@@ -39,6 +39,8 @@ typedef struct {
 typedef struct {
     const double *x0, *u_nom, *x_nom; /* nx, N x nu, N x nx */
     const double *shooting;           /* N x nx: F(x_k, u_k) (nmpc), or NULL (ltv: the exact affine term) */
+    int rolled_out;                   /* 1: x_nom is the shooting of u_nom from x0 (cosim_sqp_solve's first gaps
+                                       * are zero: not shot again) */
     const double *wind, *refs, *t_prev, *committed; /* 3, N x ny, nt, 2 nt */
     const unsigned char *stopped;     /* nt: robots found stopped (cosim.mpc.stall) */
     const double *state_rows, *state_targets; /* ns x nx, ns */

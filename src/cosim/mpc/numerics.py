@@ -59,6 +59,12 @@ def _doubles(array) -> np.ndarray:
     return np.ascontiguousarray(array, dtype=float)
 
 
+def _unset(*shape: int) -> np.ndarray:
+    """An output array for the C to fill, every entry NaN until it does: an entry the C leaves unset (as it may
+    in the FMU, whose workspace carries the last sample's values) then shows in every result."""
+    return np.full(shape, np.nan)
+
+
 def _check(status: int, what: str) -> None:
     if status == SINGULAR:
         raise np.linalg.LinAlgError(f"{what}: a linear system is singular or not finite")
@@ -139,8 +145,8 @@ class MpcNumerics:
         top, z, state_scale = _doubles(top), _doubles(z), _doubles(state_scale)
         k, n, width = top.shape
         m = width - n
-        result, result_z = np.empty_like(top), np.empty((m, m))
-        work = np.empty(self.c.cosim_expm_work_size(n, m))
+        result, result_z = _unset(*top.shape), _unset(m, m)
+        work = _unset(self.c.cosim_expm_work_size(n, m))
         _check(self.c.cosim_expm_top_row(k, n, m, _pointer(top), n * width, _pointer(z), _pointer(state_scale), dt,
                                          _pointer(result), _pointer(result_z), _pointer(work)), "expm_top_row")
         return result, result_z
@@ -157,8 +163,8 @@ class MpcNumerics:
         if state_scale is not None and len(state_scale) <= n:
             scale[:len(state_scale)] = state_scale
             scaled.value = len(state_scale)
-        a_d, b_d, d = np.empty((k, n, n)), np.empty((k, n, m)), np.empty((k, n))
-        work = np.empty(self.c.cosim_zoh_work_size(k, n, m))
+        a_d, b_d, d = _unset(k, n, n), _unset(k, n, m), _unset(k, n)
+        work = _unset(self.c.cosim_zoh_work_size(k, n, m))
         _check(self.c.cosim_zoh(k, n, m, _pointer(models), split, dt, _pointer(scale), ctypes.byref(scaled),
                                 _pointer(a_d), _pointer(b_d), _pointer(d), _pointer(work)), "zero-order hold")
         return a_d, b_d, d, scale[:scaled.value].copy()
@@ -170,9 +176,9 @@ class MpcNumerics:
         na = nb - n_tensions
         compliance = None if compliance is None else _doubles(compliance)
         slack = None if slack is None or not np.any(slack) else np.ascontiguousarray(slack, dtype=np.uint8)
-        out = (np.empty((stages, n_tensions, nx)), np.empty((stages, n_tensions, na)), np.empty((stages, n_tensions)),
-               np.empty((stages, nx, nx)), np.empty((stages, nx, na)), np.empty((stages, nx)))
-        work = np.empty(self.c.cosim_eliminate_work_size(nx, n_tensions, na))
+        out = (_unset(stages, n_tensions, nx), _unset(stages, n_tensions, na), _unset(stages, n_tensions),
+               _unset(stages, nx, nx), _unset(stages, nx, na), _unset(stages, nx))
+        work = _unset(self.c.cosim_eliminate_work_size(nx, n_tensions, na))
         _check(self.c.cosim_eliminate_tensions(stages, nx, n_tensions, na, *map(_pointer, (a_d, b_d, d, taut_rows,
                                                                                        taut_rhs, compliance)),
                                                _pointer(slack), *map(_pointer, out), _pointer(work)),
@@ -183,7 +189,7 @@ class MpcNumerics:
         """G (N + 1, nx, N nu) and c (N + 1, nx) of cosim.mpc.qp.condense."""
         a, b, d, x0 = (_doubles(v) for v in (a, b, d, x0))
         stages, nx, nu = b.shape
-        g, c = np.empty((stages + 1, nx, stages * nu)), np.empty((stages + 1, nx))
+        g, c = _unset(stages + 1, nx, stages * nu), _unset(stages + 1, nx)
         self.c.cosim_condense(stages, nx, nu, *map(_pointer, (a, b, d, x0, g, c)))
         return g, c
 
